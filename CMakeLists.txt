@@ -1,0 +1,73 @@
+cmake_minimum_required(VERSION 3.16)
+project(transformable VERSION 0.1.0 LANGUAGES CXX)
+
+option(TRANSFORMABLE_NATIVE "Build with -march=native" OFF)
+option(TRANSFORMABLE_BUILD_TESTS "Build the tests" ON)
+option(TRANSFORMABLE_BUILD_BENCHMARKS "Build the benchmarks" ON)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+# Debian packages only (tools/deps.sh installs them). Config packages first; OpenVDB
+# through Debian's Find module, which needs Boost iostreams.
+find_package(TBB CONFIG REQUIRED)
+find_package(OpenEXR CONFIG REQUIRED)
+find_package(embree 3 CONFIG REQUIRED)
+find_package(assimp CONFIG REQUIRED)
+find_package(nlohmann_json CONFIG REQUIRED)
+find_package(CLI11 CONFIG REQUIRED)
+find_package(TinyGLTF CONFIG REQUIRED)
+find_package(glm CONFIG REQUIRED)
+find_package(PNG REQUIRED)
+find_package(Boost REQUIRED COMPONENTS iostreams)
+list(APPEND CMAKE_MODULE_PATH /usr/lib/x86_64-linux-gnu/cmake/OpenVDB)
+find_package(OpenVDB REQUIRED)
+
+execute_process(COMMAND git rev-parse --short HEAD WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
+                OUTPUT_VARIABLE TRANSFORMABLE_GIT_COMMIT OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+configure_file(src/Version.h.in ${CMAKE_BINARY_DIR}/generated/transformable/Version.h @ONLY)
+
+set(TRANSFORMABLE_WARNINGS -Wall -Wextra)
+set(TRANSFORMABLE_ARCH_FLAGS "")
+if(TRANSFORMABLE_NATIVE)
+  set(TRANSFORMABLE_ARCH_FLAGS -march=native)
+endif()
+
+add_library(transformable_lib STATIC
+  src/JsonUtil.cpp
+  src/Mesh.cpp
+  src/Skeleton.cpp
+  src/Prepare.cpp
+  src/io/MeshIO.cpp
+  src/io/SkeletonIO.cpp
+  src/io/SceneIO.cpp
+)
+set_target_properties(transformable_lib PROPERTIES OUTPUT_NAME transformable)
+target_include_directories(transformable_lib PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/include>
+  $<BUILD_INTERFACE:${CMAKE_BINARY_DIR}/generated>)
+target_compile_options(transformable_lib PRIVATE ${TRANSFORMABLE_WARNINGS} ${TRANSFORMABLE_ARCH_FLAGS})
+target_link_libraries(transformable_lib
+  PUBLIC glm::glm nlohmann_json::nlohmann_json TBB::tbb
+  PRIVATE assimp::assimp)
+
+add_executable(transformable src/cli/main.cpp)
+target_compile_options(transformable PRIVATE ${TRANSFORMABLE_WARNINGS} ${TRANSFORMABLE_ARCH_FLAGS})
+target_link_libraries(transformable PRIVATE transformable_lib CLI11::CLI11)
+
+add_executable(make_scenes tools/make_scenes.cpp)
+target_compile_options(make_scenes PRIVATE ${TRANSFORMABLE_WARNINGS})
+target_link_libraries(make_scenes PRIVATE nlohmann_json::nlohmann_json)
+
+if(TRANSFORMABLE_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(TRANSFORMABLE_BUILD_BENCHMARKS)
+  find_package(benchmark CONFIG REQUIRED)
+  add_subdirectory(benchmarks)
+endif()

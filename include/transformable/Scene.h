@@ -1,0 +1,64 @@
+// Scene.h: a scene description (scene.json) with every default, as the stages see it.
+//
+// Paths are absolute (resolved against the scene file's folder by the reader in
+// io/SceneIO.h). docs/scene-format.md documents every key.
+#pragma once
+
+#include "transformable/Geometry.h"
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace transformable {
+
+struct ObjectiveWeights {
+    double w1 = 1.6;   // Q1: part inside its bone cylinder
+    double w1p = 2.0;  // Q1: part outside its bone cylinder
+    double w2 = 1.0;   // Q2: self-collision of transformed parts
+    double w3 = 1.7;   // Q3: transformed parts outside the target model (0 without one)
+    double w4 = 3.2;   // Q4: short bones
+    double w4p = 1.1;  // Q4: skeleton bounding box covering the source
+    double w5 = 1.2;   // Q5: gaps between transformed parts (Hausdorff over Ds)
+};
+
+struct AnnealingSettings {
+    long long maxIterations = 4000;  // Imax
+    double energyThreshold = 0.0;    // stop when the energy falls below this
+    uint64_t seed = 1;               // seed of the one random engine
+};
+
+struct PlanningSettings {
+    double epsRotationDeg = 30.0;  // RRT-Blossom rotation step
+    double epsLength = 0.05;       // telescopic step, as a fraction of Ds
+    double fps = 30.0;             // keyframe rate of the animation
+};
+
+struct TargetSettings {
+    std::string skeleton;              // skeleton file (JSON, BVH or rigged model)
+    std::string model;                 // optional target model ("" when none)
+    Vec3 rotateDeg{0.0};               // rotation applied to the target, degrees, X then Y then Z
+    long long maxBones = 0;            // simplify to at most this many real bones (0: keep)
+    std::vector<std::string> include;  // joints whose bones become parts (empty: all)
+};
+
+struct Scene {
+    std::string file;          // the scene file
+    std::string name;          // scene name (default: the folder's name)
+    std::string source;        // source model file
+    TargetSettings target;
+    bool planeNormalGiven = false;
+    Vec3 planeNormal{1.0, 0.0, 0.0};  // sagittal plane normal (unit)
+    bool planePointGiven = false;
+    Vec3 planePoint{0.0};             // default: source bounding-box centre
+    long long resolution = 128;       // voxels along the longest source bbox side
+    double voxelSize = 0.0;           // explicit voxel size (0: from resolution)
+    std::string volume = "exact";     // "exact" or "bbox"
+    std::string sites = "point";      // Voronoi sites: "point" (bone centres) or "segment"
+    double kerfVoxels = 1.0;          // gap between parts, in voxels
+    ObjectiveWeights weights;
+    AnnealingSettings annealing;
+    PlanningSettings planning;
+};
+
+}  // namespace transformable

@@ -1,0 +1,176 @@
+#include "transformable/io/SceneIO.h"
+
+#include "../JsonUtil.h"
+#include "transformable/Error.h"
+#include "transformable/io/MeshIO.h"
+#include "transformable/io/SkeletonIO.h"
+
+#include <filesystem>
+#include <fstream>
+#include <sys/stat.h>
+
+namespace transformable::io {
+
+using internal::json;
+using internal::JsonObject;
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string resolve(const std::string& path, const std::string& baseDir) {
+    if (path.empty() || fs::path(path).is_absolute()) return path;
+    return (fs::path(baseDir) / path).lexically_normal().string();
+}
+
+void positive(const JsonObject& o, const char* key, double v, double hi) {
+    if (!(v > 0.0) || v > hi) o.fail(o.keyPath(key), "must be greater than 0 and at most " + json(hi).dump());
+}
+
+}  // namespace
+
+Scene readScene(std::istream& in, const std::string& file, const std::string& baseDir) {
+    const json doc = internal::parseJson(in, file);
+    const JsonObject top(doc, "", file);
+    top.allowOnly({"name", "source", "target", "symmetry_plane", "resolution", "voxel_size", "volume", "sites",
+                   "kerf", "weights", "annealing", "planning"});
+    Scene s;
+    s.file = file;
+    s.name = top.string("name", fs::path(baseDir).filename().string());
+    s.source = resolve(top.string("source"), baseDir);
+    if (s.source.empty()) top.fail("source", "must name the source model");
+
+    const JsonObject t = top.object("target");
+    t.allowOnly({"skeleton", "model", "rotate_deg", "max_bones", "include"});
+    s.target.skeleton = resolve(t.string("skeleton"), baseDir);
+    if (s.target.skeleton.empty()) t.fail(t.keyPath("skeleton"), "must name the target skeleton");
+    s.target.model = resolve(t.string("model", ""), baseDir);
+    s.target.rotateDeg = t.vec3("rotate_deg", Vec3(0.0));
+    s.target.maxBones = t.integer("max_bones", 0, 0, 64);
+    if (t.has("include")) {
+        const json& inc = t.at("include");
+        if (!inc.is_array()) t.fail(t.keyPath("include"), std::string("expected an array of joint names, got ") + inc.type_name());
+        for (size_t i = 0; i < inc.size(); ++i) {
+            if (!inc[i].is_string())
+                t.fail(t.keyPath("include") + "[" + std::to_string(i) + "]", std::string("expected a string, got ") + inc[i].type_name());
+            s.target.include.push_back(inc[i].get<std::string>());
+        }
+    }
+
+    if (top.has("symmetry_plane")) {
+        const JsonObject p = top.object("symmetry_plane");
+        p.allowOnly({"normal", "point"});
+        if (p.has("normal")) {
+            const Vec3 n = p.vec3("normal");
+            const double len = glm::length(n);
+            if (!(len > 1e-12)) p.fail(p.keyPath("normal"), "must not be the zero vector");
+            s.planeNormal = n / len;
+            s.planeNormalGiven = true;
+        }
+        if (p.has("point")) {
+            s.planePoint = p.vec3("point");
+            s.planePointGiven = true;
+        }
+    }
+    s.resolution = top.integer("resolution", 128, 8, 2048);
+    if (top.has("voxel_size")) {
+        s.voxelSize = top.number("voxel_size");
+        positive(top, "voxel_size", s.voxelSize, 1e12);
+    }
+    s.volume = top.string("volume", "exact");
+    if (s.volume != "exact" && s.volume != "bbox") top.fail("volume", "must be \"exact\" or \"bbox\", got \"" + s.volume + "\"");
+    s.sites = top.string("sites", "point");
+    if (s.sites != "point" && s.sites != "segment") top.fail("sites", "must be \"point\" or \"segment\", got \"" + s.sites + "\"");
+    s.kerfVoxels = top.number("kerf", 1.0);
+    if (s.kerfVoxels < 0.0 || s.kerfVoxels > 8.0) top.fail("kerf", "must be between 0 and 8 voxels");
+
+    if (top.has("weights")) {
+        const JsonObject w = top.object("weights");
+        w.allowOnly({"w1", "w1p", "w2", "w3", "w4", "w4p", "w5"});
+        ObjectiveWeights& d = s.weights;
+        for (auto [key, value] : {std::pair<const char*, double*>{"w1", &d.w1}, {"w1p", &d.w1p}, {"w2", &d.w2},
+                                  {"w3", &d.w3}, {"w4", &d.w4}, {"w4p", &d.w4p}, {"w5", &d.w5}}) {
+            *value = w.number(key, *value);
+            if (*value < 0.0 || *value > 1e6) w.fail(w.keyPath(key), "must be between 0 and 1e6");
+        }
+    }
+    if (top.has("annealing")) {
+        const JsonObject a = top.object("annealing");
+        a.allowOnly({"max_iterations", "energy_threshold", "seed"});
+        s.annealing.maxIterations = a.integer("max_iterations", s.annealing.maxIterations, 1, 100000000);
+        s.annealing.energyThreshold = a.number("energy_threshold", s.annealing.energyThreshold);
+        s.annealing.seed = uint64_t(a.integer("seed", 1, 0, 9007199254740991LL));
+    }
+    if (top.has("planning")) {
+        const JsonObject p = top.object("planning");
+        p.allowOnly({"eps_rotation_deg", "eps_length", "fps"});
+        s.planning.epsRotationDeg = p.number("eps_rotation_deg", s.planning.epsRotationDeg);
+        positive(p, "eps_rotation_deg", s.planning.epsRotationDeg, 180.0);
+        s.planning.epsLength = p.number("eps_length", s.planning.epsLength);
+        positive(p, "eps_length", s.planning.epsLength, 1.0);
+        s.planning.fps = p.number("fps", s.planning.fps);
+        positive(p, "fps", s.planning.fps, 1000.0);
+    }
+    return s;
+}
+
+Scene readScene(const std::string& path) {
+    struct stat st {};
+    if (stat(path.c_str(), &st) != 0) throw InputError(path, "no such file");
+    if (S_ISDIR(st.st_mode)) throw InputError(path, "is a folder, not a scene file");
+    std::ifstream in(path, std::ios::binary);
+    if (!in) throw InputError(path, "cannot open for reading");
+    const std::string base = fs::absolute(fs::path(path)).parent_path().lexically_normal().string();
+    return readScene(in, path, base);
+}
+
+json sceneToJson(const Scene& s) {
+    json j;
+    j["name"] = s.name;
+    j["source"] = s.source;
+    j["target"] = {{"skeleton", s.target.skeleton},
+                   {"model", s.target.model},
+                   {"rotate_deg", {s.target.rotateDeg.x, s.target.rotateDeg.y, s.target.rotateDeg.z}},
+                   {"max_bones", s.target.maxBones},
+                   {"include", s.target.include}};
+    json plane = {{"normal", {s.planeNormal.x, s.planeNormal.y, s.planeNormal.z}}};
+    if (s.planePointGiven) plane["point"] = {s.planePoint.x, s.planePoint.y, s.planePoint.z};
+    j["symmetry_plane"] = plane;
+    j["resolution"] = s.resolution;
+    if (s.voxelSize > 0) j["voxel_size"] = s.voxelSize;
+    j["volume"] = s.volume;
+    j["sites"] = s.sites;
+    j["kerf"] = s.kerfVoxels;
+    const ObjectiveWeights& w = s.weights;
+    j["weights"] = {{"w1", w.w1}, {"w1p", w.w1p}, {"w2", w.w2}, {"w3", w.w3}, {"w4", w.w4}, {"w4p", w.w4p}, {"w5", w.w5}};
+    j["annealing"] = {{"max_iterations", s.annealing.maxIterations},
+                      {"energy_threshold", s.annealing.energyThreshold},
+                      {"seed", s.annealing.seed}};
+    j["planning"] = {{"eps_rotation_deg", s.planning.epsRotationDeg},
+                     {"eps_length", s.planning.epsLength},
+                     {"fps", s.planning.fps}};
+    return j;
+}
+
+SceneInputs loadSceneInputs(const Scene& scene) {
+    SceneInputs in;
+    MeshReadResult source = readMesh(scene.source);
+    in.source = std::move(source.mesh);
+    in.sourceMeshesInFile = source.meshesInFile;
+
+    SkeletonReadResult sk = readSkeleton(scene.target.skeleton);
+    in.targetFormat = sk.format;
+    in.warnings = sk.warnings;
+    in.importedRealBones = sk.skeleton.realBoneCount();
+    if (!scene.target.include.empty()) applyInclude(sk.skeleton, scene.target.include, scene.file);
+    if (scene.target.maxBones > 0) simplify(sk.skeleton, size_t(scene.target.maxBones));
+    sk.skeleton.validate(scene.target.skeleton);
+    in.target = std::move(sk.skeleton);
+
+    if (!scene.target.model.empty()) {
+        in.targetModel = readMesh(scene.target.model).mesh;
+        in.hasTargetModel = true;
+    }
+    return in;
+}
+
+}  // namespace transformable::io

@@ -1,0 +1,24 @@
+find_package(GTest CONFIG REQUIRED)
+include(GoogleTest)
+
+# One test file per stage; each test case is its own ctest test.
+function(transformable_test name)
+  add_executable(${name} ${name}.cpp ${ARGN})
+  target_compile_options(${name} PRIVATE ${TRANSFORMABLE_WARNINGS})
+  target_compile_definitions(${name} PRIVATE
+    TRANSFORMABLE_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+    TRANSFORMABLE_CLI="$<TARGET_FILE:transformable>"
+    TRANSFORMABLE_MAKE_SCENES="$<TARGET_FILE:make_scenes>")
+  target_include_directories(${name} PRIVATE ${CMAKE_SOURCE_DIR}/src)
+  target_link_libraries(${name} PRIVATE transformable_lib GTest::gtest_main)
+  add_dependencies(${name} transformable make_scenes)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "unit")
+endfunction()
+
+transformable_test(test_mesh)
+transformable_test(test_skeleton)
+transformable_test(test_io)
+transformable_test(test_scene)
+transformable_test(test_prepare)
+transformable_test(test_scenes)
+transformable_test(test_cli)

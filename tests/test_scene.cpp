@@ -1,0 +1,141 @@
+#include "TestUtil.h"
+#include "transformable/Error.h"
+#include "transformable/io/SceneIO.h"
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <sstream>
+
+using namespace transformable;
+using nlohmann::json;
+
+namespace {
+
+Scene parse(const json& j) {
+    std::istringstream in(j.dump());
+    return io::readScene(in, "/scenes/demo/scene.json", "/scenes/demo");
+}
+
+std::string error(const std::string& text) {
+    std::istringstream in(text);
+    try {
+        io::readScene(in, "scene.json", "/scenes/demo");
+    } catch (const InputError& e) {
+        EXPECT_EQ(e.file(), "scene.json");
+        return e.what();
+    }
+    return "";
+}
+
+json minimal() { return {{"source", "board.obj"}, {"target", {{"skeleton", "chair.skeleton.json"}}}}; }
+
+}  // namespace
+
+TEST(Scene, DefaultsAndRelativePaths) {
+    const Scene s = parse(minimal());
+    EXPECT_EQ(s.name, "demo");
+    EXPECT_EQ(s.source, "/scenes/demo/board.obj");
+    EXPECT_EQ(s.target.skeleton, "/scenes/demo/chair.skeleton.json");
+    EXPECT_EQ(s.target.model, "");
+    EXPECT_EQ(s.resolution, 128);
+    EXPECT_EQ(s.volume, "exact");
+    EXPECT_EQ(s.sites, "point");
+    EXPECT_DOUBLE_EQ(s.weights.w1, 1.6);
+    EXPECT_DOUBLE_EQ(s.weights.w1p, 2.0);
+    EXPECT_DOUBLE_EQ(s.weights.w4, 3.2);
+    EXPECT_DOUBLE_EQ(s.weights.w4p, 1.1);
+    EXPECT_DOUBLE_EQ(s.weights.w5, 1.2);
+    EXPECT_EQ(s.annealing.maxIterations, 4000);
+    EXPECT_EQ(s.annealing.seed, 1u);
+    EXPECT_DOUBLE_EQ(s.planning.epsRotationDeg, 30.0);
+    EXPECT_FALSE(s.planeNormalGiven);
+}
+
+TEST(Scene, FullDesignExample) {
+    json j = json::parse(R"({
+      "name": "board-chair",
+      "source": "board.obj",
+      "target": {"skeleton": "chair.skeleton.json", "model": "../shared/chair.obj", "rotate_deg": [0, 90, 0]},
+      "symmetry_plane": {"normal": [2, 0, 0], "point": [0.5, 0, 0]},
+      "resolution": 96,
+      "volume": "bbox",
+      "weights": {"w1": 1.6, "w1p": 2.0, "w2": 1.0, "w3": 1.7, "w4": 3.2, "w4p": 1.1, "w5": 0.5},
+      "annealing": {"max_iterations": 300, "energy_threshold": 0.1, "seed": 7},
+      "planning": {"eps_rotation_deg": 20, "eps_length": 0.1, "fps": 24}
+    })");
+    const Scene s = parse(j);
+    EXPECT_EQ(s.target.model, "/scenes/shared/chair.obj");
+    EXPECT_EQ(s.target.rotateDeg, Vec3(0, 90, 0));
+    EXPECT_TRUE(s.planeNormalGiven);
+    EXPECT_EQ(s.planeNormal, Vec3(1, 0, 0));
+    EXPECT_EQ(s.planePoint, Vec3(0.5, 0, 0));
+    EXPECT_EQ(s.resolution, 96);
+    EXPECT_EQ(s.volume, "bbox");
+    EXPECT_DOUBLE_EQ(s.weights.w5, 0.5);
+    EXPECT_EQ(s.annealing.seed, 7u);
+    EXPECT_DOUBLE_EQ(s.planning.fps, 24.0);
+    // The writer's output reads back to the same scene.
+    std::istringstream in(io::sceneToJson(s).dump());
+    const Scene t = io::readScene(in, "again.json", "/elsewhere");
+    EXPECT_EQ(t.source, s.source);
+    EXPECT_EQ(t.annealing.seed, s.annealing.seed);
+    EXPECT_EQ(t.planePoint, s.planePoint);
+}
+
+TEST(Scene, UnknownKeysAndWrongTypesNameTheKeyPath) {
+    json j = minimal();
+    j["annealing"] = {{"seeed", 3}};
+    EXPECT_NE(error(j.dump()).find("annealing.seeed: unknown key"), std::string::npos);
+
+    j = minimal();
+    j["resolutoin"] = 64;
+    EXPECT_NE(error(j.dump()).find("resolutoin: unknown key"), std::string::npos);
+
+    j = minimal();
+    j["target"]["rotate_deg"] = {0, "ninety", 0};
+    EXPECT_NE(error(j.dump()).find("target.rotate_deg[1]: expected a number, got string"), std::string::npos);
+
+    j = minimal();
+    j["weights"] = {{"w2", "heavy"}};
+    EXPECT_NE(error(j.dump()).find("weights.w2: expected a number"), std::string::npos);
+
+    j = minimal();
+    j["volume"] = "approximate";
+    EXPECT_NE(error(j.dump()).find("volume: must be \"exact\" or \"bbox\""), std::string::npos);
+
+    j = minimal();
+    j.erase("source");
+    EXPECT_NE(error(j.dump()).find("source: required key is missing"), std::string::npos);
+
+    j = minimal();
+    j["symmetry_plane"] = {{"normal", {0, 0, 0}}};
+    EXPECT_NE(error(j.dump()).find("symmetry_plane.normal: must not be the zero vector"), std::string::npos);
+
+    EXPECT_NE(error("[1, 2]").find("expected an object"), std::string::npos);
+}
+
+TEST(Scene, AbsurdValuesAreRejected) {
+    for (const json& bad : {json{{"resolution", -5}}, json{{"resolution", 100000}}, json{{"resolution", 12.5}},
+                            json{{"annealing", {{"max_iterations", 0}}}}, json{{"planning", {{"fps", 0}}}},
+                            json{{"weights", {{"w1", -1}}}}, json{{"kerf", 100}}, json{{"voxel_size", -0.1}}}) {
+        json j = minimal();
+        j.update(bad);
+        EXPECT_FALSE(error(j.dump()).empty()) << bad.dump();
+    }
+    // NaN is not JSON; the parser reports where.
+    const std::string nan = error("{\"source\": \"a.obj\",\n \"resolution\": NaN}");
+    EXPECT_NE(nan.find("line 2, column"), std::string::npos) << nan;
+}
+
+TEST(Scene, MissingAndFolderScenes) {
+    EXPECT_THROW(io::readScene("/nonexistent/scene.json"), InputError);
+    const auto dir = testutil::tempDir("scenedir");
+    try {
+        io::readScene(dir.string());
+        ADD_FAILURE();
+    } catch (const InputError& e) {
+        EXPECT_NE(std::string(e.what()).find("folder"), std::string::npos);
+    }
+    std::filesystem::remove_all(dir);
+}

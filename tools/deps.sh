@@ -1,0 +1,28 @@
+#!/usr/bin/env bash
+# Installs the Debian packages that transformable needs and that are missing.
+# Only what is missing is installed, so a second run costs one dpkg query.
+# Usage: tools/deps.sh [build|test]   (test adds what the test suite needs)
+set -euo pipefail
+mode=${1:-build}
+pkgs=(cmake make g++ pkg-config
+      libopenvdb-dev libboost-iostreams-dev libtbb-dev libembree-dev libglm-dev
+      libopenexr-dev libassimp-dev nlohmann-json3-dev libcli11-dev libtinygltf-dev
+      libgtest-dev libbenchmark-dev libpng-dev assimp-testmodels)
+if [ "$mode" = test ]; then
+  pkgs+=()
+fi
+missing=()
+for p in "${pkgs[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+    missing+=("$p")
+  fi
+done
+if [ ${#missing[@]} -eq 0 ]; then
+  exit 0
+fi
+echo "transformable: installing missing Debian packages: ${missing[*]}" >&2
+SUDO=""
+if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
+export DEBIAN_FRONTEND=noninteractive
+$SUDO apt-get update -qq
+$SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}" >&2
