@@ -42,6 +42,8 @@ add_library(transformable_lib STATIC
   src/Mesh.cpp
   src/Skeleton.cpp
   src/Prepare.cpp
+  src/Voxelize.cpp
+  src/Volume.cpp
   src/io/MeshIO.cpp
   src/io/SkeletonIO.cpp
   src/io/SceneIO.cpp
@@ -53,7 +55,7 @@ target_include_directories(transformable_lib PUBLIC
 target_compile_options(transformable_lib PRIVATE ${TRANSFORMABLE_WARNINGS} ${TRANSFORMABLE_ARCH_FLAGS})
 target_link_libraries(transformable_lib
   PUBLIC glm::glm nlohmann_json::nlohmann_json TBB::tbb
-  PRIVATE assimp::assimp)
+  PRIVATE assimp::assimp OpenVDB::openvdb)
 
 add_executable(transformable src/cli/main.cpp)
 target_compile_options(transformable PRIVATE ${TRANSFORMABLE_WARNINGS} ${TRANSFORMABLE_ARCH_FLAGS})

@@ -60,3 +60,37 @@ inline bool isFinite(const Vec3& v) {
 }
 
 }  // namespace transformable
+
+#include <glm/gtc/quaternion.hpp>
+#include <glm/mat3x3.hpp>
+
+namespace transformable {
+
+// p -> rotation * p + translation.
+struct RigidTransform {
+    glm::dmat3 rotation{1.0};  // orthonormal
+    Vec3 translation{0.0};
+
+    Vec3 apply(const Vec3& p) const { return rotation * p + translation; }
+    RigidTransform inverse() const {
+        RigidTransform r;
+        r.rotation = glm::transpose(rotation);
+        r.translation = -(r.rotation * translation);
+        return r;
+    }
+    RigidTransform then(const RigidTransform& next) const {  // next(this(p))
+        RigidTransform r;
+        r.rotation = next.rotation * rotation;
+        r.translation = next.rotation * translation + next.translation;
+        return r;
+    }
+    // Rotation by the unit quaternion (w, x, y, z) about the origin, then translation.
+    static RigidTransform fromQuaternion(double w, double x, double y, double z, const Vec3& t) {
+        RigidTransform r;
+        r.rotation = glm::mat3_cast(glm::normalize(glm::dquat(w, x, y, z)));
+        r.translation = t;
+        return r;
+    }
+};
+
+}  // namespace transformable

@@ -1,0 +1,336 @@
+#include "transformable/Volume.h"
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+#include <tbb/parallel_reduce.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+namespace transformable {
+
+const char* toString(VolumeMode m) { return m == VolumeMode::BoundingBox ? "bbox" : "exact"; }
+
+namespace {
+
+constexpr size_t kBlock = 2048;  // voxels per parallel task
+
+double boxOverlapVolume(const Box3& a, const Box3& b) {
+    if (a.empty() || b.empty()) return 0.0;
+    const double dx = std::min(a.max.x, b.max.x) - std::max(a.min.x, b.min.x);
+    const double dy = std::min(a.max.y, b.max.y) - std::max(a.min.y, b.min.y);
+    const double dz = std::min(a.max.z, b.max.z) - std::max(a.min.z, b.min.z);
+    return dx > 0 && dy > 0 && dz > 0 ? dx * dy * dz : 0.0;
+}
+
+Box3 transformedBox(const Box3& b, const RigidTransform& t) {
+    Box3 r;
+    if (b.empty()) return r;
+    for (int c = 0; c < 8; ++c)
+        r.extend(t.apply(Vec3(c & 1 ? b.max.x : b.min.x, c & 2 ? b.max.y : b.min.y, c & 4 ? b.max.z : b.min.z)));
+    return r;
+}
+
+Box3 cylinderBox(const Cylinder& c) {
+    // Exact axis-aligned box of a capped cylinder.
+    const Vec3 d = c.b - c.a;
+    const double len2 = glm::dot(d, d);
+    Vec3 e(c.radius);
+    if (len2 > 0) {
+        for (int k = 0; k < 3; ++k) e[k] = c.radius * std::sqrt(std::max(0.0, 1.0 - d[k] * d[k] / len2));
+    }
+    Box3 r;
+    r.extend(glm::min(c.a, c.b) - e);
+    r.extend(glm::max(c.a, c.b) + e);
+    return r;
+}
+
+Box3 solidBox(const Solid& s) {
+    Box3 b;
+    const double hh = 0.5 * s.lattice.h;
+    for (size_t i = 0; i < s.size(); ++i) {
+        b.extend(Vec3(s.x[i] - hh, s.y[i] - hh, s.z[i] - hh));
+        b.extend(Vec3(s.x[i] + hh, s.y[i] + hh, s.z[i] + hh));
+    }
+    return b;
+}
+
+// Lattice index of the voxel containing p, or -1.
+inline long long voxelAt(const VoxelLattice& l, double px, double py, double pz) {
+    const double inv = 1.0 / l.h;
+    const int i = int(std::floor((px - l.origin.x) * inv + 0.5));
+    const int j = int(std::floor((py - l.origin.y) * inv + 0.5));
+    const int k = int(std::floor((pz - l.origin.z) * inv + 0.5));
+    if (i < 0 || j < 0 || k < 0 || i >= l.nx || j >= l.ny || k >= l.nz) return -1;
+    return (long long)l.index(i, j, k);
+}
+
+// Trilinear occupancy in fixed point (0..65535).
+inline uint32_t sampleFixed(const Solid& s, double px, double py, double pz) {
+    const VoxelLattice& l = s.lattice;
+    const double inv = 1.0 / l.h;
+    const double fx = (px - l.origin.x) * inv, fy = (py - l.origin.y) * inv, fz = (pz - l.origin.z) * inv;
+    const int i = int(std::floor(fx)), j = int(std::floor(fy)), k = int(std::floor(fz));
+    if (i < -1 || j < -1 || k < -1 || i >= l.nx || j >= l.ny || k >= l.nz) return 0;
+    const double tx = fx - i, ty = fy - j, tz = fz - k;
+    double acc = 0.0;
+    for (int c = 0; c < 8; ++c) {
+        const int a = i + (c & 1), b = j + ((c >> 1) & 1), d = k + ((c >> 2) & 1);
+        if (a < 0 || b < 0 || d < 0 || a >= l.nx || b >= l.ny || d >= l.nz) continue;
+        const double w = (c & 1 ? tx : 1 - tx) * (c & 2 ? ty : 1 - ty) * (c & 4 ? tz : 1 - tz);
+        acc += w * s.occupancy[l.index(a, b, d)];
+    }
+    return uint32_t(std::lround(acc));
+}
+
+}  // namespace
+
+float sampleOccupancy(const Solid& s, const Vec3& p) { return float(sampleFixed(s, p.x, p.y, p.z)) / kFullOccupancy; }
+
+double volume(const Solid& s) { return s.volume(); }
+
+OverlapResult overlap(const Solid& a, const Solid& b, const RigidTransform& tb, VolumeMode mode) {
+    OverlapResult r;
+    const double va = a.volume();
+    if (mode == VolumeMode::BoundingBox) {
+        const Box3 ba = solidBox(a), bb = transformedBox(solidBox(b), tb);
+        r.intersection = boxOverlapVolume(ba, bb);
+        r.difference = ba.volume() - r.intersection;
+        return r;
+    }
+    const RigidTransform inv = tb.inverse();
+    const uint64_t sum = tbb::parallel_reduce(
+        tbb::blocked_range<size_t>(0, a.size(), kBlock), uint64_t(0),
+        [&](const tbb::blocked_range<size_t>& range, uint64_t acc) {
+            for (size_t i = range.begin(); i != range.end(); ++i) {
+                const Vec3 p = inv.apply(Vec3(a.x[i], a.y[i], a.z[i]));
+                const uint32_t ob = sampleFixed(b, p.x, p.y, p.z);
+                acc += std::min<uint32_t>(a.weight[i], ob);
+            }
+            return acc;
+        },
+        [](uint64_t x, uint64_t y) { return x + y; });
+    r.intersection = double(sum) / kFullOccupancy * a.lattice.voxelVolume();
+    r.difference = va - r.intersection;
+    return r;
+}
+
+void labelVoronoi(const Solid& s, const std::vector<Site>& sites, Labeling& out) {
+    const size_t k = sites.size();
+    if (k == 0 || k > 65534) throw std::invalid_argument("labelVoronoi: need 1 to 65534 sites");
+    const size_t n = s.size();
+    out.label.resize(n);
+    if (out.dense.size() != s.lattice.count()) out.dense.assign(s.lattice.count(), 0);
+    // Sites as float structure of arrays.
+    std::vector<float> ax(k), ay(k), az(k), dx(k), dy(k), dz(k), inv(k);
+    for (size_t i = 0; i < k; ++i) {
+        ax[i] = float(sites[i].a.x);
+        ay[i] = float(sites[i].a.y);
+        az[i] = float(sites[i].a.z);
+        const Vec3 d = sites[i].b - sites[i].a;
+        dx[i] = float(d.x);
+        dy[i] = float(d.y);
+        dz[i] = float(d.z);
+        const double dd = glm::dot(d, d);
+        inv[i] = dd > 0 ? float(1.0 / dd) : 0.0f;
+    }
+    struct Partial {
+        std::vector<uint64_t> weight;
+        std::vector<std::array<float, 6>> box;  // min xyz, max xyz of voxel centres
+    };
+    const float inf = std::numeric_limits<float>::infinity();
+    auto emptyPartial = [&] {
+        Partial p;
+        p.weight.assign(k, 0);
+        p.box.assign(k, {inf, inf, inf, -inf, -inf, -inf});
+        return p;
+    };
+    const Partial total = tbb::parallel_reduce(
+        tbb::blocked_range<size_t>(0, n, kBlock), emptyPartial(),
+        [&](const tbb::blocked_range<size_t>& range, Partial acc) {
+            float best[kBlock];
+            uint16_t lab[kBlock];
+            const size_t b0 = range.begin(), m = range.end() - range.begin();
+            const float* X = s.x.data() + b0;
+            const float* Y = s.y.data() + b0;
+            const float* Z = s.z.data() + b0;
+            for (size_t v = 0; v < m; ++v) {
+                best[v] = inf;
+                lab[v] = 0;
+            }
+            // Site-outer, voxel-inner: the inner loop vectorizes.
+            for (size_t i = 0; i < k; ++i) {
+                const float sx = ax[i], sy = ay[i], sz = az[i], ex = dx[i], ey = dy[i], ez = dz[i], si = inv[i];
+                const uint16_t li = uint16_t(i);
+                for (size_t v = 0; v < m; ++v) {
+                    const float px = X[v] - sx, py = Y[v] - sy, pz = Z[v] - sz;
+                    float t = (px * ex + py * ey + pz * ez) * si;
+                    t = t < 0.0f ? 0.0f : (t > 1.0f ? 1.0f : t);
+                    const float qx = px - t * ex, qy = py - t * ey, qz = pz - t * ez;
+                    const float d2 = qx * qx + qy * qy + qz * qz;
+                    const bool closer = d2 < best[v];
+                    best[v] = closer ? d2 : best[v];
+                    lab[v] = closer ? li : lab[v];
+                }
+            }
+            for (size_t v = 0; v < m; ++v) {
+                const size_t idx = b0 + v;
+                const uint16_t l = lab[v];
+                out.label[idx] = l;
+                out.dense[s.voxel[idx]] = uint16_t(l + 1);
+                acc.weight[l] += s.weight[idx];
+                auto& bx = acc.box[l];
+                bx[0] = std::min(bx[0], X[v]);
+                bx[1] = std::min(bx[1], Y[v]);
+                bx[2] = std::min(bx[2], Z[v]);
+                bx[3] = std::max(bx[3], X[v]);
+                bx[4] = std::max(bx[4], Y[v]);
+                bx[5] = std::max(bx[5], Z[v]);
+            }
+            return acc;
+        },
+        [&](Partial a, const Partial& b) {
+            for (size_t i = 0; i < k; ++i) {
+                a.weight[i] += b.weight[i];
+                for (int c = 0; c < 3; ++c) a.box[i][c] = std::min(a.box[i][c], b.box[i][c]);
+                for (int c = 3; c < 6; ++c) a.box[i][c] = std::max(a.box[i][c], b.box[i][c]);
+            }
+            return a;
+        });
+    out.weight = total.weight;
+    out.bounds.assign(k, Box3());
+    const double hh = 0.5 * s.lattice.h;
+    for (size_t i = 0; i < k; ++i) {
+        if (total.weight[i] == 0) continue;
+        const auto& bx = total.box[i];
+        out.bounds[i].extend(Vec3(bx[0] - hh, bx[1] - hh, bx[2] - hh));
+        out.bounds[i].extend(Vec3(bx[3] + hh, bx[4] + hh, bx[5] + hh));
+    }
+}
+
+Cylinder boneCylinder(const Vec3& a, const Vec3& b) { return Cylinder{a, b, glm::length(b - a) / 6.0}; }
+
+PartFigures measureParts(const PartQuery& q) {
+    if (!q.source || !q.labeling) throw std::invalid_argument("measureParts: source and labeling are required");
+    const Solid& s = *q.source;
+    const Labeling& lab = *q.labeling;
+    const size_t n = lab.labels();
+    if (!q.cylinders.empty() && q.cylinders.size() != n) throw std::invalid_argument("measureParts: one cylinder per part");
+    if (!q.transforms.empty() && q.transforms.size() != n) throw std::invalid_argument("measureParts: one transform per part");
+    const double unit = s.lattice.voxelVolume() / kFullOccupancy;
+    PartFigures f;
+    f.sourceVolume = s.volume();
+    f.volume.assign(n, 0.0);
+    f.inCylinder.assign(n, 0.0);
+    f.outCylinder.assign(n, 0.0);
+    f.inTarget.assign(n, 0.0);
+    f.overlap.assign(n * n, 0.0);
+    const bool cyl = !q.cylinders.empty(), moved = !q.transforms.empty();
+
+    // Transformed part boxes, for the prefilter and the bbox mode.
+    std::vector<Box3> moverBox(n);
+    if (moved)
+        for (size_t i = 0; i < n; ++i) moverBox[i] = transformedBox(lab.bounds[i], q.transforms[i]);
+
+    if (q.mode == VolumeMode::BoundingBox) {
+        const Box3 targetBox = q.target ? solidBox(*q.target) : Box3();
+        for (size_t i = 0; i < n; ++i) {
+            f.volume[i] = lab.bounds[i].volume();
+            if (cyl) {
+                f.inCylinder[i] = boxOverlapVolume(lab.bounds[i], cylinderBox(q.cylinders[i]));
+                f.outCylinder[i] = f.volume[i] - f.inCylinder[i];
+            }
+            if (moved) {
+                if (q.target) f.inTarget[i] = boxOverlapVolume(moverBox[i], targetBox);
+                for (size_t j = 0; j < n; ++j)
+                    if (j != i) f.overlap[i * n + j] = boxOverlapVolume(moverBox[i], moverBox[j]);
+            }
+        }
+        return f;
+    }
+
+    for (size_t i = 0; i < n; ++i) f.volume[i] = double(lab.weight[i]) * unit;
+
+    // Which ordered pairs can overlap at all.
+    std::vector<std::vector<uint16_t>> partners(n);
+    if (moved)
+        for (size_t i = 0; i < n; ++i)
+            for (size_t j = 0; j < n; ++j)
+                if (i != j && boxOverlapVolume(moverBox[i], moverBox[j]) > 0.0) partners[i].push_back(uint16_t(j));
+    std::vector<RigidTransform> toSource(n);  // Tj^-1
+    if (moved)
+        for (size_t j = 0; j < n; ++j) toSource[j] = q.transforms[j].inverse();
+
+    struct Sums {
+        std::vector<uint64_t> inCyl, inTarget, pair;
+        uint64_t probes = 0;
+    };
+    auto zero = [&] {
+        Sums z;
+        z.inCyl.assign(n, 0);
+        z.inTarget.assign(n, 0);
+        z.pair.assign(n * n, 0);
+        return z;
+    };
+    const Sums sums = tbb::parallel_reduce(
+        tbb::blocked_range<size_t>(0, s.size(), kBlock), zero(),
+        [&](const tbb::blocked_range<size_t>& range, Sums acc) {
+            for (size_t v = range.begin(); v != range.end(); ++v) {
+                const uint16_t i = lab.label[v];
+                const uint32_t w = s.weight[v];
+                const Vec3 p(s.x[v], s.y[v], s.z[v]);
+                if (cyl) {
+                    const Cylinder& c = q.cylinders[i];
+                    const Vec3 d = c.b - c.a, pa = p - c.a;
+                    const double dd = glm::dot(d, d);
+                    const double t = dd > 0 ? glm::dot(pa, d) / dd : 0.0;
+                    if (t >= 0.0 && t <= 1.0) {
+                        const Vec3 r = pa - t * d;
+                        if (glm::dot(r, r) <= c.radius * c.radius) acc.inCyl[i] += w;
+                    }
+                }
+                if (!moved) continue;
+                const Vec3 y = q.transforms[i].apply(p);
+                if (q.target) {
+                    acc.inTarget[i] += std::min<uint32_t>(w, sampleFixed(*q.target, y.x, y.y, y.z));
+                    ++acc.probes;
+                }
+                for (uint16_t j : partners[i]) {
+                    const Box3& bj = moverBox[j];
+                    if (y.x < bj.min.x || y.y < bj.min.y || y.z < bj.min.z || y.x > bj.max.x || y.y > bj.max.y ||
+                        y.z > bj.max.z)
+                        continue;
+                    const Vec3 z = toSource[j].apply(y);
+                    const long long idx = voxelAt(s.lattice, z.x, z.y, z.z);
+                    ++acc.probes;
+                    if (idx < 0 || lab.dense[size_t(idx)] != j + 1) continue;
+                    acc.pair[size_t(i) * n + j] += std::min<uint32_t>(w, s.occupancy[size_t(idx)]);
+                }
+            }
+            return acc;
+        },
+        [&](Sums a, const Sums& b) {
+            for (size_t i = 0; i < n; ++i) {
+                a.inCyl[i] += b.inCyl[i];
+                a.inTarget[i] += b.inTarget[i];
+            }
+            for (size_t i = 0; i < n * n; ++i) a.pair[i] += b.pair[i];
+            a.probes += b.probes;
+            return a;
+        });
+    for (size_t i = 0; i < n; ++i) {
+        if (cyl) {
+            f.inCylinder[i] = double(sums.inCyl[i]) * unit;
+            f.outCylinder[i] = f.volume[i] - f.inCylinder[i];
+        }
+        f.inTarget[i] = double(sums.inTarget[i]) * unit;
+    }
+    for (size_t i = 0; i < n * n; ++i) f.overlap[i] = double(sums.pair[i]) * unit;
+    f.probes = sums.probes;
+    return f;
+}
+
+}  // namespace transformable
