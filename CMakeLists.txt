@@ -44,6 +44,7 @@ add_library(transformable_lib STATIC
   src/Prepare.cpp
   src/Voxelize.cpp
   src/Volume.cpp
+  src/BoneTransform.cpp
   src/io/MeshIO.cpp
   src/io/SkeletonIO.cpp
   src/io/SceneIO.cpp

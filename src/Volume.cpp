@@ -153,7 +153,9 @@ void labelVoronoi(const Solid& s, const std::vector<Site>& sites, Labeling& out)
         [&](const tbb::blocked_range<size_t>& range, Partial acc) {
             float best[kBlock];
             uint16_t lab[kBlock];
-            const size_t b0 = range.begin(), m = range.end() - range.begin();
+            // The partitioner may hand out more than kBlock voxels: work in sub-blocks.
+            for (size_t b0 = range.begin(); b0 < range.end(); b0 += kBlock) {
+            const size_t m = std::min(kBlock, range.end() - b0);
             const float* X = s.x.data() + b0;
             const float* Y = s.y.data() + b0;
             const float* Z = s.z.data() + b0;
@@ -189,6 +191,7 @@ void labelVoronoi(const Solid& s, const std::vector<Site>& sites, Labeling& out)
                 bx[3] = std::max(bx[3], X[v]);
                 bx[4] = std::max(bx[4], Y[v]);
                 bx[5] = std::max(bx[5], Z[v]);
+            }
             }
             return acc;
         },

@@ -268,6 +268,7 @@ VoxelizeResult voxelize(const TriangleMesh& input, const VoxelizeOptions& o, con
     if (test == InsideTest::Winding) {
         TriangleMesh mesh = input;
         r.reorientedTriangles = internal::orientShells(mesh);
+        r.shellVolumeSum = diagnose(mesh).signedVolume;
         const std::vector<int16_t> w = scanlineCrossings(mesh, l, 0, true);
         for (size_t i = 0; i < w.size(); ++i) inside[i] = w[i] != 0;
     } else {
@@ -336,6 +337,9 @@ VoxelizeResult voxelize(const TriangleMesh& input, const VoxelizeOptions& o, con
     if (s.interiorVoxels == 0)
         throw InputError(name, "mesh encloses no volume at voxel size " + std::to_string(h) +
                                    " (an open surface, a single plane, or thinner than a voxel)");
+    // Overlap beyond what the voxel surface layer can explain.
+    r.overlappingShells = test == InsideTest::Winding && r.diagnostics.shells > 1 &&
+                          r.shellVolumeSum > s.volume() * 1.005 + 0.5 * r.diagnostics.area * h * 0.1;
     r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     return r;
 }

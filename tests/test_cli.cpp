@@ -89,3 +89,38 @@ TEST(Cli, BadInputIsOneLineNamingTheFileAndExitsTwo) {
     }
     fs::remove_all(dir);
 }
+
+TEST(Cli, MeasureTwoBoxesAsJson) {
+    const fs::path dir = testutil::tempDir("measure");
+    auto box = [](double x0, double y0, double z0, double x1, double y1, double z1) {
+        std::string s;
+        for (int i = 0; i < 8; ++i)
+            s += "v " + std::to_string(i & 1 ? x1 : x0) + " " + std::to_string(i & 2 ? y1 : y0) + " " +
+                 std::to_string(i & 4 ? z1 : z0) + "\n";
+        return s + "f 1 3 2\nf 2 3 4\nf 5 6 7\nf 6 8 7\nf 1 2 5\nf 2 6 5\nf 3 7 4\nf 4 7 8\nf 1 5 3\nf 3 5 7\nf 2 4 6\nf 4 8 6\n";
+    };
+    testutil::writeFile(dir / "a.obj", box(0, 0, 0, 2, 1, 1));
+    testutil::writeFile(dir / "b.obj", box(0, 0, 0, 1, 1, 1));
+    // B moved by +1.5 along x: overlap [1.5, 2] x [0, 1] x [0, 1] = 0.5.
+    const testutil::Run r = testutil::run(kCli + " measure " + (dir / "a.obj").string() + " " + (dir / "b.obj").string() +
+                                          " --transform-b '1.5 0 0 1 0 0 0' --json");
+    ASSERT_EQ(r.status, 0) << r.err;
+    const json j = json::parse(r.out);
+    EXPECT_NEAR(j["a"]["volume"].get<double>(), 2.0, 0.01);
+    EXPECT_NEAR(j["b"]["volume"].get<double>(), 1.0, 0.005);
+    EXPECT_NEAR(j["intersection"].get<double>(), 0.5, 0.0025);
+    EXPECT_NEAR(j["difference"].get<double>(), 1.5, 0.0075);
+    EXPECT_EQ(j["a"]["inside_test"], "winding");
+    EXPECT_TRUE(j["a"]["closed"].get<bool>());
+    for (const char* key : {"voxel_size", "active_voxels", "seconds"}) EXPECT_TRUE(j.contains(key)) << key;
+    // The paper's bounding boxes: the same boxes, by hand.
+    const testutil::Run b = testutil::run(kCli + " measure " + (dir / "a.obj").string() + " " + (dir / "b.obj").string() +
+                                          " --transform-b '1.5 0 0 1 0 0 0' --volume bbox --json");
+    ASSERT_EQ(b.status, 0) << b.err;
+    EXPECT_NEAR(json::parse(b.out)["intersection"].get<double>(), 0.5, 1e-6);
+    // Bad input: one line, exit 2.
+    const testutil::Run bad = testutil::run(kCli + " measure " + (dir / "a.obj").string() + " --transform-b '1 2 3'");
+    EXPECT_EQ(bad.status, 2);
+    EXPECT_EQ(lines(bad.err), 1u);
+    fs::remove_all(dir);
+}

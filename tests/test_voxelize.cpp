@@ -106,3 +106,12 @@ TEST(Voxelize, ExplicitVoxelSizeAndAlignment) {
     for (int k = 0; k < 3; ++k) EXPECT_NEAR(phase[k], std::round(phase[k]), 1e-6);
     EXPECT_LT(relErr(s.volume(), 1.0), 0.005);
 }
+
+TEST(Voxelize, OverlappingShellsAreDetected) {
+    TriangleMesh two = shapes::sphere(Vec3(0.0), 1.0, 64, 32);
+    two.append(shapes::sphere(Vec3(1.0, 0, 0), 1.0, 64, 32));
+    EXPECT_TRUE(voxelize(two).overlappingShells);
+    TriangleMesh apart = shapes::sphere(Vec3(0.0), 1.0, 64, 32);
+    apart.append(shapes::sphere(Vec3(2.5, 0, 0), 1.0, 64, 32));
+    EXPECT_FALSE(voxelize(apart).overlappingShells);
+}

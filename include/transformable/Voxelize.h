@@ -83,6 +83,9 @@ struct VoxelizeResult {
     Solid solid;
     MeshDiagnostics diagnostics;   // of the input mesh
     size_t reorientedTriangles = 0;  // flipped by the orientation repair (Winding only)
+    double shellVolumeSum = 0.0;     // sum of the oriented shells' volumes (Winding only)
+    bool overlappingShells = false;  // shells push into each other: their volumes add up to
+                                     // more than the union (counted once in the solid)
     double seconds = 0.0;
 };
 

@@ -4,12 +4,17 @@
 #include "transformable/Error.h"
 #include "transformable/Prepare.h"
 #include "transformable/Version.h"
+#include "transformable/Volume.h"
+#include "transformable/Voxelize.h"
+#include "transformable/io/MeshIO.h"
 #include "transformable/io/SceneIO.h"
 #include "transformable/io/SkeletonIO.h"
 
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <iomanip>
 #include <iostream>
@@ -105,6 +110,94 @@ int runPrepare(const std::string& scenePath, bool asJson) {
     return 0;
 }
 
+
+struct MeasureArgs {
+    std::string a, b, transform;
+    long long resolution = 128;
+    double voxelSize = 0.0;
+    std::string volume = "exact";
+    bool json = false;
+};
+
+int runMeasure(const MeasureArgs& m) {
+    const auto start = std::chrono::steady_clock::now();
+    tf::RigidTransform tb;
+    if (!m.transform.empty()) {
+        std::istringstream in(m.transform);
+        double v[7];
+        for (double& x : v)
+            if (!(in >> x)) throw tf::InputError("", "--transform-b: expected 7 numbers \"tx ty tz qw qx qy qz\"");
+        std::string rest;
+        if (in >> rest) throw tf::InputError("", "--transform-b: expected 7 numbers, got more");
+        const double qn = std::sqrt(v[3] * v[3] + v[4] * v[4] + v[5] * v[5] + v[6] * v[6]);
+        if (!(qn > 1e-12) || !std::isfinite(qn)) throw tf::InputError("", "--transform-b: the quaternion is zero or not finite");
+        tb = tf::RigidTransform::fromQuaternion(v[3], v[4], v[5], v[6], tf::Vec3(v[0], v[1], v[2]));
+    }
+    const tf::VolumeMode mode = m.volume == "bbox" ? tf::VolumeMode::BoundingBox : tf::VolumeMode::Exact;
+    const tf::TriangleMesh meshA = tf::io::readMesh(m.a).mesh;
+    tf::VoxelizeOptions oa;
+    oa.resolution = m.resolution;
+    oa.voxelSize = m.voxelSize;
+    const tf::VoxelizeResult va = tf::voxelize(meshA, oa, m.a);
+    tf::VoxelizeResult vb;
+    if (!m.b.empty()) {
+        const tf::TriangleMesh meshB = tf::io::readMesh(m.b).mesh;
+        tf::VoxelizeOptions ob;
+        ob.voxelSize = va.solid.lattice.h;
+        ob.alignToGiven = true;
+        ob.alignTo = va.solid.lattice.origin;
+        vb = tf::voxelize(meshB, ob, m.b);
+    }
+    auto solidVolume = [&](const tf::Solid& s) {
+        return mode == tf::VolumeMode::Exact ? s.volume() : tf::overlap(s, s, {}, mode).intersection;
+    };
+    json j;
+    auto describe = [&](const std::string& file, const tf::VoxelizeResult& v) {
+        return json{{"file", file},
+                    {"volume", solidVolume(v.solid)},
+                    {"closed", v.diagnostics.closed},
+                    {"consistently_oriented", v.diagnostics.consistentlyOriented},
+                    {"shells", v.diagnostics.shells},
+                    {"overlapping_shells", v.overlappingShells},
+                    {"reoriented_triangles", v.reorientedTriangles},
+                    {"inside_test", tf::toString(v.solid.insideTest)}};
+    };
+    j["a"] = describe(m.a, va);
+    size_t active = va.solid.size();
+    if (!m.b.empty()) {
+        j["b"] = describe(m.b, vb);
+        const tf::OverlapResult r = tf::overlap(va.solid, vb.solid, tb, mode);
+        j["intersection"] = r.intersection;
+        j["difference"] = r.difference;
+        active += vb.solid.size();
+    }
+    j["volume_mode"] = m.volume;
+    j["voxel_size"] = va.solid.lattice.h;
+    j["active_voxels"] = active;
+    j["seconds"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    if (m.json) {
+        std::cout << j.dump(2) << std::endl;
+        return 0;
+    }
+    auto row = [](const std::string& k, const std::string& v) { std::cout << std::left << std::setw(16) << k << v << "\n"; };
+    row("voxel size", fmt(va.solid.lattice.h));
+    row("A", m.a);
+    row("  volume", fmt(j["a"]["volume"].get<double>()) + " (" + m.volume + ")");
+    row("  closed", va.diagnostics.closed ? "yes" : "no");
+    row("  inside test", std::string(tf::toString(va.solid.insideTest)) + (va.overlappingShells ? " (overlapping shells, union counted once)" : ""));
+    if (!m.b.empty()) {
+        row("B", m.b);
+        row("  volume", fmt(j["b"]["volume"].get<double>()) + " (" + m.volume + ")");
+        row("  closed", vb.diagnostics.closed ? "yes" : "no");
+        row("  inside test", std::string(tf::toString(vb.solid.insideTest)) + (vb.overlappingShells ? " (overlapping shells, union counted once)" : ""));
+        row("intersection", fmt(j["intersection"].get<double>()));
+        row("difference", fmt(j["difference"].get<double>()));
+    }
+    row("active voxels", std::to_string(active));
+    row("seconds", fmt(j["seconds"].get<double>()));
+    return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -118,6 +211,18 @@ int main(int argc, char** argv) {
     CLI::App* prepare = app.add_subcommand("prepare", "Load a scene and preprocess its target skeleton (paper 3.2)");
     prepare->add_option("SCENE", scenePath, "scene.json")->required();
     prepare->add_flag("--json", asJson, "Print one JSON object instead of a readable summary");
+
+    MeasureArgs margs;
+    CLI::App* measure = app.add_subcommand("measure", "Voxelize one or two meshes and measure volumes, V(A ∩ T(B)) and V(A − T(B))");
+    measure->add_option("A", margs.a, "first mesh")->required();
+    measure->add_option("B", margs.b, "second mesh (optional)");
+    measure->add_option("--transform-b", margs.transform, "rigid transform of B: \"tx ty tz qw qx qy qz\" (rotation about B's origin, then translation)");
+    auto* res = measure->add_option("--resolution", margs.resolution, "voxels along the longest side of A's bounding box")
+                    ->check(CLI::Range(8LL, 2048LL));
+    measure->add_option("--voxel-size", margs.voxelSize, "explicit voxel size")->check(CLI::PositiveNumber)->excludes(res);
+    measure->add_option("--volume", margs.volume, "exact (voxels) or bbox (the paper's bounding boxes)")
+        ->check(CLI::IsMember({"exact", "bbox"}));
+    measure->add_flag("--json", margs.json, "Print one JSON object");
 
     try {
         app.parse(argc, argv);
@@ -134,6 +239,7 @@ int main(int argc, char** argv) {
 
     try {
         if (*prepare) return runPrepare(scenePath, asJson);
+        if (*measure) return runMeasure(margs);
     } catch (const tf::InputError& e) {
         printError(e.file(), e.what());
         return 2;
