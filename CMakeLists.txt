@@ -50,6 +50,9 @@ add_library(transformable_lib STATIC
   src/io/SceneIO.cpp
 )
 set_target_properties(transformable_lib PROPERTIES OUTPUT_NAME transformable)
+# Lets GCC if-convert float selects in the labeling and probing loops so that they
+# vectorize; results are unchanged (no fast-math: IEEE arithmetic is kept).
+set_source_files_properties(src/Volume.cpp PROPERTIES COMPILE_OPTIONS -fno-trapping-math)
 target_include_directories(transformable_lib PUBLIC
   $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/include>
   $<BUILD_INTERFACE:${CMAKE_BINARY_DIR}/generated>)

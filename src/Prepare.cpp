@@ -53,8 +53,8 @@ PrepareResult prepare(const TriangleMesh& source, const Skeleton& target, const 
     const bool hasModel = targetModel && !targetModel->triangles.empty();
     const Box3 targetBox = hasModel ? targetModel->bounds() : target.bounds();
     r.dt = targetBox.diagonal();
-    if (!(r.ds > 0.0)) throw InputError("", "source model has a degenerate bounding box");
-    if (!(r.dt > 0.0)) throw InputError("", "target has a degenerate bounding box");
+    if (!(r.ds > 0.0)) throw InputError(o.sourceName, "source model has a degenerate bounding box");
+    if (!(r.dt > 0.0)) throw InputError(o.targetName, "target has a degenerate bounding box");
     r.scale = r.ds / r.dt;
 
     // Scale about the target's centre, rotate about it, then move the rotated box's centre

@@ -152,7 +152,7 @@ void labelVoronoi(const Solid& s, const std::vector<Site>& sites, Labeling& out)
         tbb::blocked_range<size_t>(0, n, kBlock), emptyPartial(),
         [&](const tbb::blocked_range<size_t>& range, Partial acc) {
             float best[kBlock];
-            uint16_t lab[kBlock];
+            uint32_t lab[kBlock];
             // The partitioner may hand out more than kBlock voxels: work in sub-blocks.
             for (size_t b0 = range.begin(); b0 < range.end(); b0 += kBlock) {
             const size_t m = std::min(kBlock, range.end() - b0);
@@ -166,32 +166,64 @@ void labelVoronoi(const Solid& s, const std::vector<Site>& sites, Labeling& out)
             // Site-outer, voxel-inner: the inner loop vectorizes.
             for (size_t i = 0; i < k; ++i) {
                 const float sx = ax[i], sy = ay[i], sz = az[i], ex = dx[i], ey = dy[i], ez = dz[i], si = inv[i];
-                const uint16_t li = uint16_t(i);
+                const uint32_t li = uint32_t(i);
+                if (si == 0.0f) {
+                    // A point site: plain squared distance.
+                    for (size_t v = 0; v < m; ++v) {
+                        const float px = X[v] - sx, py = Y[v] - sy, pz = Z[v] - sz;
+                        const float d2 = px * px + py * py + pz * pz;
+                        const float b = best[v];
+                        const uint32_t l = lab[v];
+                        lab[v] = d2 < b ? li : l;
+                        best[v] = std::min(d2, b);
+                    }
+                    continue;
+                }
                 for (size_t v = 0; v < m; ++v) {
                     const float px = X[v] - sx, py = Y[v] - sy, pz = Z[v] - sz;
                     float t = (px * ex + py * ey + pz * ez) * si;
-                    t = t < 0.0f ? 0.0f : (t > 1.0f ? 1.0f : t);
+                    t = std::min(std::max(t, 0.0f), 1.0f);
                     const float qx = px - t * ex, qy = py - t * ey, qz = pz - t * ez;
                     const float d2 = qx * qx + qy * qy + qz * qz;
-                    const bool closer = d2 < best[v];
-                    best[v] = closer ? d2 : best[v];
-                    lab[v] = closer ? li : lab[v];
+                    const float b = best[v];
+                    const uint32_t l = lab[v];
+                    lab[v] = d2 < b ? li : l;
+                    best[v] = std::min(d2, b);
                 }
             }
+            // Accumulate runs of equal labels in registers; flush a run into its label.
+            uint32_t runLabel = lab[0];
+            uint64_t runWeight = 0;
+            float lo[3] = {inf, inf, inf}, hi[3] = {-inf, -inf, -inf};
+            auto flush = [&] {
+                acc.weight[runLabel] += runWeight;
+                auto& bx = acc.box[runLabel];
+                for (int c = 0; c < 3; ++c) {
+                    bx[size_t(c)] = std::min(bx[size_t(c)], lo[c]);
+                    bx[size_t(c) + 3] = std::max(bx[size_t(c) + 3], hi[c]);
+                }
+            };
             for (size_t v = 0; v < m; ++v) {
                 const size_t idx = b0 + v;
-                const uint16_t l = lab[v];
-                out.label[idx] = l;
+                const uint32_t l = lab[v];
+                out.label[idx] = uint16_t(l);
                 out.dense[s.voxel[idx]] = uint16_t(l + 1);
-                acc.weight[l] += s.weight[idx];
-                auto& bx = acc.box[l];
-                bx[0] = std::min(bx[0], X[v]);
-                bx[1] = std::min(bx[1], Y[v]);
-                bx[2] = std::min(bx[2], Z[v]);
-                bx[3] = std::max(bx[3], X[v]);
-                bx[4] = std::max(bx[4], Y[v]);
-                bx[5] = std::max(bx[5], Z[v]);
+                if (l != runLabel) {
+                    flush();
+                    runLabel = l;
+                    runWeight = 0;
+                    lo[0] = lo[1] = lo[2] = inf;
+                    hi[0] = hi[1] = hi[2] = -inf;
+                }
+                runWeight += s.weight[idx];
+                lo[0] = std::min(lo[0], X[v]);
+                lo[1] = std::min(lo[1], Y[v]);
+                lo[2] = std::min(lo[2], Z[v]);
+                hi[0] = std::max(hi[0], X[v]);
+                hi[1] = std::max(hi[1], Y[v]);
+                hi[2] = std::max(hi[2], Z[v]);
             }
+            if (m > 0) flush();
             }
             return acc;
         },

@@ -1,16 +1,12 @@
 #!/usr/bin/env bash
 # Installs the Debian packages that transformable needs and that are missing.
 # Only what is missing is installed, so a second run costs one dpkg query.
-# Usage: tools/deps.sh [build|test]   (test adds what the test suite needs)
+# Usage: tools/deps.sh
 set -euo pipefail
-mode=${1:-build}
 pkgs=(cmake make g++ pkg-config
       libopenvdb-dev libboost-iostreams-dev libtbb-dev libembree-dev libglm-dev
       libopenexr-dev libassimp-dev nlohmann-json3-dev libcli11-dev libtinygltf-dev
       libgtest-dev libbenchmark-dev libpng-dev assimp-testmodels)
-if [ "$mode" = test ]; then
-  pkgs+=()
-fi
 missing=()
 for p in "${pkgs[@]}"; do
   if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then

@@ -390,7 +390,8 @@ static void carRobot(const fs::path& out) {
 
 // Real assets shipped with Debian's assimp-testmodels: the milk truck -> a CMU mocap skeleton.
 // The truck is long along X and symmetric about Z = 0, while the CMU figure's left is +X:
-// the figure is turned by 90 degrees about Y and the sagittal plane's normal is +Z.
+// the figure is turned by -90 degrees about Y (its left, +X, goes to +Z) and the sagittal
+// plane's normal is +Z, so that the positive side stays the figure's left.
 static void truckHumanoid(const fs::path& out) {
   fs::path dir = out / "truck-humanoid";
   fs::create_directories(dir);
@@ -399,7 +400,7 @@ static void truckHumanoid(const fs::path& out) {
                  {"target",
                   {{"skeleton", "/usr/share/assimp/models/BVH/01_01.bvh"},
                    {"max_bones", 10},
-                   {"rotate_deg", {0, 90, 0}}}},
+                   {"rotate_deg", {0, -90, 0}}}},
                  {"symmetry_plane", {{"normal", {0, 0, 1}}}}};
   writeText(dir / "scene.json", commonKeys(scene).dump(2) + "\n");
 }

@@ -13,6 +13,8 @@
 #include "transformable/Mesh.h"
 #include "transformable/Skeleton.h"
 
+#include <string>
+
 namespace transformable {
 
 struct PrepareOptions {
@@ -23,6 +25,8 @@ struct PrepareOptions {
     Vec3 planePoint{0.0};             // point on the plane (default: source bbox centre)
     double embedFactor = 0.9;         // J <- f (J - pc) + pc per embedding step
     int maxEmbedSteps = 10000;        // safety bound on embedding steps per joint group
+    std::string sourceName;           // source file, for error messages
+    std::string targetName;           // target file (model, else skeleton), for error messages
 };
 
 struct PrepareResult {

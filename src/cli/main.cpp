@@ -46,6 +46,8 @@ tf::PrepareOptions prepareOptions(const tf::Scene& scene) {
     o.planeNormal = scene.planeNormal;
     o.planePointGiven = scene.planePointGiven;
     o.planePoint = scene.planePoint;
+    o.sourceName = scene.source;
+    o.targetName = scene.target.model.empty() ? scene.target.skeleton : scene.target.model;
     return o;
 }
 
@@ -69,7 +71,7 @@ void printSkeleton(const tf::Skeleton& s) {
               << " mirrored joint pairs, root '" << s.joints[size_t(s.root)].name << "'\n";
     for (const auto& b : s.bones) {
         std::cout << "    " << (b.isVirtual ? "virtual " : "bone    ") << std::left << std::setw(18) << b.name
-                  << std::right << s.joints[size_t(b.from)].name << " -> " << s.joints[size_t(b.to)].name << "\n";
+                  << std::right << ' ' << s.joints[size_t(b.from)].name << " -> " << s.joints[size_t(b.to)].name << "\n";
     }
     for (const auto& j : s.joints)
         if (j.symmetry == tf::Symmetry::Left)
@@ -100,7 +102,7 @@ int runPrepare(const std::string& scenePath, bool asJson) {
     printMesh("source", scene.source, in.source, in.sourceMeshesInFile);
     std::cout << "target skeleton: " << scene.target.skeleton << " (" << in.targetFormat << ")\n";
     if (in.importedRealBones != in.target.realBoneCount())
-        std::cout << "  simplified from " << in.importedRealBones << " real bones\n";
+        std::cout << "  " << in.importedRealBones << " real bones in the file, reduced by target.include / target.max_bones\n";
     printSkeleton(r.target);
     if (in.hasTargetModel) printMesh("target model", scene.target.model, in.targetModel, 0);
     std::cout << "scale Ds/Dt = " << fmt(r.scale) << " (Ds " << fmt(r.ds) << ", Dt " << fmt(r.dt) << ")\n"

@@ -349,6 +349,8 @@ SkeletonReadResult readSkeletonJson(std::istream& in, const std::string& name) {
             else j.fail(j.keyPath("symmetry"), "must be \"central\", \"left\" or \"right\", got \"" + sym + "\"");
         }
         mirrors.push_back(j.string("mirror", ""));
+        if (!mirrors.back().empty() && !j.has("symmetry"))
+            j.fail(j.keyPath("mirror"), "a mirror needs \"symmetry\": \"left\" or \"right\" beside it");
         if (!mirrors.back().empty() && joint.symmetry == Symmetry::Central && j.has("symmetry"))
             j.fail(j.keyPath("mirror"), "a central joint has no mirror");
         if (mirrors.back().empty() && joint.symmetry != Symmetry::Central)

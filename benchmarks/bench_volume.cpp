@@ -1,0 +1,228 @@
+// Volume engine on the car-robot source at resolutions 64, 128 and 256: voxelization,
+// Voronoi labeling of 10 parts, and all Q1-Q3 figures for 10 parts (exact and bbox),
+// beside the same intersections through OpenVDB's CSG tools (csgIntersectionCopy and
+// csgDifferenceCopy on level sets, counted with sdfInteriorMask), the peer.
+//
+// Run: build/benchmarks/bench_volume   (add --benchmark_filter=/128 for one resolution)
+#include "transformable/BoneTransform.h"
+#include "transformable/Prepare.h"
+#include "transformable/Volume.h"
+#include "transformable/Voxelize.h"
+#include "transformable/io/SceneIO.h"
+
+#include <benchmark/benchmark.h>
+#include <openvdb/openvdb.h>
+#include <openvdb/tools/Composite.h>
+#include <openvdb/tools/GridTransformer.h>
+#include <openvdb/tools/LevelSetUtil.h>
+#include <openvdb/tools/MeshToVolume.h>
+#include <openvdb/tools/TopologyToLevelSet.h>
+
+#include <map>
+#include <memory>
+
+using namespace transformable;
+
+namespace {
+
+struct Fixture {
+    io::SceneInputs inputs;
+    PrepareResult prepared;
+    Solid source, target;
+    std::vector<Site> sites;
+    std::vector<Cylinder> cylinders;
+    std::vector<RigidTransform> transforms;
+    Labeling labeling;
+};
+
+const Fixture& fixture(int resolution) {
+    static std::map<int, std::unique_ptr<Fixture>> cache;
+    auto& f = cache[resolution];
+    if (f) return *f;
+    f = std::make_unique<Fixture>();
+    const Scene scene = io::readScene(std::string(TRANSFORMABLE_SOURCE_DIR) + "/scenes/car-robot/scene.json");
+    f->inputs = io::loadSceneInputs(scene);
+    f->prepared = prepare(f->inputs.source, f->inputs.target, &f->inputs.targetModel);
+    VoxelizeOptions o;
+    o.resolution = resolution;
+    f->source = voxelize(f->inputs.source, o).solid;
+    VoxelizeOptions ot;
+    ot.voxelSize = f->source.lattice.h;
+    ot.alignToGiven = true;
+    ot.alignTo = f->source.lattice.origin;
+    f->target = voxelize(f->prepared.targetModel, ot).solid;
+    const Skeleton& s = f->prepared.embedded;
+    for (int b : realBones(s)) {
+        const Vec3 a = s.joints[size_t(s.bones[size_t(b)].from)].position, c = s.joints[size_t(s.bones[size_t(b)].to)].position;
+        f->sites.push_back(Site{0.5 * (a + c), 0.5 * (a + c)});
+        f->cylinders.push_back(boneCylinder(a, c));
+    }
+    f->transforms = partTransforms(s, f->prepared.target, f->prepared.plane.normal);
+    labelVoronoi(f->source, f->sites, f->labeling);
+    return *f;
+}
+
+void BM_Voxelize(benchmark::State& state) {
+    const Fixture& f = fixture(int(state.range(0)));
+    VoxelizeOptions o;
+    o.resolution = state.range(0);
+    for (auto _ : state) benchmark::DoNotOptimize(voxelize(f.inputs.source, o).solid.weightSum);
+    state.counters["voxels"] = double(f.source.size());
+}
+
+void BM_Label(benchmark::State& state) {
+    const Fixture& f = fixture(int(state.range(0)));
+    Labeling lab;
+    for (auto _ : state) {
+        labelVoronoi(f.source, f.sites, lab);
+        benchmark::DoNotOptimize(lab.weight.data());
+    }
+    state.counters["voxels"] = double(f.source.size());
+    state.counters["sites"] = double(f.sites.size());
+}
+
+void queries(benchmark::State& state, VolumeMode mode, bool label) {
+    const Fixture& f = fixture(int(state.range(0)));
+    Labeling lab = f.labeling;
+    PartQuery q;
+    q.source = &f.source;
+    q.labeling = &lab;
+    q.cylinders = f.cylinders;
+    q.transforms = f.transforms;
+    q.target = &f.target;
+    q.mode = mode;
+    size_t probes = 0;
+    for (auto _ : state) {
+        if (label) labelVoronoi(f.source, f.sites, lab);
+        const PartFigures r = measureParts(q);
+        probes = r.probes;
+        benchmark::DoNotOptimize(r.overlap.data());
+    }
+    state.counters["parts"] = double(f.sites.size());
+    state.counters["probes"] = double(probes);
+}
+
+void BM_Q123_Exact(benchmark::State& state) { queries(state, VolumeMode::Exact, false); }
+void BM_Q123_BBox(benchmark::State& state) { queries(state, VolumeMode::BoundingBox, false); }
+void BM_LabelAndQ123_Exact(benchmark::State& state) { queries(state, VolumeMode::Exact, true); }
+
+// ---- The peer: the same figures through OpenVDB's CSG tools.
+
+openvdb::math::Transform::Ptr latticeTransform(const VoxelLattice& l) {
+    auto x = openvdb::math::Transform::createLinearTransform(l.h);
+    x->postTranslate(openvdb::Vec3d(l.origin.x, l.origin.y, l.origin.z));
+    return x;
+}
+
+openvdb::FloatGrid::Ptr meshLevelSet(const TriangleMesh& m, const VoxelLattice& l) {
+    std::vector<openvdb::Vec3s> p;
+    for (const auto& v : m.vertices) p.emplace_back(float(v.x), float(v.y), float(v.z));
+    std::vector<openvdb::Vec3I> t;
+    for (const auto& tri : m.triangles) t.emplace_back(tri[0], tri[1], tri[2]);
+    return openvdb::tools::meshToLevelSet<openvdb::FloatGrid>(*latticeTransform(l), p, t, 3.0f);
+}
+
+TriangleMesh cylinderMesh(const Cylinder& c, int n = 32) {
+    const Vec3 d = glm::normalize(c.b - c.a);
+    const Vec3 e = glm::normalize(glm::cross(d, std::abs(d.x) < 0.9 ? Vec3(1, 0, 0) : Vec3(0, 1, 0)));
+    const Vec3 g = glm::cross(d, e);
+    TriangleMesh m;
+    for (int k = 0; k < n; ++k) {
+        const double a = 2 * M_PI * k / n;
+        const Vec3 r = c.radius * (std::cos(a) * e + std::sin(a) * g);
+        m.vertices.push_back(c.a + r);
+        m.vertices.push_back(c.b + r);
+    }
+    m.vertices.push_back(c.a);
+    m.vertices.push_back(c.b);
+    const uint32_t b = uint32_t(2 * n), t = b + 1;
+    for (int k = 0; k < n; ++k) {
+        const uint32_t a0 = uint32_t(2 * k), a1 = a0 + 1, c0 = uint32_t(2 * ((k + 1) % n)), c1 = c0 + 1;
+        m.triangles.push_back({a0, c0, c1});
+        m.triangles.push_back({a0, c1, a1});
+        m.triangles.push_back({b, c0, a0});
+        m.triangles.push_back({t, a1, c1});
+    }
+    return m;
+}
+
+double interiorVolume(const openvdb::FloatGrid& g) {
+    return double(openvdb::tools::sdfInteriorMask(g)->activeVoxelCount()) * std::pow(g.voxelSize()[0], 3);
+}
+
+void BM_Q123_OpenVdbCsg(benchmark::State& state) {
+    openvdb::initialize();
+    const Fixture& f = fixture(int(state.range(0)));
+    const VoxelLattice& l = f.source.lattice;
+    const size_t n = f.sites.size();
+    // Part level sets from the labeling, cylinders and target: built once, outside the timing.
+    std::vector<openvdb::FloatGrid::Ptr> parts, cylinders;
+    for (size_t i = 0; i < n; ++i) {
+        openvdb::BoolGrid::Ptr mask = openvdb::BoolGrid::create(false);
+        mask->setTransform(latticeTransform(l));
+        auto acc = mask->getAccessor();
+        for (size_t v = 0; v < f.source.size(); ++v) {
+            if (f.labeling.label[v] != i || f.source.weight[v] < kFullOccupancy / 2) continue;
+            const uint32_t idx = f.source.voxel[v];
+            const int x = int(idx % uint32_t(l.nx)), y = int((idx / uint32_t(l.nx)) % uint32_t(l.ny)),
+                      z = int(idx / (uint32_t(l.nx) * uint32_t(l.ny)));
+            acc.setValueOn(openvdb::Coord(x, y, z), true);
+        }
+        parts.push_back(openvdb::tools::topologyToLevelSet(*mask, 3, 0));
+        cylinders.push_back(meshLevelSet(cylinderMesh(f.cylinders[i]), l));
+    }
+    const openvdb::FloatGrid::Ptr target = meshLevelSet(f.prepared.targetModel, l);
+    // The same ordered pairs our engine probes (transformed bounding boxes overlap).
+    PartQuery q;
+    q.source = &f.source;
+    q.labeling = &f.labeling;
+    q.transforms = f.transforms;
+    const PartFigures ours = measureParts(q);
+    std::vector<std::pair<size_t, size_t>> pairs;
+    for (size_t i = 0; i < n; ++i)
+        for (size_t j = i + 1; j < n; ++j)
+            if (ours.overlap[i * n + j] > 0 || ours.overlap[j * n + i] > 0) pairs.emplace_back(i, j);
+    double sink = 0.0;
+    for (auto _ : state) {
+        std::vector<openvdb::FloatGrid::Ptr> moved(n);
+        for (size_t i = 0; i < n; ++i) {
+            // Q1: V(Pi ∩ Ci) and V(Pi − Ci).
+            sink += interiorVolume(*openvdb::tools::csgIntersectionCopy(*parts[i], *cylinders[i]));
+            sink += interiorVolume(*openvdb::tools::csgDifferenceCopy(*parts[i], *cylinders[i]));
+            // Ti(Pi), resampled onto the lattice.
+            openvdb::FloatGrid::Ptr src = parts[i]->copy();
+            auto xf = latticeTransform(l);
+            openvdb::math::Mat4d m = openvdb::math::Mat4d::identity();
+            const RigidTransform& T = f.transforms[i];
+            for (int r = 0; r < 3; ++r) {
+                for (int c = 0; c < 3; ++c) m(r, c) = T.rotation[r][c];
+                m(3, r) = T.translation[r];
+            }
+            xf->postMult(m);
+            src->setTransform(xf);
+            moved[i] = openvdb::FloatGrid::create(parts[i]->background());
+            moved[i]->setTransform(latticeTransform(l));
+            moved[i]->setGridClass(openvdb::GRID_LEVEL_SET);
+            openvdb::tools::resampleToMatch<openvdb::tools::BoxSampler>(*src, *moved[i]);
+            // Q3: V(Ti(Pi) ∩ Mt).
+            sink += interiorVolume(*openvdb::tools::csgIntersectionCopy(*moved[i], *target));
+        }
+        // Q2: V(Ti(Pi) ∩ Tj(Pj)) for the pairs that can touch.
+        for (const auto& p : pairs)
+            sink += interiorVolume(*openvdb::tools::csgIntersectionCopy(*moved[p.first], *moved[p.second]));
+        benchmark::DoNotOptimize(sink);
+    }
+    state.counters["parts"] = double(n);
+    state.counters["pairs"] = double(pairs.size());
+}
+
+}  // namespace
+
+BENCHMARK(BM_Voxelize)->Arg(64)->Arg(128)->Arg(256)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Label)->Arg(64)->Arg(128)->Arg(256)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Q123_Exact)->Arg(64)->Arg(128)->Arg(256)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_LabelAndQ123_Exact)->Arg(64)->Arg(128)->Arg(256)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Q123_BBox)->Arg(64)->Arg(128)->Arg(256)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Q123_OpenVdbCsg)->Arg(64)->Arg(128)->Arg(256)->Unit(benchmark::kMillisecond);
+
+BENCHMARK_MAIN();
