@@ -45,6 +45,9 @@ add_library(transformable_lib STATIC
   src/Voxelize.cpp
   src/Volume.cpp
   src/BoneTransform.cpp
+  src/Objective.cpp
+  src/Segment.cpp
+  src/ExtractParts.cpp
   src/io/MeshIO.cpp
   src/io/SkeletonIO.cpp
   src/io/SceneIO.cpp
@@ -52,7 +55,7 @@ add_library(transformable_lib STATIC
 set_target_properties(transformable_lib PROPERTIES OUTPUT_NAME transformable)
 # Lets GCC if-convert float selects in the labeling and probing loops so that they
 # vectorize; results are unchanged (no fast-math: IEEE arithmetic is kept).
-set_source_files_properties(src/Volume.cpp PROPERTIES COMPILE_OPTIONS -fno-trapping-math)
+set_source_files_properties(src/Volume.cpp src/Objective.cpp PROPERTIES COMPILE_OPTIONS -fno-trapping-math)
 target_include_directories(transformable_lib PUBLIC
   $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/include>
   $<BUILD_INTERFACE:${CMAKE_BINARY_DIR}/generated>)

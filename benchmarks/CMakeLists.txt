@@ -8,3 +8,4 @@ function(transformable_benchmark name)
 endfunction()
 
 transformable_benchmark(bench_volume OpenVDB::openvdb)
+transformable_benchmark(bench_segment)

@@ -1,5 +1,7 @@
 #include "transformable/Volume.h"
 
+#include "LatticeSampling.h"
+
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_reduce.h>
@@ -11,6 +13,9 @@
 #include <stdexcept>
 
 namespace transformable {
+
+using internal::sampleFixed;
+using internal::voxelAt;
 
 const char* toString(VolumeMode m) { return m == VolumeMode::BoundingBox ? "bbox" : "exact"; }
 
@@ -56,34 +61,6 @@ Box3 solidBox(const Solid& s) {
         b.extend(Vec3(s.x[i] + hh, s.y[i] + hh, s.z[i] + hh));
     }
     return b;
-}
-
-// Lattice index of the voxel containing p, or -1.
-inline long long voxelAt(const VoxelLattice& l, double px, double py, double pz) {
-    const double inv = 1.0 / l.h;
-    const int i = int(std::floor((px - l.origin.x) * inv + 0.5));
-    const int j = int(std::floor((py - l.origin.y) * inv + 0.5));
-    const int k = int(std::floor((pz - l.origin.z) * inv + 0.5));
-    if (i < 0 || j < 0 || k < 0 || i >= l.nx || j >= l.ny || k >= l.nz) return -1;
-    return (long long)l.index(i, j, k);
-}
-
-// Trilinear occupancy in fixed point (0..65535).
-inline uint32_t sampleFixed(const Solid& s, double px, double py, double pz) {
-    const VoxelLattice& l = s.lattice;
-    const double inv = 1.0 / l.h;
-    const double fx = (px - l.origin.x) * inv, fy = (py - l.origin.y) * inv, fz = (pz - l.origin.z) * inv;
-    const int i = int(std::floor(fx)), j = int(std::floor(fy)), k = int(std::floor(fz));
-    if (i < -1 || j < -1 || k < -1 || i >= l.nx || j >= l.ny || k >= l.nz) return 0;
-    const double tx = fx - i, ty = fy - j, tz = fz - k;
-    double acc = 0.0;
-    for (int c = 0; c < 8; ++c) {
-        const int a = i + (c & 1), b = j + ((c >> 1) & 1), d = k + ((c >> 2) & 1);
-        if (a < 0 || b < 0 || d < 0 || a >= l.nx || b >= l.ny || d >= l.nz) continue;
-        const double w = (c & 1 ? tx : 1 - tx) * (c & 2 ? ty : 1 - ty) * (c & 4 ? tz : 1 - tz);
-        acc += w * s.occupancy[l.index(a, b, d)];
-    }
-    return uint32_t(std::lround(acc));
 }
 
 }  // namespace
@@ -289,12 +266,12 @@ PartFigures measureParts(const PartQuery& q) {
 
     for (size_t i = 0; i < n; ++i) f.volume[i] = double(lab.weight[i]) * unit;
 
-    // Which ordered pairs can overlap at all.
+    // Which pairs can overlap at all. V(Ti(Pi) ∩ Tj(Pj)) is symmetric: probe i < j only.
     std::vector<std::vector<uint16_t>> partners(n);
     if (moved)
         for (size_t i = 0; i < n; ++i)
             for (size_t j = 0; j < n; ++j)
-                if (i != j && boxOverlapVolume(moverBox[i], moverBox[j]) > 0.0) partners[i].push_back(uint16_t(j));
+                if (i < j && boxOverlapVolume(moverBox[i], moverBox[j]) > 0.0) partners[i].push_back(uint16_t(j));
     std::vector<RigidTransform> toSource(n);  // Tj^-1
     if (moved)
         for (size_t j = 0; j < n; ++j) toSource[j] = q.transforms[j].inverse();
@@ -330,7 +307,9 @@ PartFigures measureParts(const PartQuery& q) {
                 if (!moved) continue;
                 const Vec3 y = q.transforms[i].apply(p);
                 if (q.target) {
-                    acc.inTarget[i] += std::min<uint32_t>(w, sampleFixed(*q.target, y.x, y.y, y.z));
+                    // Nearest-voxel occupancy: the lattices share their phase (Voxelize alignTo).
+                    const long long t = voxelAt(q.target->lattice, y.x, y.y, y.z);
+                    if (t >= 0) acc.inTarget[i] += std::min<uint32_t>(w, q.target->occupancy[size_t(t)]);
                     ++acc.probes;
                 }
                 for (uint16_t j : partners[i]) {
@@ -363,7 +342,8 @@ PartFigures measureParts(const PartQuery& q) {
         }
         f.inTarget[i] = double(sums.inTarget[i]) * unit;
     }
-    for (size_t i = 0; i < n * n; ++i) f.overlap[i] = double(sums.pair[i]) * unit;
+    for (size_t i = 0; i < n; ++i)
+        for (size_t j = i + 1; j < n; ++j) f.overlap[i * n + j] = f.overlap[j * n + i] = double(sums.pair[i * n + j]) * unit;
     f.probes = sums.probes;
     return f;
 }

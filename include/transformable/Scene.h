@@ -26,6 +26,7 @@ struct AnnealingSettings {
     long long maxIterations = 4000;  // Imax
     double energyThreshold = 0.0;    // stop when the energy falls below this
     uint64_t seed = 1;               // seed of the one random engine
+    double moveRadius = 0.05;        // initial joint move radius, as a fraction of Ds
 };
 
 struct PlanningSettings {

@@ -3,6 +3,8 @@
 // Errors are one line "transformable: error: <file>: <what>" on stderr; data on stdout.
 #include "transformable/Error.h"
 #include "transformable/Prepare.h"
+#include "transformable/ExtractParts.h"
+#include "transformable/Segment.h"
 #include "transformable/Version.h"
 #include "transformable/Volume.h"
 #include "transformable/Voxelize.h"
@@ -11,9 +13,15 @@
 #include "transformable/io/SkeletonIO.h"
 
 #include <CLI/CLI.hpp>
+#include <tbb/global_control.h>
 #include <nlohmann/json.hpp>
 
+#include <atomic>
 #include <chrono>
+#include <csignal>
+#include <filesystem>
+#include <fstream>
+#include <unistd.h>
 #include <cmath>
 #include <cstdio>
 #include <iomanip>
@@ -200,6 +208,244 @@ int runMeasure(const MeasureArgs& m) {
     return 0;
 }
 
+std::atomic<bool> gInterrupted{false};
+extern "C" void onSignal(int) { gInterrupted = true; }
+
+struct SegmentArgs {
+    std::string scene, out, volume, method = "sa", without, sites;
+    long long seed = -1, iterations = -1, resolution = -1;
+    int threads = 0;
+    double timeLimit = 0.0;
+    bool quiet = false, force = false;
+};
+
+std::string csvNumber(double v) {
+    std::ostringstream s;
+    s << std::setprecision(9) << v;
+    return s.str();
+}
+
+// Results go to a temporary folder beside DIR, renamed into place when complete.
+class OutputFolder {
+public:
+    OutputFolder(const std::string& dir, bool force) : dir_(dir), force_(force) {
+        namespace fs = std::filesystem;
+        if (fs::exists(dir_) && !force_)
+            throw tf::InputError(dir_, "output folder exists (use --force to replace it)");
+        const fs::path parent = fs::absolute(fs::path(dir_)).parent_path();
+        std::error_code ec;
+        fs::create_directories(parent, ec);
+        tmp_ = (parent / ("." + fs::path(dir_).filename().string() + ".partial-" + std::to_string(::getpid()))).string();
+        fs::remove_all(tmp_, ec);
+        if (!fs::create_directories(tmp_, ec) || ec) throw tf::RuntimeFailure(dir_, "cannot create the output folder");
+    }
+    ~OutputFolder() {
+        if (!committed_) {
+            std::error_code ec;
+            std::filesystem::remove_all(tmp_, ec);
+        }
+    }
+    std::string path(const std::string& name) const { return (std::filesystem::path(tmp_) / name).string(); }
+    void commit() {
+        namespace fs = std::filesystem;
+        std::error_code ec;
+        if (fs::exists(dir_)) fs::remove_all(dir_, ec);
+        fs::rename(tmp_, dir_, ec);
+        if (ec) throw tf::RuntimeFailure(dir_, "cannot move the results into place: " + ec.message());
+        committed_ = true;
+    }
+
+private:
+    std::string dir_, tmp_;
+    bool force_;
+    bool committed_ = false;
+};
+
+void writeText(const std::string& path, const std::string& text) {
+    std::ofstream out(path, std::ios::binary);
+    out << text;
+    if (!out) throw tf::RuntimeFailure(path, "write failed");
+}
+
+int runSegment(const SegmentArgs& a, int argc, char** argv) {
+    using clock = std::chrono::steady_clock;
+    const auto t0 = clock::now();
+    auto since = [](clock::time_point t) { return std::chrono::duration<double>(clock::now() - t).count(); };
+    tf::Scene scene = tf::io::readScene(a.scene);
+    if (a.seed >= 0) scene.annealing.seed = uint64_t(a.seed);
+    if (a.iterations > 0) scene.annealing.maxIterations = a.iterations;
+    if (a.resolution > 0) {
+        scene.resolution = a.resolution;
+        scene.voxelSize = 0.0;
+    }
+    if (!a.volume.empty()) scene.volume = a.volume;
+    if (!a.sites.empty()) scene.sites = a.sites;
+    const unsigned without = tf::parseTerms(a.without, "--without");
+    std::unique_ptr<tbb::global_control> threads;
+    if (a.threads > 0)
+        threads = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, size_t(a.threads));
+    OutputFolder out(a.out, a.force);
+
+    const tf::io::SceneInputs in = tf::io::loadSceneInputs(scene);
+    const double loadSeconds = since(t0);
+    const auto t1 = clock::now();
+    const tf::PrepareResult prep =
+        tf::prepare(in.source, in.target, in.hasTargetModel ? &in.targetModel : nullptr, prepareOptions(scene));
+    const double prepareSeconds = since(t1);
+
+    const auto t2 = clock::now();
+    tf::VoxelizeOptions vo;
+    vo.resolution = scene.resolution;
+    vo.voxelSize = scene.voxelSize;
+    const tf::VoxelizeResult source = tf::voxelize(in.source, vo, scene.source);
+    tf::VoxelizeResult target;
+    if (in.hasTargetModel) {
+        tf::VoxelizeOptions to;
+        to.voxelSize = source.solid.lattice.h;
+        to.alignToGiven = true;
+        to.alignTo = source.solid.lattice.origin;
+        target = tf::voxelize(prep.targetModel, to, scene.target.model);
+    }
+    const double voxelizeSeconds = since(t2);
+
+    tf::SegmentInput si;
+    si.source = &source.solid;
+    si.target = in.hasTargetModel ? &target.solid : nullptr;
+    si.embedded = prep.embedded;
+    si.target_skeleton = prep.target;
+    si.plane = prep.plane;
+    si.sourceBounds = prep.sourceBounds;
+    si.ds = prep.ds;
+    tf::SegmentOptions so;
+    so.objective.weights = scene.weights;
+    so.objective.volume = scene.volume == "bbox" ? tf::VolumeMode::BoundingBox : tf::VolumeMode::Exact;
+    so.objective.terms = tf::AllTerms & ~without;
+    so.objective.sites = scene.sites == "segment" ? tf::SiteKind::Segment : tf::SiteKind::Point;
+    so.method = a.method == "naive" ? tf::SegmentMethod::Naive : tf::SegmentMethod::Annealing;
+    so.maxIterations = scene.annealing.maxIterations;
+    so.energyThreshold = scene.annealing.energyThreshold;
+    so.seed = scene.annealing.seed;
+    so.moveRadius = scene.annealing.moveRadius;
+    so.timeLimitSeconds = a.timeLimit;
+    double lastPrint = -1.0;
+    so.progress = [&](const tf::SegmentProgress& p) {
+        if (!a.quiet && (p.seconds - lastPrint >= 0.25 || p.iteration == p.maxIterations)) {
+            lastPrint = p.seconds;
+            const double eta = p.seconds / double(p.iteration) * double(p.maxIterations - p.iteration);
+            std::fprintf(stderr, "\rsegment: iteration %lld/%lld  energy %.4f  best %.4f  temperature %.3f  ETA %.0f s   ",
+                         p.iteration, p.maxIterations, p.energy, p.best, p.temperature, eta);
+            std::fflush(stderr);
+        }
+        return !gInterrupted.load();
+    };
+    const tf::SegmentResult r = tf::segment(si, so);
+    if (!a.quiet && so.method == tf::SegmentMethod::Annealing) std::fprintf(stderr, "\n");
+    if (r.status == tf::SegmentStatus::Cancelled) {
+        std::cerr << "transformable: interrupted; nothing written" << std::endl;
+        return 130;
+    }
+
+    // Outputs.
+    const auto t3 = clock::now();
+    tf::Objective sitesOf(source.solid, si.target, prep.target, prep.plane, prep.ds, so.objective);
+    const tf::PartExtraction parts = tf::extractParts(source.solid, r.labeling, sitesOf.sites(r.skeleton),
+                                                      tf::ExtractOptions{scene.kerfVoxels, 3});
+    std::filesystem::create_directories(out.path("parts"));
+    std::vector<std::string> names, files;
+    json partList = json::array();
+    for (size_t i = 0; i < r.bones.size(); ++i) {
+        const std::string& bone = r.skeleton.bones[size_t(r.bones[i])].name;
+        names.push_back(bone);
+        const std::string file = "parts/" + bone + ".obj";
+        tf::io::writeObj(out.path(file), parts.meshes[i], "transformable part '" + bone + "' in source coordinates");
+        files.push_back(file);
+        partList.push_back({{"bone", bone},
+                            {"file", file},
+                            {"volume", r.labeling.volume(i, source.solid)},
+                            {"triangles", parts.meshes[i].triangles.size()}});
+    }
+    const std::string version = std::string(TRANSFORMABLE_VERSION) + "+" + TRANSFORMABLE_GIT_COMMIT;
+    tf::io::writePartsVdb(out.path("parts.vdb"), parts, names,
+                          {{"transformable_version", version},
+                           {"scene", scene.name},
+                           {"seed", std::to_string(scene.annealing.seed)}});
+    files.push_back("parts.vdb");
+    json skel = {{"optimized", tf::io::skeletonToJson(r.skeleton)}, {"target", tf::io::skeletonToJson(prep.target)},
+                 {"embedded", tf::io::skeletonToJson(prep.embedded)}};
+    writeText(out.path("skeleton.json"), skel.dump(2) + "\n");
+    files.push_back("skeleton.json");
+    std::string csv = "iteration,energy,best,temperature,accepted,candidate\n";
+    for (const auto& row : r.history)
+        csv += std::to_string(row.iteration) + "," + csvNumber(row.energy) + "," + csvNumber(row.best) + "," +
+               csvNumber(row.temperature) + "," + (row.accepted ? "1" : "0") + "," + csvNumber(row.candidate) + "\n";
+    writeText(out.path("energy.csv"), csv);
+    files.push_back("energy.csv");
+    const double extractSeconds = since(t3);
+
+    json report;
+    json command = json::array();
+    for (int i = 0; i < argc; ++i) command.push_back(argv[i]);
+    report["transformable"] = {{"version", TRANSFORMABLE_VERSION}, {"git_commit", TRANSFORMABLE_GIT_COMMIT},
+                               {"command", command}};
+    report["scene"] = tf::io::sceneToJson(scene);
+    const tf::MeshDiagnostics& sd = source.diagnostics;
+    report["inputs"] = {{"source", {{"file", scene.source},
+                                    {"vertices", sd.vertices},
+                                    {"triangles", sd.triangles},
+                                    {"closed", sd.closed},
+                                    {"shells", sd.shells},
+                                    {"inside_test", tf::toString(source.solid.insideTest)},
+                                    {"volume", source.solid.volume()}}},
+                        {"target", {{"skeleton", scene.target.skeleton},
+                                    {"format", in.targetFormat},
+                                    {"bones", prep.target.realBoneCount()},
+                                    {"virtual_bones", prep.target.virtualBoneCount()},
+                                    {"model", scene.target.model}}},
+                        {"scale", prep.scale},
+                        {"ds", prep.ds},
+                        {"voxel_size", source.solid.lattice.h},
+                        {"voxels", source.solid.size()}};
+    if (in.hasTargetModel) {
+        report["inputs"]["target"]["model_vertices"] = target.diagnostics.vertices;
+        report["inputs"]["target"]["model_inside_test"] = tf::toString(target.solid.insideTest);
+    }
+    report["options"] = {{"method", a.method},
+                         {"seed", scene.annealing.seed},
+                         {"iterations", scene.annealing.maxIterations},
+                         {"resolution", scene.resolution},
+                         {"volume", scene.volume},
+                         {"sites", scene.sites},
+                         {"without", tf::termsToString(without)},
+                         {"threads", a.threads},
+                         {"kerf", scene.kerfVoxels}};
+    report["objective"] = {{"Q1", r.terms.q1}, {"Q2", r.terms.q2}, {"Q3", r.terms.q3},
+                           {"Q4", r.terms.q4}, {"Q5", r.terms.q5}, {"total", r.terms.total()}};
+    report["segmentation"] = {{"method", a.method == "naive" ? "naive" : "sa"},
+                              {"volume", scene.volume},
+                              {"parts", r.bones.size()},
+                              {"iterations", r.iterations},
+                              {"status", tf::toString(r.status)},
+                              {"seconds", r.seconds},
+                              {"seconds_per_iteration", r.secondsPerIteration},
+                              {"initial_energy", r.initialEnergy},
+                              {"paper_seconds_per_iteration_car_robot", 16.09}};
+    report["quality"] = {{"target_iou", r.quality.targetIou},
+                         {"self_collision_fraction", r.quality.selfCollisionFraction},
+                         {"parts_volume_fraction", r.quality.partsVolumeFraction}};
+    report["parts"] = partList;
+    report["timings"] = {{"load", loadSeconds},       {"prepare", prepareSeconds}, {"voxelize", voxelizeSeconds},
+                         {"segment", r.seconds},      {"export", extractSeconds},  {"total", since(t0)}};
+    files.push_back("report.json");
+    report["files"] = files;
+    writeText(out.path("report.json"), report.dump(2) + "\n");
+    out.commit();
+    if (!a.quiet)
+        std::cerr << "segment: " << r.bones.size() << " parts, energy " << r.initialEnergy << " -> " << r.terms.total()
+                  << " in " << r.iterations << " iterations (" << tf::toString(r.status) << "), "
+                  << r.secondsPerIteration * 1000.0 << " ms per iteration; wrote " << a.out << std::endl;
+    return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -226,6 +472,24 @@ int main(int argc, char** argv) {
         ->check(CLI::IsMember({"exact", "bbox"}));
     measure->add_flag("--json", margs.json, "Print one JSON object");
 
+    SegmentArgs sargs;
+    CLI::App* segmentCmd = app.add_subcommand("segment", "Cut the source into parts by simulated annealing (paper 4) and write them to DIR");
+    segmentCmd->add_option("SCENE", sargs.scene, "scene.json")->required();
+    segmentCmd->add_option("--out", sargs.out, "output folder")->required();
+    segmentCmd->add_option("--seed", sargs.seed, "random seed (default: the scene's)")->check(CLI::NonNegativeNumber);
+    segmentCmd->add_option("--threads", sargs.threads, "worker threads (default: all cores)")->check(CLI::Range(1, 256));
+    segmentCmd->add_option("--iterations", sargs.iterations, "Imax (default: the scene's)")->check(CLI::Range(1LL, 100000000LL));
+    segmentCmd->add_option("--resolution", sargs.resolution, "voxels along the longest source side (default: the scene's)")
+        ->check(CLI::Range(8LL, 2048LL));
+    segmentCmd->add_option("--volume", sargs.volume, "exact or bbox (default: the scene's)")->check(CLI::IsMember({"exact", "bbox"}));
+    segmentCmd->add_option("--method", sargs.method, "sa (simulated annealing) or naive (paper 5.2)")
+        ->check(CLI::IsMember({"sa", "naive"}));
+    segmentCmd->add_option("--without", sargs.without, "terms to leave out, e.g. Q2,Q5");
+    segmentCmd->add_option("--sites", sargs.sites, "point or segment (default: the scene's)")->check(CLI::IsMember({"point", "segment"}));
+    segmentCmd->add_option("--time-limit", sargs.timeLimit, "stop annealing after this many seconds")->check(CLI::NonNegativeNumber);
+    segmentCmd->add_flag("--quiet", sargs.quiet, "no progress line");
+    segmentCmd->add_flag("--force", sargs.force, "replace an existing output folder");
+
     try {
         app.parse(argc, argv);
     } catch (const CLI::CallForHelp& e) {
@@ -242,6 +506,11 @@ int main(int argc, char** argv) {
     try {
         if (*prepare) return runPrepare(scenePath, asJson);
         if (*measure) return runMeasure(margs);
+        if (*segmentCmd) {
+            std::signal(SIGINT, onSignal);
+            std::signal(SIGTERM, onSignal);
+            return runSegment(sargs, argc, argv);
+        }
     } catch (const tf::InputError& e) {
         printError(e.file(), e.what());
         return 2;

@@ -95,10 +95,12 @@ Scene readScene(std::istream& in, const std::string& file, const std::string& ba
     }
     if (top.has("annealing")) {
         const JsonObject a = top.object("annealing");
-        a.allowOnly({"max_iterations", "energy_threshold", "seed"});
+        a.allowOnly({"max_iterations", "energy_threshold", "seed", "move_radius"});
         s.annealing.maxIterations = a.integer("max_iterations", s.annealing.maxIterations, 1, 100000000);
         s.annealing.energyThreshold = a.number("energy_threshold", s.annealing.energyThreshold);
         s.annealing.seed = uint64_t(a.integer("seed", 1, 0, 9007199254740991LL));
+        s.annealing.moveRadius = a.number("move_radius", s.annealing.moveRadius);
+        positive(a, "move_radius", s.annealing.moveRadius, 1.0);
     }
     if (top.has("planning")) {
         const JsonObject p = top.object("planning");
@@ -144,7 +146,8 @@ json sceneToJson(const Scene& s) {
     j["weights"] = {{"w1", w.w1}, {"w1p", w.w1p}, {"w2", w.w2}, {"w3", w.w3}, {"w4", w.w4}, {"w4p", w.w4p}, {"w5", w.w5}};
     j["annealing"] = {{"max_iterations", s.annealing.maxIterations},
                       {"energy_threshold", s.annealing.energyThreshold},
-                      {"seed", s.annealing.seed}};
+                      {"seed", s.annealing.seed},
+                      {"move_radius", s.annealing.moveRadius}};
     j["planning"] = {{"eps_rotation_deg", s.planning.epsRotationDeg},
                      {"eps_length", s.planning.epsLength},
                      {"fps", s.planning.fps}};

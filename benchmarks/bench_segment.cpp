@@ -1,0 +1,87 @@
+// Seconds per annealing iteration on car-robot: one full objective evaluation (Voronoi
+// labeling, Q1 to Q5) of a moved skeleton, exact and bbox, at resolutions 64 and 128, and
+// the terms alone. The paper needed 16.09 s per iteration for this scene (Table 1).
+//
+// Run: build/benchmarks/bench_segment
+#include "transformable/Objective.h"
+#include "transformable/Prepare.h"
+#include "transformable/Voxelize.h"
+#include "transformable/io/SceneIO.h"
+
+#include <benchmark/benchmark.h>
+
+#include <map>
+#include <memory>
+#include <random>
+
+using namespace transformable;
+
+namespace {
+
+struct Fixture {
+    PrepareResult prepared;
+    Solid source, target;
+    std::vector<Skeleton> states;  // skeletons along a random walk from S0
+};
+
+const Fixture& fixture(int resolution) {
+    static std::map<int, std::unique_ptr<Fixture>> cache;
+    auto& f = cache[resolution];
+    if (f) return *f;
+    f = std::make_unique<Fixture>();
+    const Scene scene = io::readScene(std::string(TRANSFORMABLE_SOURCE_DIR) + "/scenes/car-robot/scene.json");
+    const io::SceneInputs in = io::loadSceneInputs(scene);
+    f->prepared = prepare(in.source, in.target, &in.targetModel);
+    VoxelizeOptions o;
+    o.resolution = resolution;
+    f->source = voxelize(in.source, o).solid;
+    VoxelizeOptions ot;
+    ot.voxelSize = f->source.lattice.h;
+    ot.alignToGiven = true;
+    ot.alignTo = f->source.lattice.origin;
+    f->target = voxelize(f->prepared.targetModel, ot).solid;
+    std::mt19937_64 rng(1);
+    std::normal_distribution<double> g(0.0, 0.02 * f->prepared.ds);
+    Skeleton s = f->prepared.embedded;
+    const Plane& plane = f->prepared.plane;
+    for (int k = 0; k < 64; ++k) {
+        for (auto& j : s.joints) {
+            if (j.symmetry == Symmetry::Right) continue;
+            j.position = glm::clamp(j.position + Vec3(g(rng), g(rng), g(rng)), f->prepared.sourceBounds.min,
+                                    f->prepared.sourceBounds.max);
+            if (j.symmetry == Symmetry::Central) j.position = plane.project(j.position);
+            else s.joints[size_t(j.mirror)].position = plane.mirror(j.position);
+        }
+        f->states.push_back(s);
+    }
+    return *f;
+}
+
+void iteration(benchmark::State& state, VolumeMode mode, unsigned terms) {
+    const Fixture& f = fixture(int(state.range(0)));
+    ObjectiveOptions o;
+    o.volume = mode;
+    o.terms = terms;
+    Objective objective(f.source, &f.target, f.prepared.target, f.prepared.plane, f.prepared.ds, o);
+    size_t k = 0;
+    for (auto _ : state) {
+        const ObjectiveTerms t = objective.evaluate(f.states[k++ % f.states.size()]);
+        benchmark::DoNotOptimize(t.q1 + t.q5);
+    }
+    state.counters["voxels"] = double(f.source.size());
+    state.counters["paper_s_per_iteration"] = 16.09;
+}
+
+void BM_Iteration_Exact(benchmark::State& s) { iteration(s, VolumeMode::Exact, AllTerms); }
+void BM_Iteration_BBox(benchmark::State& s) { iteration(s, VolumeMode::BoundingBox, AllTerms); }
+void BM_Terms_Q1toQ4_Exact(benchmark::State& s) { iteration(s, VolumeMode::Exact, TermQ1 | TermQ2 | TermQ3 | TermQ4); }
+void BM_Terms_Q5(benchmark::State& s) { iteration(s, VolumeMode::Exact, TermQ5); }
+
+}  // namespace
+
+BENCHMARK(BM_Iteration_Exact)->Arg(64)->Arg(128)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Iteration_BBox)->Arg(64)->Arg(128)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Terms_Q1toQ4_Exact)->Arg(128)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Terms_Q5)->Arg(128)->Unit(benchmark::kMillisecond);
+
+BENCHMARK_MAIN();

@@ -1,0 +1,43 @@
+// ExtractParts.h: the parts of a segmentation as surfaces and signed distance fields.
+//
+// In: the source solid, its labeling and the sites that made it (Objective::sites). Out:
+// per part, a narrow-band signed distance field in source coordinates (negative inside):
+// the solid's distance (rebuilt by OpenVDB from the voxel occupancies) intersected with the
+// part's Voronoi cell (exact bisector planes for point sites) pulled back by kerf/2 from
+// each cut; and a closed triangle mesh of each part at its zero level. Neighbouring parts
+// are a kerf apart and do not touch in the source pose (DESIGN.md decision 8); the outer
+// surface stays where the source's is.
+#pragma once
+
+#include "transformable/Mesh.h"
+#include "transformable/Volume.h"
+#include "transformable/Voxelize.h"
+
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace transformable {
+
+struct PartFields;  // opaque: OpenVDB grids, kept out of this header
+
+struct PartExtraction {
+    std::shared_ptr<const PartFields> fields;  // one signed distance grid per part
+    std::vector<TriangleMesh> meshes;          // one mesh per part (may be empty for an empty part)
+};
+
+struct ExtractOptions {
+    double kerfVoxels = 1.0;  // gap between neighbouring parts, in voxels
+    int bandVoxels = 3;       // half width of the distance fields' narrow band
+};
+
+PartExtraction extractParts(const Solid& source, const Labeling& labeling, const std::vector<Site>& sites,
+                            const ExtractOptions& options = {});
+
+namespace io {
+// Writes one grid per part, named by `names`, with `metadata` (key -> value) on the file.
+void writePartsVdb(const std::string& path, const PartExtraction& parts, const std::vector<std::string>& names,
+                   const std::vector<std::pair<std::string, std::string>>& metadata);
+}  // namespace io
+
+}  // namespace transformable

@@ -1,0 +1,93 @@
+// Objective.h: the segmentation objective Q = Q1 + Q2 + Q3 + Q4 + Q5 (paper 4.1 as read
+// in DESIGN.md decision 5) and the quality metrics of a segmentation.
+//
+// In: the voxelized source Ms (and target Mt), the target skeleton T, the sagittal plane and
+// Ds; per evaluation, a skeleton S with T's bones. Out: the five terms. Part i is the
+// Voronoi cell of real bone i of S (site: the bone's centre, or the whole bone segment)
+// within Ms; Ti maps bone i of S onto bone i of T (BoneTransform.h). Volumes are exact on
+// the voxels or, in BoundingBox mode, the paper's bounding boxes. Q5 is the symmetric
+// Hausdorff distance between the transformed parts' surface voxels, computed exactly
+// (early-break search, Taha and Hanbury 2015), over Ds; a pair with an empty part counts
+// as Ds (a missing part is a gap as large as the model).
+#pragma once
+
+#include "transformable/Geometry.h"
+#include "transformable/Scene.h"
+#include "transformable/Skeleton.h"
+#include "transformable/Volume.h"
+#include "transformable/Voxelize.h"
+
+#include <string>
+#include <vector>
+
+namespace transformable {
+
+enum Term : unsigned { TermQ1 = 1, TermQ2 = 2, TermQ3 = 4, TermQ4 = 8, TermQ5 = 16, AllTerms = 31 };
+// Parses "Q2,Q5" (case-insensitive) into a mask of terms; throws InputError naming `what`.
+unsigned parseTerms(const std::string& list, const std::string& what);
+std::string termsToString(unsigned terms);
+
+enum class SiteKind { Point, Segment };
+
+struct ObjectiveTerms {
+    double q1 = 0, q2 = 0, q3 = 0, q4 = 0, q5 = 0;
+    double total() const { return q1 + q2 + q3 + q4 + q5; }
+};
+
+struct ObjectiveOptions {
+    ObjectiveWeights weights;             // w1 .. w5 (w3 is ignored without a target)
+    VolumeMode volume = VolumeMode::Exact;  // exact voxels or the paper's bounding boxes
+    unsigned terms = AllTerms;            // terms that count (the others are 0)
+    SiteKind sites = SiteKind::Point;     // Voronoi sites: bone centres or bone segments
+};
+
+// A point set in structure-of-arrays form, stored in a scattered order of the input.
+struct PointCloud {
+    std::vector<float> x, y, z;
+};
+PointCloud makePointCloud(const std::vector<Vec3>& points);
+
+// The symmetric Hausdorff distance max(h(A, B), h(B, A)); exact (early-break search,
+// Taha and Hanbury 2015). Empty sets give 0.
+double hausdorff(const PointCloud& a, const PointCloud& b);
+
+class Objective {
+public:
+    Objective(const Solid& source, const Solid* target, const Skeleton& targetSkeleton, const Plane& plane,
+              double ds, const ObjectiveOptions& options);
+
+    // Labels the source by S's sites and evaluates every enabled term.
+    ObjectiveTerms evaluate(const Skeleton& s);
+    // Evaluates a given labeling (one label per real bone of S) instead of S's Voronoi cells,
+    // with the part transforms given (default: from S's bones to T's, decision 4).
+    ObjectiveTerms evaluate(const Skeleton& s, const Labeling& labeling,
+                            const std::vector<RigidTransform>* transforms = nullptr);
+
+    std::vector<Site> sites(const Skeleton& s) const;
+    const Labeling& labeling() const { return labeling_; }  // of the last evaluate(s)
+    const std::vector<int>& bones() const { return bones_; }  // real bone of each part
+    const Skeleton& target() const { return target_; }
+    const Plane& plane() const { return plane_; }
+
+private:
+    const Solid& source_;
+    const Solid* targetSolid_;
+    Skeleton target_;
+    Plane plane_;
+    double ds_;
+    ObjectiveOptions options_;
+    std::vector<int> bones_;
+    Labeling labeling_;
+};
+
+struct QualityMetrics {
+    double targetIou = 0.0;               // V(∪Ti(Pi) ∩ Mt) / V(∪Ti(Pi) ∪ Mt) (0 without a target)
+    double selfCollisionFraction = 0.0;   // V(points in two or more transformed parts) / V(Ms)
+    double partsVolumeFraction = 0.0;     // Σ V(Pi) / V(Ms)
+};
+
+// Exact quality figures of a segmentation, sampled on the source lattice's voxel size.
+QualityMetrics measureQuality(const Solid& source, const Labeling& labeling,
+                              const std::vector<RigidTransform>& transforms, const Solid* target);
+
+}  // namespace transformable

@@ -1,0 +1,149 @@
+#include "transformable/ExtractParts.h"
+
+#include "transformable/Error.h"
+
+#include <openvdb/openvdb.h>
+#include <openvdb/tools/LevelSetRebuild.h>
+#include <openvdb/tools/VolumeToMesh.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <cmath>
+
+namespace transformable {
+
+struct PartFields {
+    std::vector<openvdb::FloatGrid::Ptr> grids;
+};
+
+namespace {
+
+openvdb::math::Transform::Ptr latticeTransform(const VoxelLattice& l) {
+    auto x = openvdb::math::Transform::createLinearTransform(l.h);
+    x->postTranslate(openvdb::Vec3d(l.origin.x, l.origin.y, l.origin.z));
+    return x;
+}
+
+// Signed distance to the solid's surface, from the occupancies: 0.5 - occupancy, in voxel
+// sizes, is a field whose zero level is the surface; OpenVDB rebuilds a distance from it.
+openvdb::FloatGrid::Ptr solidDistance(const Solid& s, int band) {
+    const VoxelLattice& l = s.lattice;
+    const float h = float(l.h);
+    auto field = openvdb::FloatGrid::create(0.5f * h);
+    field->setTransform(latticeTransform(l));
+    auto acc = field->getAccessor();
+    for (size_t v = 0; v < s.size(); ++v) {
+        const uint32_t idx = s.voxel[v];
+        const int i = int(idx % uint32_t(l.nx)), j = int((idx / uint32_t(l.nx)) % uint32_t(l.ny)),
+                  k = int(idx / (uint32_t(l.nx) * uint32_t(l.ny)));
+        acc.setValue(openvdb::Coord(i, j, k), (0.5f - float(s.weight[v]) / float(kFullOccupancy)) * h);
+    }
+    return openvdb::tools::levelSetRebuild(*field, 0.0f, float(band), float(band));
+}
+
+}  // namespace
+
+PartExtraction extractParts(const Solid& s, const Labeling& lab, const std::vector<Site>& sites, const ExtractOptions& o) {
+    openvdb::initialize();
+    const size_t n = lab.labels();
+    if (sites.size() != n) throw std::invalid_argument("extractParts: one site per part");
+    const VoxelLattice& l = s.lattice;
+    const double h = l.h;
+    const float background = float(o.bandVoxels * h);
+    const openvdb::FloatGrid::Ptr solid = solidDistance(s, o.bandVoxels);
+
+    auto fields = std::make_shared<PartFields>();
+    fields->grids.resize(n);
+    PartExtraction out;
+    out.meshes.resize(n);
+    tbb::parallel_for(size_t(0), n, [&](size_t p) {
+        auto grid = openvdb::FloatGrid::create(background);
+        grid->setTransform(latticeTransform(l));
+        grid->setGridClass(openvdb::GRID_LEVEL_SET);
+        fields->grids[p] = grid;
+        if (lab.weight[p] == 0) return;
+        // Every voxel of the part's box, two voxels wider.
+        const Box3& b = lab.bounds[p];
+        const int i0 = std::max(0, int(std::floor((b.min.x - l.origin.x) / h)) - 2);
+        const int j0 = std::max(0, int(std::floor((b.min.y - l.origin.y) / h)) - 2);
+        const int k0 = std::max(0, int(std::floor((b.min.z - l.origin.z) / h)) - 2);
+        const int i1 = std::min(l.nx - 1, int(std::ceil((b.max.x - l.origin.x) / h)) + 2);
+        const int j1 = std::min(l.ny - 1, int(std::ceil((b.max.y - l.origin.y) / h)) + 2);
+        const int k1 = std::min(l.nz - 1, int(std::ceil((b.max.z - l.origin.z) / h)) + 2);
+        auto in = solid->getConstAccessor();
+        auto acc = grid->getAccessor();
+        const Site& me = sites[p];
+        const double halfKerf = 0.5 * o.kerfVoxels * h;
+        const bool point = me.a == me.b;
+        for (int k = k0; k <= k1; ++k)
+            for (int j = j0; j <= j1; ++j)
+                for (int i = i0; i <= i1; ++i) {
+                    const Vec3 x = l.centre(i, j, k);
+                    float d = in.getValue(openvdb::Coord(i, j, k));
+                    // Distance past the bisector towards each other site.
+                    for (size_t q = 0; q < n && d < background; ++q) {
+                        if (q == p || lab.weight[q] == 0) continue;
+                        const Site& other = sites[q];
+                        double cut;
+                        if (point && other.a == other.b) {
+                            const Vec3 e = other.a - me.a;
+                            const double len = glm::length(e);
+                            if (len <= 0.0) continue;
+                            cut = (glm::dot(x - me.a, x - me.a) - glm::dot(x - other.a, x - other.a)) / (2.0 * len);
+                        } else {
+                            auto dist = [&](const Site& st) {
+                                const Vec3 dd = st.b - st.a;
+                                const double L2 = glm::dot(dd, dd);
+                                const double t = L2 > 0 ? std::clamp(glm::dot(x - st.a, dd) / L2, 0.0, 1.0) : 0.0;
+                                return glm::length(x - st.a - t * dd);
+                            };
+                            cut = 0.5 * (dist(me) - dist(other));
+                        }
+                        d = std::max(d, float(cut + halfKerf));
+                    }
+                    if (d < background) acc.setValue(openvdb::Coord(i, j, k), std::max(d, -background));
+                }
+        std::vector<openvdb::Vec3s> points;
+        std::vector<openvdb::Vec3I> tris;
+        std::vector<openvdb::Vec4I> quads;
+        openvdb::tools::volumeToMesh(*grid, points, tris, quads, 0.0, 0.0, true);
+        TriangleMesh& m = out.meshes[p];
+        for (const auto& v : points) m.vertices.emplace_back(v.x(), v.y(), v.z());
+        // OpenVDB winds its polygons the other way round from ours (outward, counter-clockwise).
+        for (const auto& t : tris) m.triangles.push_back({t[0], t[2], t[1]});
+        for (const auto& q : quads) {
+            m.triangles.push_back({q[0], q[2], q[1]});
+            m.triangles.push_back({q[0], q[3], q[2]});
+        }
+        if (diagnose(m).signedVolume < 0)
+            for (auto& t : m.triangles) std::swap(t[1], t[2]);
+    });
+    out.fields = fields;
+    return out;
+}
+
+namespace io {
+
+void writePartsVdb(const std::string& path, const PartExtraction& parts, const std::vector<std::string>& names,
+                   const std::vector<std::pair<std::string, std::string>>& metadata) {
+    openvdb::initialize();
+    openvdb::GridPtrVec grids;
+    for (size_t i = 0; i < parts.fields->grids.size(); ++i) {
+        openvdb::FloatGrid::Ptr g = parts.fields->grids[i]->deepCopy();
+        g->setName(i < names.size() ? names[i] : "part" + std::to_string(i));
+        grids.push_back(g);
+    }
+    openvdb::MetaMap meta;
+    for (const auto& kv : metadata) meta.insertMeta(kv.first, openvdb::StringMetadata(kv.second));
+    try {
+        openvdb::io::File file(path);
+        file.write(grids, meta);
+        file.close();
+    } catch (const openvdb::Exception& e) {
+        throw RuntimeFailure(path, std::string("cannot write VDB: ") + e.what());
+    }
+}
+
+}  // namespace io
+
+}  // namespace transformable

@@ -1,0 +1,40 @@
+// LatticeSampling.h (internal): point probes into a Solid's lattice, shared by the volume
+// queries and the objective.
+#pragma once
+
+#include "transformable/Voxelize.h"
+
+#include <cmath>
+
+namespace transformable::internal {
+
+// Lattice index of the voxel containing p, or -1 outside the lattice.
+inline long long voxelAt(const VoxelLattice& l, double px, double py, double pz) {
+    const double inv = 1.0 / l.h;
+    const double fx = (px - l.origin.x) * inv + 0.5, fy = (py - l.origin.y) * inv + 0.5, fz = (pz - l.origin.z) * inv + 0.5;
+    // Negative coordinates are outside anyway, so truncation serves as floor.
+    if (!(fx >= 0.0 && fy >= 0.0 && fz >= 0.0)) return -1;
+    const int i = int(fx), j = int(fy), k = int(fz);
+    if (i >= l.nx || j >= l.ny || k >= l.nz) return -1;
+    return (long long)l.index(i, j, k);
+}
+
+// Trilinear occupancy in fixed point (0..kFullOccupancy), 0 outside the lattice.
+inline uint32_t sampleFixed(const Solid& s, double px, double py, double pz) {
+    const VoxelLattice& l = s.lattice;
+    const double inv = 1.0 / l.h;
+    const double fx = (px - l.origin.x) * inv, fy = (py - l.origin.y) * inv, fz = (pz - l.origin.z) * inv;
+    const int i = int(std::floor(fx)), j = int(std::floor(fy)), k = int(std::floor(fz));
+    if (i < -1 || j < -1 || k < -1 || i >= l.nx || j >= l.ny || k >= l.nz) return 0;
+    const double tx = fx - i, ty = fy - j, tz = fz - k;
+    double acc = 0.0;
+    for (int c = 0; c < 8; ++c) {
+        const int a = i + (c & 1), b = j + ((c >> 1) & 1), d = k + ((c >> 2) & 1);
+        if (a < 0 || b < 0 || d < 0 || a >= l.nx || b >= l.ny || d >= l.nz) continue;
+        const double w = (c & 1 ? tx : 1 - tx) * (c & 2 ? ty : 1 - ty) * (c & 4 ? tz : 1 - tz);
+        acc += w * s.occupancy[l.index(a, b, d)];
+    }
+    return uint32_t(std::lround(acc));
+}
+
+}  // namespace transformable::internal

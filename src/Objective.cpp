@@ -1,0 +1,288 @@
+#include "transformable/Objective.h"
+
+#include "LatticeSampling.h"
+#include "transformable/BoneTransform.h"
+#include "transformable/Error.h"
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+#include <tbb/parallel_reduce.h>
+
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <limits>
+#include <numeric>
+#include <sstream>
+
+namespace transformable {
+
+unsigned parseTerms(const std::string& list, const std::string& what) {
+    unsigned mask = 0;
+    std::stringstream in(list);
+    std::string item;
+    while (std::getline(in, item, ',')) {
+        item.erase(std::remove_if(item.begin(), item.end(), [](unsigned char c) { return std::isspace(c); }), item.end());
+        if (item.empty()) continue;
+        std::string up = item;
+        for (auto& c : up) c = char(std::toupper(static_cast<unsigned char>(c)));
+        if (up.size() != 2 || up[0] != 'Q' || up[1] < '1' || up[1] > '5')
+            throw InputError("", what + ": unknown term '" + item + "' (use Q1 to Q5)");
+        mask |= 1u << (up[1] - '1');
+    }
+    return mask;
+}
+
+std::string termsToString(unsigned terms) {
+    std::string r;
+    for (int i = 0; i < 5; ++i)
+        if (terms & (1u << i)) r += std::string(r.empty() ? "" : ",") + "Q" + std::to_string(i + 1);
+    return r;
+}
+
+namespace {
+
+// A stride coprime with n, near the golden section: visiting i * stride mod n scatters points.
+size_t scatterStride(size_t n) {
+    if (n < 3) return 1;
+    size_t s = size_t(double(n) * 0.6180339887) | 1;
+    while (std::gcd(s, n) != 1) s += 2;
+    return s % n == 0 ? 1 : s;
+}
+
+constexpr size_t kChunk = 16;
+
+// max over a in A of min over b in B of |a - b|^2, starting from `floor2` (a running max
+// from elsewhere). Both sets are stored in scattered order, so the max rises early and, for
+// most a, some b closer than the max turns up within the first chunks; only the a that
+// raise the max need a full scan.
+float directed2(const PointCloud& A, const PointCloud& B, float floor2) {
+    const size_t na = A.x.size(), nb = B.x.size();
+    float cmax = floor2;
+    float d2[kChunk];
+    for (size_t i = 0; i < na; ++i) {
+        const float px = A.x[i], py = A.y[i], pz = A.z[i];
+        float cmin = std::numeric_limits<float>::infinity();
+        size_t j = 0;
+        for (; j + kChunk <= nb; j += kChunk) {
+            for (size_t c = 0; c < kChunk; ++c) {
+                const float dx = B.x[j + c] - px, dy = B.y[j + c] - py, dz = B.z[j + c] - pz;
+                d2[c] = dx * dx + dy * dy + dz * dz;
+            }
+            float m = d2[0];
+            for (size_t c = 1; c < kChunk; ++c) m = std::min(m, d2[c]);
+            cmin = std::min(cmin, m);
+            if (cmin < cmax) break;
+        }
+        if (cmin >= cmax) {
+            for (; j < nb; ++j) {
+                const float dx = B.x[j] - px, dy = B.y[j] - py, dz = B.z[j] - pz;
+                cmin = std::min(cmin, dx * dx + dy * dy + dz * dz);
+            }
+            if (cmin > cmax) cmax = cmin;
+        }
+    }
+    return cmax;
+}
+
+}  // namespace
+
+PointCloud makePointCloud(const std::vector<Vec3>& points) {
+    const size_t n = points.size(), stride = scatterStride(n);
+    PointCloud c;
+    c.x.resize(n);
+    c.y.resize(n);
+    c.z.resize(n);
+    for (size_t k = 0, at = 0; k < n; ++k, at = (at + stride) % n) {
+        c.x[k] = float(points[at].x);
+        c.y[k] = float(points[at].y);
+        c.z[k] = float(points[at].z);
+    }
+    return c;
+}
+
+double hausdorff(const PointCloud& a, const PointCloud& b) {
+    if (a.x.empty() || b.x.empty()) return 0.0;
+    const float h1 = directed2(a, b, 0.0f);
+    const float h2 = directed2(b, a, h1);
+    return std::sqrt(double(std::max(h1, h2)));
+}
+
+Objective::Objective(const Solid& source, const Solid* target, const Skeleton& targetSkeleton, const Plane& plane,
+                     double ds, const ObjectiveOptions& options)
+    : source_(source), targetSolid_(target), target_(targetSkeleton), plane_(plane), ds_(ds), options_(options) {
+    bones_ = realBones(target_);
+    if (bones_.empty()) throw std::invalid_argument("Objective: the skeleton has no real bone");
+}
+
+std::vector<Site> Objective::sites(const Skeleton& s) const {
+    std::vector<Site> r;
+    for (int b : bones_) {
+        const Vec3 a = s.joints[size_t(s.bones[size_t(b)].from)].position;
+        const Vec3 c = s.joints[size_t(s.bones[size_t(b)].to)].position;
+        if (options_.sites == SiteKind::Segment) r.push_back(Site{a, c});
+        else r.push_back(Site{0.5 * (a + c), 0.5 * (a + c)});
+    }
+    return r;
+}
+
+ObjectiveTerms Objective::evaluate(const Skeleton& s) {
+    labelVoronoi(source_, sites(s), labeling_);
+    return evaluate(s, labeling_);
+}
+
+ObjectiveTerms Objective::evaluate(const Skeleton& s, const Labeling& lab, const std::vector<RigidTransform>* given) {
+    const size_t n = bones_.size();
+    const unsigned t = options_.terms;
+    const ObjectiveWeights& w = options_.weights;
+    const bool useTarget = targetSolid_ && (t & TermQ3);
+    ObjectiveTerms q;
+
+    std::vector<RigidTransform> transforms;
+    if (given) transforms = *given;
+    else if (t & (TermQ2 | TermQ3 | TermQ5)) transforms = partTransforms(s, target_, plane_.normal);
+    PartQuery pq;
+    pq.source = &source_;
+    pq.labeling = &lab;
+    pq.mode = options_.volume;
+    if (t & TermQ1)
+        for (int b : bones_)
+            pq.cylinders.push_back(boneCylinder(s.joints[size_t(s.bones[size_t(b)].from)].position,
+                                                s.joints[size_t(s.bones[size_t(b)].to)].position));
+    if (t & (TermQ2 | TermQ3)) pq.transforms = transforms;
+    if (useTarget) pq.target = targetSolid_;
+    const PartFigures f = measureParts(pq);
+    const double V = f.sourceVolume;
+
+    if (t & TermQ1)
+        for (size_t i = 0; i < n; ++i) q.q1 += w.w1 * (1.0 - f.inCylinder[i] / V) + w.w1p * f.outCylinder[i] / V;
+    if (t & TermQ2)
+        for (size_t i = 0; i < n; ++i)
+            for (size_t j = 0; j < n; ++j)
+                if (i != j) q.q2 += w.w2 * f.overlap[i * n + j] / V;
+    if (useTarget)
+        for (size_t i = 0; i < n; ++i) q.q3 += w.w3 * (1.0 - f.inTarget[i] / V);
+    if (t & TermQ4) {
+        for (int b : bones_) {
+            const double len = s.boneLength(b);
+            q.q4 += w.w4 * (1.0 - std::acos(-1.0) * len * len * len / 36.0 / V);
+        }
+        q.q4 += w.w4p * (1.0 - s.bounds().volume() / V);
+    }
+    if (t & TermQ5) {
+        // Surface voxels of each part (a 6-neighbour outside the part), moved by Ti.
+        const VoxelLattice& l = source_.lattice;
+        const long long off[6] = {1, -1, l.nx, -(long long)l.nx, (long long)l.nx * l.ny, -(long long)l.nx * l.ny};
+        // Fixed blocks gathered in block order: the same lists on any thread count.
+        constexpr size_t kBlock = 8192;
+        const size_t blocks = (source_.size() + kBlock - 1) / kBlock;
+        std::vector<std::vector<std::vector<uint32_t>>> found(blocks, std::vector<std::vector<uint32_t>>(n));
+        tbb::parallel_for(size_t(0), blocks, [&](size_t b) {
+            const size_t end = std::min(source_.size(), (b + 1) * kBlock);
+            for (size_t v = b * kBlock; v < end; ++v) {
+                const uint16_t mine = uint16_t(lab.label[v] + 1);
+                const long long idx = source_.voxel[v];
+                bool surface = false;
+                for (long long o : off) surface = surface || lab.dense[size_t(idx + o)] != mine;
+                if (surface) found[b][lab.label[v]].push_back(uint32_t(v));
+            }
+        });
+        std::vector<std::vector<Vec3>> moved(n);
+        tbb::parallel_for(size_t(0), n, [&](size_t i) {
+            for (size_t b = 0; b < blocks; ++b)
+                for (uint32_t v : found[b][i])
+                    moved[i].push_back(transforms[i].apply(Vec3(source_.x[v], source_.y[v], source_.z[v])));
+        });
+        std::vector<PointCloud> clouds(n);
+        tbb::parallel_for(size_t(0), n, [&](size_t i) { clouds[i] = makePointCloud(moved[i]); });
+        std::vector<std::pair<size_t, size_t>> pairs;
+        for (size_t i = 0; i < n; ++i)
+            for (size_t j = i + 1; j < n; ++j) pairs.emplace_back(i, j);
+        std::vector<double> h(pairs.size(), 0.0);
+        tbb::parallel_for(size_t(0), pairs.size(), [&](size_t k) {
+            const size_t i = pairs[k].first, j = pairs[k].second;
+            // A missing part is a gap as large as the model.
+            h[k] = clouds[i].x.empty() || clouds[j].x.empty() ? ds_ : hausdorff(clouds[i], clouds[j]);
+        });
+        for (double d : h) q.q5 += w.w5 * 2.0 * d / ds_;  // ordered pairs (i, j) and (j, i)
+    }
+    return q;
+}
+
+QualityMetrics measureQuality(const Solid& source, const Labeling& lab, const std::vector<RigidTransform>& transforms,
+                              const Solid* target) {
+    QualityMetrics m;
+    const size_t n = lab.labels();
+    const double V = source.volume();
+    uint64_t partSum = 0;
+    for (uint64_t w : lab.weight) partSum += w;
+    m.partsVolumeFraction = double(partSum) / double(source.weightSum);
+
+    // A lattice of the source's voxel size over the moved parts and the target.
+    std::vector<Box3> moved(n);
+    Box3 all;
+    for (size_t i = 0; i < n; ++i) {
+        if (lab.bounds[i].empty()) continue;
+        for (int c = 0; c < 8; ++c) {
+            const Box3& b = lab.bounds[i];
+            moved[i].extend(transforms[i].apply(
+                Vec3(c & 1 ? b.max.x : b.min.x, c & 2 ? b.max.y : b.min.y, c & 4 ? b.max.z : b.min.z)));
+        }
+        all.extend(moved[i].min);
+        all.extend(moved[i].max);
+    }
+    if (target) {
+        const Box3 tb = target->lattice.bounds();
+        all.extend(tb.min);
+        all.extend(tb.max);
+    }
+    const VoxelLattice grid = VoxelLattice::covering(all, source.lattice.h, 1);
+    std::vector<RigidTransform> back(n);
+    for (size_t i = 0; i < n; ++i) back[i] = transforms[i].inverse();
+
+    struct Sums {
+        uint64_t twoOrMore = 0, both = 0, either = 0;
+    };
+    const Sums s = tbb::parallel_reduce(
+        tbb::blocked_range<int>(0, grid.nz), Sums{},
+        [&](const tbb::blocked_range<int>& r, Sums acc) {
+            for (int k = r.begin(); k != r.end(); ++k)
+                for (int j = 0; j < grid.ny; ++j)
+                    for (int i = 0; i < grid.nx; ++i) {
+                        const Vec3 y = grid.centre(i, j, k);
+                        uint32_t top1 = 0, top2 = 0;
+                        for (size_t p = 0; p < n; ++p) {
+                            if (!moved[p].contains(y)) continue;
+                            const Vec3 z = back[p].apply(y);
+                            const long long idx = internal::voxelAt(source.lattice, z.x, z.y, z.z);
+                            if (idx < 0 || lab.dense[size_t(idx)] != p + 1) continue;
+                            const uint32_t o = source.occupancy[size_t(idx)];
+                            if (o > top1) {
+                                top2 = top1;
+                                top1 = o;
+                            } else if (o > top2) {
+                                top2 = o;
+                            }
+                        }
+                        acc.twoOrMore += top2;
+                        if (target) {
+                            const uint32_t t = internal::sampleFixed(*target, y.x, y.y, y.z);
+                            acc.both += std::min(top1, t);
+                            acc.either += std::max(top1, t);
+                        }
+                    }
+            return acc;
+        },
+        [](Sums a, const Sums& b) {
+            a.twoOrMore += b.twoOrMore;
+            a.both += b.both;
+            a.either += b.either;
+            return a;
+        });
+    const double unit = grid.voxelVolume() / kFullOccupancy;
+    m.selfCollisionFraction = double(s.twoOrMore) * unit / V;
+    if (target && s.either > 0) m.targetIou = double(s.both) / double(s.either);
+    return m;
+}
+
+}  // namespace transformable

@@ -1,0 +1,221 @@
+#include "TestUtil.h"
+#include "transformable/Error.h"
+#include "transformable/ExtractParts.h"
+#include "transformable/Prepare.h"
+#include "transformable/Segment.h"
+#include "transformable/io/SceneIO.h"
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+#include <tbb/global_control.h>
+
+#include <random>
+
+using namespace transformable;
+namespace fs = std::filesystem;
+
+namespace {
+
+const fs::path kScenes = fs::path(TRANSFORMABLE_SOURCE_DIR) / "scenes";
+
+struct Setup {
+    io::SceneInputs inputs;
+    PrepareResult prepared;
+    Solid source, target;
+    SegmentInput input;
+};
+
+std::unique_ptr<Setup> setup(const std::string& scene, long long resolution) {
+    auto s = std::make_unique<Setup>();
+    const Scene sc = io::readScene((kScenes / scene / "scene.json").string());
+    s->inputs = io::loadSceneInputs(sc);
+    s->prepared = prepare(s->inputs.source, s->inputs.target, &s->inputs.targetModel);
+    VoxelizeOptions o;
+    o.resolution = resolution;
+    s->source = voxelize(s->inputs.source, o).solid;
+    VoxelizeOptions t;
+    t.voxelSize = s->source.lattice.h;
+    t.alignToGiven = true;
+    t.alignTo = s->source.lattice.origin;
+    s->target = voxelize(s->prepared.targetModel, t).solid;
+    s->input.source = &s->source;
+    s->input.target = &s->target;
+    s->input.embedded = s->prepared.embedded;
+    s->input.target_skeleton = s->prepared.target;
+    s->input.plane = s->prepared.plane;
+    s->input.sourceBounds = s->prepared.sourceBounds;
+    s->input.ds = s->prepared.ds;
+    return s;
+}
+
+double bruteHausdorff(const std::vector<Vec3>& a, const std::vector<Vec3>& b) {
+    double h = 0;
+    for (const auto& p : a) {
+        double m = 1e300;
+        for (const auto& q : b) m = std::min(m, glm::length(p - q));
+        h = std::max(h, m);
+    }
+    for (const auto& q : b) {
+        double m = 1e300;
+        for (const auto& p : a) m = std::min(m, glm::length(p - q));
+        h = std::max(h, m);
+    }
+    return h;
+}
+
+}  // namespace
+
+TEST(Objective, HausdorffIsExact) {
+    std::mt19937 rng(4);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    for (int trial = 0; trial < 12; ++trial) {
+        std::vector<Vec3> a, b;
+        const int na = 1 + trial * 97, nb = 3 + trial * 61;
+        const Vec3 shift(0.3 * (trial % 4), 0.0, 0.1 * trial);
+        for (int i = 0; i < na; ++i) a.emplace_back(u(rng), u(rng) * 0.5, u(rng));
+        for (int i = 0; i < nb; ++i) b.push_back(Vec3(u(rng), u(rng), u(rng) * 0.2) + shift);
+        EXPECT_NEAR(hausdorff(makePointCloud(a), makePointCloud(b)), bruteHausdorff(a, b), 1e-5) << trial;
+    }
+    EXPECT_EQ(hausdorff(makePointCloud({}), makePointCloud({Vec3(1.0)})), 0.0);
+    EXPECT_EQ(parseTerms("q2, Q5", "--without"), unsigned(TermQ2 | TermQ5));
+    EXPECT_THROW(parseTerms("Q6", "--without"), InputError);
+}
+
+TEST(Annealing, TemperatureAndAcceptanceFollowThePaper) {
+    using namespace internal;
+    // Paper 4.2: at temperature 0.7 and delta 0.5 the transition probability is about 0.5.
+    EXPECT_NEAR(acceptanceProbability(1.5, 1.0, 0.7), std::exp(-0.5 / 0.7), 1e-12);
+    EXPECT_EQ(acceptanceProbability(0.9, 1.0, 0.7), 1.0);               // a new minimum
+    EXPECT_EQ(acceptanceProbability(1.2, 1.0, 0.0), 0.0);               // cold: never worse
+    EXPECT_NEAR(acceptanceProbability(9.0, 1.0, 0.5), std::exp(-1.0 / 0.5), 1e-12);  // delta capped at 1
+    EXPECT_NEAR(nextTemperature(0.7, false, 1000), 0.7 - 0.007, 1e-12);
+    EXPECT_NEAR(nextTemperature(0.7, true, 1000), 0.7 - 0.007 + 0.07, 1e-12);
+    EXPECT_EQ(nextTemperature(0.001, false, 1000), 0.0);
+    for (uint64_t d : {uint64_t(0), ~uint64_t(0), uint64_t(12345)}) {
+        EXPECT_GE(uniform01(d), 0.0);
+        EXPECT_LT(uniform01(d), 1.0);
+    }
+}
+
+TEST(Segment, PaperScenesImproveAndPartitionWithSymmetricSkeletons) {
+    for (const char* scene : {"board-chair", "cylinder-toy", "car-robot"}) {
+        SCOPED_TRACE(scene);
+        const auto s = setup(scene, 40);
+        const SegmentResult r = segment(s->input, SegmentOptions{});  // Imax = 4000
+        EXPECT_LT(r.terms.total(), r.initialEnergy);
+        EXPECT_NEAR(r.quality.partsVolumeFraction, 1.0, 0.01);
+        ASSERT_EQ(r.labeling.labels(), s->prepared.target.realBoneCount());
+        for (size_t i = 0; i < r.labeling.labels(); ++i) EXPECT_GT(r.labeling.weight[i], 0u) << "part " << i;
+        const Plane& plane = s->prepared.plane;
+        for (const Joint& j : r.skeleton.joints) {
+            EXPECT_TRUE(s->prepared.sourceBounds.contains(j.position, 1e-9)) << j.name;
+            if (j.symmetry == Symmetry::Central) {
+                EXPECT_NEAR(plane.signedDistance(j.position), 0.0, 1e-9) << j.name;
+            } else {
+                EXPECT_LT(glm::length(plane.mirror(j.position) - r.skeleton.joints[size_t(j.mirror)].position), 1e-9);
+            }
+        }
+        EXPECT_EQ(r.history.size(), size_t(r.iterations) + 1);
+        EXPECT_DOUBLE_EQ(r.history.back().best, r.terms.total());
+    }
+}
+
+TEST(Segment, SameSeedSameResultOnOneAndTwoThreads) {
+    const auto s = setup("car-robot", 40);
+    SegmentOptions o;
+    o.maxIterations = 300;
+    o.seed = 7;
+    auto run = [&](int threads) {
+        tbb::global_control c(tbb::global_control::max_allowed_parallelism, size_t(threads));
+        return segment(s->input, o);
+    };
+    const SegmentResult one = run(1), two = run(2);
+    EXPECT_EQ(one.terms.q1, two.terms.q1);
+    EXPECT_EQ(one.terms.q2, two.terms.q2);
+    EXPECT_EQ(one.terms.q3, two.terms.q3);
+    EXPECT_EQ(one.terms.q4, two.terms.q4);
+    EXPECT_EQ(one.terms.q5, two.terms.q5);
+    EXPECT_EQ(one.labeling.weight, two.labeling.weight);
+    EXPECT_EQ(one.iterations, two.iterations);
+    o.seed = 8;
+    EXPECT_NE(segment(s->input, o).history[5].candidate, one.history[5].candidate);
+}
+
+TEST(Segment, TermsLeftOutAreZeroAndNaiveGivesEveryBoneABlock) {
+    const auto s = setup("cylinder-toy", 40);
+    SegmentOptions o;
+    o.maxIterations = 50;
+    o.objective.terms = AllTerms & ~(TermQ2 | TermQ5);
+    const SegmentResult r = segment(s->input, o);
+    EXPECT_EQ(r.terms.q2, 0.0);
+    EXPECT_EQ(r.terms.q5, 0.0);
+    EXPECT_GT(r.terms.q1, 0.0);
+    SegmentOptions n;
+    n.method = SegmentMethod::Naive;
+    const SegmentResult v = segment(s->input, n);
+    EXPECT_EQ(v.iterations, 0);
+    EXPECT_NEAR(v.quality.partsVolumeFraction, 1.0, 1e-12);
+    for (size_t i = 0; i < v.labeling.labels(); ++i) EXPECT_GT(v.labeling.weight[i], 0u);
+}
+
+TEST(ExtractParts, ClosedMeshesAKerfApart) {
+    const auto s = setup("car-robot", 48);
+    const SegmentResult r = segment(s->input, SegmentOptions{});
+    Objective obj(s->source, &s->target, s->prepared.target, s->prepared.plane, s->prepared.ds, {});
+    const PartExtraction parts = extractParts(s->source, r.labeling, obj.sites(r.skeleton), ExtractOptions{1.0, 3});
+    ASSERT_EQ(parts.meshes.size(), r.labeling.labels());
+    double sum = 0.0;
+    std::vector<Solid> solids;
+    for (size_t p = 0; p < parts.meshes.size(); ++p) {
+        const TriangleMesh& m = parts.meshes[p];
+        SCOPED_TRACE("part " + std::to_string(p) + ", volume " + std::to_string(r.labeling.volume(p, s->source)));
+        const MeshDiagnostics d = diagnose(m);
+        EXPECT_TRUE(d.closed);
+        EXPECT_TRUE(d.consistentlyOriented);
+        EXPECT_GT(d.signedVolume, 0.0);
+        sum += d.signedVolume;
+        VoxelizeOptions fine;
+        fine.voxelSize = s->source.lattice.h / 2;  // finer than the kerf
+        fine.alignToGiven = true;
+        fine.alignTo = s->source.lattice.origin;
+        solids.push_back(voxelize(m, fine).solid);
+    }
+    EXPECT_LT(sum, s->source.volume());
+    EXPECT_GT(sum, 0.8 * s->source.volume());
+    // In the source pose no two part meshes overlap (at the fine lattice's resolution).
+    for (size_t i = 0; i < solids.size(); ++i)
+        for (size_t j = i + 1; j < solids.size(); ++j)
+            EXPECT_LT(overlap(solids[i], solids[j]).intersection, 1e-3 * solids[i].volume()) << i << " " << j;
+}
+
+TEST(Cli, SegmentWritesItsOutputsAndRefusesToOverwrite) {
+    const fs::path dir = testutil::tempDir("segment");
+    const std::string out = (dir / "out").string();
+    const std::string cmd = std::string(TRANSFORMABLE_CLI) + " segment " + (kScenes / "board-chair" / "scene.json").string() +
+                            " --out " + out + " --iterations 60 --resolution 32 --quiet";
+    const testutil::Run r = testutil::run(cmd);
+    ASSERT_EQ(r.status, 0) << r.err;
+    for (const char* f : {"report.json", "skeleton.json", "energy.csv", "parts.vdb", "parts/seat.obj", "parts/leg_front.L.obj"})
+        EXPECT_TRUE(fs::exists(fs::path(out) / f)) << f;
+    const auto report = nlohmann::json::parse(testutil::readFile(fs::path(out) / "report.json"));
+    for (const char* k : {"Q1", "Q2", "Q3", "Q4", "Q5", "total"}) EXPECT_TRUE(report["objective"].contains(k)) << k;
+    for (const char* k : {"method", "volume", "parts", "iterations", "seconds", "seconds_per_iteration", "initial_energy"})
+        EXPECT_TRUE(report["segmentation"].contains(k)) << k;
+    for (const char* k : {"target_iou", "self_collision_fraction", "parts_volume_fraction"})
+        EXPECT_TRUE(report["quality"].contains(k)) << k;
+    EXPECT_EQ(report["segmentation"]["parts"], 6);
+    const std::string csv = testutil::readFile(fs::path(out) / "energy.csv");
+    EXPECT_EQ(csv.rfind("iteration,energy,best,temperature,accepted", 0), 0u);
+    // An existing folder is kept unless --force; no partial folder is left beside it.
+    const testutil::Run again = testutil::run(cmd);
+    EXPECT_EQ(again.status, 2);
+    EXPECT_NE(again.err.find("--force"), std::string::npos);
+    EXPECT_EQ(testutil::run(cmd + " --force").status, 0);
+    size_t entries = 0;
+    for (const auto& e : fs::directory_iterator(dir)) {
+        (void)e;
+        ++entries;
+    }
+    EXPECT_EQ(entries, 1u);
+    fs::remove_all(dir);
+}
