@@ -7,6 +7,15 @@ scene=${1:-scenes/car-robot/scene.json}
 if [ -d "$scene" ]; then scene="$scene/scene.json"; fi
 tools/deps.sh
 tools/build.sh
-echo "transformable: $scene: load and preprocess (the stages built so far; segmentation," >&2
-echo "transformable: planning and export come with later issues)" >&2
+name=$(basename "$(dirname "$scene")")
+out="out/$name"
+echo "transformable: $scene: load, preprocess and segment into $out (the stages built so far;" >&2
+echo "transformable: motion planning, the animated glTF and the pictures come with later issues)" >&2
 ./build/transformable prepare "$scene"
+./build/transformable segment "$scene" --out "$out" --force
+echo "transformable: results in $out:" >&2
+echo "  $out/report.json"
+echo "  $out/skeleton.json"
+echo "  $out/energy.csv"
+echo "  $out/parts.vdb"
+echo "  $out/parts/*.obj"

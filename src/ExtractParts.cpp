@@ -4,6 +4,7 @@
 
 #include <openvdb/openvdb.h>
 #include <openvdb/tools/LevelSetRebuild.h>
+#include <openvdb/tools/Prune.h>
 #include <openvdb/tools/VolumeToMesh.h>
 #include <tbb/parallel_for.h>
 
@@ -41,7 +42,35 @@ openvdb::FloatGrid::Ptr solidDistance(const Solid& s, int band) {
     return openvdb::tools::levelSetRebuild(*field, 0.0f, float(band), float(band));
 }
 
+openvdb::BoolGrid::Ptr interiorMask(const Solid& s) {
+    const VoxelLattice& l = s.lattice;
+    auto mask = openvdb::BoolGrid::create(false);
+    mask->setTransform(latticeTransform(l));
+    mask->setGridClass(openvdb::GRID_UNKNOWN);
+    auto acc = mask->getAccessor();
+    for (size_t v = 0; v < s.size(); ++v) {
+        if (s.weight[v] < (kFullOccupancy + 1) / 2) continue;
+        const uint32_t idx = s.voxel[v];
+        acc.setValueOn(openvdb::Coord(int(idx % uint32_t(l.nx)), int((idx / uint32_t(l.nx)) % uint32_t(l.ny)),
+                                      int(idx / (uint32_t(l.nx) * uint32_t(l.ny)))),
+                       true);
+    }
+    openvdb::tools::prune(mask->tree());  // uniform, fully active nodes become tiles
+    return mask;
+}
+
 }  // namespace
+
+SolidGridStats solidGridStats(const Solid& s) {
+    openvdb::initialize();
+    SolidGridStats r;
+    r.levelSetActiveVoxels = size_t(solidDistance(s, 3)->activeVoxelCount());
+    const auto mask = interiorMask(s);
+    r.interiorActiveVoxels = size_t(mask->activeVoxelCount());
+    r.interiorLeafVoxels = size_t(mask->tree().activeLeafVoxelCount());
+    r.interiorTiles = size_t(mask->tree().activeTileCount());
+    return r;
+}
 
 PartExtraction extractParts(const Solid& s, const Labeling& lab, const std::vector<Site>& sites, const ExtractOptions& o) {
     openvdb::initialize();
@@ -123,6 +152,25 @@ PartExtraction extractParts(const Solid& s, const Labeling& lab, const std::vect
 }
 
 namespace io {
+
+void writeSolidVdb(const std::string& path, const Solid& solid, const std::string& name,
+                   const std::vector<std::pair<std::string, std::string>>& metadata) {
+    openvdb::initialize();
+    auto ls = solidDistance(solid, 3);
+    ls->setName(name + "_level_set");
+    ls->setGridClass(openvdb::GRID_LEVEL_SET);
+    auto mask = interiorMask(solid);
+    mask->setName(name + "_interior");
+    openvdb::MetaMap meta;
+    for (const auto& kv : metadata) meta.insertMeta(kv.first, openvdb::StringMetadata(kv.second));
+    try {
+        openvdb::io::File file(path);
+        file.write({ls, mask}, meta);
+        file.close();
+    } catch (const openvdb::Exception& e) {
+        throw RuntimeFailure(path, std::string("cannot write VDB: ") + e.what());
+    }
+}
 
 void writePartsVdb(const std::string& path, const PartExtraction& parts, const std::vector<std::string>& names,
                    const std::vector<std::pair<std::string, std::string>>& metadata) {

@@ -1,6 +1,7 @@
 // Cross-examination against OpenVDB's own level set route: meshToLevelSet, then the
 // interior mask of sdfInteriorMask, whose active tiles must be counted with its voxels.
 #include "Shapes.h"
+#include "transformable/ExtractParts.h"
 #include "transformable/Voxelize.h"
 
 #include <gtest/gtest.h>
@@ -27,4 +28,15 @@ TEST(OpenVdb, InteriorMaskWithTilesAgreesWithOurInsideTest) {
     EXPECT_NEAR(withTiles, double(s.interiorVoxels), 0.005 * double(s.interiorVoxels));
     // The mask really holds tiles: counting leaf voxels alone misses part of the sphere.
     EXPECT_LT(leavesOnly, 0.9 * withTiles);
+}
+
+TEST(OpenVdb, SolidBecomesALevelSetAndAnInteriorMaskWithTiles) {
+    const Solid s = voxelize(shapes::sphere(Vec3(0.0), 1.0)).solid;
+    const SolidGridStats g = solidGridStats(s);
+    // The mask holds the voxels at least half inside, a count that matches the inside test.
+    EXPECT_NEAR(double(g.interiorActiveVoxels), double(s.interiorVoxels), 0.002 * double(s.interiorVoxels));
+    // Pruned: the deep interior is tiles, which a leaf-only count would miss.
+    EXPECT_GT(g.interiorTiles, 0u);
+    EXPECT_LT(g.interiorLeafVoxels, g.interiorActiveVoxels);
+    EXPECT_GT(g.levelSetActiveVoxels, 0u);
 }

@@ -34,7 +34,21 @@ struct ExtractOptions {
 PartExtraction extractParts(const Solid& source, const Labeling& labeling, const std::vector<Site>& sites,
                             const ExtractOptions& options = {});
 
+// A solid as OpenVDB grids: a narrow-band level set (rebuilt from the occupancies) and an
+// interior mask (voxels at least half inside), pruned so that uniform regions become tiles.
+struct SolidGridStats {
+    size_t levelSetActiveVoxels = 0;  // narrow band
+    size_t interiorActiveVoxels = 0;  // tiles included (activeVoxelCount)
+    size_t interiorLeafVoxels = 0;    // leaf voxels only
+    size_t interiorTiles = 0;         // active tiles of the mask
+};
+SolidGridStats solidGridStats(const Solid& solid);
+
 namespace io {
+// Writes a solid's level set ("<name>_level_set") and interior mask ("<name>_interior").
+void writeSolidVdb(const std::string& path, const Solid& solid, const std::string& name,
+                   const std::vector<std::pair<std::string, std::string>>& metadata);
+
 // Writes one grid per part, named by `names`, with `metadata` (key -> value) on the file.
 void writePartsVdb(const std::string& path, const PartExtraction& parts, const std::vector<std::string>& names,
                    const std::vector<std::pair<std::string, std::string>>& metadata);

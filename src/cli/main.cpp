@@ -122,7 +122,7 @@ int runPrepare(const std::string& scenePath, bool asJson) {
 
 
 struct MeasureArgs {
-    std::string a, b, transform;
+    std::string a, b, transform, vdb;
     long long resolution = 128;
     double voxelSize = 0.0;
     std::string volume = "exact";
@@ -180,6 +180,12 @@ int runMeasure(const MeasureArgs& m) {
         j["intersection"] = r.intersection;
         j["difference"] = r.difference;
         active += vb.solid.size();
+    }
+    if (!m.vdb.empty()) {
+        tf::io::writeSolidVdb(m.vdb, va.solid, "a",
+                              {{"transformable_version", TRANSFORMABLE_VERSION}, {"source", m.a},
+                               {"inside_test", tf::toString(va.solid.insideTest)}});
+        j["vdb"] = m.vdb;
     }
     j["volume_mode"] = m.volume;
     j["voxel_size"] = va.solid.lattice.h;
@@ -470,6 +476,7 @@ int main(int argc, char** argv) {
     measure->add_option("--voxel-size", margs.voxelSize, "explicit voxel size")->check(CLI::PositiveNumber)->excludes(res);
     measure->add_option("--volume", margs.volume, "exact (voxels) or bbox (the paper's bounding boxes)")
         ->check(CLI::IsMember({"exact", "bbox"}));
+    measure->add_option("--vdb", margs.vdb, "also write A as an OpenVDB level set and interior mask to this file");
     measure->add_flag("--json", margs.json, "Print one JSON object");
 
     SegmentArgs sargs;
