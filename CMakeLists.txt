@@ -48,6 +48,8 @@ add_library(transformable_lib STATIC
   src/Objective.cpp
   src/Segment.cpp
   src/ExtractParts.cpp
+  src/Kinematics.cpp
+  src/PlanOrder.cpp
   src/io/MeshIO.cpp
   src/io/SkeletonIO.cpp
   src/io/SceneIO.cpp

@@ -1,0 +1,142 @@
+#include "transformable/Kinematics.h"
+#include "transformable/PlanOrder.h"
+#include "transformable/Prepare.h"
+#include "transformable/Segment.h"
+#include "transformable/io/SceneIO.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <numeric>
+#include <random>
+
+using namespace transformable;
+
+namespace {
+
+struct Segmented {
+    PrepareResult prepared;
+    Solid source;
+    SegmentResult result;
+};
+
+Segmented segmentScene(const std::string& name) {
+    Segmented s;
+    const Scene sc = io::readScene(std::string(TRANSFORMABLE_SOURCE_DIR) + "/scenes/" + name + "/scene.json");
+    const io::SceneInputs in = io::loadSceneInputs(sc);
+    s.prepared = prepare(in.source, in.target, &in.targetModel);
+    VoxelizeOptions o;
+    o.resolution = 40;
+    s.source = voxelize(in.source, o).solid;
+    SegmentInput si;
+    si.source = &s.source;
+    si.embedded = s.prepared.embedded;
+    si.target_skeleton = s.prepared.target;
+    si.plane = s.prepared.plane;
+    si.sourceBounds = s.prepared.sourceBounds;
+    si.ds = s.prepared.ds;
+    SegmentOptions so;
+    so.maxIterations = 400;
+    s.result = segment(si, so);
+    return s;
+}
+
+double bruteForce(int n, const std::vector<double>& cost, std::vector<int>& best) {
+    std::vector<int> perm(static_cast<size_t>(n));
+    std::iota(perm.begin(), perm.end(), 0);
+    double bestCost = 1e300;
+    do {
+        unsigned long long v = 0;
+        double c = 0;
+        for (int g : perm) {
+            v |= 1ull << g;
+            c += cost[v];
+        }
+        if (c < bestCost) {
+            bestCost = c;
+            best = perm;
+        }
+    } while (std::next_permutation(perm.begin(), perm.end()));
+    return bestCost;
+}
+
+}  // namespace
+
+TEST(Kinematics, EndPosesAreTheSourceAndTheTransformedPose) {
+    for (const char* scene : {"board-chair", "cylinder-toy", "car-robot"}) {
+        SCOPED_TRACE(scene);
+        const Segmented s = segmentScene(scene);
+        const KinematicTree k = buildKinematics(s.result.skeleton, s.result.bones, s.result.transforms);
+        ASSERT_EQ(k.parts.size(), s.result.bones.size());
+        const unsigned long long all = (1ull << k.groups.size()) - 1;
+        const std::vector<RigidTransform> start = k.pose(0), end = k.pose(all);
+        std::mt19937 rng(1);
+        std::uniform_real_distribution<double> u(-1, 1);
+        for (size_t p = 0; p < k.parts.size(); ++p) {
+            for (int t = 0; t < 5; ++t) {
+                const Vec3 x(u(rng), u(rng), u(rng));
+                EXPECT_LT(glm::length(start[p].apply(x) - x), 1e-9);
+                EXPECT_LT(glm::length(end[p].apply(x) - s.result.transforms[p].apply(x)), 1e-9);
+            }
+            EXPECT_GE(k.parts[p].group, 0);
+        }
+        // Mirrored parts move in one group.
+        const Skeleton& sk = s.result.skeleton;
+        for (size_t p = 0; p < k.parts.size(); ++p) {
+            const int m = sk.mirrorBone(s.result.bones[p]);
+            const auto it = std::find(s.result.bones.begin(), s.result.bones.end(), m);
+            ASSERT_NE(it, s.result.bones.end());
+            EXPECT_EQ(k.parts[p].group, k.parts[size_t(it - s.result.bones.begin())].group);
+        }
+        // Half way, every joint is half way: applying the half state twice is not the end
+        // state in general, but the rotation angle is halved.
+        const JointState half = k.stateFor(0, 0.5), full = k.stateFor(0, 1.0);
+        EXPECT_NEAR(2.0 * std::acos(std::min(1.0, std::abs(half.rotation.w))),
+                    std::acos(std::min(1.0, std::abs(full.rotation.w))), 1e-9);
+    }
+}
+
+TEST(PlanOrder, DijkstraFindsTheCheapestOrder) {
+    // A hand-made table for three groups: moving group 2 first avoids the expensive nodes.
+    const std::vector<double> table = {0, 5, 9, 7, 1, 8, 2, 0};  // node = bits (g0, g1, g2)
+    const OrderResult r = planOrder(3, [&](unsigned long long v) { return table[v]; });
+    EXPECT_EQ(r.order, (std::vector<int>{2, 1, 0}));  // 4 (1) -> 6 (2) -> 7 (0)
+    EXPECT_DOUBLE_EQ(r.pathCost, 3.0);
+    EXPECT_EQ(r.nodes, 8u);
+    EXPECT_EQ(r.edges, 12u);
+    // Random tables: the same cost as the best of all n! orders.
+    std::mt19937 rng(5);
+    std::uniform_real_distribution<double> u(0, 10);
+    for (int trial = 0; trial < 10; ++trial) {
+        const int n = 3 + trial % 4;
+        std::vector<double> cost(size_t(1) << n);
+        for (auto& c : cost) c = u(rng);
+        const OrderResult d = planOrder(n, [&](unsigned long long v) { return cost[v]; });
+        std::vector<int> best;
+        EXPECT_NEAR(d.pathCost, bruteForce(n, cost, best), 1e-9);
+        std::vector<int> sorted = d.order;
+        std::sort(sorted.begin(), sorted.end());
+        std::vector<int> want(static_cast<size_t>(n));
+        std::iota(want.begin(), want.end(), 0);
+        EXPECT_EQ(sorted, want);
+        EXPECT_EQ(d.edges, size_t(n) << (n - 1));
+    }
+}
+
+TEST(PlanOrder, CarRobotLevelOneOnTheVolumeEngine) {
+    const Segmented s = segmentScene("car-robot");
+    const KinematicTree k = buildKinematics(s.result.skeleton, s.result.bones, s.result.transforms);
+    const int n = int(k.groups.size());
+    const OrderResult r = planOrder(n, [&](unsigned long long v) {
+        return selfCollisionCost(s.source, s.result.labeling, k, v);
+    });
+    EXPECT_EQ(r.nodes, size_t(1) << n);
+    EXPECT_EQ(r.order.size(), size_t(n));
+    EXPECT_EQ(r.nodeCost[0], 0.0);  // the parts partition the source: nothing overlaps
+    // The path never costs more than moving the groups in index order.
+    double naive = 0;
+    unsigned long long v = 0;
+    for (int g = 0; g < n; ++g) naive += r.nodeCost[v |= 1ull << g];
+    EXPECT_LE(r.pathCost, naive + 1e-12);
+}
