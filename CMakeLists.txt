@@ -50,6 +50,7 @@ add_library(transformable_lib STATIC
   src/ExtractParts.cpp
   src/Kinematics.cpp
   src/PlanOrder.cpp
+  src/Collision.cpp
   src/io/MeshIO.cpp
   src/io/SkeletonIO.cpp
   src/io/SceneIO.cpp
@@ -64,7 +65,7 @@ target_include_directories(transformable_lib PUBLIC
 target_compile_options(transformable_lib PRIVATE ${TRANSFORMABLE_WARNINGS} ${TRANSFORMABLE_ARCH_FLAGS})
 target_link_libraries(transformable_lib
   PUBLIC glm::glm nlohmann_json::nlohmann_json TBB::tbb
-  PRIVATE assimp::assimp OpenVDB::openvdb)
+  PRIVATE assimp::assimp OpenVDB::openvdb embree)
 
 add_executable(transformable src/cli/main.cpp)
 target_compile_options(transformable PRIVATE ${TRANSFORMABLE_WARNINGS} ${TRANSFORMABLE_ARCH_FLAGS})

@@ -1,0 +1,42 @@
+// Collision.h: collision queries between rigidly moved parts (DESIGN.md decisions 12, 13).
+//
+// One small, const, thread-safe interface, so that the planner can be tested with a
+// trivial checker and checked by an independent one:
+//  - the Embree checker: one BVH per part mesh, built once; a query moves part a into b's
+//    frame (instancing by the relative transform); the parts collide when an edge of one
+//    hits the other's triangles (edge rays both ways) or one lies inside the other (ray
+//    parity of one vertex); their bounding boxes prefilter;
+//  - the voxel checker: probes of one part's voxel centres against the other's voxels on
+//    the source lattice, after peeling `layers` voxel layers off each part (so that it
+//    reports penetrations deeper than that), or, with layers = -1, against the part grown
+//    by one voxel (so that it also reports near contact).
+#pragma once
+
+#include "transformable/Geometry.h"
+#include "transformable/Mesh.h"
+#include "transformable/Volume.h"
+#include "transformable/Voxelize.h"
+
+#include <memory>
+#include <utility>
+#include <vector>
+
+namespace transformable {
+
+class CollisionChecker {
+public:
+    virtual ~CollisionChecker() = default;
+    virtual size_t parts() const = 0;
+    // True when part a moved by ta and part b moved by tb intersect.
+    virtual bool collide(int a, const RigidTransform& ta, int b, const RigidTransform& tb) const = 0;
+};
+
+std::unique_ptr<CollisionChecker> makeEmbreeChecker(const std::vector<TriangleMesh>& partMeshes);
+std::unique_ptr<CollisionChecker> makeVoxelChecker(const Solid& source, const Labeling& labeling, int layers = 1);
+
+// The pairs (a < b) that collide in `pose` (one transform per part); with `moving`, only
+// pairs with at least one moving part.
+std::vector<std::pair<int, int>> collidingPairs(const CollisionChecker& checker, const std::vector<RigidTransform>& pose,
+                                                const std::vector<char>* moving = nullptr);
+
+}  // namespace transformable

@@ -1,0 +1,254 @@
+#include "transformable/Collision.h"
+
+#include <embree3/rtcore.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <set>
+#include <stdexcept>
+
+namespace transformable {
+
+namespace {
+
+Box3 movedBox(const Box3& b, const RigidTransform& t) {
+    Box3 r;
+    for (int c = 0; c < 8; ++c)
+        r.extend(t.apply(Vec3(c & 1 ? b.max.x : b.min.x, c & 2 ? b.max.y : b.min.y, c & 4 ? b.max.z : b.min.z)));
+    return r;
+}
+
+bool boxesOverlap(const Box3& a, const Box3& b) {
+    return !(a.empty() || b.empty() || a.max.x < b.min.x || b.max.x < a.min.x || a.max.y < b.min.y ||
+             b.max.y < a.min.y || a.max.z < b.min.z || b.max.z < a.min.z);
+}
+
+class EmbreeChecker final : public CollisionChecker {
+public:
+    explicit EmbreeChecker(const std::vector<TriangleMesh>& meshes) {
+        device_ = rtcNewDevice(nullptr);
+        if (!device_) throw std::runtime_error("Embree: cannot create a device");
+        for (const TriangleMesh& m : meshes) {
+            Part p;
+            p.mesh = m;
+            p.box = m.bounds();
+            std::set<std::pair<uint32_t, uint32_t>> edges;
+            for (const auto& t : m.triangles)
+                for (int k = 0; k < 3; ++k) {
+                    const uint32_t a = t[size_t(k)], b = t[size_t((k + 1) % 3)];
+                    edges.insert({std::min(a, b), std::max(a, b)});
+                }
+            p.edges.assign(edges.begin(), edges.end());
+            p.scene = rtcNewScene(device_);
+            if (!m.triangles.empty()) {
+                RTCGeometry g = rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_TRIANGLE);
+                auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3,
+                                                                      3 * sizeof(float), m.vertices.size()));
+                for (size_t i = 0; i < m.vertices.size(); ++i) {
+                    v[3 * i] = float(m.vertices[i].x);
+                    v[3 * i + 1] = float(m.vertices[i].y);
+                    v[3 * i + 2] = float(m.vertices[i].z);
+                }
+                auto* idx = static_cast<unsigned*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
+                                                                           3 * sizeof(unsigned), m.triangles.size()));
+                for (size_t i = 0; i < m.triangles.size(); ++i)
+                    for (int k = 0; k < 3; ++k) idx[3 * i + size_t(k)] = m.triangles[i][size_t(k)];
+                rtcCommitGeometry(g);
+                rtcAttachGeometry(p.scene, g);
+                rtcReleaseGeometry(g);
+            }
+            rtcCommitScene(p.scene);
+            parts_.push_back(std::move(p));
+        }
+    }
+    ~EmbreeChecker() override {
+        for (auto& p : parts_) rtcReleaseScene(p.scene);
+        rtcReleaseDevice(device_);
+    }
+    size_t parts() const override { return parts_.size(); }
+
+    bool collide(int a, const RigidTransform& ta, int b, const RigidTransform& tb) const override {
+        const Part& A = parts_[size_t(a)];
+        const Part& B = parts_[size_t(b)];
+        if (A.mesh.triangles.empty() || B.mesh.triangles.empty()) return false;
+        const RigidTransform aToB = ta.then(tb.inverse()), bToA = aToB.inverse();
+        const Box3 aInB = movedBox(A.box, aToB);
+        if (!boxesOverlap(aInB, B.box)) return false;
+        return edgesHit(A, aToB, B) || edgesHit(B, bToA, A) || inside(A, aToB, B) || inside(B, bToA, A);
+    }
+
+private:
+    struct Part {
+        TriangleMesh mesh;
+        Box3 box;
+        std::vector<std::pair<uint32_t, uint32_t>> edges;
+        RTCScene scene = nullptr;
+    };
+
+    // Does an edge of `from`, moved into `to`'s frame, cross `to`'s triangles?
+    static bool edgesHit(const Part& from, const RigidTransform& m, const Part& to) {
+        RTCIntersectContext context;
+        rtcInitIntersectContext(&context);
+        for (const auto& e : from.edges) {
+            const Vec3 p = m.apply(from.mesh.vertices[e.first]), q = m.apply(from.mesh.vertices[e.second]);
+            Box3 seg;
+            seg.extend(p);
+            seg.extend(q);
+            if (!boxesOverlap(seg, to.box)) continue;
+            RTCRay ray;
+            ray.org_x = float(p.x);
+            ray.org_y = float(p.y);
+            ray.org_z = float(p.z);
+            ray.dir_x = float(q.x - p.x);
+            ray.dir_y = float(q.y - p.y);
+            ray.dir_z = float(q.z - p.z);
+            ray.tnear = 0.0f;
+            ray.tfar = 1.0f;
+            ray.mask = 0xFFFFFFFFu;
+            ray.flags = 0;
+            ray.time = 0.0f;
+            rtcOccluded1(to.scene, &context, &ray);
+            if (ray.tfar < 0.0f) return true;  // Embree marks an occluded ray with tfar = -inf
+        }
+        return false;
+    }
+
+    // Is one vertex of `from` (moved into `to`'s frame) inside `to`, by crossing parity?
+    static bool inside(const Part& from, const RigidTransform& m, const Part& to) {
+        const Vec3 p = m.apply(from.mesh.vertices[from.mesh.triangles[0][0]]);
+        if (!to.box.contains(p)) return false;
+        RTCIntersectContext context;
+        rtcInitIntersectContext(&context);
+        int crossings = 0;
+        float tnear = 0.0f;
+        for (int guard = 0; guard < 10000; ++guard) {
+            RTCRayHit rh;
+            rh.ray.org_x = float(p.x);
+            rh.ray.org_y = float(p.y);
+            rh.ray.org_z = float(p.z);
+            rh.ray.dir_x = 0.5773503f;  // an oblique direction, off the lattice axes
+            rh.ray.dir_y = 0.6172134f;
+            rh.ray.dir_z = 0.5345225f;
+            rh.ray.tnear = tnear;
+            rh.ray.tfar = std::numeric_limits<float>::infinity();
+            rh.ray.mask = 0xFFFFFFFFu;
+            rh.ray.flags = 0;
+            rh.ray.time = 0.0f;
+            rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+            rtcIntersect1(to.scene, &context, &rh);
+            if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) break;
+            ++crossings;
+            tnear = rh.ray.tfar * (1.0f + 1e-6f) + 1e-7f;
+        }
+        return crossings % 2 == 1;
+    }
+
+    RTCDevice device_ = nullptr;
+    std::vector<Part> parts_;
+};
+
+class VoxelChecker final : public CollisionChecker {
+public:
+    VoxelChecker(const Solid& s, const Labeling& lab, int layers) : lattice_(s.lattice), layers_(layers) {
+        const size_t n = lab.labels();
+        mark_.assign(s.lattice.count(), 0);
+        for (size_t v = 0; v < s.size(); ++v)
+            if (s.weight[v] >= (kFullOccupancy + 1) / 2) mark_[s.voxel[v]] = uint16_t(lab.label[v] + 1);
+        const long long off[6] = {1, -1, lattice_.nx, -(long long)lattice_.nx, (long long)lattice_.nx * lattice_.ny,
+                                  -(long long)lattice_.nx * lattice_.ny};
+        for (int layer = 0; layer < layers; ++layer) {
+            std::vector<uint16_t> next = mark_;
+            for (size_t v = 0; v < s.size(); ++v) {
+                const long long idx = s.voxel[v];
+                if (!mark_[size_t(idx)]) continue;
+                for (long long o : off)
+                    if (mark_[size_t(idx + o)] != mark_[size_t(idx)]) {
+                        next[size_t(idx)] = 0;
+                        break;
+                    }
+            }
+            mark_.swap(next);
+        }
+        points_.resize(n);
+        boxes_.resize(n);
+        for (size_t v = 0; v < s.size(); ++v) {
+            const uint16_t m = mark_[s.voxel[v]];
+            if (!m) continue;
+            const Vec3 c(s.x[v], s.y[v], s.z[v]);
+            points_[m - 1u].push_back(c);
+            boxes_[m - 1u].extend(c - Vec3(0.5 * s.lattice.h));
+            boxes_[m - 1u].extend(c + Vec3(0.5 * s.lattice.h));
+        }
+    }
+    size_t parts() const override { return points_.size(); }
+
+    bool collide(int a, const RigidTransform& ta, int b, const RigidTransform& tb) const override {
+        const RigidTransform aToB = ta.then(tb.inverse());
+        Box3 grown = boxes_[size_t(b)];
+        if (layers_ < 0) {
+            grown.min -= Vec3(lattice_.h);
+            grown.max += Vec3(lattice_.h);
+        }
+        if (!boxesOverlap(movedBox(boxes_[size_t(a)], aToB), grown)) return false;
+        const uint16_t want = uint16_t(b + 1);
+        for (const Vec3& p : points_[size_t(a)]) {
+            const Vec3 q = aToB.apply(p);
+            if (layers_ >= 0) {
+                if (at(q) == want) return true;
+            } else {
+                for (int dz = -1; dz <= 1; ++dz)
+                    for (int dy = -1; dy <= 1; ++dy)
+                        for (int dx = -1; dx <= 1; ++dx)
+                            if (at(q + lattice_.h * Vec3(dx, dy, dz)) == want) return true;
+            }
+        }
+        return false;
+    }
+
+private:
+    uint16_t at(const Vec3& p) const {
+        const Vec3 f = (p - lattice_.origin) / lattice_.h + Vec3(0.5);
+        if (!(f.x >= 0 && f.y >= 0 && f.z >= 0)) return 0;
+        const int i = int(f.x), j = int(f.y), k = int(f.z);
+        if (i >= lattice_.nx || j >= lattice_.ny || k >= lattice_.nz) return 0;
+        return mark_[lattice_.index(i, j, k)];
+    }
+
+    VoxelLattice lattice_;
+    int layers_;
+    std::vector<uint16_t> mark_;             // part + 1 per lattice voxel, after peeling
+    std::vector<std::vector<Vec3>> points_;  // voxel centres of each (peeled) part
+    std::vector<Box3> boxes_;
+};
+
+}  // namespace
+
+std::unique_ptr<CollisionChecker> makeEmbreeChecker(const std::vector<TriangleMesh>& meshes) {
+    return std::make_unique<EmbreeChecker>(meshes);
+}
+
+std::unique_ptr<CollisionChecker> makeVoxelChecker(const Solid& source, const Labeling& labeling, int layers) {
+    if (layers < -1) throw std::invalid_argument("makeVoxelChecker: layers must be -1 or more");
+    return std::make_unique<VoxelChecker>(source, labeling, layers);
+}
+
+std::vector<std::pair<int, int>> collidingPairs(const CollisionChecker& c, const std::vector<RigidTransform>& pose,
+                                                const std::vector<char>* moving) {
+    const int n = int(c.parts());
+    std::vector<std::pair<int, int>> pairs;
+    for (int a = 0; a < n; ++a)
+        for (int b = a + 1; b < n; ++b)
+            if (!moving || (*moving)[size_t(a)] || (*moving)[size_t(b)]) pairs.emplace_back(a, b);
+    std::vector<char> hit(pairs.size(), 0);
+    tbb::parallel_for(size_t(0), pairs.size(), [&](size_t k) {
+        hit[k] = c.collide(pairs[k].first, pose[size_t(pairs[k].first)], pairs[k].second, pose[size_t(pairs[k].second)]);
+    });
+    std::vector<std::pair<int, int>> r;
+    for (size_t k = 0; k < pairs.size(); ++k)
+        if (hit[k]) r.push_back(pairs[k]);
+    return r;
+}
+
+}  // namespace transformable

@@ -1,0 +1,113 @@
+#include "Shapes.h"
+#include "transformable/Collision.h"
+#include "transformable/ExtractParts.h"
+#include "transformable/Objective.h"
+#include "transformable/Prepare.h"
+#include "transformable/Segment.h"
+#include "transformable/io/SceneIO.h"
+
+#include <gtest/gtest.h>
+
+#include <random>
+
+using namespace transformable;
+
+namespace {
+
+RigidTransform shift(double x, double y = 0, double z = 0) { return RigidTransform::fromQuaternion(1, 0, 0, 0, Vec3(x, y, z)); }
+
+struct Split {
+    Solid source;
+    Labeling labeling;
+    std::vector<TriangleMesh> meshes;
+};
+
+// Box [0,2]x[0,1]x[0,1] cut into two cubes at x = 1.
+Split splitBox() {
+    Split s;
+    VoxelizeOptions o;
+    o.resolution = 64;
+    s.source = voxelize(shapes::box(Vec3(0.0), Vec3(2, 1, 1)), o).solid;
+    const std::vector<Site> sites = {Site{Vec3(0.5, 0.5, 0.5), Vec3(0.5, 0.5, 0.5)}, Site{Vec3(1.5, 0.5, 0.5), Vec3(1.5, 0.5, 0.5)}};
+    labelVoronoi(s.source, sites, s.labeling);
+    s.meshes = extractParts(s.source, s.labeling, sites).meshes;
+    return s;
+}
+
+}  // namespace
+
+TEST(Collision, TouchingPartsAKerfApartDoNotCollide) {
+    const Split s = splitBox();
+    const auto embree = makeEmbreeChecker(s.meshes);
+    const auto voxel = makeVoxelChecker(s.source, s.labeling, 1);
+    const RigidTransform id;
+    EXPECT_FALSE(embree->collide(0, id, 1, id));
+    EXPECT_FALSE(voxel->collide(0, id, 1, id));
+    EXPECT_TRUE(embree->collide(0, id, 1, shift(-0.3)));  // pushed 0.3 into its neighbour
+    EXPECT_TRUE(voxel->collide(0, id, 1, shift(-0.3)));
+    EXPECT_FALSE(embree->collide(0, id, 1, shift(0.5)));
+    EXPECT_FALSE(voxel->collide(0, id, 1, shift(0.5)));
+    // Containment without any edge crossing: part 1 shrunk inside part 0 is impossible with
+    // rigid parts, so use a small cube inside a big one.
+    const auto nested = makeEmbreeChecker({shapes::box(Vec3(0.0), Vec3(1.0)), shapes::box(Vec3(0.4), Vec3(0.6))});
+    EXPECT_TRUE(nested->collide(0, id, 1, id));
+    EXPECT_TRUE(nested->collide(1, id, 0, id));
+    EXPECT_FALSE(nested->collide(0, id, 1, shift(2.0)));
+    EXPECT_EQ(collidingPairs(*embree, {id, shift(-0.3)}).size(), 1u);
+}
+
+TEST(Collision, EmbreeAndVoxelCheckersAgreeOnRandomPoses) {
+    // The segmented car: ten parts, their meshes and the source voxels.
+    const Scene sc = io::readScene(std::string(TRANSFORMABLE_SOURCE_DIR) + "/scenes/car-robot/scene.json");
+    const io::SceneInputs in = io::loadSceneInputs(sc);
+    const PrepareResult p = prepare(in.source, in.target, &in.targetModel);
+    VoxelizeOptions o;
+    o.resolution = 64;
+    const Solid source = voxelize(in.source, o).solid;
+    SegmentInput si;
+    si.source = &source;
+    si.embedded = p.embedded;
+    si.target_skeleton = p.target;
+    si.plane = p.plane;
+    si.sourceBounds = p.sourceBounds;
+    si.ds = p.ds;
+    SegmentOptions so;
+    so.maxIterations = 200;
+    const SegmentResult r = segment(si, so);
+    Objective obj(source, nullptr, p.target, p.plane, p.ds, {});
+    const PartExtraction parts = extractParts(source, r.labeling, obj.sites(r.skeleton));
+    const auto embree = makeEmbreeChecker(parts.meshes);
+    const auto deep = makeVoxelChecker(source, r.labeling, 1);   // penetration beyond a voxel
+    const auto near = makeVoxelChecker(source, r.labeling, -1);  // within a voxel of contact
+    std::mt19937 rng(11);
+    std::uniform_real_distribution<double> u(-1, 1);
+    const int n = int(parts.meshes.size());
+    const double h = source.lattice.h;
+    int collisions = 0, checked = 0;
+    for (int trial = 0; trial < 1000; ++trial) {
+        int a = int((u(rng) + 1) * 0.5 * n) % n, b = int((u(rng) + 1) * 0.5 * n) % n;
+        if (a == b) b = (a + 1) % n;
+        // A small random motion of b about its own centre, up to 30 degrees and 6 voxels.
+        const Vec3 c = r.labeling.bounds[size_t(b)].centre();
+        const Vec3 axis = glm::normalize(Vec3(u(rng), u(rng), u(rng)) + Vec3(1e-9));
+        const double angle = 0.5 * u(rng);
+        const RigidTransform rot = RigidTransform::fromQuaternion(std::cos(angle / 2), std::sin(angle / 2) * axis.x,
+                                                                  std::sin(angle / 2) * axis.y, std::sin(angle / 2) * axis.z, Vec3(0.0));
+        const RigidTransform tb = shift(-c.x, -c.y, -c.z).then(rot).then(shift(c.x + 6 * h * u(rng), c.y + 6 * h * u(rng), c.z + 6 * h * u(rng)));
+        const RigidTransform ta;
+        const bool e = embree->collide(a, ta, b, tb);
+        const bool d = deep->collide(a, ta, b, tb) || deep->collide(b, tb, a, ta);
+        const bool nr = near->collide(a, ta, b, tb) || near->collide(b, tb, a, ta);
+        if (d) {
+            EXPECT_TRUE(e) << "trial " << trial << ": deep penetration missed by Embree";
+        }
+        if (!nr) {
+            EXPECT_FALSE(e) << "trial " << trial << ": Embree reports a collision the voxels do not see";
+        }
+        collisions += e;
+        ++checked;
+    }
+    EXPECT_EQ(checked, 1000);
+    EXPECT_GT(collisions, 50);  // the poses do test both answers
+    EXPECT_LT(collisions, 950);
+}
