@@ -51,6 +51,7 @@ add_library(transformable_lib STATIC
   src/Kinematics.cpp
   src/PlanOrder.cpp
   src/Collision.cpp
+  src/PlanMotion.cpp
   src/io/MeshIO.cpp
   src/io/SkeletonIO.cpp
   src/io/SceneIO.cpp

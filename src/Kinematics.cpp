@@ -12,12 +12,16 @@ glm::dquat toQuat(const glm::dmat3& r) { return glm::normalize(glm::quat_cast(r)
 
 }  // namespace
 
-RigidTransform KinematicTree::relative(int part, const JointState& st) const {
-    const PartJoint& j = parts[size_t(part)];
+RigidTransform jointTransform(const Vec3& pivot, const Vec3& direction, const JointState& st) {
     RigidTransform r;
     r.rotation = glm::mat3_cast(glm::normalize(st.rotation));
-    r.translation = j.pivot - r.rotation * j.pivot + st.length * j.direction;
+    r.translation = pivot - r.rotation * pivot + st.length * direction;
     return r;
+}
+
+RigidTransform KinematicTree::relative(int part, const JointState& st) const {
+    const PartJoint& j = parts[size_t(part)];
+    return jointTransform(j.pivot, j.direction, st);
 }
 
 JointState KinematicTree::stateFor(int part, double s) const {

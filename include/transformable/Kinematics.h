@@ -28,6 +28,9 @@ struct JointState {
     double length = 0.0;                       // l, from 0 to |t|
 };
 
+// The motion x -> R (x - pivot) + pivot + l * direction of a joint in state `s`.
+RigidTransform jointTransform(const Vec3& pivot, const Vec3& direction, const JointState& s);
+
 struct PartJoint {
     int part = -1;             // this part
     int parent = -1;           // parent part (-1: the base part, moved relative to the world)

@@ -1,0 +1,188 @@
+#include "transformable/PlanMotion.h"
+
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <random>
+
+namespace transformable {
+
+const char* toString(PlanStatus s) {
+    switch (s) {
+        case PlanStatus::Solved: return "solved";
+        case PlanStatus::Approximate: return "approximate";
+        default: return "failed";
+    }
+}
+
+namespace {
+
+double angleBetween(const glm::dquat& a, const glm::dquat& b) {
+    const double d = std::min(1.0, std::abs(glm::dot(a, b)));
+    return 2.0 * std::acos(d);
+}
+
+double uniform(std::mt19937_64& rng) { return double(rng() >> 11) * (1.0 / 9007199254740992.0); }
+
+glm::dquat axisAngle(const Vec3& axis, double angle) {
+    return glm::dquat(std::cos(angle / 2), std::sin(angle / 2) * axis.x, std::sin(angle / 2) * axis.y, std::sin(angle / 2) * axis.z);
+}
+
+struct Tree {
+    std::vector<JointState> states;
+    std::vector<int> parent;
+    int nearest(const JointState& s, const JointProblem& p) const {
+        int best = 0;
+        double bd = std::numeric_limits<double>::infinity();
+        for (size_t i = 0; i < states.size(); ++i) {
+            const double d = stateDistance(states[i], s, p);
+            if (d < bd) {
+                bd = d;
+                best = int(i);
+            }
+        }
+        return best;
+    }
+    std::vector<JointState> branch(int node) const {  // root ... node
+        std::vector<JointState> r;
+        for (int i = node; i >= 0; i = parent[size_t(i)]) r.insert(r.begin(), states[size_t(i)]);
+        return r;
+    }
+};
+
+}  // namespace
+
+double stateDistance(const JointState& a, const JointState& b, const JointProblem& p) {
+    return angleBetween(a.rotation, b.rotation) + std::abs(a.length - b.length) / p.epsLength * p.epsRotation;
+}
+
+JointState interpolate(const JointState& a, const JointState& b, double u) {
+    glm::dquat qb = b.rotation;
+    if (glm::dot(a.rotation, qb) < 0) qb = -qb;
+    JointState r;
+    r.rotation = glm::normalize(glm::slerp(a.rotation, qb, u));
+    r.length = a.length + u * (b.length - a.length);
+    return r;
+}
+
+JointPlan planJoint(const JointProblem& p, const PlannerOptions& o) {
+    const auto start = std::chrono::steady_clock::now();
+    auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(); };
+    JointPlan plan;
+    auto valid = [&](const JointState& s) {
+        ++plan.checks;
+        return p.valid(s);
+    };
+    // An edge is valid when its states are, checked at the fine resolution.
+    auto edgeValid = [&](const JointState& a, const JointState& b) {
+        const double rot = angleBetween(a.rotation, b.rotation), len = std::abs(a.length - b.length);
+        const int steps = std::max(1, int(std::ceil(std::max(rot / p.checkRotation, len / p.checkLength))));
+        for (int k = 1; k <= steps; ++k)
+            if (!valid(interpolate(a, b, double(k) / steps))) return false;
+        return true;
+    };
+    auto straight = [&] {
+        const double d = stateDistance(p.start, p.goal, p);
+        const int steps = std::max(1, int(std::ceil(d / p.epsRotation * 4)));
+        std::vector<JointState> r;
+        for (int k = 0; k <= steps; ++k) r.push_back(interpolate(p.start, p.goal, double(k) / steps));
+        return r;
+    };
+    auto finish = [&](PlanStatus status, std::vector<JointState> path) {
+        // Shortcuts: replace a stretch by a straight edge when that edge is valid.
+        if (status == PlanStatus::Solved && path.size() > 2) {
+            std::mt19937_64 rng(o.seed ^ 0x9e3779b97f4a7c15ull);
+            for (int k = 0; k < o.shortcutAttempts && path.size() > 2; ++k) {
+                size_t i = size_t(uniform(rng) * double(path.size())), j = size_t(uniform(rng) * double(path.size()));
+                if (i > j) std::swap(i, j);
+                if (j >= path.size() || j < i + 2) continue;
+                if (edgeValid(path[i], path[j])) path.erase(path.begin() + long(i) + 1, path.begin() + long(j));
+            }
+        }
+        for (size_t i = 1; i < path.size(); ++i)
+            if (glm::dot(path[i - 1].rotation, path[i].rotation) < 0) path[i].rotation = -path[i].rotation;
+        plan.status = status;
+        plan.path = std::move(path);
+        plan.seconds = elapsed();
+        return plan;
+    };
+
+    if (edgeValid(p.start, p.goal)) return finish(PlanStatus::Solved, {p.start, p.goal});
+    if (!valid(p.start) || !valid(p.goal)) return finish(PlanStatus::Failed, straight());
+
+    std::mt19937_64 rng(o.seed);
+    Tree trees[2];
+    trees[0].states.push_back(p.start);
+    trees[0].parent.push_back(-1);
+    trees[1].states.push_back(p.goal);
+    trees[1].parent.push_back(-1);
+    const Vec3 axes[3] = {Vec3(1, 0, 0), Vec3(0, 1, 0), Vec3(0, 0, 1)};
+    for (long long it = 0; it < o.maxIterations && elapsed() < o.timeLimitSeconds; ++it) {
+        plan.iterations = it + 1;
+        Tree& grow = trees[it % 2];
+        const Tree& other = trees[1 - it % 2];
+        // Sample: the other tree's root now and then, else a uniform rotation and length.
+        JointState sample;
+        if (uniform(rng) < o.goalBias) {
+            sample = other.states[0];
+        } else {
+            const double u1 = uniform(rng), u2 = uniform(rng), u3 = uniform(rng);
+            const double pi2 = 2.0 * std::acos(-1.0);
+            sample.rotation = glm::dquat(std::sqrt(u1) * std::cos(pi2 * u3), std::sqrt(1 - u1) * std::sin(pi2 * u2),
+                                         std::sqrt(1 - u1) * std::cos(pi2 * u2), std::sqrt(u1) * std::sin(pi2 * u3));
+            sample.length = uniform(rng) * p.maxLength;
+        }
+        const int from = grow.nearest(sample, p);
+        const JointState x = grow.states[size_t(from)];
+        // Blossom: every action at once.
+        std::vector<JointState> children;
+        for (const Vec3& a : axes)
+            for (double sgn : {1.0, -1.0}) {
+                JointState c = x;
+                c.rotation = glm::normalize(axisAngle(a, sgn * p.epsRotation) * x.rotation);
+                children.push_back(c);
+            }
+        const double toSample = stateDistance(x, sample, p);
+        children.push_back(toSample <= p.epsRotation ? sample : interpolate(x, sample, p.epsRotation / toSample));
+        for (double sgn : {1.0, -1.0}) {
+            JointState c = x;
+            c.length = std::clamp(x.length + sgn * p.epsLength, 0.0, p.maxLength);
+            if (c.length != x.length) children.push_back(c);
+        }
+        std::vector<int> added;
+        for (const JointState& c : children) {
+            const double dParent = stateDistance(c, x, p);
+            if (dParent < 1e-9) continue;
+            // No regression: the child must be nearer its parent than any other node.
+            const int near = grow.nearest(c, p);
+            if (near != from && stateDistance(c, grow.states[size_t(near)], p) < dParent) continue;
+            if (!edgeValid(x, c)) continue;
+            grow.states.push_back(c);
+            grow.parent.push_back(from);
+            added.push_back(int(grow.states.size()) - 1);
+        }
+        // Try to connect each new node to the other tree.
+        for (int c : added) {
+            const int m = other.nearest(grow.states[size_t(c)], p);
+            if (stateDistance(grow.states[size_t(c)], other.states[size_t(m)], p) > 4.0 * p.epsRotation) continue;
+            if (!edgeValid(grow.states[size_t(c)], other.states[size_t(m)])) continue;
+            std::vector<JointState> a = grow.branch(c), b = other.branch(m);
+            std::reverse(b.begin(), b.end());
+            if (it % 2 == 1) {  // grow is the goal tree
+                std::swap(a, b);
+                std::reverse(a.begin(), a.end());
+                std::reverse(b.begin(), b.end());
+            }
+            a.insert(a.end(), b.begin(), b.end());
+            plan.nodes = trees[0].states.size() + trees[1].states.size();
+            return finish(PlanStatus::Solved, a);
+        }
+    }
+    plan.nodes = trees[0].states.size() + trees[1].states.size();
+    if (trees[0].states.size() <= 1) return finish(PlanStatus::Failed, straight());
+    std::vector<JointState> path = trees[0].branch(trees[0].nearest(p.goal, p));
+    path.push_back(p.goal);
+    return finish(PlanStatus::Approximate, path);
+}
+
+}  // namespace transformable

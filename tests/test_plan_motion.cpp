@@ -1,0 +1,80 @@
+#include "Shapes.h"
+#include "transformable/Collision.h"
+#include "transformable/PlanMotion.h"
+
+#include <gtest/gtest.h>
+
+using namespace transformable;
+
+namespace {
+
+const double kPi = std::acos(-1.0);
+
+// A wall in the plane x = 0 with a slot 0.3 high (y) and 1.2 wide (z), and a peg 1.0 long
+// (y) with a 0.2 x 0.2 section, on the left of the wall. It has to turn a quarter about x
+// to pass, and it can only be off by a few degrees while in the slot.
+struct PegAndSlot {
+    std::unique_ptr<CollisionChecker> checker, recheck;
+    JointProblem problem;
+    Vec3 pivot{-0.8, 0.0, 0.0}, direction{1.0, 0.0, 0.0};
+
+    PegAndSlot() {
+        TriangleMesh wall = shapes::box(Vec3(-0.05, 0.15, -1.0), Vec3(0.05, 1.0, 1.0));
+        wall.append(shapes::box(Vec3(-0.05, -1.0, -1.0), Vec3(0.05, -0.15, 1.0)));
+        wall.append(shapes::box(Vec3(-0.05, -0.15, 0.6), Vec3(0.05, 0.15, 1.0)));
+        wall.append(shapes::box(Vec3(-0.05, -0.15, -1.0), Vec3(0.05, 0.15, -0.6)));
+        const TriangleMesh peg = shapes::box(Vec3(-0.9, -0.5, -0.1), Vec3(-0.7, 0.5, 0.1));
+        checker = makeEmbreeChecker({wall, peg});
+        // The independent re-check tolerates grazes shallower than the planner's edge-check
+        // resolution (0.01 rad at the peg's 0.5 reach: 5 mm), as `check` tolerates a voxel.
+        const double d = 0.005;
+        recheck = makeEmbreeChecker({wall, shapes::box(Vec3(-0.9 + d, -0.5 + d, -0.1 + d), Vec3(-0.7 - d, 0.5 - d, 0.1 - d))});
+        problem.goal.rotation = glm::dquat(std::cos(kPi / 4), std::sin(kPi / 4), 0, 0);
+        problem.goal.length = 1.6;
+        problem.maxLength = 1.6;
+        problem.epsLength = 0.1;
+        problem.valid = [this](const JointState& s) {
+            return !checker->collide(0, RigidTransform{}, 1, jointTransform(pivot, direction, s));
+        };
+    }
+    bool recheckValid(const JointState& s) const {
+        return !recheck->collide(0, RigidTransform{}, 1, jointTransform(pivot, direction, s));
+    }
+};
+
+}  // namespace
+
+TEST(PlanMotion, StraightInterpolationThroughTheSlotCollides) {
+    const PegAndSlot s;
+    EXPECT_TRUE(s.problem.valid(s.problem.start));
+    EXPECT_TRUE(s.problem.valid(s.problem.goal));
+    EXPECT_FALSE(s.problem.valid(interpolate(s.problem.start, s.problem.goal, 0.5)));
+}
+
+TEST(PlanMotion, RrtBlossomPassesThePegThroughTheSlot) {
+    const PegAndSlot s;
+    int solved = 0;
+    for (uint64_t seed = 1; seed <= 20; ++seed) {
+        PlannerOptions o;
+        o.seed = seed;
+        o.maxIterations = 3000;
+        const JointPlan plan = planJoint(s.problem, o);
+        if (plan.status != PlanStatus::Solved) continue;
+        ++solved;
+        // Checked independently: the path, re-sampled at other points than the planner's edge
+        // checks, never collides, and it runs from the start to the goal.
+        ASSERT_GE(plan.path.size(), 2u);
+        EXPECT_LT(stateDistance(plan.path.front(), s.problem.start, s.problem), 1e-9);
+        EXPECT_LT(stateDistance(plan.path.back(), s.problem.goal, s.problem), 1e-9);
+        for (size_t i = 0; i + 1 < plan.path.size(); ++i) {
+            EXPECT_GE(glm::dot(plan.path[i].rotation, plan.path[i + 1].rotation), 0.0);  // one hemisphere
+            for (int k = 0; k <= 50; ++k) {
+                const JointState x = interpolate(plan.path[i], plan.path[i + 1], k / 50.0);
+                EXPECT_TRUE(s.recheckValid(x)) << "seed " << seed << " segment " << i << " at " << k;
+                EXPECT_GE(x.length, -1e-12);
+                EXPECT_LE(x.length, s.problem.maxLength + 1e-12);
+            }
+        }
+    }
+    EXPECT_GE(solved, 19);
+}
