@@ -52,9 +52,11 @@ add_library(transformable_lib STATIC
   src/PlanOrder.cpp
   src/Collision.cpp
   src/PlanMotion.cpp
+  src/Animate.cpp
   src/io/MeshIO.cpp
   src/io/SkeletonIO.cpp
   src/io/SceneIO.cpp
+  src/io/GltfIO.cpp
 )
 set_target_properties(transformable_lib PROPERTIES OUTPUT_NAME transformable)
 # Lets GCC if-convert float selects in the labeling and probing loops so that they
@@ -66,7 +68,7 @@ target_include_directories(transformable_lib PUBLIC
 target_compile_options(transformable_lib PRIVATE ${TRANSFORMABLE_WARNINGS} ${TRANSFORMABLE_ARCH_FLAGS})
 target_link_libraries(transformable_lib
   PUBLIC glm::glm nlohmann_json::nlohmann_json TBB::tbb
-  PRIVATE assimp::assimp OpenVDB::openvdb embree)
+  PRIVATE assimp::assimp OpenVDB::openvdb embree TinyGLTF::TinyGLTF)
 
 add_executable(transformable src/cli/main.cpp)
 target_compile_options(transformable PRIVATE ${TRANSFORMABLE_WARNINGS} ${TRANSFORMABLE_ARCH_FLAGS})

@@ -223,7 +223,72 @@ private:
     std::vector<Box3> boxes_;
 };
 
+class PartSolidsChecker final : public CollisionChecker {
+public:
+    PartSolidsChecker(const std::vector<Solid>& parts, int layers) {
+        for (const Solid& s : parts) {
+            Part p;
+            p.lattice = s.lattice;
+            p.inside.assign(s.lattice.count(), 0);
+            for (size_t v = 0; v < s.size(); ++v)
+                if (s.weight[v] >= (kFullOccupancy + 1) / 2) p.inside[s.voxel[v]] = 1;
+            const long long off[6] = {1, -1, s.lattice.nx, -(long long)s.lattice.nx, (long long)s.lattice.nx * s.lattice.ny,
+                                      -(long long)s.lattice.nx * s.lattice.ny};
+            for (int layer = 0; layer < layers; ++layer) {
+                std::vector<uint8_t> next = p.inside;
+                for (size_t v = 0; v < s.size(); ++v) {
+                    const long long idx = s.voxel[v];
+                    if (!p.inside[size_t(idx)]) continue;
+                    for (long long o : off)
+                        if (!p.inside[size_t(idx + o)]) {
+                            next[size_t(idx)] = 0;
+                            break;
+                        }
+                }
+                p.inside.swap(next);
+            }
+            for (size_t v = 0; v < s.size(); ++v)
+                if (p.inside[s.voxel[v]]) {
+                    const Vec3 c(s.x[v], s.y[v], s.z[v]);
+                    p.points.push_back(c);
+                    p.box.extend(c - Vec3(0.5 * s.lattice.h));
+                    p.box.extend(c + Vec3(0.5 * s.lattice.h));
+                }
+            parts_.push_back(std::move(p));
+        }
+    }
+    size_t parts() const override { return parts_.size(); }
+    bool collide(int a, const RigidTransform& ta, int b, const RigidTransform& tb) const override {
+        const Part& A = parts_[size_t(a)];
+        const Part& B = parts_[size_t(b)];
+        const RigidTransform aToB = ta.then(tb.inverse());
+        if (!boxesOverlap(movedBox(A.box, aToB), B.box)) return false;
+        for (const Vec3& p : A.points) {
+            const Vec3 f = (aToB.apply(p) - B.lattice.origin) / B.lattice.h + Vec3(0.5);
+            if (!(f.x >= 0 && f.y >= 0 && f.z >= 0)) continue;
+            const int i = int(f.x), j = int(f.y), k = int(f.z);
+            if (i >= B.lattice.nx || j >= B.lattice.ny || k >= B.lattice.nz) continue;
+            if (B.inside[B.lattice.index(i, j, k)]) return true;
+        }
+        return false;
+    }
+
+private:
+    struct Part {
+        VoxelLattice lattice;
+        std::vector<uint8_t> inside;
+        std::vector<Vec3> points;
+        Box3 box;
+    };
+    std::vector<Part> parts_;
+};
+
 }  // namespace
+
+std::unique_ptr<CollisionChecker> makeVoxelChecker(const std::vector<Solid>& parts, int layers) {
+    if (layers < 0) throw std::invalid_argument("makeVoxelChecker: layers must be 0 or more");
+    return std::make_unique<PartSolidsChecker>(parts, layers);
+}
 
 std::unique_ptr<CollisionChecker> makeEmbreeChecker(const std::vector<TriangleMesh>& meshes) {
     return std::make_unique<EmbreeChecker>(meshes);

@@ -101,6 +101,10 @@ KinematicTree buildKinematics(const Skeleton& s, const std::vector<int>& bones, 
         pj.targetLength = glm::length(t);
         pj.direction = pj.targetLength > 0 ? t / pj.targetLength : Vec3(0.0);
     }
+    for (size_t i = 0; i < n; ++i) {
+        const int m = s.mirrorBone(bones[i]);
+        k.parts[i].mirror = m >= 0 ? partOfBone[size_t(m)] : int(i);
+    }
     // Groups: by joint (a central joint, or a mirrored pair); the base part's group is the root.
     std::map<int, int> groupOfJoint;
     for (size_t i = 0; i < n; ++i) {

@@ -33,6 +33,8 @@ public:
 
 std::unique_ptr<CollisionChecker> makeEmbreeChecker(const std::vector<TriangleMesh>& partMeshes);
 std::unique_ptr<CollisionChecker> makeVoxelChecker(const Solid& source, const Labeling& labeling, int layers = 1);
+// The same from one solid per part (each voxelized on its own), peeled by `layers` >= 0.
+std::unique_ptr<CollisionChecker> makeVoxelChecker(const std::vector<Solid>& parts, int layers = 1);
 
 // The pairs (a < b) that collide in `pose` (one transform per part); with `moving`, only
 // pairs with at least one moving part.

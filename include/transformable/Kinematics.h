@@ -35,6 +35,7 @@ struct PartJoint {
     int part = -1;             // this part
     int parent = -1;           // parent part (-1: the base part, moved relative to the world)
     int group = -1;            // its joint group
+    int mirror = -1;           // the part of the mirror bone (itself for a central bone)
     Vec3 pivot{0.0};           // joint position in the source pose
     glm::dquat target{1.0, 0.0, 0.0, 0.0};  // q: the final relative rotation
     Vec3 direction{0.0};       // unit direction of t (zero when t is zero)

@@ -3,7 +3,9 @@
 // Errors are one line "transformable: error: <file>: <what>" on stderr; data on stdout.
 #include "transformable/Error.h"
 #include "transformable/Prepare.h"
+#include "transformable/Animate.h"
 #include "transformable/ExtractParts.h"
+#include "transformable/io/GltfIO.h"
 #include "transformable/Segment.h"
 #include "transformable/Version.h"
 #include "transformable/Volume.h"
@@ -273,7 +275,7 @@ void writeText(const std::string& path, const std::string& text) {
     if (!out) throw tf::RuntimeFailure(path, "write failed");
 }
 
-int runSegment(const SegmentArgs& a, int argc, char** argv) {
+int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
     using clock = std::chrono::steady_clock;
     const auto t0 = clock::now();
     auto since = [](clock::time_point t) { return std::chrono::duration<double>(clock::now() - t).count(); };
@@ -388,6 +390,92 @@ int runSegment(const SegmentArgs& a, int argc, char** argv) {
     files.push_back("energy.csv");
     const double extractSeconds = since(t3);
 
+    json planning, check;
+    bool collisionFree = true;
+    if (plan) {
+        const auto t4 = clock::now();
+        const tf::KinematicTree tree = tf::buildKinematics(r.skeleton, r.bones, r.transforms);
+        const auto embree = tf::makeEmbreeChecker(parts.meshes);
+        tf::AnimateOptions ao;
+        ao.epsRotationDeg = scene.planning.epsRotationDeg;
+        ao.epsLength = scene.planning.epsLength;
+        ao.fps = scene.planning.fps;
+        ao.ds = prep.ds;
+        ao.voxelSize = source.solid.lattice.h;
+        ao.sagittalNormal = prep.plane.normal;
+        ao.planner.seed = scene.annealing.seed;
+        if (!a.quiet) std::cerr << "plan: " << tree.groups.size() << " joint groups" << std::endl;
+        const tf::Animation anim = tf::animate(tree, *embree, source.solid, r.labeling, ao);
+        std::vector<tf::io::GltfPart> gparts;
+        std::vector<tf::Vec3> pivots;
+        for (size_t i = 0; i < r.bones.size(); ++i) {
+            tf::io::GltfPart gp;
+            gp.name = names[i];
+            gp.mesh = parts.meshes[i];
+            gp.pivot = tree.parts[i].pivot;
+            gp.colour = tf::io::partColour(i);
+            gparts.push_back(gp);
+            pivots.push_back(gp.pivot);
+        }
+        const json extras = {{"generator", "transformable " + version},
+                             {"scene", scene.name},
+                             {"seed", scene.annealing.seed},
+                             {"resolution", scene.resolution},
+                             {"volume", scene.volume},
+                             {"method", a.method}};
+        tf::io::writeGlb(out.path("transformation.glb"), gparts, anim.times, anim.poses, extras);
+        files.push_back("transformation.glb");
+        json order = json::array(), segments = json::array();
+        std::vector<std::pair<double, double>> windows;
+        for (int g : anim.level1.order) order.push_back(tree.groups[size_t(g)].name);
+        for (const auto& gm : anim.groups) {
+            json unavoidable = json::array();
+            for (const auto& pr : gm.unavoidable) unavoidable.push_back({names[size_t(pr.first)], names[size_t(pr.second)]});
+            json endContacts = json::array();
+            for (const auto& pr : gm.endContacts) endContacts.push_back({names[size_t(pr.first)], names[size_t(pr.second)]});
+            segments.push_back({{"group", gm.name},
+                                {"status", tf::toString(gm.status)},
+                                {"start", gm.start},
+                                {"end", gm.end},
+                                {"iterations", gm.iterations},
+                                {"collision_checks", gm.checks},
+                                {"tree_nodes", gm.nodes},
+                                {"waypoints", gm.waypoints},
+                                {"seconds", gm.seconds},
+                                {"unavoidable_contacts", unavoidable},
+                                {"contacts_at_ends", endContacts}});
+            windows.push_back({gm.start, gm.end});
+        }
+        planning = {{"groups", tree.groups.size()},
+                    {"order", order},
+                    {"tree_nodes", anim.level1.nodes},
+                    {"tree_edges", anim.level1.edges},
+                    {"level1_cost", anim.level1.pathCost},
+                    {"level1_seconds", anim.level1Seconds},
+                    {"level2_seconds", anim.level2Seconds},
+                    {"duration", anim.times.back()},
+                    {"keyframes", anim.times.size()},
+                    {"segments", segments},
+                    {"seconds", since(t4)},
+                    {"paper_level2_seconds_car_robot", 92.13}};
+        // Checked by voxel probes, not by the planner's Embree test (decision 13).
+        const auto voxels = tf::makeVoxelChecker(source.solid, r.labeling, 1);
+        const tf::CheckResult c = tf::checkAnimation(anim.times, anim.poses, pivots, windows, *voxels, 4);
+        json first = json::array();
+        for (const auto& f : c.first) first.push_back({{"time", f.first}, {"parts", {names[size_t(f.second.first)], names[size_t(f.second.second)]}}});
+        check = {{"collision_free", c.collisionFree},
+                 {"in_path_collisions", c.inPathCollisions},
+                 {"frames_checked", c.framesChecked},
+                 {"resample_factor", 4},
+                 {"method", "voxel probes, one voxel layer peeled off each part"},
+                 {"first_collisions", first}};
+        collisionFree = c.collisionFree;
+        if (!a.quiet)
+            std::cerr << "plan: order " << order.dump() << ", level 2 " << anim.level2Seconds << " s; check: "
+                      << (c.collisionFree ? "collision-free" : std::to_string(c.inPathCollisions) + " in-path collisions")
+                      << " over " << c.framesChecked << " frames" << std::endl;
+    }
+
     json report;
     json command = json::array();
     for (int i = 0; i < argc; ++i) command.push_back(argv[i]);
@@ -439,12 +527,20 @@ int runSegment(const SegmentArgs& a, int argc, char** argv) {
                          {"self_collision_fraction", r.quality.selfCollisionFraction},
                          {"parts_volume_fraction", r.quality.partsVolumeFraction}};
     report["parts"] = partList;
+    if (plan) {
+        report["planning"] = planning;
+        report["check"] = check;
+    }
     report["timings"] = {{"load", loadSeconds},       {"prepare", prepareSeconds}, {"voxelize", voxelizeSeconds},
                          {"segment", r.seconds},      {"export", extractSeconds},  {"total", since(t0)}};
     files.push_back("report.json");
     report["files"] = files;
     writeText(out.path("report.json"), report.dump(2) + "\n");
     out.commit();
+    if (!collisionFree) {
+        std::cerr << "transformable: error: " << a.out << ": the animation is not collision-free (see check in report.json)" << std::endl;
+        return 1;
+    }
     if (!a.quiet)
         std::cerr << "segment: " << r.bones.size() << " parts, energy " << r.initialEnergy << " -> " << r.terms.total()
                   << " in " << r.iterations << " iterations (" << tf::toString(r.status) << "), "
@@ -496,6 +592,22 @@ int main(int argc, char** argv) {
     segmentCmd->add_option("--time-limit", sargs.timeLimit, "stop annealing after this many seconds")->check(CLI::NonNegativeNumber);
     segmentCmd->add_flag("--quiet", sargs.quiet, "no progress line");
     segmentCmd->add_flag("--force", sargs.force, "replace an existing output folder");
+    // `run`: the same options, then plan, export and check.
+    CLI::App* runCmd = app.add_subcommand("run", "Segment, plan the animation (paper 3.3), write transformation.glb and check it");
+    runCmd->add_option("SCENE", sargs.scene, "scene.json")->required();
+    runCmd->add_option("--out", sargs.out, "output folder")->required();
+    runCmd->add_option("--seed", sargs.seed, "random seed (default: the scene's)")->check(CLI::NonNegativeNumber);
+    runCmd->add_option("--threads", sargs.threads, "worker threads (default: all cores)")->check(CLI::Range(1, 256));
+    runCmd->add_option("--iterations", sargs.iterations, "Imax (default: the scene's)")->check(CLI::Range(1LL, 100000000LL));
+    runCmd->add_option("--resolution", sargs.resolution, "voxels along the longest source side (default: the scene's)")
+        ->check(CLI::Range(8LL, 2048LL));
+    runCmd->add_option("--volume", sargs.volume, "exact or bbox (default: the scene's)")->check(CLI::IsMember({"exact", "bbox"}));
+    runCmd->add_option("--method", sargs.method, "sa (simulated annealing) or naive (paper 5.2)")->check(CLI::IsMember({"sa", "naive"}));
+    runCmd->add_option("--without", sargs.without, "terms to leave out, e.g. Q2,Q5");
+    runCmd->add_option("--sites", sargs.sites, "point or segment (default: the scene's)")->check(CLI::IsMember({"point", "segment"}));
+    runCmd->add_option("--time-limit", sargs.timeLimit, "stop annealing after this many seconds")->check(CLI::NonNegativeNumber);
+    runCmd->add_flag("--quiet", sargs.quiet, "no progress line");
+    runCmd->add_flag("--force", sargs.force, "replace an existing output folder");
 
     try {
         app.parse(argc, argv);
@@ -513,10 +625,15 @@ int main(int argc, char** argv) {
     try {
         if (*prepare) return runPrepare(scenePath, asJson);
         if (*measure) return runMeasure(margs);
+        if (*runCmd) {
+            std::signal(SIGINT, onSignal);
+            std::signal(SIGTERM, onSignal);
+            return runSegment(sargs, argc, argv, true);
+        }
         if (*segmentCmd) {
             std::signal(SIGINT, onSignal);
             std::signal(SIGTERM, onSignal);
-            return runSegment(sargs, argc, argv);
+            return runSegment(sargs, argc, argv, false);
         }
     } catch (const tf::InputError& e) {
         printError(e.file(), e.what());

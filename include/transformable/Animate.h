@@ -1,0 +1,77 @@
+// Animate.h: the whole transformation animation (paper 3.3, DESIGN.md decisions 10-12).
+//
+// In: the kinematic tree of a segmentation, a collision checker for its part meshes, the
+// source solid and labeling (for level 1's self-collision costs), and the planning options.
+// Out: the level-1 order of the joint groups; per group, in that order and with the other
+// groups frozen (earlier ones at their targets, later ones at rest), a level-2 RRT-Blossom
+// path of the group's leading part (its mirror partner follows mirrored, other parts of the
+// group follow at the same fraction of their way); keyframes of every part's world transform
+// at `fps`, and per group its status and its start and end time. Pairs that overlap both at
+// the start and at the end of a group's move are unavoidable contacts and are not checked
+// along that move; nor are pairs that overlap at either end (the transformed pose itself may
+// overlap), as `check` counts only collisions at neither end of a move.
+#pragma once
+
+#include "transformable/Collision.h"
+#include "transformable/Kinematics.h"
+#include "transformable/PlanMotion.h"
+#include "transformable/PlanOrder.h"
+
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace transformable {
+
+struct AnimateOptions {
+    double epsRotationDeg = 30.0;  // RRT-Blossom rotation step
+    double epsLength = 0.05;       // telescopic step, as a fraction of Ds
+    double fps = 30.0;             // keyframe rate
+    double ds = 1.0;               // source bounding-box diagonal
+    double voxelSize = 0.01;       // sets the edge-check resolution
+    Vec3 sagittalNormal{1.0, 0.0, 0.0};  // mirror partners move mirrored about this normal
+    double angularSpeed = 1.5;     // radians per second of the animation
+    double linearSpeed = 0.5;      // Ds per second of the animation
+    PlannerOptions planner{1, 3000, 3.0, 0.1, 200};  // seed, iterations and seconds per group, ...
+};
+
+struct GroupMotion {
+    int group = -1;
+    std::string name;
+    PlanStatus status = PlanStatus::Failed;
+    double start = 0.0, end = 0.0;     // seconds in the animation
+    long long iterations = 0;
+    size_t checks = 0, nodes = 0;
+    double seconds = 0.0;
+    size_t waypoints = 0;
+    std::vector<std::pair<int, int>> unavoidable;  // part pairs touching at both ends
+    std::vector<std::pair<int, int>> endContacts;  // pairs touching at either end: not checked along the move
+};
+
+struct Animation {
+    OrderResult level1;
+    std::vector<GroupMotion> groups;   // in the order they move
+    std::vector<double> times;         // keyframe times
+    std::vector<std::vector<RigidTransform>> poses;  // [keyframe][part]: world transforms
+    double level1Seconds = 0.0, level2Seconds = 0.0;
+};
+
+struct CheckResult {
+    bool collisionFree = true;
+    size_t inPathCollisions = 0;   // (time, pair) samples colliding inside a move but at neither end
+    size_t framesChecked = 0;
+    std::vector<std::pair<double, std::pair<int, int>>> first;  // the first few: time and pair
+};
+
+// Re-samples the animation `factor` times finer than its keyframes, interpolating each
+// part's node as glTF players do (its pivot's position linearly, its rotation by slerp), and
+// tests every pair with `checker`. A pair colliding at a sample inside a segment (a group's
+// move, from `segments`) but at neither end of it is an in-path collision.
+CheckResult checkAnimation(const std::vector<double>& times, const std::vector<std::vector<RigidTransform>>& poses,
+                           const std::vector<Vec3>& pivots, const std::vector<std::pair<double, double>>& segments,
+                           const CollisionChecker& checker, int factor = 4);
+
+Animation animate(const KinematicTree& tree, const CollisionChecker& checker, const Solid& source,
+                  const Labeling& labeling, const AnimateOptions& options);
+
+}  // namespace transformable

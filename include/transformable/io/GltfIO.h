@@ -1,0 +1,35 @@
+// io/GltfIO.h: the animated transformation as glTF 2.0 binary (.glb), written with tinygltf.
+//
+// One node per part holding one single-primitive mesh in part-local coordinates (the node's
+// origin at the part's pivot), TRS only; one animation clip named "transform" with LINEAR
+// translation and rotation channels (unit XYZW quaternions kept in one hemisphere from key
+// to key; input accessors with min and max); one colour per part; `extras` go into
+// asset.extras (provenance). Coordinates are those of the source (Y up, metres).
+#pragma once
+
+#include "transformable/Geometry.h"
+#include "transformable/Mesh.h"
+
+#include <nlohmann/json.hpp>
+
+#include <array>
+#include <string>
+#include <vector>
+
+namespace transformable::io {
+
+struct GltfPart {
+    std::string name;               // node, mesh and material name
+    TriangleMesh mesh;              // in source coordinates
+    Vec3 pivot{0.0};                // the node's origin (source coordinates)
+    std::array<float, 4> colour{{0.8f, 0.8f, 0.8f, 1.0f}};  // linear RGBA
+};
+
+// `poses[k][p]` is part p's world transform at `times[k]`; empty times write a static model.
+void writeGlb(const std::string& path, const std::vector<GltfPart>& parts, const std::vector<double>& times,
+              const std::vector<std::vector<RigidTransform>>& poses, const nlohmann::json& extras);
+
+// A distinct, deterministic colour for part i of n.
+std::array<float, 4> partColour(size_t i);
+
+}  // namespace transformable::io

@@ -1,0 +1,202 @@
+#include "transformable/Animate.h"
+
+#include <chrono>
+#include <cmath>
+#include <set>
+
+namespace transformable {
+
+namespace {
+
+double angleBetween(const glm::dquat& a, const glm::dquat& b) {
+    return 2.0 * std::acos(std::min(1.0, std::abs(glm::dot(a, b))));
+}
+
+}  // namespace
+
+Animation animate(const KinematicTree& tree, const CollisionChecker& checker, const Solid& source,
+                  const Labeling& labeling, const AnimateOptions& o) {
+    using clock = std::chrono::steady_clock;
+    Animation anim;
+    const size_t nParts = tree.parts.size();
+    const int nGroups = int(tree.groups.size());
+
+    const auto t1 = clock::now();
+    anim.level1 = planOrder(nGroups, [&](unsigned long long bits) { return selfCollisionCost(source, labeling, tree, bits); });
+    anim.level1Seconds = std::chrono::duration<double>(clock::now() - t1).count();
+
+    const Vec3 n = glm::normalize(o.sagittalNormal);
+    const glm::dmat3 M = glm::dmat3(1.0) - 2.0 * glm::outerProduct(n, n);
+    // Parts that move when a part's joint moves: the part and its descendants.
+    std::vector<std::vector<char>> carried(nParts, std::vector<char>(nParts, 0));
+    for (size_t p = 0; p < nParts; ++p)
+        for (size_t q = 0; q < nParts; ++q)
+            for (int a = int(q); a >= 0; a = tree.parts[size_t(a)].parent)
+                if (a == int(p)) carried[p][q] = 1;
+
+    std::vector<JointState> current(nParts);
+    for (size_t p = 0; p < nParts; ++p) current[p] = tree.stateFor(int(p), 0.0);
+    anim.times.push_back(0.0);
+    anim.poses.push_back(tree.forward(current));
+    double now = 0.0;
+    const auto t2 = clock::now();
+    for (int g : anim.level1.order) {
+        GroupMotion gm;
+        gm.group = g;
+        gm.name = tree.groups[size_t(g)].name;
+        gm.start = now;
+        const std::vector<int>& members = tree.groups[size_t(g)].parts;
+        const int leader = members.front();
+        JointProblem problem;
+        problem.start = tree.stateFor(leader, 0.0);
+        problem.goal = tree.stateFor(leader, 1.0);
+        problem.maxLength = tree.parts[size_t(leader)].targetLength;
+        problem.epsRotation = o.epsRotationDeg * std::acos(-1.0) / 180.0;
+        problem.epsLength = std::max(o.epsLength * o.ds, 1e-9);
+        // Checked states at most two voxels apart for a part reaching Ds/2 from its joint: the
+        // deepest penetration missed between them is about a voxel, which `check` tolerates.
+        problem.checkRotation = std::max(1e-4, 4.0 * o.voxelSize / o.ds);
+        problem.checkLength = std::max(1e-6, o.voxelSize);
+        const double whole = stateDistance(problem.start, problem.goal, problem);
+        // Every part's state when the leader is at x.
+        auto statesAt = [&](const JointState& x) {
+            std::vector<JointState> st = current;
+            const double s = whole > 0 ? std::clamp(1.0 - stateDistance(x, problem.goal, problem) / whole, 0.0, 1.0) : 1.0;
+            for (int p : members) {
+                if (p == leader) {
+                    st[size_t(p)] = x;
+                } else if (tree.parts[size_t(p)].mirror == leader) {
+                    JointState m;
+                    m.rotation = glm::normalize(glm::quat_cast(M * glm::mat3_cast(x.rotation) * M));
+                    m.length = x.length;
+                    st[size_t(p)] = m;
+                } else {
+                    st[size_t(p)] = tree.stateFor(p, s);
+                }
+            }
+            return st;
+        };
+        std::vector<char> moving(nParts, 0);
+        for (int p : members)
+            for (size_t q = 0; q < nParts; ++q) moving[q] = moving[q] || carried[size_t(p)][q];
+        // Unavoidable contacts: touching at both ends of this move.
+        const auto atStart = collidingPairs(checker, tree.forward(statesAt(problem.start)), &moving);
+        const auto atEnd = collidingPairs(checker, tree.forward(statesAt(problem.goal)), &moving);
+        std::set<std::pair<int, int>> both, ends(atStart.begin(), atStart.end());
+        for (const auto& pr : atEnd) {
+            if (ends.count(pr)) both.insert(pr);
+            ends.insert(pr);
+        }
+        gm.unavoidable.assign(both.begin(), both.end());
+        gm.endContacts.assign(ends.begin(), ends.end());
+        problem.valid = [&](const JointState& x) {
+            const std::vector<RigidTransform> pose = tree.forward(statesAt(x));
+            for (size_t a = 0; a < nParts; ++a)
+                for (size_t b = a + 1; b < nParts; ++b) {
+                    if (!moving[a] && !moving[b]) continue;
+                    if (ends.count({int(a), int(b)})) continue;  // cannot be avoided at an end of the move
+                    if (checker.collide(int(a), pose[a], int(b), pose[b])) return false;
+                }
+            return true;
+        };
+        PlannerOptions po = o.planner;
+        po.seed = o.planner.seed * 1000003ull + uint64_t(g);
+        const JointPlan plan = planJoint(problem, po);
+        gm.status = plan.status;
+        gm.iterations = plan.iterations;
+        gm.checks = plan.checks;
+        gm.nodes = plan.nodes;
+        gm.seconds = plan.seconds;
+        gm.waypoints = plan.path.size();
+        // Bake: each edge takes as long as its turn or its slide needs.
+        std::vector<double> edgeTime;
+        double total = 0.0;
+        for (size_t i = 0; i + 1 < plan.path.size(); ++i) {
+            const double turn = angleBetween(plan.path[i].rotation, plan.path[i + 1].rotation) / o.angularSpeed;
+            const double slide = std::abs(plan.path[i + 1].length - plan.path[i].length) / (o.linearSpeed * o.ds);
+            edgeTime.push_back(std::max({turn, slide, 1e-6}));
+            total += edgeTime.back();
+        }
+        total = std::max(total, 0.2);
+        const int frames = std::max(1, int(std::ceil(total * o.fps)));
+        for (int f = 1; f <= frames; ++f) {
+            const double t = total * f / frames;
+            double acc = 0.0;
+            size_t e = 0;
+            while (e + 1 < edgeTime.size() && acc + edgeTime[e] < t) acc += edgeTime[e++];
+            const JointState x = edgeTime.empty() ? problem.goal
+                                                  : interpolate(plan.path[e], plan.path[e + 1], std::clamp((t - acc) / edgeTime[e], 0.0, 1.0));
+            anim.times.push_back(now + t);
+            anim.poses.push_back(tree.forward(statesAt(f == frames ? problem.goal : x)));
+        }
+        now += total;
+        gm.end = now;
+        for (int p : members) current[size_t(p)] = statesAt(problem.goal)[size_t(p)];
+        anim.groups.push_back(gm);
+    }
+    anim.level2Seconds = std::chrono::duration<double>(clock::now() - t2).count();
+    return anim;
+}
+
+}  // namespace transformable
+
+namespace transformable {
+
+namespace {
+
+RigidTransform blend(const RigidTransform& a, const RigidTransform& b, const Vec3& pivot, double u) {
+    glm::dquat qa = glm::normalize(glm::quat_cast(a.rotation)), qb = glm::normalize(glm::quat_cast(b.rotation));
+    if (glm::dot(qa, qb) < 0) qb = -qb;
+    const glm::dquat q = glm::normalize(glm::slerp(qa, qb, u));
+    const Vec3 o = (1 - u) * a.apply(pivot) + u * b.apply(pivot);
+    RigidTransform r;
+    r.rotation = glm::mat3_cast(q);
+    r.translation = o - r.rotation * pivot;
+    return r;
+}
+
+}  // namespace
+
+CheckResult checkAnimation(const std::vector<double>& times, const std::vector<std::vector<RigidTransform>>& poses,
+                           const std::vector<Vec3>& pivots, const std::vector<std::pair<double, double>>& segments,
+                           const CollisionChecker& checker, int factor) {
+    CheckResult r;
+    if (times.empty()) return r;
+    auto poseAt = [&](double t) {
+        size_t k = 0;
+        while (k + 1 < times.size() && times[k + 1] < t) ++k;
+        if (k + 1 >= times.size()) return poses.back();
+        const double u = std::clamp((t - times[k]) / std::max(1e-12, times[k + 1] - times[k]), 0.0, 1.0);
+        std::vector<RigidTransform> p(pivots.size());
+        for (size_t i = 0; i < pivots.size(); ++i) p[i] = blend(poses[k][i], poses[k + 1][i], pivots[i], u);
+        return p;
+    };
+    auto pairsAt = [&](double t) {
+        const auto v = collidingPairs(checker, poseAt(t));
+        return std::set<std::pair<int, int>>(v.begin(), v.end());
+    };
+    for (const auto& seg : segments) {
+        const auto atStart = pairsAt(seg.first), atEnd = pairsAt(seg.second);
+        std::vector<double> samples;
+        for (size_t k = 0; k + 1 < times.size(); ++k) {
+            if (times[k + 1] <= seg.first || times[k] >= seg.second) continue;
+            for (int f = 0; f < factor; ++f) {
+                const double t = times[k] + (times[k + 1] - times[k]) * f / factor;
+                if (t > seg.first && t < seg.second) samples.push_back(t);
+            }
+        }
+        for (double t : samples) {
+            ++r.framesChecked;
+            for (const auto& pr : pairsAt(t)) {
+                if (atStart.count(pr) || atEnd.count(pr)) continue;
+                ++r.inPathCollisions;
+                if (r.first.size() < 10) r.first.push_back({t, pr});
+            }
+        }
+        r.framesChecked += 2;
+    }
+    r.collisionFree = r.inPathCollisions == 0;
+    return r;
+}
+
+}  // namespace transformable

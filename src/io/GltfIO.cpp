@@ -1,0 +1,198 @@
+#include "transformable/io/GltfIO.h"
+
+#include "transformable/Error.h"
+
+#include <tiny_gltf.h>
+
+#include <cmath>
+#include <cstring>
+
+namespace transformable::io {
+
+std::array<float, 4> partColour(size_t i) {
+    // Hues a golden angle apart, moderate saturation and value.
+    const double h = std::fmod(double(i) * 0.618033988749895, 1.0) * 6.0, s = 0.6, v = 0.9;
+    const int k = int(h);
+    const double f = h - k, p = v * (1 - s), q = v * (1 - s * f), t = v * (1 - s * (1 - f));
+    double r = v, g = t, b = p;
+    switch (k % 6) {
+        case 1: r = q, g = v, b = p; break;
+        case 2: r = p, g = v, b = t; break;
+        case 3: r = p, g = q, b = v; break;
+        case 4: r = t, g = p, b = v; break;
+        case 5: r = v, g = p, b = q; break;
+        default: break;
+    }
+    // sRGB-ish values to linear.
+    auto lin = [](double c) { return float(std::pow(c, 2.2)); };
+    return {lin(r), lin(g), lin(b), 1.0f};
+}
+
+namespace {
+
+struct Writer {
+    tinygltf::Model model;
+    std::vector<unsigned char>& bytes() { return model.buffers[0].data; }
+
+    Writer() { model.buffers.emplace_back(); }
+
+    int view(const void* data, size_t size, int target) {
+        while (bytes().size() % 4) bytes().push_back(0);
+        tinygltf::BufferView v;
+        v.buffer = 0;
+        v.byteOffset = bytes().size();
+        v.byteLength = size;
+        if (target) v.target = target;
+        const auto* c = static_cast<const unsigned char*>(data);
+        bytes().insert(bytes().end(), c, c + size);
+        model.bufferViews.push_back(v);
+        return int(model.bufferViews.size()) - 1;
+    }
+
+    int accessor(int bufferView, int componentType, size_t count, int type, std::vector<double> mn = {},
+                 std::vector<double> mx = {}) {
+        tinygltf::Accessor a;
+        a.bufferView = bufferView;
+        a.componentType = componentType;
+        a.count = count;
+        a.type = type;
+        a.minValues = std::move(mn);
+        a.maxValues = std::move(mx);
+        model.accessors.push_back(a);
+        return int(model.accessors.size()) - 1;
+    }
+
+    int floats(const std::vector<float>& v, int type, int comps, int target, bool bounds) {
+        const int bv = view(v.data(), v.size() * sizeof(float), target);
+        std::vector<double> mn, mx;
+        if (bounds) {
+            mn.assign(size_t(comps), 1e300);
+            mx.assign(size_t(comps), -1e300);
+            for (size_t i = 0; i < v.size(); ++i) {
+                mn[i % size_t(comps)] = std::min(mn[i % size_t(comps)], double(v[i]));
+                mx[i % size_t(comps)] = std::max(mx[i % size_t(comps)], double(v[i]));
+            }
+        }
+        return accessor(bv, TINYGLTF_COMPONENT_TYPE_FLOAT, v.size() / size_t(comps), type, mn, mx);
+    }
+};
+
+tinygltf::Value toValue(const nlohmann::json& j) {
+    if (j.is_object()) {
+        tinygltf::Value::Object o;
+        for (auto it = j.begin(); it != j.end(); ++it) o[it.key()] = toValue(it.value());
+        return tinygltf::Value(o);
+    }
+    if (j.is_array()) {
+        tinygltf::Value::Array a;
+        for (const auto& e : j) a.push_back(toValue(e));
+        return tinygltf::Value(a);
+    }
+    if (j.is_string()) return tinygltf::Value(j.get<std::string>());
+    if (j.is_boolean()) return tinygltf::Value(j.get<bool>());
+    if (j.is_number_integer()) return tinygltf::Value(int(j.get<long long>()));
+    if (j.is_number()) return tinygltf::Value(j.get<double>());
+    return tinygltf::Value();
+}
+
+}  // namespace
+
+void writeGlb(const std::string& path, const std::vector<GltfPart>& parts, const std::vector<double>& times,
+              const std::vector<std::vector<RigidTransform>>& poses, const nlohmann::json& extras) {
+    Writer w;
+    tinygltf::Model& m = w.model;
+    m.asset.version = "2.0";
+    m.asset.generator = "transformable";
+    m.asset.extras = toValue(extras);
+    tinygltf::Scene scene;
+    for (size_t i = 0; i < parts.size(); ++i) {
+        const GltfPart& p = parts[i];
+        tinygltf::Material mat;
+        mat.name = p.name;
+        mat.pbrMetallicRoughness.baseColorFactor = {p.colour[0], p.colour[1], p.colour[2], p.colour[3]};
+        mat.pbrMetallicRoughness.metallicFactor = 0.0;
+        mat.pbrMetallicRoughness.roughnessFactor = 0.8;
+        mat.doubleSided = false;
+        m.materials.push_back(mat);
+
+        tinygltf::Node node;
+        node.name = p.name;
+        node.translation = {p.pivot.x, p.pivot.y, p.pivot.z};
+        if (!p.mesh.triangles.empty()) {
+            std::vector<float> pos, nrm(p.mesh.vertices.size() * 3, 0.0f);
+            for (const auto& v : p.mesh.vertices) {
+                pos.push_back(float(v.x - p.pivot.x));
+                pos.push_back(float(v.y - p.pivot.y));
+                pos.push_back(float(v.z - p.pivot.z));
+            }
+            std::vector<uint32_t> idx;
+            for (const auto& t : p.mesh.triangles) {
+                const Vec3 c = glm::cross(p.mesh.vertices[t[1]] - p.mesh.vertices[t[0]], p.mesh.vertices[t[2]] - p.mesh.vertices[t[0]]);
+                for (uint32_t k : t) {
+                    idx.push_back(k);
+                    for (int a = 0; a < 3; ++a) nrm[3 * k + size_t(a)] += float(c[a]);
+                }
+            }
+            for (size_t v = 0; v < p.mesh.vertices.size(); ++v) {
+                const float l = std::sqrt(nrm[3 * v] * nrm[3 * v] + nrm[3 * v + 1] * nrm[3 * v + 1] + nrm[3 * v + 2] * nrm[3 * v + 2]);
+                for (int a = 0; a < 3; ++a) nrm[3 * v + size_t(a)] = l > 0 ? nrm[3 * v + size_t(a)] / l : (a == 1 ? 1.0f : 0.0f);
+            }
+            tinygltf::Primitive prim;
+            prim.mode = TINYGLTF_MODE_TRIANGLES;
+            prim.material = int(i);
+            prim.attributes["POSITION"] = w.floats(pos, TINYGLTF_TYPE_VEC3, 3, TINYGLTF_TARGET_ARRAY_BUFFER, true);
+            prim.attributes["NORMAL"] = w.floats(nrm, TINYGLTF_TYPE_VEC3, 3, TINYGLTF_TARGET_ARRAY_BUFFER, false);
+            const int iv = w.view(idx.data(), idx.size() * sizeof(uint32_t), TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER);
+            prim.indices = w.accessor(iv, TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT, idx.size(), TINYGLTF_TYPE_SCALAR);
+            tinygltf::Mesh mesh;
+            mesh.name = p.name;
+            mesh.primitives.push_back(prim);
+            m.meshes.push_back(mesh);
+            node.mesh = int(m.meshes.size()) - 1;
+        }
+        m.nodes.push_back(node);
+        scene.nodes.push_back(int(i));
+    }
+    m.scenes.push_back(scene);
+    m.defaultScene = 0;
+
+    if (!times.empty()) {
+        tinygltf::Animation anim;
+        anim.name = "transform";
+        std::vector<float> t(times.begin(), times.end());
+        const int input = w.floats(t, TINYGLTF_TYPE_SCALAR, 1, 0, true);
+        for (size_t i = 0; i < parts.size(); ++i) {
+            std::vector<float> tr, rot;
+            glm::dquat prev(1, 0, 0, 0);
+            for (size_t k = 0; k < times.size(); ++k) {
+                const RigidTransform& W = poses[k][i];
+                const Vec3 o = W.apply(parts[i].pivot);
+                tr.insert(tr.end(), {float(o.x), float(o.y), float(o.z)});
+                glm::dquat q = glm::normalize(glm::quat_cast(W.rotation));
+                if (glm::dot(q, prev) < 0) q = -q;
+                prev = q;
+                rot.insert(rot.end(), {float(q.x), float(q.y), float(q.z), float(q.w)});
+            }
+            const int trOut = w.floats(tr, TINYGLTF_TYPE_VEC3, 3, 0, false);
+            const int rotOut = w.floats(rot, TINYGLTF_TYPE_VEC4, 4, 0, false);
+            for (const auto& ch : {std::make_pair(std::string("translation"), trOut), std::make_pair(std::string("rotation"), rotOut)}) {
+                tinygltf::AnimationSampler s;
+                s.input = input;
+                s.output = ch.second;
+                s.interpolation = "LINEAR";
+                anim.samplers.push_back(s);
+                tinygltf::AnimationChannel c;
+                c.sampler = int(anim.samplers.size()) - 1;
+                c.target_node = int(i);
+                c.target_path = ch.first;
+                anim.channels.push_back(c);
+            }
+        }
+        m.animations.push_back(anim);
+    }
+    tinygltf::TinyGLTF gltf;
+    if (!gltf.WriteGltfSceneToFile(&m, path, true, true, false, true))
+        throw RuntimeFailure(path, "cannot write glTF");
+}
+
+}  // namespace transformable::io

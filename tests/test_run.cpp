@@ -1,0 +1,80 @@
+// `transformable run`: segment, plan, export transformation.glb, check.
+#include "TestUtil.h"
+
+#include <gtest/gtest.h>
+#include <glm/gtc/quaternion.hpp>
+#include <nlohmann/json.hpp>
+#include <tiny_gltf.h>
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+TEST(Run, WritesTheAnimatedGlbAndThePlanningAndCheckFigures) {
+    const fs::path dir = testutil::tempDir("run");
+    const std::string out = (dir / "out").string();
+    const testutil::Run r = testutil::run(std::string(TRANSFORMABLE_CLI) + " run " +
+                                          (fs::path(TRANSFORMABLE_SOURCE_DIR) / "scenes/car-robot/scene.json").string() +
+                                          " --out " + out + " --resolution 40 --iterations 600 --quiet");
+    ASSERT_TRUE(r.status == 0 || r.status == 1) << r.err;  // 1: written, but the check found collisions
+    const json report = json::parse(testutil::readFile(fs::path(out) / "report.json"));
+    const json& p = report["planning"];
+    const size_t groups = p["groups"].get<size_t>();
+    EXPECT_EQ(p["tree_nodes"].get<size_t>(), size_t(1) << groups);
+    EXPECT_EQ(p["tree_edges"].get<size_t>(), groups << (groups - 1));
+    EXPECT_EQ(p["order"].size(), groups);
+    EXPECT_EQ(p["segments"].size(), groups);
+    for (const char* k : {"level1_seconds", "level2_seconds"}) EXPECT_TRUE(p.contains(k)) << k;
+    double last = 0.0;
+    for (const auto& s : p["segments"]) {
+        EXPECT_NEAR(s["start"].get<double>(), last, 1e-9);
+        EXPECT_GT(s["end"].get<double>(), s["start"].get<double>());
+        last = s["end"].get<double>();
+        const std::string status = s["status"];
+        EXPECT_TRUE(status == "solved" || status == "approximate" || status == "failed") << status;
+    }
+    const json& c = report["check"];
+    for (const char* k : {"collision_free", "in_path_collisions", "frames_checked"}) EXPECT_TRUE(c.contains(k)) << k;
+    EXPECT_EQ(c["collision_free"].get<bool>(), r.status == 0);
+    EXPECT_GE(c["frames_checked"].get<size_t>(), 4 * (report["planning"]["keyframes"].get<size_t>() - 1));
+
+    // The glTF: one node per part with one single-primitive mesh, and the clip "transform".
+    tinygltf::Model m;
+    tinygltf::TinyGLTF loader;
+    std::string err, warn;
+    ASSERT_TRUE(loader.LoadBinaryFromFile(&m, &err, &warn, (fs::path(out) / "transformation.glb").string())) << err;
+    const size_t parts = report["parts"].size();
+    ASSERT_EQ(m.nodes.size(), parts);
+    for (size_t i = 0; i < parts; ++i) {
+        EXPECT_EQ(m.nodes[i].name, report["parts"][i]["bone"].get<std::string>());
+        ASSERT_GE(m.nodes[i].mesh, 0);
+        EXPECT_EQ(m.meshes[size_t(m.nodes[i].mesh)].primitives.size(), 1u);
+    }
+    ASSERT_EQ(m.animations.size(), 1u);
+    EXPECT_EQ(m.animations[0].name, "transform");
+    EXPECT_EQ(m.animations[0].channels.size(), 2 * parts);
+    for (const auto& s : m.animations[0].samplers) {
+        const tinygltf::Accessor& in = m.accessors[size_t(s.input)];
+        EXPECT_EQ(in.minValues.size(), 1u);
+        EXPECT_EQ(in.maxValues.size(), 1u);
+        EXPECT_NEAR(in.maxValues[0], last, 1e-4);
+        EXPECT_EQ(s.interpolation, "LINEAR");
+    }
+    // Rotation keys are unit quaternions, kept in one hemisphere from key to key.
+    for (const auto& ch : m.animations[0].channels) {
+        if (ch.target_path != "rotation") continue;
+        const tinygltf::Accessor& a = m.accessors[size_t(m.animations[0].samplers[size_t(ch.sampler)].output)];
+        const tinygltf::BufferView& v = m.bufferViews[size_t(a.bufferView)];
+        const float* q = reinterpret_cast<const float*>(m.buffers[size_t(v.buffer)].data.data() + v.byteOffset + a.byteOffset);
+        for (size_t k = 0; k < a.count; ++k) {
+            const double n = std::sqrt(q[4 * k] * q[4 * k] + q[4 * k + 1] * q[4 * k + 1] + q[4 * k + 2] * q[4 * k + 2] + q[4 * k + 3] * q[4 * k + 3]);
+            EXPECT_NEAR(n, 1.0, 1e-5);
+            if (k > 0) {
+                const double d = q[4 * k] * q[4 * k - 4] + q[4 * k + 1] * q[4 * k - 3] + q[4 * k + 2] * q[4 * k - 2] + q[4 * k + 3] * q[4 * k - 1];
+                EXPECT_GE(d, 0.0);
+            }
+        }
+        // At t = 0 the parts rest: identity rotation.
+        EXPECT_NEAR(q[3], 1.0, 1e-6);
+    }
+    fs::remove_all(dir);
+}
