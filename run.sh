@@ -9,12 +9,19 @@ tools/deps.sh
 tools/build.sh
 name=$(basename "$(dirname "$scene")")
 out="out/$name"
-echo "transformable: $scene: load, preprocess and segment into $out (the stages built so far;" >&2
-echo "transformable: motion planning, the animated glTF and the pictures come with later issues)" >&2
+echo "transformable: $scene: load, preprocess, segment, plan and check into $out (the stages" >&2
+echo "transformable: built so far; the pictures, masks and viewer come with later issues)" >&2
 ./build/transformable prepare "$scene"
-./build/transformable segment "$scene" --out "$out" --force
+status=0
+./build/transformable run "$scene" --out "$out" --force || status=$?
+if [ "$status" -eq 1 ]; then
+  echo "transformable: the check found collisions in the animation (see check in $out/report.json)" >&2
+elif [ "$status" -ne 0 ]; then
+  exit "$status"
+fi
 echo "transformable: results in $out:" >&2
 echo "  $out/report.json"
+echo "  $out/transformation.glb"
 echo "  $out/skeleton.json"
 echo "  $out/energy.csv"
 echo "  $out/parts.vdb"
