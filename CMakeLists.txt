@@ -53,6 +53,7 @@ add_library(transformable_lib STATIC
   src/Collision.cpp
   src/PlanMotion.cpp
   src/Animate.cpp
+  src/Pipeline.cpp
   src/io/MeshIO.cpp
   src/io/SkeletonIO.cpp
   src/io/SceneIO.cpp

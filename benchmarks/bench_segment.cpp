@@ -4,7 +4,7 @@
 //
 // Run: build/benchmarks/bench_segment
 #include "transformable/Objective.h"
-#include "transformable/Prepare.h"
+#include "transformable/Pipeline.h"
 #include "transformable/Voxelize.h"
 #include "transformable/io/SceneIO.h"
 
@@ -29,17 +29,12 @@ const Fixture& fixture(int resolution) {
     auto& f = cache[resolution];
     if (f) return *f;
     f = std::make_unique<Fixture>();
-    const Scene scene = io::readScene(std::string(TRANSFORMABLE_SOURCE_DIR) + "/scenes/car-robot/scene.json");
-    const io::SceneInputs in = io::loadSceneInputs(scene);
-    f->prepared = prepare(in.source, in.target, &in.targetModel);
-    VoxelizeOptions o;
-    o.resolution = resolution;
-    f->source = voxelize(in.source, o).solid;
-    VoxelizeOptions ot;
-    ot.voxelSize = f->source.lattice.h;
-    ot.alignToGiven = true;
-    ot.alignTo = f->source.lattice.origin;
-    f->target = voxelize(f->prepared.targetModel, ot).solid;
+    Scene scene = io::readScene(std::string(TRANSFORMABLE_SOURCE_DIR) + "/scenes/car-robot/scene.json");
+    scene.resolution = resolution;
+    const PreparedScene ps = prepareScene(scene);
+    f->prepared = ps.prepared;
+    f->source = ps.source.solid;
+    f->target = ps.target.solid;
     std::mt19937_64 rng(1);
     std::normal_distribution<double> g(0.0, 0.02 * f->prepared.ds);
     Skeleton s = f->prepared.embedded;

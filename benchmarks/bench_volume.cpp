@@ -5,7 +5,7 @@
 //
 // Run: build/benchmarks/bench_volume   (add --benchmark_filter=/128 for one resolution)
 #include "transformable/BoneTransform.h"
-#include "transformable/Prepare.h"
+#include "transformable/Pipeline.h"
 #include "transformable/Volume.h"
 #include "transformable/Voxelize.h"
 #include "transformable/io/SceneIO.h"
@@ -40,17 +40,13 @@ const Fixture& fixture(int resolution) {
     auto& f = cache[resolution];
     if (f) return *f;
     f = std::make_unique<Fixture>();
-    const Scene scene = io::readScene(std::string(TRANSFORMABLE_SOURCE_DIR) + "/scenes/car-robot/scene.json");
-    f->inputs = io::loadSceneInputs(scene);
-    f->prepared = prepare(f->inputs.source, f->inputs.target, &f->inputs.targetModel);
-    VoxelizeOptions o;
-    o.resolution = resolution;
-    f->source = voxelize(f->inputs.source, o).solid;
-    VoxelizeOptions ot;
-    ot.voxelSize = f->source.lattice.h;
-    ot.alignToGiven = true;
-    ot.alignTo = f->source.lattice.origin;
-    f->target = voxelize(f->prepared.targetModel, ot).solid;
+    Scene scene = io::readScene(std::string(TRANSFORMABLE_SOURCE_DIR) + "/scenes/car-robot/scene.json");
+    scene.resolution = resolution;
+    const PreparedScene ps = prepareScene(scene);
+    f->inputs = ps.inputs;
+    f->prepared = ps.prepared;
+    f->source = ps.source.solid;
+    f->target = ps.target.solid;
     const Skeleton& s = f->prepared.embedded;
     for (int b : realBones(s)) {
         const Vec3 a = s.joints[size_t(s.bones[size_t(b)].from)].position, c = s.joints[size_t(s.bones[size_t(b)].to)].position;

@@ -53,6 +53,14 @@ float Solid::occupancyAt(const Vec3& p) const {
     return float(occupancy[lattice.index(i, j, k)]) / float(kFullOccupancy);
 }
 
+VoxelizeResult voxelizeLike(const TriangleMesh& mesh, const Solid& like, const std::string& name) {
+    VoxelizeOptions o;
+    o.voxelSize = like.lattice.h;
+    o.alignToGiven = true;
+    o.alignTo = like.lattice.origin;
+    return voxelize(mesh, o, name);
+}
+
 double voxelSizeFor(const Box3& box, long long resolution) {
     const Vec3 s = box.size();
     return std::max({s.x, s.y, s.z}) / double(resolution);

@@ -2,7 +2,7 @@
 #include "transformable/Collision.h"
 #include "transformable/ExtractParts.h"
 #include "transformable/Objective.h"
-#include "transformable/Prepare.h"
+#include "transformable/Pipeline.h"
 #include "transformable/Segment.h"
 #include "transformable/io/SceneIO.h"
 
@@ -58,19 +58,13 @@ TEST(Collision, TouchingPartsAKerfApartDoNotCollide) {
 
 TEST(Collision, EmbreeAndVoxelCheckersAgreeOnRandomPoses) {
     // The segmented car: ten parts, their meshes and the source voxels.
-    const Scene sc = io::readScene(std::string(TRANSFORMABLE_SOURCE_DIR) + "/scenes/car-robot/scene.json");
-    const io::SceneInputs in = io::loadSceneInputs(sc);
-    const PrepareResult p = prepare(in.source, in.target, &in.targetModel);
-    VoxelizeOptions o;
-    o.resolution = 64;
-    const Solid source = voxelize(in.source, o).solid;
-    SegmentInput si;
-    si.source = &source;
-    si.embedded = p.embedded;
-    si.target_skeleton = p.target;
-    si.plane = p.plane;
-    si.sourceBounds = p.sourceBounds;
-    si.ds = p.ds;
+    Scene sc = io::readScene(std::string(TRANSFORMABLE_SOURCE_DIR) + "/scenes/car-robot/scene.json");
+    sc.resolution = 64;
+    const PreparedScene ps = prepareScene(sc);
+    const Solid& source = ps.source.solid;
+    const PrepareResult& p = ps.prepared;
+    SegmentInput si = ps.segmentInput();
+    si.target = nullptr;
     SegmentOptions so;
     so.maxIterations = 200;
     const SegmentResult r = segment(si, so);

@@ -1,6 +1,8 @@
 #include "transformable/Mesh.h"
 #include "transformable/io/MeshIO.h"
 
+#include "Shapes.h"
+
 #include <gtest/gtest.h>
 
 #include <sstream>
@@ -9,15 +11,7 @@ using namespace transformable;
 
 namespace {
 
-// An axis-aligned box with outward (counter-clockwise) triangles.
-TriangleMesh box(const Vec3& lo, const Vec3& hi) {
-    TriangleMesh m;
-    for (int i = 0; i < 8; ++i)
-        m.vertices.emplace_back(i & 1 ? hi.x : lo.x, i & 2 ? hi.y : lo.y, i & 4 ? hi.z : lo.z);
-    m.triangles = {{0, 2, 1}, {1, 2, 3}, {4, 5, 6}, {5, 7, 6}, {0, 1, 4}, {1, 5, 4},
-                   {2, 6, 3}, {3, 6, 7}, {0, 4, 2}, {2, 4, 6}, {1, 3, 5}, {3, 7, 5}};
-    return m;
-}
+using shapes::box;
 
 }  // namespace
 

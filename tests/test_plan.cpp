@@ -1,6 +1,6 @@
 #include "transformable/Kinematics.h"
 #include "transformable/PlanOrder.h"
-#include "transformable/Prepare.h"
+#include "transformable/Pipeline.h"
 #include "transformable/Segment.h"
 #include "transformable/io/SceneIO.h"
 
@@ -16,26 +16,17 @@ using namespace transformable;
 namespace {
 
 struct Segmented {
-    PrepareResult prepared;
-    Solid source;
+    PreparedScene scene;
     SegmentResult result;
+    const Solid& source() const { return scene.source.solid; }
 };
 
 Segmented segmentScene(const std::string& name) {
-    Segmented s;
-    const Scene sc = io::readScene(std::string(TRANSFORMABLE_SOURCE_DIR) + "/scenes/" + name + "/scene.json");
-    const io::SceneInputs in = io::loadSceneInputs(sc);
-    s.prepared = prepare(in.source, in.target, &in.targetModel);
-    VoxelizeOptions o;
-    o.resolution = 40;
-    s.source = voxelize(in.source, o).solid;
-    SegmentInput si;
-    si.source = &s.source;
-    si.embedded = s.prepared.embedded;
-    si.target_skeleton = s.prepared.target;
-    si.plane = s.prepared.plane;
-    si.sourceBounds = s.prepared.sourceBounds;
-    si.ds = s.prepared.ds;
+    Scene sc = io::readScene(std::string(TRANSFORMABLE_SOURCE_DIR) + "/scenes/" + name + "/scene.json");
+    sc.resolution = 40;
+    Segmented s{prepareScene(sc), {}};
+    SegmentInput si = s.scene.segmentInput();
+    si.target = nullptr;
     SegmentOptions so;
     so.maxIterations = 400;
     s.result = segment(si, so);
@@ -129,7 +120,7 @@ TEST(PlanOrder, CarRobotLevelOneOnTheVolumeEngine) {
     const KinematicTree k = buildKinematics(s.result.skeleton, s.result.bones, s.result.transforms);
     const int n = int(k.groups.size());
     const OrderResult r = planOrder(n, [&](unsigned long long v) {
-        return selfCollisionCost(s.source, s.result.labeling, k, v);
+        return selfCollisionCost(s.source(), s.result.labeling, k, v);
     });
     EXPECT_EQ(r.nodes, size_t(1) << n);
     EXPECT_EQ(r.order.size(), size_t(n));

@@ -1,7 +1,7 @@
 #include "TestUtil.h"
 #include "transformable/Error.h"
 #include "transformable/ExtractParts.h"
-#include "transformable/Prepare.h"
+#include "transformable/Pipeline.h"
 #include "transformable/Segment.h"
 #include "transformable/io/SceneIO.h"
 
@@ -18,34 +18,10 @@ namespace {
 
 const fs::path kScenes = fs::path(TRANSFORMABLE_SOURCE_DIR) / "scenes";
 
-struct Setup {
-    io::SceneInputs inputs;
-    PrepareResult prepared;
-    Solid source, target;
-    SegmentInput input;
-};
-
-std::unique_ptr<Setup> setup(const std::string& scene, long long resolution) {
-    auto s = std::make_unique<Setup>();
-    const Scene sc = io::readScene((kScenes / scene / "scene.json").string());
-    s->inputs = io::loadSceneInputs(sc);
-    s->prepared = prepare(s->inputs.source, s->inputs.target, &s->inputs.targetModel);
-    VoxelizeOptions o;
-    o.resolution = resolution;
-    s->source = voxelize(s->inputs.source, o).solid;
-    VoxelizeOptions t;
-    t.voxelSize = s->source.lattice.h;
-    t.alignToGiven = true;
-    t.alignTo = s->source.lattice.origin;
-    s->target = voxelize(s->prepared.targetModel, t).solid;
-    s->input.source = &s->source;
-    s->input.target = &s->target;
-    s->input.embedded = s->prepared.embedded;
-    s->input.target_skeleton = s->prepared.target;
-    s->input.plane = s->prepared.plane;
-    s->input.sourceBounds = s->prepared.sourceBounds;
-    s->input.ds = s->prepared.ds;
-    return s;
+std::unique_ptr<PreparedScene> setup(const std::string& scene, long long resolution) {
+    Scene sc = io::readScene((kScenes / scene / "scene.json").string());
+    sc.resolution = resolution;
+    return std::make_unique<PreparedScene>(prepareScene(sc));
 }
 
 double bruteHausdorff(const std::vector<Vec3>& a, const std::vector<Vec3>& b) {
@@ -101,7 +77,7 @@ TEST(Segment, PaperScenesImproveAndPartitionWithSymmetricSkeletons) {
     for (const char* scene : {"board-chair", "cylinder-toy", "car-robot"}) {
         SCOPED_TRACE(scene);
         const auto s = setup(scene, 40);
-        const SegmentResult r = segment(s->input, SegmentOptions{});  // Imax = 4000
+        const SegmentResult r = segment(s->segmentInput(), SegmentOptions{});  // Imax = 4000
         EXPECT_LT(r.terms.total(), r.initialEnergy);
         EXPECT_NEAR(r.quality.partsVolumeFraction, 1.0, 0.01);
         ASSERT_EQ(r.labeling.labels(), s->prepared.target.realBoneCount());
@@ -127,7 +103,7 @@ TEST(Segment, SameSeedSameResultOnOneAndTwoThreads) {
     o.seed = 7;
     auto run = [&](int threads) {
         tbb::global_control c(tbb::global_control::max_allowed_parallelism, size_t(threads));
-        return segment(s->input, o);
+        return segment(s->segmentInput(), o);
     };
     const SegmentResult one = run(1), two = run(2);
     EXPECT_EQ(one.terms.q1, two.terms.q1);
@@ -138,7 +114,7 @@ TEST(Segment, SameSeedSameResultOnOneAndTwoThreads) {
     EXPECT_EQ(one.labeling.weight, two.labeling.weight);
     EXPECT_EQ(one.iterations, two.iterations);
     o.seed = 8;
-    EXPECT_NE(segment(s->input, o).history[5].candidate, one.history[5].candidate);
+    EXPECT_NE(segment(s->segmentInput(), o).history[5].candidate, one.history[5].candidate);
 }
 
 TEST(Segment, TermsLeftOutAreZeroAndNaiveGivesEveryBoneABlock) {
@@ -146,13 +122,13 @@ TEST(Segment, TermsLeftOutAreZeroAndNaiveGivesEveryBoneABlock) {
     SegmentOptions o;
     o.maxIterations = 50;
     o.objective.terms = AllTerms & ~(TermQ2 | TermQ5);
-    const SegmentResult r = segment(s->input, o);
+    const SegmentResult r = segment(s->segmentInput(), o);
     EXPECT_EQ(r.terms.q2, 0.0);
     EXPECT_EQ(r.terms.q5, 0.0);
     EXPECT_GT(r.terms.q1, 0.0);
     SegmentOptions n;
     n.method = SegmentMethod::Naive;
-    const SegmentResult v = segment(s->input, n);
+    const SegmentResult v = segment(s->segmentInput(), n);
     EXPECT_EQ(v.iterations, 0);
     EXPECT_NEAR(v.quality.partsVolumeFraction, 1.0, 1e-12);
     for (size_t i = 0; i < v.labeling.labels(); ++i) EXPECT_GT(v.labeling.weight[i], 0u);
@@ -160,28 +136,28 @@ TEST(Segment, TermsLeftOutAreZeroAndNaiveGivesEveryBoneABlock) {
 
 TEST(ExtractParts, ClosedMeshesAKerfApart) {
     const auto s = setup("car-robot", 48);
-    const SegmentResult r = segment(s->input, SegmentOptions{});
-    Objective obj(s->source, &s->target, s->prepared.target, s->prepared.plane, s->prepared.ds, {});
-    const PartExtraction parts = extractParts(s->source, r.labeling, obj.sites(r.skeleton), ExtractOptions{1.0, 3});
+    const SegmentResult r = segment(s->segmentInput(), SegmentOptions{});
+    Objective obj(s->source.solid, &s->target.solid, s->prepared.target, s->prepared.plane, s->prepared.ds, {});
+    const PartExtraction parts = extractParts(s->source.solid, r.labeling, obj.sites(r.skeleton), ExtractOptions{1.0, 3});
     ASSERT_EQ(parts.meshes.size(), r.labeling.labels());
     double sum = 0.0;
     std::vector<Solid> solids;
     for (size_t p = 0; p < parts.meshes.size(); ++p) {
         const TriangleMesh& m = parts.meshes[p];
-        SCOPED_TRACE("part " + std::to_string(p) + ", volume " + std::to_string(r.labeling.volume(p, s->source)));
+        SCOPED_TRACE("part " + std::to_string(p) + ", volume " + std::to_string(r.labeling.volume(p, s->source.solid)));
         const MeshDiagnostics d = diagnose(m);
         EXPECT_TRUE(d.closed);
         EXPECT_TRUE(d.consistentlyOriented);
         EXPECT_GT(d.signedVolume, 0.0);
         sum += d.signedVolume;
         VoxelizeOptions fine;
-        fine.voxelSize = s->source.lattice.h / 2;  // finer than the kerf
+        fine.voxelSize = s->source.solid.lattice.h / 2;  // finer than the kerf
         fine.alignToGiven = true;
-        fine.alignTo = s->source.lattice.origin;
+        fine.alignTo = s->source.solid.lattice.origin;
         solids.push_back(voxelize(m, fine).solid);
     }
-    EXPECT_LT(sum, s->source.volume());
-    EXPECT_GT(sum, 0.8 * s->source.volume());
+    EXPECT_LT(sum, s->source.solid.volume());
+    EXPECT_GT(sum, 0.8 * s->source.solid.volume());
     // In the source pose no two part meshes overlap (at the fine lattice's resolution).
     for (size_t i = 0; i < solids.size(); ++i)
         for (size_t j = i + 1; j < solids.size(); ++j)

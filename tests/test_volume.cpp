@@ -14,13 +14,7 @@ namespace {
 double relErr(double got, double want) { return std::abs(got - want) / want; }
 
 // B voxelized with A's voxel size on a lattice in phase with A's.
-Solid like(const TriangleMesh& m, const Solid& a) {
-    VoxelizeOptions o;
-    o.voxelSize = a.lattice.h;
-    o.alignToGiven = true;
-    o.alignTo = a.lattice.origin;
-    return voxelize(m, o).solid;
-}
+Solid like(const TriangleMesh& m, const Solid& a) { return voxelizeLike(m, a).solid; }
 
 RigidTransform rotZ(double deg, const Vec3& t = Vec3(0.0)) {
     const double r = deg * kPi / 180.0;

@@ -92,6 +92,10 @@ struct VoxelizeResult {
 // `name` is used in error messages (the mesh's file).
 VoxelizeResult voxelize(const TriangleMesh& mesh, const VoxelizeOptions& options = {}, const std::string& name = "");
 
+// Voxelizes `mesh` with the voxel size of `like` on a lattice in phase with it (the target
+// on the source's lattice, a second solid for an overlap query).
+VoxelizeResult voxelizeLike(const TriangleMesh& mesh, const Solid& like, const std::string& name = "");
+
 // Voxel size for `resolution` voxels along the longest side of `box`.
 double voxelSizeFor(const Box3& box, long long resolution);
 

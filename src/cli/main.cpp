@@ -2,6 +2,7 @@
 // files. Exit status: 0 success, 1 a failure at run time, 2 bad usage or bad input.
 // Errors are one line "transformable: error: <file>: <what>" on stderr; data on stdout.
 #include "transformable/Error.h"
+#include "transformable/Pipeline.h"
 #include "transformable/Prepare.h"
 #include "transformable/Animate.h"
 #include "transformable/ExtractParts.h"
@@ -49,17 +50,6 @@ std::string fmt(double v) {
 
 std::string fmt(const tf::Vec3& v) { return "(" + fmt(v.x) + ", " + fmt(v.y) + ", " + fmt(v.z) + ")"; }
 
-tf::PrepareOptions prepareOptions(const tf::Scene& scene) {
-    tf::PrepareOptions o;
-    o.rotateDeg = scene.target.rotateDeg;
-    o.planeNormalGiven = scene.planeNormalGiven;
-    o.planeNormal = scene.planeNormal;
-    o.planePointGiven = scene.planePointGiven;
-    o.planePoint = scene.planePoint;
-    o.sourceName = scene.source;
-    o.targetName = scene.target.model.empty() ? scene.target.skeleton : scene.target.model;
-    return o;
-}
 
 void printMesh(const char* label, const std::string& path, const tf::TriangleMesh& mesh, size_t meshesInFile) {
     const tf::MeshDiagnostics d = tf::diagnose(mesh);
@@ -92,7 +82,7 @@ int runPrepare(const std::string& scenePath, bool asJson) {
     const tf::Scene scene = tf::io::readScene(scenePath);
     const tf::io::SceneInputs in = tf::io::loadSceneInputs(scene);
     const tf::PrepareResult r =
-        tf::prepare(in.source, in.target, in.hasTargetModel ? &in.targetModel : nullptr, prepareOptions(scene));
+        tf::prepare(in.source, in.target, in.hasTargetModel ? &in.targetModel : nullptr, tf::prepareOptionsFor(scene));
     for (const auto& w : in.warnings) std::cerr << "transformable: warning: " << scene.target.skeleton << ": " << w << "\n";
     if (asJson) {
         json j;
@@ -153,12 +143,7 @@ int runMeasure(const MeasureArgs& m) {
     const tf::VoxelizeResult va = tf::voxelize(meshA, oa, m.a);
     tf::VoxelizeResult vb;
     if (!m.b.empty()) {
-        const tf::TriangleMesh meshB = tf::io::readMesh(m.b).mesh;
-        tf::VoxelizeOptions ob;
-        ob.voxelSize = va.solid.lattice.h;
-        ob.alignToGiven = true;
-        ob.alignTo = va.solid.lattice.origin;
-        vb = tf::voxelize(meshB, ob, m.b);
+        vb = tf::voxelizeLike(tf::io::readMesh(m.b).mesh, va.solid, m.b);
     }
     auto solidVolume = [&](const tf::Solid& s) {
         return mode == tf::VolumeMode::Exact ? s.volume() : tf::overlap(s, s, {}, mode).intersection;
@@ -294,36 +279,12 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
         threads = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, size_t(a.threads));
     OutputFolder out(a.out, a.force);
 
-    const tf::io::SceneInputs in = tf::io::loadSceneInputs(scene);
-    const double loadSeconds = since(t0);
-    const auto t1 = clock::now();
-    const tf::PrepareResult prep =
-        tf::prepare(in.source, in.target, in.hasTargetModel ? &in.targetModel : nullptr, prepareOptions(scene));
-    const double prepareSeconds = since(t1);
-
-    const auto t2 = clock::now();
-    tf::VoxelizeOptions vo;
-    vo.resolution = scene.resolution;
-    vo.voxelSize = scene.voxelSize;
-    const tf::VoxelizeResult source = tf::voxelize(in.source, vo, scene.source);
-    tf::VoxelizeResult target;
-    if (in.hasTargetModel) {
-        tf::VoxelizeOptions to;
-        to.voxelSize = source.solid.lattice.h;
-        to.alignToGiven = true;
-        to.alignTo = source.solid.lattice.origin;
-        target = tf::voxelize(prep.targetModel, to, scene.target.model);
-    }
-    const double voxelizeSeconds = since(t2);
-
-    tf::SegmentInput si;
-    si.source = &source.solid;
-    si.target = in.hasTargetModel ? &target.solid : nullptr;
-    si.embedded = prep.embedded;
-    si.target_skeleton = prep.target;
-    si.plane = prep.plane;
-    si.sourceBounds = prep.sourceBounds;
-    si.ds = prep.ds;
+    const tf::PreparedScene ps = tf::prepareScene(scene);
+    const tf::io::SceneInputs& in = ps.inputs;
+    const tf::PrepareResult& prep = ps.prepared;
+    const tf::VoxelizeResult& source = ps.source;
+    const tf::VoxelizeResult& target = ps.target;
+    const tf::SegmentInput si = ps.segmentInput();
     tf::SegmentOptions so;
     so.objective.weights = scene.weights;
     so.objective.volume = scene.volume == "bbox" ? tf::VolumeMode::BoundingBox : tf::VolumeMode::Exact;
@@ -531,7 +492,7 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
         report["planning"] = planning;
         report["check"] = check;
     }
-    report["timings"] = {{"load", loadSeconds},       {"prepare", prepareSeconds}, {"voxelize", voxelizeSeconds},
+    report["timings"] = {{"load", ps.loadSeconds},    {"prepare", ps.prepareSeconds}, {"voxelize", ps.voxelizeSeconds},
                          {"segment", r.seconds},      {"export", extractSeconds},  {"total", since(t0)}};
     files.push_back("report.json");
     report["files"] = files;
@@ -576,38 +537,28 @@ int main(int argc, char** argv) {
     measure->add_flag("--json", margs.json, "Print one JSON object");
 
     SegmentArgs sargs;
+    // `segment` and `run` take the same options.
+    auto segmentOptions = [&sargs](CLI::App* c) {
+        c->add_option("SCENE", sargs.scene, "scene.json")->required();
+        c->add_option("--out", sargs.out, "output folder")->required();
+        c->add_option("--seed", sargs.seed, "random seed (default: the scene's)")->check(CLI::NonNegativeNumber);
+        c->add_option("--threads", sargs.threads, "worker threads (default: all cores)")->check(CLI::Range(1, 256));
+        c->add_option("--iterations", sargs.iterations, "Imax (default: the scene's)")->check(CLI::Range(1LL, 100000000LL));
+        c->add_option("--resolution", sargs.resolution, "voxels along the longest source side (default: the scene's)")
+            ->check(CLI::Range(8LL, 2048LL));
+        c->add_option("--volume", sargs.volume, "exact or bbox (default: the scene's)")->check(CLI::IsMember({"exact", "bbox"}));
+        c->add_option("--method", sargs.method, "sa (simulated annealing) or naive (paper 5.2)")
+            ->check(CLI::IsMember({"sa", "naive"}));
+        c->add_option("--without", sargs.without, "terms to leave out, e.g. Q2,Q5");
+        c->add_option("--sites", sargs.sites, "point or segment (default: the scene's)")->check(CLI::IsMember({"point", "segment"}));
+        c->add_option("--time-limit", sargs.timeLimit, "stop annealing after this many seconds")->check(CLI::NonNegativeNumber);
+        c->add_flag("--quiet", sargs.quiet, "no progress line");
+        c->add_flag("--force", sargs.force, "replace an existing output folder");
+    };
     CLI::App* segmentCmd = app.add_subcommand("segment", "Cut the source into parts by simulated annealing (paper 4) and write them to DIR");
-    segmentCmd->add_option("SCENE", sargs.scene, "scene.json")->required();
-    segmentCmd->add_option("--out", sargs.out, "output folder")->required();
-    segmentCmd->add_option("--seed", sargs.seed, "random seed (default: the scene's)")->check(CLI::NonNegativeNumber);
-    segmentCmd->add_option("--threads", sargs.threads, "worker threads (default: all cores)")->check(CLI::Range(1, 256));
-    segmentCmd->add_option("--iterations", sargs.iterations, "Imax (default: the scene's)")->check(CLI::Range(1LL, 100000000LL));
-    segmentCmd->add_option("--resolution", sargs.resolution, "voxels along the longest source side (default: the scene's)")
-        ->check(CLI::Range(8LL, 2048LL));
-    segmentCmd->add_option("--volume", sargs.volume, "exact or bbox (default: the scene's)")->check(CLI::IsMember({"exact", "bbox"}));
-    segmentCmd->add_option("--method", sargs.method, "sa (simulated annealing) or naive (paper 5.2)")
-        ->check(CLI::IsMember({"sa", "naive"}));
-    segmentCmd->add_option("--without", sargs.without, "terms to leave out, e.g. Q2,Q5");
-    segmentCmd->add_option("--sites", sargs.sites, "point or segment (default: the scene's)")->check(CLI::IsMember({"point", "segment"}));
-    segmentCmd->add_option("--time-limit", sargs.timeLimit, "stop annealing after this many seconds")->check(CLI::NonNegativeNumber);
-    segmentCmd->add_flag("--quiet", sargs.quiet, "no progress line");
-    segmentCmd->add_flag("--force", sargs.force, "replace an existing output folder");
-    // `run`: the same options, then plan, export and check.
+    segmentOptions(segmentCmd);
     CLI::App* runCmd = app.add_subcommand("run", "Segment, plan the animation (paper 3.3), write transformation.glb and check it");
-    runCmd->add_option("SCENE", sargs.scene, "scene.json")->required();
-    runCmd->add_option("--out", sargs.out, "output folder")->required();
-    runCmd->add_option("--seed", sargs.seed, "random seed (default: the scene's)")->check(CLI::NonNegativeNumber);
-    runCmd->add_option("--threads", sargs.threads, "worker threads (default: all cores)")->check(CLI::Range(1, 256));
-    runCmd->add_option("--iterations", sargs.iterations, "Imax (default: the scene's)")->check(CLI::Range(1LL, 100000000LL));
-    runCmd->add_option("--resolution", sargs.resolution, "voxels along the longest source side (default: the scene's)")
-        ->check(CLI::Range(8LL, 2048LL));
-    runCmd->add_option("--volume", sargs.volume, "exact or bbox (default: the scene's)")->check(CLI::IsMember({"exact", "bbox"}));
-    runCmd->add_option("--method", sargs.method, "sa (simulated annealing) or naive (paper 5.2)")->check(CLI::IsMember({"sa", "naive"}));
-    runCmd->add_option("--without", sargs.without, "terms to leave out, e.g. Q2,Q5");
-    runCmd->add_option("--sites", sargs.sites, "point or segment (default: the scene's)")->check(CLI::IsMember({"point", "segment"}));
-    runCmd->add_option("--time-limit", sargs.timeLimit, "stop annealing after this many seconds")->check(CLI::NonNegativeNumber);
-    runCmd->add_flag("--quiet", sargs.quiet, "no progress line");
-    runCmd->add_flag("--force", sargs.force, "replace an existing output folder");
+    segmentOptions(runCmd);
 
     try {
         app.parse(argc, argv);
