@@ -76,5 +76,58 @@ TEST(Run, WritesTheAnimatedGlbAndThePlanningAndCheckFigures) {
         // At t = 0 the parts rest: identity rotation.
         EXPECT_NEAR(q[3], 1.0, 1e-6);
     }
+    // `check` re-examines the folder from its files and agrees on whether it is collision-free.
+    const testutil::Run again = testutil::run(std::string(TRANSFORMABLE_CLI) + " check " + out + " --quiet");
+    EXPECT_TRUE(again.status == 0 || again.status == 1) << again.err;
     fs::remove_all(dir);
+}
+
+#include "Shapes.h"
+#include "transformable/io/GltfIO.h"
+#include "transformable/io/MeshIO.h"
+
+namespace {
+
+// A hand-made run folder: two cubes a little apart; part 1 slides by `dx` and back.
+fs::path handMadeRun(double dx) {
+    using namespace transformable;
+    const fs::path dir = testutil::tempDir("check");
+    fs::create_directories(dir / "parts");
+    std::vector<io::GltfPart> parts(2);
+    parts[0].name = "left";
+    parts[0].mesh = shapes::box(Vec3(0.0), Vec3(1.0));
+    parts[1].name = "right";
+    parts[1].mesh = shapes::box(Vec3(1.05, 0, 0), Vec3(2.05, 1, 1));
+    parts[1].pivot = Vec3(1.05, 0.5, 0.5);
+    for (const auto& p : parts) io::writeObj((dir / "parts" / (p.name + ".obj")).string(), p.mesh);
+    std::vector<double> times = {0.0, 0.5, 1.0};
+    std::vector<std::vector<RigidTransform>> poses(3, std::vector<RigidTransform>(2));
+    poses[1][1].translation = Vec3(dx, 0, 0);
+    io::writeGlb((dir / "transformation.glb").string(), parts, times, poses, json::object());
+    const json report = {{"inputs", {{"voxel_size", 0.02}}},
+                         {"planning", {{"segments", json::array({{{"start", 0.0}, {"end", 1.0}}})}}}};
+    testutil::writeFile(dir / "report.json", report.dump());
+    return dir;
+}
+
+}  // namespace
+
+TEST(Check, ReadsTheFilesAndFindsInPathCollisions) {
+    const std::string cli = TRANSFORMABLE_CLI;
+    const fs::path apart = handMadeRun(0.5);  // away from the other cube: free
+    EXPECT_EQ(testutil::run(cli + " check " + apart.string() + " --quiet").status, 0);
+    const json a = json::parse(testutil::readFile(apart / "report.json"));
+    EXPECT_TRUE(a["check"]["collision_free"].get<bool>());
+    EXPECT_GE(a["check"]["frames_checked"].get<size_t>(), 8u);
+    const fs::path into = handMadeRun(-0.4);  // 0.35 deep into the left cube half way
+    EXPECT_EQ(testutil::run(cli + " check " + into.string() + " --quiet").status, 1);
+    const json b = json::parse(testutil::readFile(into / "report.json"));
+    EXPECT_FALSE(b["check"]["collision_free"].get<bool>());
+    EXPECT_GT(b["check"]["in_path_collisions"].get<size_t>(), 0u);
+    // Not a run folder: bad input.
+    const testutil::Run bad = testutil::run(cli + " check " + (apart / "parts").string());
+    EXPECT_EQ(bad.status, 2);
+    EXPECT_EQ(bad.err.rfind("transformable: error: ", 0), 0u);
+    fs::remove_all(apart);
+    fs::remove_all(into);
 }

@@ -509,6 +509,55 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
     return 0;
 }
 
+// `check DIR`: re-examines a finished run from its files alone (transformation.glb, the part
+// meshes, report.json), with voxel probes, not the planner's Embree test (decision 13).
+int runCheck(const std::string& dir, bool quiet) {
+    namespace fs = std::filesystem;
+    const std::string reportPath = (fs::path(dir) / "report.json").string();
+    std::ifstream in(reportPath);
+    if (!in) throw tf::InputError(reportPath, "no such file (is this the output folder of `transformable run`?)");
+    json report;
+    try {
+        report = json::parse(in);
+    } catch (const json::exception& e) {
+        throw tf::InputError(reportPath, std::string("invalid JSON: ") + e.what());
+    }
+    if (!report.contains("planning") || !report.contains("inputs"))
+        throw tf::InputError(reportPath, "has no planning section (written by `transformable run`, not `segment`?)");
+    const tf::io::GltfAnimation anim = tf::io::readGlbAnimation((fs::path(dir) / "transformation.glb").string());
+    const double h = report["inputs"]["voxel_size"].get<double>();
+    std::vector<tf::Solid> solids;
+    for (const std::string& name : anim.names) {
+        const std::string obj = (fs::path(dir) / "parts" / (name + ".obj")).string();
+        tf::VoxelizeOptions o;
+        o.voxelSize = h;
+        solids.push_back(tf::voxelize(tf::io::readMesh(obj).mesh, o, obj).solid);
+    }
+    const auto checker = tf::makeVoxelChecker(solids, 1);
+    std::vector<std::pair<double, double>> windows;
+    for (const auto& s : report["planning"]["segments"]) windows.push_back({s["start"].get<double>(), s["end"].get<double>()});
+    const tf::CheckResult c = tf::checkAnimation(anim.times, anim.poses, anim.pivots, windows, *checker, 4);
+    json first = json::array();
+    for (const auto& f : c.first)
+        first.push_back({{"time", f.first}, {"parts", {anim.names[size_t(f.second.first)], anim.names[size_t(f.second.second)]}}});
+    report["check"] = {{"collision_free", c.collisionFree},
+                       {"in_path_collisions", c.inPathCollisions},
+                       {"frames_checked", c.framesChecked},
+                       {"resample_factor", 4},
+                       {"method", "voxel probes of the part meshes re-voxelized from parts/*.obj, one voxel layer peeled off; "
+                                  "poses from transformation.glb"},
+                       {"first_collisions", first}};
+    const std::string tmp = reportPath + ".partial";
+    writeText(tmp, report.dump(2) + "\n");
+    std::error_code ec;
+    fs::rename(tmp, reportPath, ec);
+    if (ec) throw tf::RuntimeFailure(reportPath, "cannot update: " + ec.message());
+    if (!quiet)
+        std::cerr << "check: " << (c.collisionFree ? "collision-free" : std::to_string(c.inPathCollisions) + " in-path collisions")
+                  << " over " << c.framesChecked << " frames" << std::endl;
+    return c.collisionFree ? 0 : 1;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -560,6 +609,12 @@ int main(int argc, char** argv) {
     CLI::App* runCmd = app.add_subcommand("run", "Segment, plan the animation (paper 3.3), write transformation.glb and check it");
     segmentOptions(runCmd);
 
+    std::string checkDir;
+    bool checkQuiet = false;
+    CLI::App* checkCmd = app.add_subcommand("check", "Re-check a run's animation from its files with voxel probes");
+    checkCmd->add_option("DIR", checkDir, "output folder of `transformable run`")->required();
+    checkCmd->add_flag("--quiet", checkQuiet, "no summary line");
+
     try {
         app.parse(argc, argv);
     } catch (const CLI::CallForHelp& e) {
@@ -576,6 +631,7 @@ int main(int argc, char** argv) {
     try {
         if (*prepare) return runPrepare(scenePath, asJson);
         if (*measure) return runMeasure(margs);
+        if (*checkCmd) return runCheck(checkDir, checkQuiet);
         if (*runCmd) {
             std::signal(SIGINT, onSignal);
             std::signal(SIGTERM, onSignal);

@@ -6,6 +6,8 @@
 
 #include <cmath>
 #include <cstring>
+#include <fstream>
+#include <iterator>
 
 namespace transformable::io {
 
@@ -193,6 +195,70 @@ void writeGlb(const std::string& path, const std::vector<GltfPart>& parts, const
     tinygltf::TinyGLTF gltf;
     if (!gltf.WriteGltfSceneToFile(&m, path, true, true, false, true))
         throw RuntimeFailure(path, "cannot write glTF");
+}
+
+namespace {
+
+std::vector<float> readFloats(const tinygltf::Model& m, int accessor, int comps, const std::string& path) {
+    if (accessor < 0 || size_t(accessor) >= m.accessors.size()) throw InputError(path, "animation refers to a missing accessor");
+    const tinygltf::Accessor& a = m.accessors[size_t(accessor)];
+    if (a.componentType != TINYGLTF_COMPONENT_TYPE_FLOAT) throw InputError(path, "animation data is not float");
+    const tinygltf::BufferView& v = m.bufferViews.at(size_t(a.bufferView));
+    const auto& data = m.buffers.at(size_t(v.buffer)).data;
+    const size_t stride = v.byteStride ? v.byteStride : size_t(comps) * sizeof(float);
+    std::vector<float> out(a.count * size_t(comps));
+    for (size_t i = 0; i < a.count; ++i) {
+        const size_t at = v.byteOffset + a.byteOffset + i * stride;
+        if (at + size_t(comps) * sizeof(float) > data.size()) throw InputError(path, "animation data runs past its buffer");
+        std::memcpy(&out[i * size_t(comps)], &data[at], size_t(comps) * sizeof(float));
+    }
+    return out;
+}
+
+}  // namespace
+
+GltfAnimation readGlbAnimation(const std::string& path) {
+    // Read through our own stream: Debian's libtinygltf leaves some file callbacks unset.
+    std::ifstream in(path, std::ios::binary);
+    if (!in) throw InputError(path, "no such file");
+    const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    tinygltf::Model m;
+    tinygltf::TinyGLTF loader;
+    std::string err, warn;
+    if (!loader.LoadBinaryFromMemory(&m, &err, &warn, reinterpret_cast<const unsigned char*>(bytes.data()),
+                                     unsigned(bytes.size())))
+        throw InputError(path, "cannot read glTF: " + err);
+    GltfAnimation r;
+    for (const auto& n : m.nodes) {
+        r.names.push_back(n.name);
+        r.pivots.push_back(n.translation.size() == 3 ? Vec3(n.translation[0], n.translation[1], n.translation[2]) : Vec3(0.0));
+    }
+    if (m.animations.empty()) throw InputError(path, "has no animation");
+    const tinygltf::Animation& anim = m.animations[0];
+    const size_t n = m.nodes.size();
+    std::vector<std::vector<float>> tr(n), rot(n);
+    for (const auto& ch : anim.channels) {
+        const tinygltf::AnimationSampler& s = anim.samplers.at(size_t(ch.sampler));
+        const std::vector<float> t = readFloats(m, s.input, 1, path);
+        if (r.times.empty()) r.times.assign(t.begin(), t.end());
+        else if (t.size() != r.times.size()) throw InputError(path, "channels do not share their keyframe times");
+        if (ch.target_node < 0 || size_t(ch.target_node) >= n) throw InputError(path, "a channel targets a missing node");
+        if (ch.target_path == "translation") tr[size_t(ch.target_node)] = readFloats(m, s.output, 3, path);
+        else if (ch.target_path == "rotation") rot[size_t(ch.target_node)] = readFloats(m, s.output, 4, path);
+    }
+    r.poses.assign(r.times.size(), std::vector<RigidTransform>(n));
+    for (size_t k = 0; k < r.times.size(); ++k)
+        for (size_t i = 0; i < n; ++i) {
+            glm::dquat q(1, 0, 0, 0);
+            if (rot[i].size() >= 4 * (k + 1)) q = glm::dquat(rot[i][4 * k + 3], rot[i][4 * k], rot[i][4 * k + 1], rot[i][4 * k + 2]);
+            Vec3 t = r.pivots[i];
+            if (tr[i].size() >= 3 * (k + 1)) t = Vec3(tr[i][3 * k], tr[i][3 * k + 1], tr[i][3 * k + 2]);
+            RigidTransform w;
+            w.rotation = glm::mat3_cast(glm::normalize(q));
+            w.translation = t - w.rotation * r.pivots[i];
+            r.poses[k][i] = w;
+        }
+    return r;
 }
 
 }  // namespace transformable::io

@@ -29,6 +29,16 @@ struct GltfPart {
 void writeGlb(const std::string& path, const std::vector<GltfPart>& parts, const std::vector<double>& times,
               const std::vector<std::vector<RigidTransform>>& poses, const nlohmann::json& extras);
 
+struct GltfAnimation {
+    std::vector<std::string> names;           // node names
+    std::vector<Vec3> pivots;                 // node translations at rest (no animation applied)
+    std::vector<double> times;                // the clip's keyframe times (shared by all channels)
+    std::vector<std::vector<RigidTransform>> poses;  // [keyframe][node]: x -> R x + (T - R pivot)
+};
+// Reads the nodes and the first animation clip of a .glb written by writeGlb (one shared
+// input accessor, LINEAR translation and rotation per node). Throws InputError.
+GltfAnimation readGlbAnimation(const std::string& path);
+
 // A distinct, deterministic colour for part i of n.
 std::array<float, 4> partColour(size_t i);
 
