@@ -159,7 +159,7 @@ RigidTransform blend(const RigidTransform& a, const RigidTransform& b, const Vec
 
 CheckResult checkAnimation(const std::vector<double>& times, const std::vector<std::vector<RigidTransform>>& poses,
                            const std::vector<Vec3>& pivots, const std::vector<std::pair<double, double>>& segments,
-                           const CollisionChecker& checker, int factor) {
+                           const CollisionChecker& checker, int factor, const CollisionChecker* endChecker) {
     CheckResult r;
     if (times.empty()) return r;
     auto poseAt = [&](double t) {
@@ -171,12 +171,13 @@ CheckResult checkAnimation(const std::vector<double>& times, const std::vector<s
         for (size_t i = 0; i < pivots.size(); ++i) p[i] = blend(poses[k][i], poses[k + 1][i], pivots[i], u);
         return p;
     };
-    auto pairsAt = [&](double t) {
-        const auto v = collidingPairs(checker, poseAt(t));
+    auto pairsAt = [&](double t, const CollisionChecker& c) {
+        const auto v = collidingPairs(c, poseAt(t));
         return std::set<std::pair<int, int>>(v.begin(), v.end());
     };
+    const CollisionChecker& ends = endChecker ? *endChecker : checker;
     for (const auto& seg : segments) {
-        const auto atStart = pairsAt(seg.first), atEnd = pairsAt(seg.second);
+        const auto atStart = pairsAt(seg.first, ends), atEnd = pairsAt(seg.second, ends);
         std::vector<double> samples;
         for (size_t k = 0; k + 1 < times.size(); ++k) {
             if (times[k + 1] <= seg.first || times[k] >= seg.second) continue;
@@ -187,7 +188,7 @@ CheckResult checkAnimation(const std::vector<double>& times, const std::vector<s
         }
         for (double t : samples) {
             ++r.framesChecked;
-            for (const auto& pr : pairsAt(t)) {
+            for (const auto& pr : pairsAt(t, checker)) {
                 if (atStart.count(pr) || atEnd.count(pr)) continue;
                 ++r.inPathCollisions;
                 if (r.first.size() < 10) r.first.push_back({t, pr});

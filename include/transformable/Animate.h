@@ -66,10 +66,11 @@ struct CheckResult {
 // Re-samples the animation `factor` times finer than its keyframes, interpolating each
 // part's node as glTF players do (its pivot's position linearly, its rotation by slerp), and
 // tests every pair with `checker`. A pair colliding at a sample inside a segment (a group's
-// move, from `segments`) but at neither end of it is an in-path collision.
+// move, from `segments`) but at neither end of it, by `endChecker` (a test at least as
+// sensitive; default: `checker`), is an in-path collision.
 CheckResult checkAnimation(const std::vector<double>& times, const std::vector<std::vector<RigidTransform>>& poses,
                            const std::vector<Vec3>& pivots, const std::vector<std::pair<double, double>>& segments,
-                           const CollisionChecker& checker, int factor = 4);
+                           const CollisionChecker& checker, int factor = 4, const CollisionChecker* endChecker = nullptr);
 
 Animation animate(const KinematicTree& tree, const CollisionChecker& checker, const Solid& source,
                   const Labeling& labeling, const AnimateOptions& options);

@@ -421,14 +421,15 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
                     {"paper_level2_seconds_car_robot", 92.13}};
         // Checked by voxel probes, not by the planner's Embree test (decision 13).
         const auto voxels = tf::makeVoxelChecker(source.solid, r.labeling, 1);
-        const tf::CheckResult c = tf::checkAnimation(anim.times, anim.poses, pivots, windows, *voxels, 4);
+        const auto touching = tf::makeVoxelChecker(source.solid, r.labeling, 0);
+        const tf::CheckResult c = tf::checkAnimation(anim.times, anim.poses, pivots, windows, *voxels, 4, touching.get());
         json first = json::array();
         for (const auto& f : c.first) first.push_back({{"time", f.first}, {"parts", {names[size_t(f.second.first)], names[size_t(f.second.second)]}}});
         check = {{"collision_free", c.collisionFree},
                  {"in_path_collisions", c.inPathCollisions},
                  {"frames_checked", c.framesChecked},
                  {"resample_factor", 4},
-                 {"method", "voxel probes, one voxel layer peeled off each part"},
+                 {"method", "voxel probes: along a move, one voxel layer peeled off each part; at its ends, the whole parts"},
                  {"first_collisions", first}};
         collisionFree = c.collisionFree;
         if (!a.quiet)
@@ -534,9 +535,10 @@ int runCheck(const std::string& dir, bool quiet) {
         solids.push_back(tf::voxelize(tf::io::readMesh(obj).mesh, o, obj).solid);
     }
     const auto checker = tf::makeVoxelChecker(solids, 1);
+    const auto touching = tf::makeVoxelChecker(solids, 0);
     std::vector<std::pair<double, double>> windows;
     for (const auto& s : report["planning"]["segments"]) windows.push_back({s["start"].get<double>(), s["end"].get<double>()});
-    const tf::CheckResult c = tf::checkAnimation(anim.times, anim.poses, anim.pivots, windows, *checker, 4);
+    const tf::CheckResult c = tf::checkAnimation(anim.times, anim.poses, anim.pivots, windows, *checker, 4, touching.get());
     json first = json::array();
     for (const auto& f : c.first)
         first.push_back({{"time", f.first}, {"parts", {anim.names[size_t(f.second.first)], anim.names[size_t(f.second.second)]}}});
@@ -544,8 +546,8 @@ int runCheck(const std::string& dir, bool quiet) {
                        {"in_path_collisions", c.inPathCollisions},
                        {"frames_checked", c.framesChecked},
                        {"resample_factor", 4},
-                       {"method", "voxel probes of the part meshes re-voxelized from parts/*.obj, one voxel layer peeled off; "
-                                  "poses from transformation.glb"},
+                       {"method", "voxel probes of the part meshes re-voxelized from parts/*.obj (one voxel layer peeled "
+                                  "off along a move, whole at its ends); poses from transformation.glb"},
                        {"first_collisions", first}};
     const std::string tmp = reportPath + ".partial";
     writeText(tmp, report.dump(2) + "\n");
