@@ -134,32 +134,35 @@ JointPlan planJoint(const JointProblem& p, const PlannerOptions& o) {
         }
         const int from = grow.nearest(sample, p);
         const JointState x = grow.states[size_t(from)];
-        // Blossom: every action at once.
-        std::vector<JointState> children;
-        for (const Vec3& a : axes)
-            for (double sgn : {1.0, -1.0}) {
-                JointState c = x;
-                c.rotation = glm::normalize(axisAngle(a, sgn * p.epsRotation) * x.rotation);
-                children.push_back(c);
-            }
+        // Blossom: every action at once; an action that collides is retried at half and a
+        // quarter of its step, so that a tree can leave tight spots (parts a kerf apart).
         const double toSample = stateDistance(x, sample, p);
-        children.push_back(toSample <= p.epsRotation ? sample : interpolate(x, sample, p.epsRotation / toSample));
-        for (double sgn : {1.0, -1.0}) {
+        auto action = [&](int k, double scale) {
             JointState c = x;
-            c.length = std::clamp(x.length + sgn * p.epsLength, 0.0, p.maxLength);
-            if (c.length != x.length) children.push_back(c);
-        }
+            if (k < 6) {
+                c.rotation = glm::normalize(axisAngle(axes[k / 2], (k % 2 ? -1.0 : 1.0) * scale * p.epsRotation) * x.rotation);
+            } else if (k == 6) {
+                c = toSample <= scale * p.epsRotation ? sample : interpolate(x, sample, scale * p.epsRotation / toSample);
+            } else {
+                c.length = std::clamp(x.length + (k == 7 ? 1.0 : -1.0) * scale * p.epsLength, 0.0, p.maxLength);
+            }
+            return c;
+        };
         std::vector<int> added;
-        for (const JointState& c : children) {
-            const double dParent = stateDistance(c, x, p);
-            if (dParent < 1e-9) continue;
-            // No regression: the child must be nearer its parent than any other node.
-            const int near = grow.nearest(c, p);
-            if (near != from && stateDistance(c, grow.states[size_t(near)], p) < dParent) continue;
-            if (!edgeValid(x, c)) continue;
-            grow.states.push_back(c);
-            grow.parent.push_back(from);
-            added.push_back(int(grow.states.size()) - 1);
+        for (int k = 0; k < 9; ++k) {
+            for (double scale : {1.0, 0.5, 0.25}) {
+                const JointState c = action(k, scale);
+                const double dParent = stateDistance(c, x, p);
+                if (dParent < 1e-9) break;
+                // No regression: the child must be nearer its parent than any other node.
+                const int near = grow.nearest(c, p);
+                if (near != from && stateDistance(c, grow.states[size_t(near)], p) < dParent) break;
+                if (!edgeValid(x, c)) continue;
+                grow.states.push_back(c);
+                grow.parent.push_back(from);
+                added.push_back(int(grow.states.size()) - 1);
+                break;
+            }
         }
         // Try to connect each new node to the other tree.
         for (int c : added) {

@@ -7,8 +7,9 @@
 // approximate: the start tree's branch nearest the goal, then straight to the goal; failed:
 // no tree grew, straight interpolation), and statistics. Blossoming: a chosen node tries all
 // its actions at once (rotate by eps about each of the three world axes both ways, step
-// towards the sample, change l by +-eps_l); a child is kept only if its edge is valid and it
-// is not closer to another node of its tree than to its parent (no regression). The trees try
+// towards the sample, change l by +-eps_l; an action that collides is retried at half and a
+// quarter of its step); a child is kept only if its edge is valid and it is not closer to
+// another node of its tree than to its parent (no regression). The trees try
 // to connect after each expansion. q and -q are one rotation; paths are shortcut-smoothed
 // and quaternions kept in one hemisphere along the path.
 #pragma once
