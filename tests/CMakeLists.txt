@@ -34,3 +34,12 @@ transformable_test(test_cli)
 
 transformable_test(test_run)
 target_link_libraries(test_run PRIVATE TinyGLTF::TinyGLTF)
+
+# The bad-input suite: `ctest -L badinput`.
+add_executable(test_badinput test_badinput.cpp)
+target_compile_options(test_badinput PRIVATE ${TRANSFORMABLE_WARNINGS})
+target_compile_definitions(test_badinput PRIVATE
+  TRANSFORMABLE_SOURCE_DIR="${CMAKE_SOURCE_DIR}" TRANSFORMABLE_CLI="$<TARGET_FILE:transformable>")
+target_link_libraries(test_badinput PRIVATE GTest::gtest_main nlohmann_json::nlohmann_json)
+add_dependencies(test_badinput transformable)
+gtest_discover_tests(test_badinput DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "badinput")

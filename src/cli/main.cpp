@@ -221,10 +221,23 @@ std::string csvNumber(double v) {
 // Results go to a temporary folder beside DIR, renamed into place when complete.
 class OutputFolder {
 public:
-    OutputFolder(const std::string& dir, bool force) : dir_(dir), force_(force) {
+    // Refuses a folder that exists (without `force`) or that holds one of `inputs`.
+    OutputFolder(const std::string& dir, bool force, const std::vector<std::string>& inputs) : dir_(dir), force_(force) {
         namespace fs = std::filesystem;
+        const fs::path target = fs::weakly_canonical(fs::absolute(fs::path(dir_)));
+        for (const std::string& in : inputs) {
+            if (in.empty()) continue;
+            const fs::path p = fs::weakly_canonical(fs::absolute(fs::path(in)));
+            const auto rel = p.lexically_relative(target);
+            if (!rel.empty() && *rel.begin() != "..")
+                throw tf::InputError(dir_, "the output folder would overwrite the input '" + in + "'");
+        }
         if (fs::exists(dir_) && !force_)
             throw tf::InputError(dir_, "output folder exists (use --force to replace it)");
+    }
+    // Creates the hidden folder beside DIR that the results go to until commit().
+    void open() {
+        namespace fs = std::filesystem;
         const fs::path parent = fs::absolute(fs::path(dir_)).parent_path();
         std::error_code ec;
         fs::create_directories(parent, ec);
@@ -233,7 +246,7 @@ public:
         if (!fs::create_directories(tmp_, ec) || ec) throw tf::RuntimeFailure(dir_, "cannot create the output folder");
     }
     ~OutputFolder() {
-        if (!committed_) {
+        if (!committed_ && !tmp_.empty()) {
             std::error_code ec;
             std::filesystem::remove_all(tmp_, ec);
         }
@@ -277,9 +290,10 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
     std::unique_ptr<tbb::global_control> threads;
     if (a.threads > 0)
         threads = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, size_t(a.threads));
-    OutputFolder out(a.out, a.force);
+    OutputFolder out(a.out, a.force, {a.scene, scene.source, scene.target.skeleton, scene.target.model});
 
-    const tf::PreparedScene ps = tf::prepareScene(scene);
+    const tf::PreparedScene ps = tf::prepareScene(scene);  // bad input fails here, before any output
+    out.open();
     const tf::io::SceneInputs& in = ps.inputs;
     const tf::PrepareResult& prep = ps.prepared;
     const tf::VoxelizeResult& source = ps.source;
