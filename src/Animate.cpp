@@ -1,5 +1,8 @@
 #include "transformable/Animate.h"
 
+#include <tbb/parallel_for.h>
+
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <set>
@@ -89,15 +92,21 @@ Animation animate(const KinematicTree& tree, const CollisionChecker& checker, co
         }
         gm.unavoidable.assign(both.begin(), both.end());
         gm.endContacts.assign(ends.begin(), ends.end());
+        // The pairs to test along the move: one moving part at least, not touching at an end
+        // (those cannot be avoided there); tested in parallel, stopping at the first hit.
+        std::vector<std::pair<int, int>> tested;
+        for (size_t a = 0; a < nParts; ++a)
+            for (size_t b = a + 1; b < nParts; ++b)
+                if ((moving[a] || moving[b]) && !ends.count({int(a), int(b)})) tested.emplace_back(int(a), int(b));
         problem.valid = [&](const JointState& x) {
             const std::vector<RigidTransform> pose = tree.forward(statesAt(x));
-            for (size_t a = 0; a < nParts; ++a)
-                for (size_t b = a + 1; b < nParts; ++b) {
-                    if (!moving[a] && !moving[b]) continue;
-                    if (ends.count({int(a), int(b)})) continue;  // cannot be avoided at an end of the move
-                    if (checker.collide(int(a), pose[a], int(b), pose[b])) return false;
-                }
-            return true;
+            std::atomic<bool> hit{false};
+            tbb::parallel_for(size_t(0), tested.size(), [&](size_t k) {
+                if (hit.load(std::memory_order_relaxed)) return;
+                const auto [a, b] = tested[k];
+                if (checker.collide(a, pose[size_t(a)], b, pose[size_t(b)])) hit = true;
+            });
+            return !hit.load();
         };
         PlannerOptions po = o.planner;
         po.seed = o.planner.seed * 1000003ull + uint64_t(g);

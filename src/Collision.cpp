@@ -41,6 +41,17 @@ public:
                     edges.insert({std::min(a, b), std::max(a, b)});
                 }
             p.edges.assign(edges.begin(), edges.end());
+            // Edges sorted along x, with their boxes, so that a query scans only the slab of
+            // edges that can reach the other part's box.
+            std::sort(p.edges.begin(), p.edges.end(), [&](const auto& a, const auto& b) {
+                return std::min(m.vertices[a.first].x, m.vertices[a.second].x) < std::min(m.vertices[b.first].x, m.vertices[b.second].x);
+            });
+            for (const auto& e : p.edges) {
+                Box3 eb;
+                eb.extend(m.vertices[e.first]);
+                eb.extend(m.vertices[e.second]);
+                p.edgeBoxes.push_back(eb);
+            }
             p.scene = rtcNewScene(device_);
             if (!m.triangles.empty()) {
                 RTCGeometry g = rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_TRIANGLE);
@@ -84,6 +95,7 @@ private:
         TriangleMesh mesh;
         Box3 box;
         std::vector<std::pair<uint32_t, uint32_t>> edges;
+        std::vector<Box3> edgeBoxes;  // in the part's own frame, sorted by min.x
         RTCScene scene = nullptr;
     };
 
@@ -91,7 +103,13 @@ private:
     static bool edgesHit(const Part& from, const RigidTransform& m, const Part& to) {
         RTCIntersectContext context;
         rtcInitIntersectContext(&context);
-        for (const auto& e : from.edges) {
+        // The other part's box seen from `from`: edges outside it cannot hit.
+        const Box3 reach = movedBox(to.box, m.inverse());
+        for (size_t k = 0; k < from.edges.size(); ++k) {
+            const Box3& eb = from.edgeBoxes[k];
+            if (eb.min.x > reach.max.x) break;  // sorted by min.x: no later edge reaches
+            if (!boxesOverlap(eb, reach)) continue;
+            const auto& e = from.edges[k];
             const Vec3 p = m.apply(from.mesh.vertices[e.first]), q = m.apply(from.mesh.vertices[e.second]);
             Box3 seg;
             seg.extend(p);
