@@ -22,6 +22,8 @@ fi
 echo "transformable: results in $out:" >&2
 echo "  $out/report.json"
 echo "  $out/transformation.glb"
+echo "  $out/source.glb"
+echo "  $out/transformed.glb"
 echo "  $out/skeleton.json"
 echo "  $out/energy.csv"
 echo "  $out/parts.vdb"

@@ -76,6 +76,45 @@ TEST(Run, WritesTheAnimatedGlbAndThePlanningAndCheckFigures) {
         // At t = 0 the parts rest: identity rotation.
         EXPECT_NEAR(q[3], 1.0, 1e-6);
     }
+    // The static models: source.glb (parts in place) and transformed.glb (the end pose).
+    auto load = [](const fs::path& f) {
+        tinygltf::Model model;
+        tinygltf::TinyGLTF l;
+        std::string e, w;
+        const std::string bytes = testutil::readFile(f);
+        EXPECT_TRUE(l.LoadBinaryFromMemory(&model, &e, &w, reinterpret_cast<const unsigned char*>(bytes.data()), unsigned(bytes.size()))) << e;
+        return model;
+    };
+    auto firstVertex = [](const tinygltf::Model& model, size_t node) {
+        const tinygltf::Node& n = model.nodes[node];
+        const tinygltf::Accessor& a = model.accessors[size_t(model.meshes[size_t(n.mesh)].primitives[0].attributes.at("POSITION"))];
+        const tinygltf::BufferView& v = model.bufferViews[size_t(a.bufferView)];
+        const float* p = reinterpret_cast<const float*>(model.buffers[0].data.data() + v.byteOffset + a.byteOffset);
+        return glm::dvec3(p[0] + n.translation[0], p[1] + n.translation[1], p[2] + n.translation[2]);
+    };
+    const tinygltf::Model src = load(fs::path(out) / "source.glb"), dst = load(fs::path(out) / "transformed.glb");
+    EXPECT_TRUE(src.animations.empty());
+    EXPECT_TRUE(dst.animations.empty());
+    ASSERT_EQ(src.nodes.size(), parts);
+    ASSERT_EQ(dst.nodes.size(), parts);
+    // The end of the clip carries each source vertex onto the transformed model's vertex.
+    const size_t lastKey = m.accessors[size_t(m.animations[0].samplers[0].input)].count - 1;
+    for (size_t i = 0; i < parts; ++i) {
+        const glm::dvec3 rest = firstVertex(src, i), moved = firstVertex(dst, i);
+        glm::dvec3 t(0.0);
+        glm::dquat q(1, 0, 0, 0);
+        for (const auto& ch : m.animations[0].channels) {
+            if (ch.target_node != int(i)) continue;
+            const tinygltf::Accessor& a = m.accessors[size_t(m.animations[0].samplers[size_t(ch.sampler)].output)];
+            const tinygltf::BufferView& v = m.bufferViews[size_t(a.bufferView)];
+            const float* f = reinterpret_cast<const float*>(m.buffers[0].data.data() + v.byteOffset + a.byteOffset);
+            if (ch.target_path == "translation") t = glm::dvec3(f[3 * lastKey], f[3 * lastKey + 1], f[3 * lastKey + 2]);
+            if (ch.target_path == "rotation") q = glm::dquat(f[4 * lastKey + 3], f[4 * lastKey], f[4 * lastKey + 1], f[4 * lastKey + 2]);
+        }
+        const glm::dvec3 pivot(m.nodes[i].translation[0], m.nodes[i].translation[1], m.nodes[i].translation[2]);
+        const glm::dvec3 animated = glm::mat3_cast(glm::normalize(q)) * (rest - pivot) + t;
+        EXPECT_LT(glm::length(animated - moved), 1e-4) << m.nodes[i].name;
+    }
     // `check` re-examines the folder from its files and agrees on whether it is collision-free.
     const testutil::Run again = testutil::run(std::string(TRANSFORMABLE_CLI) + " check " + out + " --quiet");
     EXPECT_TRUE(again.status == 0 || again.status == 1) << again.err;

@@ -400,6 +400,19 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
                              {"method", a.method}};
         tf::io::writeGlb(out.path("transformation.glb"), gparts, anim.times, anim.poses, extras);
         files.push_back("transformation.glb");
+        // Static models: the coloured parts in place, and the transformed model.
+        tf::io::writeGlb(out.path("source.glb"), gparts, {}, {}, extras);
+        std::vector<tf::io::GltfPart> moved = gparts;
+        for (size_t i = 0; i < moved.size(); ++i) {
+            moved[i].mesh.transform(tf::Affine{{{{r.transforms[i].rotation[0][0], r.transforms[i].rotation[1][0], r.transforms[i].rotation[2][0]},
+                                                 {r.transforms[i].rotation[0][1], r.transforms[i].rotation[1][1], r.transforms[i].rotation[2][1]},
+                                                 {r.transforms[i].rotation[0][2], r.transforms[i].rotation[1][2], r.transforms[i].rotation[2][2]}}},
+                                               r.transforms[i].translation});
+            moved[i].pivot = r.transforms[i].apply(moved[i].pivot);
+        }
+        tf::io::writeGlb(out.path("transformed.glb"), moved, {}, {}, extras);
+        files.push_back("source.glb");
+        files.push_back("transformed.glb");
         json order = json::array(), segments = json::array();
         std::vector<std::pair<double, double>> windows;
         for (int g : anim.level1.order) order.push_back(tree.groups[size_t(g)].name);
