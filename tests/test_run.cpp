@@ -170,3 +170,39 @@ TEST(Check, ReadsTheFilesAndFindsInPathCollisions) {
     fs::remove_all(apart);
     fs::remove_all(into);
 }
+
+TEST(Run, SameSeedSameReportAcrossRunsAndThreadCounts) {
+    const fs::path dir = testutil::tempDir("determinism");
+    auto report = [&](const std::string& name, int threads) {
+        const std::string out = (dir / name).string();
+        const testutil::Run r = testutil::run(std::string(TRANSFORMABLE_CLI) + " run " +
+                                              (fs::path(TRANSFORMABLE_SOURCE_DIR) / "scenes/cylinder-toy/scene.json").string() +
+                                              " --out " + out + " --resolution 32 --iterations 300 --quiet --threads " +
+                                              std::to_string(threads));
+        EXPECT_TRUE(r.status == 0 || r.status == 1) << r.err;
+        json j = json::parse(testutil::readFile(fs::path(out) / "report.json"));
+        // Everything but the clocks and the command line.
+        std::function<void(json&)> strip = [&](json& v) {
+            if (v.is_object()) {
+                for (auto it = v.begin(); it != v.end();) {
+                    const std::string& k = it.key();
+                    if (k.find("seconds") != std::string::npos || k == "timings" || k == "command") it = v.erase(it);
+                    else {
+                        strip(*it);
+                        ++it;
+                    }
+                }
+            } else if (v.is_array()) {
+                for (auto& e : v) strip(e);
+            }
+        };
+        strip(j);
+        j["options"].erase("threads");
+        return j.dump(1);
+    };
+    const std::string a = report("a", 2), b = report("b", 2), c = report("c", 1);
+    EXPECT_EQ(a, b);
+    EXPECT_EQ(a, c);
+    EXPECT_EQ(testutil::readFile(dir / "a" / "energy.csv"), testutil::readFile(dir / "c" / "energy.csv"));
+    fs::remove_all(dir);
+}
