@@ -44,6 +44,10 @@ Animation animate(const KinematicTree& tree, const CollisionChecker& checker, co
     double now = 0.0;
     const auto t2 = clock::now();
     for (int g : anim.level1.order) {
+        if (o.planner.cancelled && o.planner.cancelled()) {
+            anim.cancelled = true;
+            break;
+        }
         GroupMotion gm;
         gm.group = g;
         gm.name = tree.groups[size_t(g)].name;

@@ -32,7 +32,7 @@ struct AnimateOptions {
     Vec3 sagittalNormal{1.0, 0.0, 0.0};  // mirror partners move mirrored about this normal
     double angularSpeed = 1.5;     // radians per second of the animation
     double linearSpeed = 0.5;      // Ds per second of the animation
-    PlannerOptions planner{1, 3000, 3.0, 0.1, 200};  // seed, iterations and seconds per group, ...
+    PlannerOptions planner{1, 3000, 3.0, 0.1, 200, {}};  // seed, iterations and seconds per group, ...
 };
 
 struct GroupMotion {
@@ -54,6 +54,7 @@ struct Animation {
     std::vector<double> times;         // keyframe times
     std::vector<std::vector<RigidTransform>> poses;  // [keyframe][part]: world transforms
     double level1Seconds = 0.0, level2Seconds = 0.0;
+    bool cancelled = false;            // planner.cancelled() stopped it; the animation is incomplete
 };
 
 struct CheckResult {

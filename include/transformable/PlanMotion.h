@@ -42,6 +42,7 @@ struct PlannerOptions {
     double timeLimitSeconds = 10.0;
     double goalBias = 0.1;            // chance of sampling the other tree's root
     int shortcutAttempts = 200;
+    std::function<bool()> cancelled;  // polled every iteration; true stops the search (status failed)
 };
 
 struct JointPlan {

@@ -379,8 +379,13 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
         ao.voxelSize = source.solid.lattice.h;
         ao.sagittalNormal = prep.plane.normal;
         ao.planner.seed = scene.annealing.seed;
+        ao.planner.cancelled = [] { return gInterrupted.load(); };
         if (!a.quiet) std::cerr << "plan: " << tree.groups.size() << " joint groups" << std::endl;
         const tf::Animation anim = tf::animate(tree, *embree, source.solid, r.labeling, ao);
+        if (anim.cancelled || gInterrupted) {
+            std::cerr << "transformable: interrupted; nothing written" << std::endl;
+            return 130;
+        }
         std::vector<tf::io::GltfPart> gparts;
         std::vector<tf::Vec3> pivots;
         for (size_t i = 0; i < r.bones.size(); ++i) {
