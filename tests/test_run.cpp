@@ -206,3 +206,22 @@ TEST(Run, SameSeedSameReportAcrossRunsAndThreadCounts) {
     EXPECT_EQ(testutil::readFile(dir / "a" / "energy.csv"), testutil::readFile(dir / "c" / "energy.csv"));
     fs::remove_all(dir);
 }
+
+TEST(Run, InterruptStopsCleanly) {
+    const fs::path dir = testutil::tempDir("interrupt");
+    const std::string out = (dir / "out").string();
+    // Full resolution and many iterations: still annealing when the signal comes.
+    const std::string cmd = std::string(TRANSFORMABLE_CLI) + " run " +
+                            (fs::path(TRANSFORMABLE_SOURCE_DIR) / "scenes/car-robot/scene.json").string() + " --out " + out +
+                            " --iterations 1000000 --quiet";
+    const testutil::Run r = testutil::run("(" + cmd + " & pid=$!; sleep 1.5; kill -INT $pid; wait $pid; echo status=$?)");
+    EXPECT_NE(r.out.find("status=130"), std::string::npos) << r.out << r.err;
+    EXPECT_FALSE(fs::exists(out));
+    size_t entries = 0;
+    for (const auto& e : fs::directory_iterator(dir)) {
+        (void)e;
+        ++entries;
+    }
+    EXPECT_EQ(entries, 0u);  // no partial folder either
+    fs::remove_all(dir);
+}
