@@ -9,3 +9,9 @@ endfunction()
 
 transformable_benchmark(bench_volume OpenVDB::openvdb)
 transformable_benchmark(bench_segment)
+
+# The paper's experiments as one command (not a Google Benchmark): build/benchmarks/paper_tables
+add_executable(paper_tables paper_tables.cpp)
+target_compile_options(paper_tables PRIVATE ${TRANSFORMABLE_WARNINGS} ${TRANSFORMABLE_ARCH_FLAGS})
+target_compile_definitions(paper_tables PRIVATE TRANSFORMABLE_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+target_link_libraries(paper_tables PRIVATE transformable_lib)
