@@ -71,7 +71,7 @@ target_link_libraries(transformable_lib
   PUBLIC glm::glm nlohmann_json::nlohmann_json TBB::tbb
   PRIVATE assimp::assimp OpenVDB::openvdb embree TinyGLTF::TinyGLTF)
 
-add_executable(transformable src/cli/main.cpp)
+add_executable(transformable src/cli/main.cpp src/cli/Commands.cpp src/cli/RunCommand.cpp src/cli/BatchCommand.cpp)
 target_compile_options(transformable PRIVATE ${TRANSFORMABLE_WARNINGS} ${TRANSFORMABLE_ARCH_FLAGS})
 target_link_libraries(transformable PRIVATE transformable_lib CLI11::CLI11)
 

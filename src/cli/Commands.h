@@ -1,0 +1,48 @@
+// Commands.h (internal to the CLI): the verbs, each a function from parsed options to an
+// exit status, and what they share.
+#pragma once
+
+#include "transformable/Geometry.h"
+
+#include <nlohmann/json.hpp>
+
+#include <atomic>
+#include <string>
+#include <vector>
+
+namespace transformable::cli {
+
+using nlohmann::json;
+
+extern std::atomic<bool> gInterrupted;  // set by SIGINT / SIGTERM
+extern "C" void onSignal(int);
+
+struct MeasureArgs {
+    std::string a, b, transform, vdb;
+    long long resolution = 128;
+    double voxelSize = 0.0;
+    std::string volume = "exact";
+    bool json = false;
+};
+
+struct SegmentArgs {
+    std::string scene, out, volume, method = "sa", without, sites;
+    long long seed = -1, iterations = -1, resolution = -1;
+    int threads = 0;
+    double timeLimit = 0.0;
+    bool quiet = false, force = false;
+};
+
+void printError(const std::string& file, const std::string& what);
+std::string csvNumber(double v);
+void writeText(const std::string& path, const std::string& text);
+
+int runPrepare(const std::string& scenePath, bool asJson);
+int runMeasure(const MeasureArgs& args);
+int runSegment(const SegmentArgs& args, int argc, char** argv, bool plan);  // plan: `run`
+int runCheck(const std::string& dir, bool quiet);
+int runBatch(const std::string& manifest, const std::string& outDir, const std::string& shard, bool quiet, int argc,
+             char** argv);
+int runSummarize(const std::vector<std::string>& dirs, const std::string& format);
+
+}  // namespace transformable::cli

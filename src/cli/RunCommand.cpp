@@ -1,0 +1,411 @@
+// The segment, run and check verbs.
+#include "Commands.h"
+
+#include "transformable/Error.h"
+#include "transformable/Pipeline.h"
+#include "transformable/Prepare.h"
+#include "transformable/Animate.h"
+#include "transformable/ExtractParts.h"
+#include "transformable/io/GltfIO.h"
+#include "transformable/Segment.h"
+#include "transformable/Version.h"
+#include "transformable/Volume.h"
+#include "transformable/Voxelize.h"
+#include "transformable/io/MeshIO.h"
+#include "transformable/io/SceneIO.h"
+#include "transformable/io/SkeletonIO.h"
+
+#include <CLI/CLI.hpp>
+#include <tbb/global_control.h>
+#include <nlohmann/json.hpp>
+
+#include <atomic>
+#include <chrono>
+#include <csignal>
+#include <filesystem>
+#include <fstream>
+#include <unistd.h>
+#include <cmath>
+#include <cstdio>
+#include <iomanip>
+#include <iostream>
+#include <sstream>
+
+namespace tf = transformable;
+using nlohmann::json;
+
+
+namespace transformable::cli {
+
+namespace {
+
+class OutputFolder {
+public:
+    // Refuses a folder that exists (without `force`) or that holds one of `inputs`.
+    OutputFolder(const std::string& dir, bool force, const std::vector<std::string>& inputs) : dir_(dir), force_(force) {
+        namespace fs = std::filesystem;
+        const fs::path target = fs::weakly_canonical(fs::absolute(fs::path(dir_)));
+        for (const std::string& in : inputs) {
+            if (in.empty()) continue;
+            const fs::path p = fs::weakly_canonical(fs::absolute(fs::path(in)));
+            const auto rel = p.lexically_relative(target);
+            if (!rel.empty() && *rel.begin() != "..")
+                throw tf::InputError(dir_, "the output folder would overwrite the input '" + in + "'");
+        }
+        if (fs::exists(dir_) && !force_)
+            throw tf::InputError(dir_, "output folder exists (use --force to replace it)");
+    }
+    // Creates the hidden folder beside DIR that the results go to until commit().
+    void open() {
+        namespace fs = std::filesystem;
+        const fs::path parent = fs::absolute(fs::path(dir_)).parent_path();
+        std::error_code ec;
+        fs::create_directories(parent, ec);
+        tmp_ = (parent / ("." + fs::path(dir_).filename().string() + ".partial-" + std::to_string(::getpid()))).string();
+        fs::remove_all(tmp_, ec);
+        if (!fs::create_directories(tmp_, ec) || ec) throw tf::RuntimeFailure(dir_, "cannot create the output folder");
+    }
+    ~OutputFolder() {
+        if (!committed_ && !tmp_.empty()) {
+            std::error_code ec;
+            std::filesystem::remove_all(tmp_, ec);
+        }
+    }
+    std::string path(const std::string& name) const { return (std::filesystem::path(tmp_) / name).string(); }
+    void commit() {
+        namespace fs = std::filesystem;
+        std::error_code ec;
+        if (fs::exists(dir_)) fs::remove_all(dir_, ec);
+        fs::rename(tmp_, dir_, ec);
+        if (ec) throw tf::RuntimeFailure(dir_, "cannot move the results into place: " + ec.message());
+        committed_ = true;
+    }
+
+private:
+    std::string dir_, tmp_;
+    bool force_;
+    bool committed_ = false;
+};
+
+}  // namespace
+
+int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
+    using clock = std::chrono::steady_clock;
+    const auto t0 = clock::now();
+    auto since = [](clock::time_point t) { return std::chrono::duration<double>(clock::now() - t).count(); };
+    tf::Scene scene = tf::io::readScene(a.scene);
+    if (a.seed >= 0) scene.annealing.seed = uint64_t(a.seed);
+    if (a.iterations > 0) scene.annealing.maxIterations = a.iterations;
+    if (a.resolution > 0) {
+        scene.resolution = a.resolution;
+        scene.voxelSize = 0.0;
+    }
+    if (!a.volume.empty()) scene.volume = a.volume;
+    if (!a.sites.empty()) scene.sites = a.sites;
+    const unsigned without = tf::parseTerms(a.without, "--without");
+    std::unique_ptr<tbb::global_control> threads;
+    if (a.threads > 0)
+        threads = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, size_t(a.threads));
+    OutputFolder out(a.out, a.force, {a.scene, scene.source, scene.target.skeleton, scene.target.model});
+
+    const tf::PreparedScene ps = tf::prepareScene(scene);  // bad input fails here, before any output
+    out.open();
+    const tf::io::SceneInputs& in = ps.inputs;
+    const tf::PrepareResult& prep = ps.prepared;
+    const tf::VoxelizeResult& source = ps.source;
+    const tf::VoxelizeResult& target = ps.target;
+    const tf::SegmentInput si = ps.segmentInput();
+    tf::SegmentOptions so;
+    so.objective.weights = scene.weights;
+    so.objective.volume = scene.volume == "bbox" ? tf::VolumeMode::BoundingBox : tf::VolumeMode::Exact;
+    so.objective.terms = tf::AllTerms & ~without;
+    so.objective.sites = scene.sites == "segment" ? tf::SiteKind::Segment : tf::SiteKind::Point;
+    so.method = a.method == "naive" ? tf::SegmentMethod::Naive : tf::SegmentMethod::Annealing;
+    so.maxIterations = scene.annealing.maxIterations;
+    so.energyThreshold = scene.annealing.energyThreshold;
+    so.seed = scene.annealing.seed;
+    so.moveRadius = scene.annealing.moveRadius;
+    so.timeLimitSeconds = a.timeLimit;
+    double lastPrint = -1.0;
+    so.progress = [&](const tf::SegmentProgress& p) {
+        if (!a.quiet && (p.seconds - lastPrint >= 0.25 || p.iteration == p.maxIterations)) {
+            lastPrint = p.seconds;
+            const double eta = p.seconds / double(p.iteration) * double(p.maxIterations - p.iteration);
+            std::fprintf(stderr, "\rsegment: iteration %lld/%lld  energy %.4f  best %.4f  temperature %.3f  ETA %.0f s   ",
+                         p.iteration, p.maxIterations, p.energy, p.best, p.temperature, eta);
+            std::fflush(stderr);
+        }
+        return !gInterrupted.load();
+    };
+    const tf::SegmentResult r = tf::segment(si, so);
+    if (!a.quiet && so.method == tf::SegmentMethod::Annealing) std::fprintf(stderr, "\n");
+    if (r.status == tf::SegmentStatus::Cancelled) {
+        std::cerr << "transformable: interrupted; nothing written" << std::endl;
+        return 130;
+    }
+
+    // Outputs.
+    const auto t3 = clock::now();
+    tf::Objective sitesOf(source.solid, si.target, prep.target, prep.plane, prep.ds, so.objective);
+    const tf::PartExtraction parts = tf::extractParts(source.solid, r.labeling, sitesOf.sites(r.skeleton),
+                                                      tf::ExtractOptions{scene.kerfVoxels, 3});
+    std::filesystem::create_directories(out.path("parts"));
+    std::vector<std::string> names, files;
+    json partList = json::array();
+    for (size_t i = 0; i < r.bones.size(); ++i) {
+        const std::string& bone = r.skeleton.bones[size_t(r.bones[i])].name;
+        names.push_back(bone);
+        const std::string file = "parts/" + bone + ".obj";
+        tf::io::writeObj(out.path(file), parts.meshes[i], "transformable part '" + bone + "' in source coordinates");
+        files.push_back(file);
+        partList.push_back({{"bone", bone},
+                            {"file", file},
+                            {"volume", r.labeling.volume(i, source.solid)},
+                            {"triangles", parts.meshes[i].triangles.size()}});
+    }
+    const std::string version = std::string(TRANSFORMABLE_VERSION) + "+" + TRANSFORMABLE_GIT_COMMIT;
+    tf::io::writePartsVdb(out.path("parts.vdb"), parts, names,
+                          {{"transformable_version", version},
+                           {"scene", scene.name},
+                           {"seed", std::to_string(scene.annealing.seed)}});
+    files.push_back("parts.vdb");
+    json skel = {{"optimized", tf::io::skeletonToJson(r.skeleton)}, {"target", tf::io::skeletonToJson(prep.target)},
+                 {"embedded", tf::io::skeletonToJson(prep.embedded)}};
+    writeText(out.path("skeleton.json"), skel.dump(2) + "\n");
+    files.push_back("skeleton.json");
+    std::string csv = "iteration,energy,best,temperature,accepted,candidate\n";
+    for (const auto& row : r.history)
+        csv += std::to_string(row.iteration) + "," + csvNumber(row.energy) + "," + csvNumber(row.best) + "," +
+               csvNumber(row.temperature) + "," + (row.accepted ? "1" : "0") + "," + csvNumber(row.candidate) + "\n";
+    writeText(out.path("energy.csv"), csv);
+    files.push_back("energy.csv");
+    const double extractSeconds = since(t3);
+
+    json planning, check;
+    bool collisionFree = true;
+    if (plan) {
+        const auto t4 = clock::now();
+        const tf::KinematicTree tree = tf::buildKinematics(r.skeleton, r.bones, r.transforms);
+        const auto embree = tf::makeEmbreeChecker(parts.meshes);
+        tf::AnimateOptions ao;
+        ao.epsRotationDeg = scene.planning.epsRotationDeg;
+        ao.epsLength = scene.planning.epsLength;
+        ao.fps = scene.planning.fps;
+        ao.ds = prep.ds;
+        ao.voxelSize = source.solid.lattice.h;
+        ao.sagittalNormal = prep.plane.normal;
+        ao.planner.seed = scene.annealing.seed;
+        ao.planner.cancelled = [] { return gInterrupted.load(); };
+        if (!a.quiet) std::cerr << "plan: " << tree.groups.size() << " joint groups" << std::endl;
+        const tf::Animation anim = tf::animate(tree, *embree, source.solid, r.labeling, ao);
+        if (anim.cancelled || gInterrupted) {
+            std::cerr << "transformable: interrupted; nothing written" << std::endl;
+            return 130;
+        }
+        std::vector<tf::io::GltfPart> gparts;
+        std::vector<tf::Vec3> pivots;
+        for (size_t i = 0; i < r.bones.size(); ++i) {
+            tf::io::GltfPart gp;
+            gp.name = names[i];
+            gp.mesh = parts.meshes[i];
+            gp.pivot = tree.parts[i].pivot;
+            gp.colour = tf::io::partColour(i);
+            gparts.push_back(gp);
+            pivots.push_back(gp.pivot);
+        }
+        const json extras = {{"generator", "transformable " + version},
+                             {"scene", scene.name},
+                             {"seed", scene.annealing.seed},
+                             {"resolution", scene.resolution},
+                             {"volume", scene.volume},
+                             {"method", a.method}};
+        tf::io::writeGlb(out.path("transformation.glb"), gparts, anim.times, anim.poses, extras);
+        files.push_back("transformation.glb");
+        // Static models: the coloured parts in place, and the transformed model.
+        tf::io::writeGlb(out.path("source.glb"), gparts, {}, {}, extras);
+        std::vector<tf::io::GltfPart> moved = gparts;
+        for (size_t i = 0; i < moved.size(); ++i) {
+            moved[i].mesh.transform(tf::Affine{{{{r.transforms[i].rotation[0][0], r.transforms[i].rotation[1][0], r.transforms[i].rotation[2][0]},
+                                                 {r.transforms[i].rotation[0][1], r.transforms[i].rotation[1][1], r.transforms[i].rotation[2][1]},
+                                                 {r.transforms[i].rotation[0][2], r.transforms[i].rotation[1][2], r.transforms[i].rotation[2][2]}}},
+                                               r.transforms[i].translation});
+            moved[i].pivot = r.transforms[i].apply(moved[i].pivot);
+        }
+        tf::io::writeGlb(out.path("transformed.glb"), moved, {}, {}, extras);
+        files.push_back("source.glb");
+        files.push_back("transformed.glb");
+        json order = json::array(), segments = json::array();
+        std::vector<std::pair<double, double>> windows;
+        for (int g : anim.level1.order) order.push_back(tree.groups[size_t(g)].name);
+        for (const auto& gm : anim.groups) {
+            json unavoidable = json::array();
+            for (const auto& pr : gm.unavoidable) unavoidable.push_back({names[size_t(pr.first)], names[size_t(pr.second)]});
+            json endContacts = json::array();
+            for (const auto& pr : gm.endContacts) endContacts.push_back({names[size_t(pr.first)], names[size_t(pr.second)]});
+            segments.push_back({{"group", gm.name},
+                                {"status", tf::toString(gm.status)},
+                                {"start", gm.start},
+                                {"end", gm.end},
+                                {"iterations", gm.iterations},
+                                {"collision_checks", gm.checks},
+                                {"tree_nodes", gm.nodes},
+                                {"waypoints", gm.waypoints},
+                                {"seconds", gm.seconds},
+                                {"unavoidable_contacts", unavoidable},
+                                {"contacts_at_ends", endContacts}});
+            windows.push_back({gm.start, gm.end});
+        }
+        planning = {{"groups", tree.groups.size()},
+                    {"order", order},
+                    {"tree_nodes", anim.level1.nodes},
+                    {"tree_edges", anim.level1.edges},
+                    {"level1_cost", anim.level1.pathCost},
+                    {"level1_seconds", anim.level1Seconds},
+                    {"level2_seconds", anim.level2Seconds},
+                    {"duration", anim.times.back()},
+                    {"keyframes", anim.times.size()},
+                    {"segments", segments},
+                    {"seconds", since(t4)},
+                    {"paper_level2_seconds_car_robot", 92.13}};
+        // Checked by voxel probes, not by the planner's Embree test (decision 13).
+        const auto voxels = tf::makeVoxelChecker(source.solid, r.labeling, 1);
+        const auto touching = tf::makeVoxelChecker(source.solid, r.labeling, 0);
+        const tf::CheckResult c = tf::checkAnimation(anim.times, anim.poses, pivots, windows, *voxels, 4, touching.get());
+        json first = json::array();
+        for (const auto& f : c.first) first.push_back({{"time", f.first}, {"parts", {names[size_t(f.second.first)], names[size_t(f.second.second)]}}});
+        check = {{"collision_free", c.collisionFree},
+                 {"in_path_collisions", c.inPathCollisions},
+                 {"frames_checked", c.framesChecked},
+                 {"resample_factor", 4},
+                 {"method", "voxel probes: along a move, one voxel layer peeled off each part; at its ends, the whole parts"},
+                 {"first_collisions", first}};
+        collisionFree = c.collisionFree;
+        if (!a.quiet)
+            std::cerr << "plan: order " << order.dump() << ", level 2 " << anim.level2Seconds << " s; check: "
+                      << (c.collisionFree ? "collision-free" : std::to_string(c.inPathCollisions) + " in-path collisions")
+                      << " over " << c.framesChecked << " frames" << std::endl;
+    }
+
+    json report;
+    json command = json::array();
+    for (int i = 0; i < argc; ++i) command.push_back(argv[i]);
+    report["transformable"] = {{"version", TRANSFORMABLE_VERSION}, {"git_commit", TRANSFORMABLE_GIT_COMMIT},
+                               {"command", command}};
+    report["scene"] = tf::io::sceneToJson(scene);
+    const tf::MeshDiagnostics& sd = source.diagnostics;
+    report["inputs"] = {{"source", {{"file", scene.source},
+                                    {"vertices", sd.vertices},
+                                    {"triangles", sd.triangles},
+                                    {"closed", sd.closed},
+                                    {"shells", sd.shells},
+                                    {"inside_test", tf::toString(source.solid.insideTest)},
+                                    {"volume", source.solid.volume()}}},
+                        {"target", {{"skeleton", scene.target.skeleton},
+                                    {"format", in.targetFormat},
+                                    {"bones", prep.target.realBoneCount()},
+                                    {"virtual_bones", prep.target.virtualBoneCount()},
+                                    {"model", scene.target.model}}},
+                        {"scale", prep.scale},
+                        {"ds", prep.ds},
+                        {"voxel_size", source.solid.lattice.h},
+                        {"voxels", source.solid.size()}};
+    if (in.hasTargetModel) {
+        report["inputs"]["target"]["model_vertices"] = target.diagnostics.vertices;
+        report["inputs"]["target"]["model_inside_test"] = tf::toString(target.solid.insideTest);
+    }
+    report["options"] = {{"method", a.method},
+                         {"seed", scene.annealing.seed},
+                         {"iterations", scene.annealing.maxIterations},
+                         {"resolution", scene.resolution},
+                         {"volume", scene.volume},
+                         {"sites", scene.sites},
+                         {"without", tf::termsToString(without)},
+                         {"threads", a.threads},
+                         {"kerf", scene.kerfVoxels}};
+    report["objective"] = {{"Q1", r.terms.q1}, {"Q2", r.terms.q2}, {"Q3", r.terms.q3},
+                           {"Q4", r.terms.q4}, {"Q5", r.terms.q5}, {"total", r.terms.total()}};
+    report["segmentation"] = {{"method", a.method == "naive" ? "naive" : "sa"},
+                              {"volume", scene.volume},
+                              {"parts", r.bones.size()},
+                              {"iterations", r.iterations},
+                              {"status", tf::toString(r.status)},
+                              {"seconds", r.seconds},
+                              {"seconds_per_iteration", r.secondsPerIteration},
+                              {"initial_energy", r.initialEnergy},
+                              {"paper_seconds_per_iteration_car_robot", 16.09}};
+    report["quality"] = {{"target_iou", r.quality.targetIou},
+                         {"self_collision_fraction", r.quality.selfCollisionFraction},
+                         {"parts_volume_fraction", r.quality.partsVolumeFraction}};
+    report["parts"] = partList;
+    if (plan) {
+        report["planning"] = planning;
+        report["check"] = check;
+    }
+    report["timings"] = {{"load", ps.loadSeconds},    {"prepare", ps.prepareSeconds}, {"voxelize", ps.voxelizeSeconds},
+                         {"segment", r.seconds},      {"export", extractSeconds},  {"total", since(t0)}};
+    files.push_back("report.json");
+    report["files"] = files;
+    writeText(out.path("report.json"), report.dump(2) + "\n");
+    out.commit();
+    if (!collisionFree) {
+        std::cerr << "transformable: error: " << a.out << ": the animation is not collision-free (see check in report.json)" << std::endl;
+        return 1;
+    }
+    if (!a.quiet)
+        std::cerr << "segment: " << r.bones.size() << " parts, energy " << r.initialEnergy << " -> " << r.terms.total()
+                  << " in " << r.iterations << " iterations (" << tf::toString(r.status) << "), "
+                  << r.secondsPerIteration * 1000.0 << " ms per iteration; wrote " << a.out << std::endl;
+    return 0;
+}
+
+// `check DIR`: re-examines a finished run from its files alone (transformation.glb, the part
+// meshes, report.json), with voxel probes, not the planner's Embree test (decision 13).
+int runCheck(const std::string& dir, bool quiet) {
+    namespace fs = std::filesystem;
+    const std::string reportPath = (fs::path(dir) / "report.json").string();
+    std::ifstream in(reportPath);
+    if (!in) throw tf::InputError(reportPath, "no such file (is this the output folder of `transformable run`?)");
+    json report;
+    try {
+        report = json::parse(in);
+    } catch (const json::exception& e) {
+        throw tf::InputError(reportPath, std::string("invalid JSON: ") + e.what());
+    }
+    if (!report.contains("planning") || !report.contains("inputs"))
+        throw tf::InputError(reportPath, "has no planning section (written by `transformable run`, not `segment`?)");
+    const tf::io::GltfAnimation anim = tf::io::readGlbAnimation((fs::path(dir) / "transformation.glb").string());
+    const double h = report["inputs"]["voxel_size"].get<double>();
+    std::vector<tf::Solid> solids;
+    for (const std::string& name : anim.names) {
+        const std::string obj = (fs::path(dir) / "parts" / (name + ".obj")).string();
+        tf::VoxelizeOptions o;
+        o.voxelSize = h;
+        solids.push_back(tf::voxelize(tf::io::readMesh(obj).mesh, o, obj).solid);
+    }
+    const auto checker = tf::makeVoxelChecker(solids, 1);
+    const auto touching = tf::makeVoxelChecker(solids, 0);
+    std::vector<std::pair<double, double>> windows;
+    for (const auto& s : report["planning"]["segments"]) windows.push_back({s["start"].get<double>(), s["end"].get<double>()});
+    const tf::CheckResult c = tf::checkAnimation(anim.times, anim.poses, anim.pivots, windows, *checker, 4, touching.get());
+    json first = json::array();
+    for (const auto& f : c.first)
+        first.push_back({{"time", f.first}, {"parts", {anim.names[size_t(f.second.first)], anim.names[size_t(f.second.second)]}}});
+    report["check"] = {{"collision_free", c.collisionFree},
+                       {"in_path_collisions", c.inPathCollisions},
+                       {"frames_checked", c.framesChecked},
+                       {"resample_factor", 4},
+                       {"method", "voxel probes of the part meshes re-voxelized from parts/*.obj (one voxel layer peeled "
+                                  "off along a move, whole at its ends); poses from transformation.glb"},
+                       {"first_collisions", first}};
+    const std::string tmp = reportPath + ".partial";
+    writeText(tmp, report.dump(2) + "\n");
+    std::error_code ec;
+    fs::rename(tmp, reportPath, ec);
+    if (ec) throw tf::RuntimeFailure(reportPath, "cannot update: " + ec.message());
+    if (!quiet)
+        std::cerr << "check: " << (c.collisionFree ? "collision-free" : std::to_string(c.inPathCollisions) + " in-path collisions")
+                  << " over " << c.framesChecked << " frames" << std::endl;
+    return c.collisionFree ? 0 : 1;
+}
+
+}  // namespace transformable::cli
