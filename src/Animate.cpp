@@ -144,7 +144,7 @@ Animation animate(const KinematicTree& tree, const CollisionChecker& checker, co
         }
         now += total;
         gm.end = now;
-        for (int p : members) current[size_t(p)] = statesAt(problem.goal)[size_t(p)];
+        current = statesAt(problem.goal);
         anim.groups.push_back(gm);
     }
     anim.level2Seconds = std::chrono::duration<double>(clock::now() - t2).count();

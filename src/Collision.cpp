@@ -13,11 +13,25 @@ namespace transformable {
 
 namespace {
 
-Box3 movedBox(const Box3& b, const RigidTransform& t) {
-    Box3 r;
-    for (int c = 0; c < 8; ++c)
-        r.extend(t.apply(Vec3(c & 1 ? b.max.x : b.min.x, c & 2 ? b.max.y : b.min.y, c & 4 ? b.max.z : b.min.z)));
-    return r;
+// Peels `layers` voxel layers off every region of `mark` (non-zero values, one per part):
+// a marked voxel with a 6-neighbour of another value is cleared, once per layer.
+template <typename T>
+void peel(std::vector<T>& mark, const Solid& s, int layers) {
+    const VoxelLattice& l = s.lattice;
+    const long long off[6] = {1, -1, l.nx, -(long long)l.nx, (long long)l.nx * l.ny, -(long long)l.nx * l.ny};
+    for (int layer = 0; layer < layers; ++layer) {
+        std::vector<T> next = mark;
+        for (size_t v = 0; v < s.size(); ++v) {
+            const size_t idx = s.voxel[v];
+            if (!mark[idx]) continue;
+            for (long long o : off)
+                if (mark[size_t((long long)idx + o)] != mark[idx]) {
+                    next[idx] = 0;
+                    break;
+                }
+        }
+        mark.swap(next);
+    }
 }
 
 bool boxesOverlap(const Box3& a, const Box3& b) {
@@ -85,7 +99,7 @@ public:
         const Part& B = parts_[size_t(b)];
         if (A.mesh.triangles.empty() || B.mesh.triangles.empty()) return false;
         const RigidTransform aToB = ta.then(tb.inverse()), bToA = aToB.inverse();
-        const Box3 aInB = movedBox(A.box, aToB);
+        const Box3 aInB = transformedBox(A.box, aToB);
         if (!boxesOverlap(aInB, B.box)) return false;
         return edgesHit(A, aToB, B) || edgesHit(B, bToA, A) || inside(A, aToB, B) || inside(B, bToA, A);
     }
@@ -104,7 +118,7 @@ private:
         RTCIntersectContext context;
         rtcInitIntersectContext(&context);
         // The other part's box seen from `from`: edges outside it cannot hit.
-        const Box3 reach = movedBox(to.box, m.inverse());
+        const Box3 reach = transformedBox(to.box, m.inverse());
         for (size_t k = 0; k < from.edges.size(); ++k) {
             const Box3& eb = from.edgeBoxes[k];
             if (eb.min.x > reach.max.x) break;  // sorted by min.x: no later edge reaches
@@ -174,21 +188,7 @@ public:
         mark_.assign(s.lattice.count(), 0);
         for (size_t v = 0; v < s.size(); ++v)
             if (s.weight[v] >= (kFullOccupancy + 1) / 2) mark_[s.voxel[v]] = uint16_t(lab.label[v] + 1);
-        const long long off[6] = {1, -1, lattice_.nx, -(long long)lattice_.nx, (long long)lattice_.nx * lattice_.ny,
-                                  -(long long)lattice_.nx * lattice_.ny};
-        for (int layer = 0; layer < layers; ++layer) {
-            std::vector<uint16_t> next = mark_;
-            for (size_t v = 0; v < s.size(); ++v) {
-                const long long idx = s.voxel[v];
-                if (!mark_[size_t(idx)]) continue;
-                for (long long o : off)
-                    if (mark_[size_t(idx + o)] != mark_[size_t(idx)]) {
-                        next[size_t(idx)] = 0;
-                        break;
-                    }
-            }
-            mark_.swap(next);
-        }
+        peel(mark_, s, layers);
         points_.resize(n);
         boxes_.resize(n);
         for (size_t v = 0; v < s.size(); ++v) {
@@ -209,7 +209,7 @@ public:
             grown.min -= Vec3(lattice_.h);
             grown.max += Vec3(lattice_.h);
         }
-        if (!boxesOverlap(movedBox(boxes_[size_t(a)], aToB), grown)) return false;
+        if (!boxesOverlap(transformedBox(boxes_[size_t(a)], aToB), grown)) return false;
         const uint16_t want = uint16_t(b + 1);
         for (const Vec3& p : points_[size_t(a)]) {
             const Vec3 q = aToB.apply(p);
@@ -250,21 +250,7 @@ public:
             p.inside.assign(s.lattice.count(), 0);
             for (size_t v = 0; v < s.size(); ++v)
                 if (s.weight[v] >= (kFullOccupancy + 1) / 2) p.inside[s.voxel[v]] = 1;
-            const long long off[6] = {1, -1, s.lattice.nx, -(long long)s.lattice.nx, (long long)s.lattice.nx * s.lattice.ny,
-                                      -(long long)s.lattice.nx * s.lattice.ny};
-            for (int layer = 0; layer < layers; ++layer) {
-                std::vector<uint8_t> next = p.inside;
-                for (size_t v = 0; v < s.size(); ++v) {
-                    const long long idx = s.voxel[v];
-                    if (!p.inside[size_t(idx)]) continue;
-                    for (long long o : off)
-                        if (!p.inside[size_t(idx + o)]) {
-                            next[size_t(idx)] = 0;
-                            break;
-                        }
-                }
-                p.inside.swap(next);
-            }
+            peel(p.inside, s, layers);
             for (size_t v = 0; v < s.size(); ++v)
                 if (p.inside[s.voxel[v]]) {
                     const Vec3 c(s.x[v], s.y[v], s.z[v]);
@@ -280,7 +266,7 @@ public:
         const Part& A = parts_[size_t(a)];
         const Part& B = parts_[size_t(b)];
         const RigidTransform aToB = ta.then(tb.inverse());
-        if (!boxesOverlap(movedBox(A.box, aToB), B.box)) return false;
+        if (!boxesOverlap(transformedBox(A.box, aToB), B.box)) return false;
         for (const Vec3& p : A.points) {
             const Vec3 f = (aToB.apply(p) - B.lattice.origin) / B.lattice.h + Vec3(0.5);
             if (!(f.x >= 0 && f.y >= 0 && f.z >= 0)) continue;

@@ -223,11 +223,7 @@ QualityMetrics measureQuality(const Solid& source, const Labeling& lab, const st
     Box3 all;
     for (size_t i = 0; i < n; ++i) {
         if (lab.bounds[i].empty()) continue;
-        for (int c = 0; c < 8; ++c) {
-            const Box3& b = lab.bounds[i];
-            moved[i].extend(transforms[i].apply(
-                Vec3(c & 1 ? b.max.x : b.min.x, c & 2 ? b.max.y : b.min.y, c & 4 ? b.max.z : b.min.z)));
-        }
+        moved[i] = transformedBox(lab.bounds[i], transforms[i]);
         all.extend(moved[i].min);
         all.extend(moved[i].max);
     }

@@ -31,14 +31,6 @@ double boxOverlapVolume(const Box3& a, const Box3& b) {
     return dx > 0 && dy > 0 && dz > 0 ? dx * dy * dz : 0.0;
 }
 
-Box3 transformedBox(const Box3& b, const RigidTransform& t) {
-    Box3 r;
-    if (b.empty()) return r;
-    for (int c = 0; c < 8; ++c)
-        r.extend(t.apply(Vec3(c & 1 ? b.max.x : b.min.x, c & 2 ? b.max.y : b.min.y, c & 4 ? b.max.z : b.min.z)));
-    return r;
-}
-
 Box3 cylinderBox(const Cylinder& c) {
     // Exact axis-aligned box of a capped cylinder.
     const Vec3 d = c.b - c.a;

@@ -93,4 +93,13 @@ struct RigidTransform {
     }
 };
 
+// The axis-aligned box around box `b` moved by `t` (empty stays empty).
+inline Box3 transformedBox(const Box3& b, const RigidTransform& t) {
+    Box3 r;
+    if (b.empty()) return r;
+    for (int c = 0; c < 8; ++c)
+        r.extend(t.apply(Vec3(c & 1 ? b.max.x : b.min.x, c & 2 ? b.max.y : b.min.y, c & 4 ? b.max.z : b.min.z)));
+    return r;
+}
+
 }  // namespace transformable

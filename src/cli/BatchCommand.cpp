@@ -43,14 +43,7 @@ namespace transformable::cli {
 int runBatch(const std::string& manifestPath, const std::string& outDir, const std::string& shard, bool quiet, int argc,
              char** argv) {
     namespace fs = std::filesystem;
-    std::ifstream in(manifestPath);
-    if (!in) throw tf::InputError(manifestPath, "no such file");
-    json manifest;
-    try {
-        manifest = json::parse(in);
-    } catch (const json::exception& e) {
-        throw tf::InputError(manifestPath, std::string("invalid JSON: ") + e.what());
-    }
+    const json manifest = readJsonFile(manifestPath);
     if (!manifest.is_object() || !manifest.contains("jobs") || !manifest["jobs"].is_array())
         throw tf::InputError(manifestPath, "expected {\"jobs\": [...]}");
     long long index = 0, count = 1;
@@ -133,10 +126,9 @@ int runBatch(const std::string& manifestPath, const std::string& outDir, const s
         bool complete = false;
         if (fs::exists(report)) {
             try {
-                std::ifstream r(report);
-                const json j = json::parse(r);
+                const json j = readJsonFile(report.string());
                 complete = j.contains("objective") && (!job.plan || j.contains("check"));
-            } catch (const std::exception&) {
+            } catch (const tf::InputError&) {  // a half-written report: run the job again
             }
         }
         if (complete) {
@@ -172,13 +164,8 @@ int runSummarize(const std::vector<std::string>& dirs, const std::string& format
     std::vector<std::pair<std::string, json>> rows;
     auto add = [&](const fs::path& folder) {
         const fs::path p = folder / "report.json";
-        std::ifstream in(p);
-        if (!in) return false;
-        try {
-            rows.push_back({folder.filename().string(), json::parse(in)});
-        } catch (const json::exception& e) {
-            throw tf::InputError(p.string(), std::string("invalid JSON: ") + e.what());
-        }
+        if (!fs::is_regular_file(p)) return false;
+        rows.push_back({folder.filename().string(), readJsonFile(p.string())});
         return true;
     };
     for (const std::string& d : dirs) {

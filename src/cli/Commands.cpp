@@ -1,6 +1,8 @@
 // The prepare and measure verbs, and what the verbs share.
 #include "Commands.h"
 
+#include "../JsonUtil.h"
+
 #include "transformable/Error.h"
 #include "transformable/Pipeline.h"
 #include "transformable/Prepare.h"
@@ -207,6 +209,12 @@ void writeText(const std::string& path, const std::string& text) {
     std::ofstream out(path, std::ios::binary);
     out << text;
     if (!out) throw tf::RuntimeFailure(path, "write failed");
+}
+
+json readJsonFile(const std::string& path, const std::string& missing) {
+    std::ifstream in(path, std::ios::binary);
+    if (!in) throw tf::InputError(path, missing);
+    return internal::parseJson(in, path);
 }
 
 }  // namespace transformable::cli

@@ -36,6 +36,8 @@ struct SegmentArgs {
 void printError(const std::string& file, const std::string& what);
 std::string csvNumber(double v);
 void writeText(const std::string& path, const std::string& text);
+// Parses a JSON file (InputError with line and column); `missing` is the message when absent.
+json readJsonFile(const std::string& path, const std::string& missing = "no such file");
 
 int runPrepare(const std::string& scenePath, bool asJson);
 int runMeasure(const MeasureArgs& args);

@@ -363,14 +363,7 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
 int runCheck(const std::string& dir, bool quiet) {
     namespace fs = std::filesystem;
     const std::string reportPath = (fs::path(dir) / "report.json").string();
-    std::ifstream in(reportPath);
-    if (!in) throw tf::InputError(reportPath, "no such file (is this the output folder of `transformable run`?)");
-    json report;
-    try {
-        report = json::parse(in);
-    } catch (const json::exception& e) {
-        throw tf::InputError(reportPath, std::string("invalid JSON: ") + e.what());
-    }
+    json report = readJsonFile(reportPath, "no such file (is this the output folder of `transformable run`?)");
     if (!report.contains("planning") || !report.contains("inputs"))
         throw tf::InputError(reportPath, "has no planning section (written by `transformable run`, not `segment`?)");
     const tf::io::GltfAnimation anim = tf::io::readGlbAnimation((fs::path(dir) / "transformation.glb").string());
