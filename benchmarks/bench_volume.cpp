@@ -159,10 +159,8 @@ void BM_Q123_OpenVdbCsg(benchmark::State& state) {
         auto acc = mask->getAccessor();
         for (size_t v = 0; v < f.source.size(); ++v) {
             if (f.labeling.label[v] != i || f.source.weight[v] < kFullOccupancy / 2) continue;
-            const uint32_t idx = f.source.voxel[v];
-            const int x = int(idx % uint32_t(l.nx)), y = int((idx / uint32_t(l.nx)) % uint32_t(l.ny)),
-                      z = int(idx / (uint32_t(l.nx) * uint32_t(l.ny)));
-            acc.setValueOn(openvdb::Coord(x, y, z), true);
+            const auto c = l.ijk(f.source.voxel[v]);
+            acc.setValueOn(openvdb::Coord(c[0], c[1], c[2]), true);
         }
         parts.push_back(openvdb::tools::topologyToLevelSet(*mask, 3, 0));
         cylinders.push_back(meshLevelSet(cylinderMesh(f.cylinders[i]), l));

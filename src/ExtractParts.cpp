@@ -34,10 +34,8 @@ openvdb::FloatGrid::Ptr solidDistance(const Solid& s, int band) {
     field->setTransform(latticeTransform(l));
     auto acc = field->getAccessor();
     for (size_t v = 0; v < s.size(); ++v) {
-        const uint32_t idx = s.voxel[v];
-        const int i = int(idx % uint32_t(l.nx)), j = int((idx / uint32_t(l.nx)) % uint32_t(l.ny)),
-                  k = int(idx / (uint32_t(l.nx) * uint32_t(l.ny)));
-        acc.setValue(openvdb::Coord(i, j, k), (0.5f - float(s.weight[v]) / float(kFullOccupancy)) * h);
+        const auto c = l.ijk(s.voxel[v]);
+        acc.setValue(openvdb::Coord(c[0], c[1], c[2]), (0.5f - float(s.weight[v]) / float(kFullOccupancy)) * h);
     }
     return openvdb::tools::levelSetRebuild(*field, 0.0f, float(band), float(band));
 }
@@ -50,10 +48,8 @@ openvdb::BoolGrid::Ptr interiorMask(const Solid& s) {
     auto acc = mask->getAccessor();
     for (size_t v = 0; v < s.size(); ++v) {
         if (s.weight[v] < (kFullOccupancy + 1) / 2) continue;
-        const uint32_t idx = s.voxel[v];
-        acc.setValueOn(openvdb::Coord(int(idx % uint32_t(l.nx)), int((idx / uint32_t(l.nx)) % uint32_t(l.ny)),
-                                      int(idx / (uint32_t(l.nx) * uint32_t(l.ny)))),
-                       true);
+        const auto c = l.ijk(s.voxel[v]);
+        acc.setValueOn(openvdb::Coord(c[0], c[1], c[2]), true);
     }
     openvdb::tools::prune(mask->tree());  // uniform, fully active nodes become tiles
     return mask;

@@ -19,6 +19,7 @@
 #include "transformable/Geometry.h"
 #include "transformable/Mesh.h"
 
+#include <array>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -37,6 +38,9 @@ struct VoxelLattice {
 
     size_t count() const { return size_t(nx) * size_t(ny) * size_t(nz); }
     size_t index(int i, int j, int k) const { return (size_t(k) * size_t(ny) + size_t(j)) * size_t(nx) + size_t(i); }
+    std::array<int, 3> ijk(size_t index) const {  // the inverse of index()
+        return {int(index % size_t(nx)), int((index / size_t(nx)) % size_t(ny)), int(index / (size_t(nx) * size_t(ny)))};
+    }
     Vec3 centre(int i, int j, int k) const { return origin + h * Vec3(i, j, k); }
     double voxelVolume() const { return h * h * h; }
     Box3 bounds() const;  // outer faces of the outer voxels
