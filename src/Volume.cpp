@@ -45,16 +45,6 @@ Box3 cylinderBox(const Cylinder& c) {
     return r;
 }
 
-Box3 solidBox(const Solid& s) {
-    Box3 b;
-    const double hh = 0.5 * s.lattice.h;
-    for (size_t i = 0; i < s.size(); ++i) {
-        b.extend(Vec3(s.x[i] - hh, s.y[i] - hh, s.z[i] - hh));
-        b.extend(Vec3(s.x[i] + hh, s.y[i] + hh, s.z[i] + hh));
-    }
-    return b;
-}
-
 }  // namespace
 
 float sampleOccupancy(const Solid& s, const Vec3& p) { return float(sampleFixed(s, p.x, p.y, p.z)) / kFullOccupancy; }
@@ -65,7 +55,7 @@ OverlapResult overlap(const Solid& a, const Solid& b, const RigidTransform& tb, 
     OverlapResult r;
     const double va = a.volume();
     if (mode == VolumeMode::BoundingBox) {
-        const Box3 ba = solidBox(a), bb = transformedBox(solidBox(b), tb);
+        const Box3 ba = a.bounds, bb = transformedBox(b.bounds, tb);
         r.intersection = boxOverlapVolume(ba, bb);
         r.difference = ba.volume() - r.intersection;
         return r;
@@ -240,7 +230,7 @@ PartFigures measureParts(const PartQuery& q) {
         for (size_t i = 0; i < n; ++i) moverBox[i] = transformedBox(lab.bounds[i], q.transforms[i]);
 
     if (q.mode == VolumeMode::BoundingBox) {
-        const Box3 targetBox = q.target ? solidBox(*q.target) : Box3();
+        const Box3 targetBox = q.target ? q.target->bounds : Box3();
         for (size_t i = 0; i < n; ++i) {
             f.volume[i] = lab.bounds[i].volume();
             if (cyl) {

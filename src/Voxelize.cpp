@@ -340,6 +340,8 @@ VoxelizeResult voxelize(const TriangleMesh& input, const VoxelizeOptions& o, con
                 s.z.push_back(float(c.z));
                 s.weight.push_back(w);
                 s.voxel.push_back(uint32_t(idx));
+                s.bounds.extend(Vec3(s.x.back(), s.y.back(), s.z.back()) - Vec3(0.5 * h));
+                s.bounds.extend(Vec3(s.x.back(), s.y.back(), s.z.back()) + Vec3(0.5 * h));
                 s.weightSum += w;
             }
     if (s.interiorVoxels == 0)

@@ -63,6 +63,7 @@ struct Solid {
     std::vector<uint32_t> voxel;      // lattice index of each
     uint64_t weightSum = 0;           // sum of weights
     size_t interiorVoxels = 0;        // voxels whose centre is inside
+    Box3 bounds;                      // box of the occupied voxels (their faces)
     InsideTest insideTest = InsideTest::Auto;  // the test that ran
 
     double volume() const { return double(weightSum) / kFullOccupancy * lattice.voxelVolume(); }
