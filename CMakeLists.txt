@@ -54,10 +54,13 @@ add_library(transformable_lib STATIC
   src/PlanMotion.cpp
   src/Animate.cpp
   src/Pipeline.cpp
+  src/Render.cpp
+  src/Pictures.cpp
   src/io/MeshIO.cpp
   src/io/SkeletonIO.cpp
   src/io/SceneIO.cpp
   src/io/GltfIO.cpp
+  src/io/ImageIO.cpp
 )
 set_target_properties(transformable_lib PROPERTIES OUTPUT_NAME transformable)
 # Lets GCC if-convert float selects in the labeling and probing loops so that they
@@ -69,9 +72,9 @@ target_include_directories(transformable_lib PUBLIC
 target_compile_options(transformable_lib PRIVATE ${TRANSFORMABLE_WARNINGS} ${TRANSFORMABLE_ARCH_FLAGS})
 target_link_libraries(transformable_lib
   PUBLIC glm::glm nlohmann_json::nlohmann_json TBB::tbb
-  PRIVATE assimp::assimp OpenVDB::openvdb embree TinyGLTF::TinyGLTF)
+  PRIVATE assimp::assimp OpenVDB::openvdb embree TinyGLTF::TinyGLTF OpenEXR::OpenEXR PNG::PNG)
 
-add_executable(transformable src/cli/main.cpp src/cli/Commands.cpp src/cli/RunCommand.cpp src/cli/BatchCommand.cpp)
+add_executable(transformable src/cli/main.cpp src/cli/Commands.cpp src/cli/RunCommand.cpp src/cli/BatchCommand.cpp src/cli/RenderCommand.cpp)
 target_compile_options(transformable PRIVATE ${TRANSFORMABLE_WARNINGS} ${TRANSFORMABLE_ARCH_FLAGS})
 target_link_libraries(transformable PRIVATE transformable_lib CLI11::CLI11)
 

@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <set>
+#include <stdexcept>
 
 namespace transformable {
 
@@ -170,20 +171,25 @@ RigidTransform blend(const RigidTransform& a, const RigidTransform& b, const Vec
 
 }  // namespace
 
+std::vector<RigidTransform> sampleAnimation(const std::vector<double>& times,
+                                            const std::vector<std::vector<RigidTransform>>& poses,
+                                            const std::vector<Vec3>& pivots, double t) {
+    if (times.empty()) throw std::invalid_argument("sampleAnimation: no keyframes");
+    size_t k = 0;
+    while (k + 1 < times.size() && times[k + 1] < t) ++k;
+    if (k + 1 >= times.size() || t <= times.front()) return t <= times.front() ? poses.front() : poses.back();
+    const double u = std::clamp((t - times[k]) / std::max(1e-12, times[k + 1] - times[k]), 0.0, 1.0);
+    std::vector<RigidTransform> p(pivots.size());
+    for (size_t i = 0; i < pivots.size(); ++i) p[i] = blend(poses[k][i], poses[k + 1][i], pivots[i], u);
+    return p;
+}
+
 CheckResult checkAnimation(const std::vector<double>& times, const std::vector<std::vector<RigidTransform>>& poses,
                            const std::vector<Vec3>& pivots, const std::vector<std::pair<double, double>>& segments,
                            const CollisionChecker& checker, int factor, const CollisionChecker* endChecker) {
     CheckResult r;
     if (times.empty()) return r;
-    auto poseAt = [&](double t) {
-        size_t k = 0;
-        while (k + 1 < times.size() && times[k + 1] < t) ++k;
-        if (k + 1 >= times.size()) return poses.back();
-        const double u = std::clamp((t - times[k]) / std::max(1e-12, times[k + 1] - times[k]), 0.0, 1.0);
-        std::vector<RigidTransform> p(pivots.size());
-        for (size_t i = 0; i < pivots.size(); ++i) p[i] = blend(poses[k][i], poses[k + 1][i], pivots[i], u);
-        return p;
-    };
+    auto poseAt = [&](double t) { return sampleAnimation(times, poses, pivots, t); };
     auto pairsAt = [&](double t, const CollisionChecker& c) {
         const auto v = collidingPairs(c, poseAt(t));
         return std::set<std::pair<int, int>>(v.begin(), v.end());

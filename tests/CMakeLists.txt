@@ -33,6 +33,8 @@ target_link_libraries(test_openvdb PRIVATE OpenVDB::openvdb)
 transformable_test(test_scenes)
 transformable_test(test_cli)
 
+transformable_test(test_render)
+
 transformable_test(test_run)
 target_link_libraries(test_run PRIVATE TinyGLTF::TinyGLTF)
 

@@ -6,7 +6,11 @@ set -euo pipefail
 pkgs=(cmake make g++ pkg-config
       libopenvdb-dev libboost-iostreams-dev libtbb-dev libembree-dev libglm-dev
       libopenexr-dev libassimp-dev nlohmann-json3-dev libcli11-dev libtinygltf-dev
-      libgtest-dev libbenchmark-dev libpng-dev assimp-testmodels)
+      libgtest-dev libbenchmark-dev libpng-dev assimp-testmodels
+      clang libclang-rt-14-dev   # the sanitizer build and the libFuzzer targets
+      chromium)                  # the headless viewer test
+# Node.js and npm build the web viewer and run the glTF validator; the machine may carry its own.
+if ! command -v npm >/dev/null 2>&1; then pkgs+=(nodejs npm); fi
 missing=()
 for p in "${pkgs[@]}"; do
   if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then

@@ -64,6 +64,12 @@ struct CheckResult {
     std::vector<std::pair<double, std::pair<int, int>>> first;  // the first few: time and pair
 };
 
+// The parts' world transforms at time `t`, interpolated as glTF players do (each pivot's
+// position linearly, the rotation by slerp); clamped to the first and last keyframes.
+std::vector<RigidTransform> sampleAnimation(const std::vector<double>& times,
+                                            const std::vector<std::vector<RigidTransform>>& poses,
+                                            const std::vector<Vec3>& pivots, double t);
+
 // Re-samples the animation `factor` times finer than its keyframes, interpolating each
 // part's node as glTF players do (its pivot's position linearly, its rotation by slerp), and
 // tests every pair with `checker`. A pair colliding at a sample inside a segment (a group's

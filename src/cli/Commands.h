@@ -3,10 +3,12 @@
 #pragma once
 
 #include "transformable/Geometry.h"
+#include "transformable/Pictures.h"
 
 #include <nlohmann/json.hpp>
 
 #include <atomic>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -33,7 +35,29 @@ struct SegmentArgs {
     bool quiet = false, force = false;
 };
 
+struct RenderArgs {
+    std::string dir, view = "transformed", out, png;
+    int width = 640, height = 480, spp = 9;
+    bool quiet = false;
+};
+
+// A finished design as the pictures need it: parts in source coordinates and the animation.
+struct Design {
+    std::vector<std::string> names;
+    PictureParts parts;
+    std::vector<Vec3> pivots;
+    std::vector<double> times;
+    std::vector<std::vector<RigidTransform>> poses;  // [keyframe][part]
+};
+// The parts' pose for a --view value: source, transformed or time=T (InputError otherwise).
+std::vector<RigidTransform> viewPose(const Design& d, const std::string& view);
+// Renders `view` of the design into masks.exr at `path` (camera framed on the whole
+// animation, so masks of different times line up); returns the render for --png.
+Image writeMasks(const std::string& path, const Design& d, const std::string& view, int width, int height, int spp,
+                 const std::map<std::string, std::string>& metadata);
+
 void printError(const std::string& file, const std::string& what);
+json vec(const Vec3& v);
 std::string csvNumber(double v);
 void writeText(const std::string& path, const std::string& text);
 // Parses a JSON file (InputError with line and column); `missing` is the message when absent.
@@ -43,6 +67,7 @@ int runPrepare(const std::string& scenePath, bool asJson);
 int runMeasure(const MeasureArgs& args);
 int runSegment(const SegmentArgs& args, int argc, char** argv, bool plan);  // plan: `run`
 int runCheck(const std::string& dir, bool quiet);
+int runRender(const RenderArgs& args);
 int runBatch(const std::string& manifest, const std::string& outDir, const std::string& shard, bool quiet, int argc,
              char** argv);
 int runSummarize(const std::vector<std::string>& dirs, const std::string& format);

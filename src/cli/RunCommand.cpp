@@ -7,6 +7,8 @@
 #include "transformable/Animate.h"
 #include "transformable/ExtractParts.h"
 #include "transformable/io/GltfIO.h"
+#include "transformable/io/ImageIO.h"
+#include "transformable/Pictures.h"
 #include "transformable/Segment.h"
 #include "transformable/Version.h"
 #include "transformable/Volume.h"
@@ -181,7 +183,8 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
     files.push_back("energy.csv");
     const double extractSeconds = since(t3);
 
-    json planning, check;
+    json planning, check, poses;
+    double picturesSeconds = 0.0;
     bool collisionFree = true;
     if (plan) {
         const auto t4 = clock::now();
@@ -234,6 +237,46 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
         tf::io::writeGlb(out.path("transformed.glb"), moved, {}, {}, extras);
         files.push_back("source.glb");
         files.push_back("transformed.glb");
+        // Each node's TRS at the start and the end of the clip, for scripts that check a player.
+        json poseSource = json::object(), poseTransformed = json::object();
+        auto trs = [](const tf::RigidTransform& w, const tf::Vec3& pivot) {
+            const glm::dquat q = glm::normalize(glm::quat_cast(w.rotation));
+            return json{{"translation", vec(w.apply(pivot))}, {"rotation", {q.x, q.y, q.z, q.w}}};
+        };
+        for (size_t i = 0; i < names.size(); ++i) {
+            poseSource[names[i]] = trs(anim.poses.front()[i], pivots[i]);
+            poseTransformed[names[i]] = trs(anim.poses.back()[i], pivots[i]);
+        }
+        poses = {{"frame", "glTF: Y up, metres; node translation and XYZW rotation"},
+                 {"source", poseSource},
+                 {"transformed", poseTransformed}};
+        // Part masks and pictures, by the Embree renderer.
+        const auto t5 = clock::now();
+        Design design;
+        design.names = names;
+        for (size_t i = 0; i < names.size(); ++i) {
+            design.parts.meshes.push_back(parts.meshes[i]);
+            design.parts.colours.push_back({{gparts[i].colour[0], gparts[i].colour[1], gparts[i].colour[2]}});
+        }
+        design.pivots = pivots;
+        design.times = anim.times;
+        design.poses = anim.poses;
+        std::map<std::string, std::string> meta = {{"transformable/version", version},
+                                                   {"transformable/scene", scene.name},
+                                                   {"transformable/seed", std::to_string(scene.annealing.seed)},
+                                                   {"transformable/options", extras.dump()}};
+        writeMasks(out.path("masks.exr"), design, "transformed", 640, 480, 9, meta);
+        files.push_back("masks.exr");
+        tf::io::writePng(out.path("preview.png"),
+                         tf::previewPicture(design.parts, anim.poses.back(), in.hasTargetModel ? &in.targetModel : nullptr),
+                         meta);
+        files.push_back("preview.png");
+        tf::PicturesOptions sheet;
+        sheet.panelWidth = sheet.panelHeight = 300;
+        sheet.samplesPerAxis = 2;
+        tf::io::writePng(out.path("frames.png"), tf::framesPicture(design.parts, anim.times, anim.poses, pivots, sheet), meta);
+        files.push_back("frames.png");
+        picturesSeconds = since(t5);
         json order = json::array(), segments = json::array();
         std::vector<std::pair<double, double>> windows;
         for (int g : anim.level1.order) order.push_back(tree.groups[size_t(g)].name);
@@ -340,9 +383,11 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
     if (plan) {
         report["planning"] = planning;
         report["check"] = check;
+        report["poses"] = poses;
     }
     report["timings"] = {{"load", ps.loadSeconds},    {"prepare", ps.prepareSeconds}, {"voxelize", ps.voxelizeSeconds},
-                         {"segment", r.seconds},      {"export", extractSeconds},  {"total", since(t0)}};
+                         {"segment", r.seconds},      {"export", extractSeconds},  {"pictures", picturesSeconds},
+                         {"total", since(t0)}};
     files.push_back("report.json");
     report["files"] = files;
     writeText(out.path("report.json"), report.dump(2) + "\n");

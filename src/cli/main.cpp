@@ -106,6 +106,17 @@ int main(int argc, char** argv) {
     checkCmd->add_option("DIR", checkDir, "output folder of `transformable run`")->required();
     checkCmd->add_flag("--quiet", checkQuiet, "no summary line");
 
+    RenderArgs rargs;
+    CLI::App* renderCmd = app.add_subcommand("render", "Render a run's part masks (masks.exr: partId, Z, N, Cryptomatte) with Embree");
+    renderCmd->add_option("DIR", rargs.dir, "output folder of `transformable run`")->required();
+    renderCmd->add_option("--view", rargs.view, "source, transformed (default) or time=T (seconds into the animation)");
+    renderCmd->add_option("--width", rargs.width, "pixels (default 640)");
+    renderCmd->add_option("--height", rargs.height, "pixels (default 480)");
+    renderCmd->add_option("--spp", rargs.spp, "samples per pixel, on a square grid (default 9)");
+    renderCmd->add_option("--out", rargs.out, "EXR file to write (default DIR/masks.exr)");
+    renderCmd->add_option("--png", rargs.png, "also write the shaded picture as PNG");
+    renderCmd->add_flag("--quiet", rargs.quiet, "no summary line");
+
     try {
         app.parse(argc, argv);
     } catch (const CLI::CallForHelp& e) {
@@ -123,6 +134,7 @@ int main(int argc, char** argv) {
         if (*prepare) return runPrepare(scenePath, asJson);
         if (*measure) return runMeasure(margs);
         if (*checkCmd) return runCheck(checkDir, checkQuiet);
+        if (*renderCmd) return runRender(rargs);
         if (*summarizeCmd) return runSummarize(summarizeDirs, summarizeFormat);
         if (*batchCmd) {
             std::signal(SIGINT, onSignal);

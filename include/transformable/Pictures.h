@@ -1,0 +1,59 @@
+// Pictures.h: the preview and contact-sheet pictures of a design, drawn by the renderer.
+//
+// In: the part meshes (source coordinates) with their colours, the part poses (the source
+// pose, the transformed pose, or the animation's keyframes) and optionally the target model.
+// Out: 8-bit sRGB images: `previewPicture` puts the coloured source parts, the transformed
+// model and the target model (grey) side by side, each panel framed on its model from the
+// same direction and labelled; `framesPicture` is a contact sheet of evenly spaced moments of
+// the animation, all framed alike (on the bounds of every moment) and labelled with the time.
+// Preconditions: at least one part; poses hold one transform per part.
+#pragma once
+
+#include "transformable/Geometry.h"
+#include "transformable/Mesh.h"
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace transformable {
+
+struct Image {
+    int width = 0, height = 0;
+    std::vector<uint8_t> rgb;  // 3 bytes per pixel, rows from the top, sRGB
+};
+
+struct PicturesOptions {
+    int panelWidth = 420;              // pixels per panel
+    int panelHeight = 420;             // pixels per panel
+    int samplesPerAxis = 3;            // n x n samples per pixel
+    Vec3 viewDir{-0.55, -0.45, -0.70}; // from the camera toward the model (a three-quarter view from above)
+    int frames = 8;                    // moments on the contact sheet
+    int columns = 4;                   // contact-sheet columns
+};
+
+struct PictureParts {
+    std::vector<TriangleMesh> meshes;                // source coordinates
+    std::vector<std::array<float, 3>> colours;       // linear RGB, one per part
+};
+
+Image previewPicture(const PictureParts& parts, const std::vector<RigidTransform>& transformed,
+                     const TriangleMesh* target, const PicturesOptions& options = {});
+
+// `times`, `poses` and `pivots` as in Animate.h's sampleAnimation.
+Image framesPicture(const PictureParts& parts, const std::vector<double>& times,
+                    const std::vector<std::vector<RigidTransform>>& poses, const std::vector<Vec3>& pivots,
+                    const PicturesOptions& options = {});
+
+// Building blocks, also used by the CLI and tests.
+struct RenderResult;
+Image toImage(const RenderResult& r);  // the shaded colour, sRGB-encoded
+// Draws `text` (printable ASCII; lower case is drawn as upper case) with its top-left corner
+// at (x, y), in a 5x7 pixel font magnified `scale` times; clipped to the image.
+void drawText(Image& image, int x, int y, const std::string& text, int scale, std::array<uint8_t, 3> colour);
+int textWidth(const std::string& text, int scale);
+// Places `images` on a grid with `columns` columns and a `gap`-pixel white border.
+Image tile(const std::vector<Image>& images, int columns, int gap);
+
+}  // namespace transformable
