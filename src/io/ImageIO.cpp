@@ -6,6 +6,7 @@
 #include <OpenEXR/ImfFrameBuffer.h>
 #include <OpenEXR/ImfHeader.h>
 #include <OpenEXR/ImfInputFile.h>
+#include <OpenEXR/ImfMatrixAttribute.h>
 #include <OpenEXR/ImfOutputFile.h>
 #include <OpenEXR/ImfStandardAttributes.h>
 #include <OpenEXR/ImfStringAttribute.h>
@@ -245,6 +246,18 @@ MasksExr readMasksExr(const std::string& path) {
             r.channels.push_back(it.name());
         for (auto it = file.header().begin(); it != file.header().end(); ++it)
             if (const auto* s = dynamic_cast<const Imf::StringAttribute*>(&it.attribute())) r.strings[it.name()] = s->value();
+        if (const auto* w2c = file.header().findTypedAttribute<Imf::M44fAttribute>("worldToCamera")) {
+            // Rows 0..2 of the rotation are the camera's right, up and forward axes (transposed storage).
+            const Imath::M44f& m = w2c->value();
+            const Vec3 right(m[0][0], m[1][0], m[2][0]), up(m[0][1], m[1][1], m[2][1]), fwd(m[0][2], m[1][2], m[2][2]);
+            const Vec3 t(m[3][0], m[3][1], m[3][2]);
+            r.camera.eye = -(t.x * right + t.y * up + t.z * fwd);
+            r.camera.target = r.camera.eye + fwd;
+            r.camera.up = up;
+        }
+        if (r.strings.count("transformable/fov_y_deg")) r.camera.fovYDeg = std::stod(r.strings["transformable/fov_y_deg"]);
+        r.camera.width = r.width;
+        r.camera.height = r.height;
         r.partId.assign(N, 0);
         r.depth.assign(N, 0.0f);
         r.crypto.assign(12, std::vector<float>(N, 0.0f));

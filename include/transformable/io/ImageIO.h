@@ -34,6 +34,7 @@ struct MasksExr {
     std::vector<std::vector<float>> crypto;        // [channel][pixel]: CryptoObject00.R .. CryptoObject02.A
     std::map<std::string, std::string> strings;    // every string attribute of the header
     std::vector<std::string> channels;             // every channel name
+    Camera camera;                                 // from worldToCamera and transformable/fov_y_deg
 };
 MasksExr readMasksExr(const std::string& path);
 
