@@ -61,8 +61,24 @@ add_library(transformable_lib STATIC
   src/io/SceneIO.cpp
   src/io/GltfIO.cpp
   src/io/ImageIO.cpp
+  src/io/ViewerIO.cpp
 )
 set_target_properties(transformable_lib PROPERTIES OUTPUT_NAME transformable)
+# The web viewer: web/ builds its template with npm; the library embeds it (io/ViewerIO.h).
+add_subdirectory(web)
+if(TRANSFORMABLE_VIEWER_TEMPLATE)
+  set(viewer_cpp ${CMAKE_BINARY_DIR}/generated/viewer_template.cpp)
+  add_custom_command(OUTPUT ${viewer_cpp}
+    COMMAND ${CMAKE_COMMAND} -DIN=${TRANSFORMABLE_VIEWER_TEMPLATE} -DOUT=${viewer_cpp}
+            -DNAME=transformable_viewer_template -P ${CMAKE_SOURCE_DIR}/tools/embed.cmake
+    DEPENDS ${TRANSFORMABLE_VIEWER_TEMPLATE} ${CMAKE_SOURCE_DIR}/tools/embed.cmake viewer_template
+    COMMENT "Embedding the viewer template" VERBATIM)
+  target_sources(transformable_lib PRIVATE ${viewer_cpp})
+  add_dependencies(transformable_lib viewer_template)
+  target_compile_definitions(transformable_lib PRIVATE TRANSFORMABLE_HAVE_VIEWER=1)
+else()
+  target_compile_definitions(transformable_lib PRIVATE TRANSFORMABLE_HAVE_VIEWER=0)
+endif()
 # Lets GCC if-convert float selects in the labeling and probing loops so that they
 # vectorize; results are unchanged (no fast-math: IEEE arithmetic is kept).
 set_source_files_properties(src/Volume.cpp src/Objective.cpp PROPERTIES COMPILE_OPTIONS -fno-trapping-math)

@@ -9,8 +9,7 @@ tools/deps.sh
 tools/build.sh
 name=$(basename "$(dirname "$scene")")
 out="out/$name"
-echo "transformable: $scene: load, preprocess, segment, plan and check into $out (the stages" >&2
-echo "transformable: built so far; the pictures, masks and viewer come with later issues)" >&2
+echo "transformable: $scene: load, preprocess, segment, plan, export and check into $out" >&2
 ./build/transformable prepare "$scene"
 status=0
 ./build/transformable run "$scene" --out "$out" --force || status=$?
@@ -22,9 +21,7 @@ fi
 echo "transformable: results in $out:" >&2
 echo "  $out/report.json"
 echo "  $out/transformation.glb"
-echo "  $out/source.glb"
-echo "  $out/transformed.glb"
-echo "  $out/skeleton.json"
-echo "  $out/energy.csv"
-echo "  $out/parts.vdb"
-echo "  $out/parts/*.obj"
+echo "  $out/preview.png"
+echo "  $out/viewer.html"
+echo "transformable: also there: frames.png, masks.exr, source.glb, transformed.glb, skeleton.json," >&2
+echo "transformable: energy.csv, parts.vdb and parts/*.obj" >&2

@@ -115,7 +115,18 @@ Animation animate(const KinematicTree& tree, const CollisionChecker& checker, co
         };
         PlannerOptions po = o.planner;
         po.seed = o.planner.seed * 1000003ull + uint64_t(g);
-        const JointPlan plan = planJoint(problem, po);
+        const double left = o.timeLimitSeconds - std::chrono::duration<double>(clock::now() - t2).count();
+        JointPlan plan;
+        if (o.timeLimitSeconds > 0.0 && left <= 0.0) {
+            plan.status = PlanStatus::Timeout;  // the straight move, unchecked
+            plan.path = {problem.start, problem.goal};
+            anim.timeLimitReached = true;
+        } else {
+            const bool cut = o.timeLimitSeconds > 0.0 && left < po.timeLimitSeconds;
+            if (cut) po.timeLimitSeconds = left;
+            plan = planJoint(problem, po);
+            if (cut && plan.status != PlanStatus::Solved && plan.seconds >= 0.99 * left) anim.timeLimitReached = true;
+        }
         gm.status = plan.status;
         gm.iterations = plan.iterations;
         gm.checks = plan.checks;

@@ -1,6 +1,12 @@
 #include "transformable/Pipeline.h"
 
+#include "transformable/Error.h"
+
+#include <unistd.h>
+
 #include <chrono>
+#include <cmath>
+#include <cstdio>
 
 namespace transformable {
 
@@ -28,7 +34,51 @@ SegmentInput PreparedScene::segmentInput() const {
     return si;
 }
 
-PreparedScene prepareScene(const Scene& scene) {
+namespace {
+
+// Measured with /usr/bin/time on car-robot `run` at resolutions 128 and 256 (peak RSS
+// 157 MB and 462 MB): about 210 bytes per occupied voxel; a margin on top.
+constexpr double kBaseBytes = 160e6;
+constexpr double kBytesPerLatticeVoxel = 8.0;
+constexpr double kBytesPerOccupiedVoxel = 260.0;
+
+void addSolid(MemoryEstimate& e, const TriangleMesh& mesh, double h) {
+    const MeshDiagnostics d = diagnose(mesh);
+    if (d.bounds.empty()) return;
+    const Vec3 s = d.bounds.size();
+    const double lattice = (s.x / h + 4.0) * (s.y / h + 4.0) * (s.z / h + 4.0);
+    const double enclosed = d.closed ? std::abs(d.signedVolume) / (h * h * h) + 2.0 * d.area / (h * h) : lattice;
+    e.latticeVoxels += lattice;
+    e.occupiedVoxels += std::min(lattice, enclosed);
+}
+
+}  // namespace
+
+MemoryEstimate estimateMemory(const TriangleMesh& source, const TriangleMesh* target, long long resolution,
+                              double voxelSize) {
+    MemoryEstimate e;
+    e.resolution = resolution;
+    e.voxelSize = voxelSize > 0.0 ? voxelSize : voxelSizeFor(source.bounds(), resolution);
+    addSolid(e, source, e.voxelSize);
+    if (target) addSolid(e, *target, e.voxelSize);
+    e.bytes = kBaseBytes + kBytesPerLatticeVoxel * e.latticeVoxels + kBytesPerOccupiedVoxel * e.occupiedVoxels;
+    return e;
+}
+
+long long MemoryEstimate::fittingResolution(double budget) const {
+    if (budget <= kBaseBytes || resolution <= 0) return 0;
+    const double scale = std::cbrt((budget - kBaseBytes) / std::max(1.0, bytes - kBaseBytes));
+    const long long r = std::min(resolution, (long long)(std::floor(double(resolution) * scale)));
+    return r >= 8 ? r : 0;
+}
+
+double defaultMemoryBudget() {
+    const long pages = ::sysconf(_SC_PHYS_PAGES), size = ::sysconf(_SC_PAGE_SIZE);
+    if (pages <= 0 || size <= 0) return 4e9;
+    return 0.5 * double(pages) * double(size);
+}
+
+PreparedScene prepareScene(const Scene& scene, const PrepareSceneOptions& options) {
     using clock = std::chrono::steady_clock;
     auto since = [](clock::time_point t) { return std::chrono::duration<double>(clock::now() - t).count(); };
     PreparedScene p;
@@ -40,6 +90,20 @@ PreparedScene prepareScene(const Scene& scene) {
     p.prepared = prepare(p.inputs.source, p.inputs.target, p.inputs.hasTargetModel ? &p.inputs.targetModel : nullptr,
                          prepareOptionsFor(scene));
     p.prepareSeconds = since(t);
+    const double budget = options.maxMemoryBytes > 0.0 ? options.maxMemoryBytes : defaultMemoryBudget();
+    const MemoryEstimate est = estimateMemory(p.inputs.source, p.hasTarget() ? &p.prepared.targetModel : nullptr,
+                                              scene.resolution, scene.voxelSize);
+    if (est.bytes > budget) {
+        char msg[400];
+        const long long fits = est.fittingResolution(budget);
+        std::snprintf(msg, sizeof msg,
+                      "resolution %lld needs about %.1f GiB (%.3g voxels, %.3g occupied), over the memory budget of "
+                      "%.1f GiB (--max-memory); %s",
+                      scene.resolution, est.bytes / 1073741824.0, est.latticeVoxels, est.occupiedVoxels,
+                      budget / 1073741824.0,
+                      fits ? ("resolution " + std::to_string(fits) + " would fit").c_str() : "no resolution would fit");
+        throw InputError(scene.file, msg);
+    }
     t = clock::now();
     VoxelizeOptions vo;
     vo.resolution = scene.resolution;

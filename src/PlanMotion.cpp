@@ -11,6 +11,7 @@ const char* toString(PlanStatus s) {
     switch (s) {
         case PlanStatus::Solved: return "solved";
         case PlanStatus::Approximate: return "approximate";
+        case PlanStatus::Timeout: return "timeout";
         default: return "failed";
     }
 }

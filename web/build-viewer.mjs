@@ -2,6 +2,7 @@
 // viewer/viewer.css and inlines both into viewer/template.html, giving ONE self-contained HTML
 // file with the placeholders @@TRANSFORMABLE_TITLE@@ (HTML-escaped text) and
 // @@TRANSFORMABLE_GLB_BASE64@@ (the glb in base64), each exactly once, for the C++ to fill in.
+// The output is printable ASCII (esbuild escapes the rest) and has no "@@" elsewhere.
 // Usage: node build-viewer.mjs OUT.html
 import { readFile, writeFile } from 'node:fs/promises';
 import { fileURLToPath } from 'node:url';
@@ -32,7 +33,6 @@ const bundle = await esbuild.build({
   minify: true,
   target: 'es2020',
   legalComments: 'eof',
-  charset: 'utf8',
   write: false,
   logLevel: 'warning',
 });
@@ -55,6 +55,7 @@ const html = template
   .split('<script>/*SCRIPT*/</script>').join(`<script>${script}</script>`);
 for (const p of PLACEHOLDERS) check(count(html, p) === 1, `${p} appears ${count(html, p)} times, expected once`);
 check(count(html, '@@') === 2 * PLACEHOLDERS.length, 'the template holds "@@" outside the placeholders');
+check(/^[\x09\x0a\x0d\x20-\x7e]*$/.test(html), 'the template is not printable ASCII'); // easy to embed in C++
 
 await writeFile(out, html);
 console.log(`build-viewer: wrote ${out} (${html.length} bytes; script ${script.length}, css ${css.length})`);

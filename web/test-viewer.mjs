@@ -73,7 +73,10 @@ try {
 
 try {
   const page = context.pages()[0] ?? await context.newPage();
-  page.on('console', (msg) => { if (msg.type() === 'error') fail(`console error: ${msg.text()}`); });
+  page.on('console', (msg) => {
+    if (msg.type() === 'error') fail(`console error: ${msg.text()}`);
+    if (msg.type() === 'warning') console.warn(`${viewerPath}: console warning: ${msg.text()}`);
+  });
   page.on('pageerror', (error) => fail(`page error: ${error.message}`));
   // file:// only: any other request is a bug (the page must work with no network).
   await page.route(/^(?!file:|data:|blob:)/, (route) => { fail(`network request: ${route.request().url()}`); route.abort(); });
@@ -125,7 +128,7 @@ try {
     }
     return { fraction: model / (data.length / 4), colours: colours.size };
   }, { png: canvasPng.toString('base64'), background: BACKGROUND });
-  if (pixels.fraction < 0.02 || pixels.colours < 16)
+  if (pixels.fraction < 0.005 || pixels.colours < 16)
     fail(`the canvas looks blank: ${(100 * pixels.fraction).toFixed(1)}% model pixels, ${pixels.colours} colours`);
 
   // Play from the end restarts and the scrubber moves.

@@ -32,6 +32,7 @@ struct AnimateOptions {
     Vec3 sagittalNormal{1.0, 0.0, 0.0};  // mirror partners move mirrored about this normal
     double angularSpeed = 1.5;     // radians per second of the animation
     double linearSpeed = 0.5;      // Ds per second of the animation
+    double timeLimitSeconds = 0.0; // level 2 in all (0: none); groups not reached move straight, status timeout
     PlannerOptions planner{1, 3000, 3.0, 0.1, 200, {}};  // seed, iterations and seconds per group, ...
 };
 
@@ -55,6 +56,7 @@ struct Animation {
     std::vector<std::vector<RigidTransform>> poses;  // [keyframe][part]: world transforms
     double level1Seconds = 0.0, level2Seconds = 0.0;
     bool cancelled = false;            // planner.cancelled() stopped it; the animation is incomplete
+    bool timeLimitReached = false;     // timeLimitSeconds cut level 2 short (see the groups' statuses)
 };
 
 struct CheckResult {

@@ -24,9 +24,34 @@ struct PreparedScene {
     SegmentInput segmentInput() const;
 };
 
+// What a run at the scene's resolution will need, estimated before anything is voxelized:
+// lattice and occupied voxels of the source and the target model (occupied from the meshes'
+// enclosed volumes; the whole lattice for open meshes), and bytes: a fixed base plus a cost
+// per lattice voxel and per occupied voxel, measured on this project's runs (the part grids
+// and meshes of the export included).
+struct MemoryEstimate {
+    double latticeVoxels = 0.0;   // source and target lattices
+    double occupiedVoxels = 0.0;  // source and target solids
+    double bytes = 0.0;           // peak resident memory
+    long long resolution = 0;     // the resolution estimated
+    double voxelSize = 0.0;       // its voxel size
+    // The largest resolution whose estimate fits `budget` bytes (at least 8; 0 if none does).
+    long long fittingResolution(double budget) const;
+};
+MemoryEstimate estimateMemory(const TriangleMesh& source, const TriangleMesh* target, long long resolution,
+                              double voxelSize = 0.0);
+// Half of the machine's physical memory: the default budget of a run.
+double defaultMemoryBudget();
+
+struct PrepareSceneOptions {
+    double maxMemoryBytes = 0.0;  // refuse (InputError) when the estimate exceeds this; 0: defaultMemoryBudget()
+};
+
 // The scene's preprocessing options (rotation, sagittal plane, file names for messages).
 PrepareOptions prepareOptionsFor(const Scene& scene);
 
-PreparedScene prepareScene(const Scene& scene);
+// Throws InputError naming the scene file when the memory estimate exceeds the budget, with
+// the estimate and a resolution that would fit, before voxelizing.
+PreparedScene prepareScene(const Scene& scene, const PrepareSceneOptions& options = {});
 
 }  // namespace transformable

@@ -22,7 +22,7 @@
 
 namespace transformable {
 
-enum class PlanStatus { Solved, Approximate, Failed };
+enum class PlanStatus { Solved, Approximate, Failed, Timeout };  // Timeout: not planned within the time limit
 const char* toString(PlanStatus s);
 
 struct JointProblem {

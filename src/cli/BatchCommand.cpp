@@ -109,6 +109,7 @@ int runBatch(const std::string& manifestPath, const std::string& outDir, const s
                 else if (key == "method") job.args.method = text();
                 else if (key == "without") job.args.without = text();
                 else if (key == "sites") job.args.sites = text();
+                else if (key == "max_memory") job.args.maxMemory = text();
                 else if (key == "time_limit") {
                     if (!v.is_number()) throw tf::InputError(manifestPath, at + ": expected a number");
                     job.args.timeLimit = v.get<double>();

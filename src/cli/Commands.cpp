@@ -44,6 +44,21 @@ extern "C" void onSignal(int) { gInterrupted = true; }
 
 json vec(const tf::Vec3& v) { return json::array({v.x, v.y, v.z}); }
 
+double parseBytes(const std::string& text, const std::string& flag) {
+    char* end = nullptr;
+    const double v = std::strtod(text.c_str(), &end);
+    double unit = 1.0;
+    const std::string suffix = end ? std::string(end) : "";
+    if (suffix == "K" || suffix == "k" || suffix == "KiB") unit = 1024.0;
+    else if (suffix == "M" || suffix == "m" || suffix == "MiB") unit = 1024.0 * 1024.0;
+    else if (suffix == "G" || suffix == "g" || suffix == "GiB") unit = 1024.0 * 1024.0 * 1024.0;
+    else if (suffix == "T" || suffix == "t" || suffix == "TiB") unit = 1024.0 * 1024.0 * 1024.0 * 1024.0;
+    else if (!suffix.empty()) unit = -1.0;
+    if (text.empty() || end == text.c_str() || unit < 0.0 || !std::isfinite(v) || v <= 0.0)
+        throw tf::InputError("", flag + " " + text + ": expected a positive size such as 8G, 512M or 1000000");
+    return v * unit;
+}
+
 void printError(const std::string& file, const std::string& what) {
     std::cerr << "transformable: error: " << (file.empty() ? "" : file + ": ") << what << std::endl;
 }

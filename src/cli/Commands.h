@@ -28,7 +28,7 @@ struct MeasureArgs {
 };
 
 struct SegmentArgs {
-    std::string scene, out, volume, method = "sa", without, sites;
+    std::string scene, out, volume, method = "sa", without, sites, maxMemory;
     long long seed = -1, iterations = -1, resolution = -1;
     int threads = 0;
     double timeLimit = 0.0;
@@ -58,6 +58,8 @@ Image writeMasks(const std::string& path, const Design& d, const std::string& vi
 
 void printError(const std::string& file, const std::string& what);
 json vec(const Vec3& v);
+// "8G", "512M", "1.5T", "100000K" or plain bytes (binary units); InputError naming `flag` otherwise.
+double parseBytes(const std::string& text, const std::string& flag);
 std::string csvNumber(double v);
 void writeText(const std::string& path, const std::string& text);
 // Parses a JSON file (InputError with line and column); `missing` is the message when absent.

@@ -8,6 +8,7 @@
 #include "transformable/ExtractParts.h"
 #include "transformable/io/GltfIO.h"
 #include "transformable/io/ImageIO.h"
+#include "transformable/io/ViewerIO.h"
 #include "transformable/Pictures.h"
 #include "transformable/Segment.h"
 #include "transformable/Version.h"
@@ -110,7 +111,9 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
         threads = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, size_t(a.threads));
     OutputFolder out(a.out, a.force, {a.scene, scene.source, scene.target.skeleton, scene.target.model});
 
-    const tf::PreparedScene ps = tf::prepareScene(scene);  // bad input fails here, before any output
+    tf::PrepareSceneOptions pso;
+    if (!a.maxMemory.empty()) pso.maxMemoryBytes = parseBytes(a.maxMemory, "--max-memory");
+    const tf::PreparedScene ps = tf::prepareScene(scene, pso);  // bad input fails here, before any output
     out.open();
     const tf::io::SceneInputs& in = ps.inputs;
     const tf::PrepareResult& prep = ps.prepared;
@@ -127,7 +130,9 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
     so.energyThreshold = scene.annealing.energyThreshold;
     so.seed = scene.annealing.seed;
     so.moveRadius = scene.annealing.moveRadius;
-    so.timeLimitSeconds = a.timeLimit;
+    // --time-limit covers the whole run: annealing gets what loading left, planning the rest.
+    auto remaining = [&] { return std::max(1e-3, a.timeLimit - since(t0)); };
+    so.timeLimitSeconds = a.timeLimit > 0.0 ? remaining() : 0.0;
     double lastPrint = -1.0;
     so.progress = [&](const tf::SegmentProgress& p) {
         if (!a.quiet && (p.seconds - lastPrint >= 0.25 || p.iteration == p.maxIterations)) {
@@ -199,6 +204,7 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
         ao.sagittalNormal = prep.plane.normal;
         ao.planner.seed = scene.annealing.seed;
         ao.planner.cancelled = [] { return gInterrupted.load(); };
+        if (a.timeLimit > 0.0) ao.timeLimitSeconds = remaining();
         if (!a.quiet) std::cerr << "plan: " << tree.groups.size() << " joint groups" << std::endl;
         const tf::Animation anim = tf::animate(tree, *embree, source.solid, r.labeling, ao);
         if (anim.cancelled || gInterrupted) {
@@ -276,6 +282,14 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
         sheet.samplesPerAxis = 2;
         tf::io::writePng(out.path("frames.png"), tf::framesPicture(design.parts, anim.times, anim.poses, pivots, sheet), meta);
         files.push_back("frames.png");
+        if (tf::io::viewerAvailable()) {
+            std::ifstream glb(out.path("transformation.glb"), std::ios::binary);
+            const std::string bytes((std::istreambuf_iterator<char>(glb)), std::istreambuf_iterator<char>());
+            tf::io::writeViewerHtml(out.path("viewer.html"), bytes, scene.name + ": transformable");
+            files.push_back("viewer.html");
+        } else if (!a.quiet) {
+            std::cerr << "transformable: note: built without node and npm, so no viewer.html" << std::endl;
+        }
         picturesSeconds = since(t5);
         json order = json::array(), segments = json::array();
         std::vector<std::pair<double, double>> windows;
@@ -306,6 +320,7 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
                     {"level1_seconds", anim.level1Seconds},
                     {"level2_seconds", anim.level2Seconds},
                     {"duration", anim.times.back()},
+                    {"time_limit_reached", anim.timeLimitReached},
                     {"keyframes", anim.times.size()},
                     {"segments", segments},
                     {"seconds", since(t4)},

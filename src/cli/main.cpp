@@ -79,7 +79,12 @@ int main(int argc, char** argv) {
             ->check(CLI::IsMember({"sa", "naive"}));
         c->add_option("--without", sargs.without, "terms to leave out, e.g. Q2,Q5");
         c->add_option("--sites", sargs.sites, "point or segment (default: the scene's)")->check(CLI::IsMember({"point", "segment"}));
-        c->add_option("--time-limit", sargs.timeLimit, "stop annealing after this many seconds")->check(CLI::NonNegativeNumber);
+        c->add_option("--time-limit", sargs.timeLimit,
+                      "seconds for the whole run: annealing stops at the limit and planning gets what is left; "
+                      "the report says what was reached")
+            ->check(CLI::NonNegativeNumber);
+        c->add_option("--max-memory", sargs.maxMemory,
+                      "refuse up front when the estimated memory exceeds this (e.g. 8G; default half the RAM)");
         c->add_flag("--quiet", sargs.quiet, "no progress line");
         c->add_flag("--force", sargs.force, "replace an existing output folder");
     };

@@ -44,9 +44,10 @@ function animationBounds(scene, mixer, action, clip) {
   const times = new Set([0, clip.duration]);
   for (const track of clip.tracks) for (const t of track.times) times.add(t);
   const sorted = [...times].sort((a, b) => a - b);
-  const stride = Math.max(1, Math.ceil(sorted.length / 400));
+  const stride = Math.max(1, Math.ceil(sorted.length / 400)); // at most about 400 samples
   const box = new Box3();
-  for (let i = 0; i < sorted.length; i += stride) {
+  for (let i = 0; i < sorted.length; i++) {
+    if (i % stride !== 0 && i !== sorted.length - 1) continue;
     action.time = sorted[i];
     mixer.update(0);
     scene.updateMatrixWorld(true);
