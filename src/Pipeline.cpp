@@ -65,11 +65,16 @@ MemoryEstimate estimateMemory(const TriangleMesh& source, const TriangleMesh* ta
     return e;
 }
 
-long long MemoryEstimate::fittingResolution(double budget) const {
-    if (budget <= kBaseBytes || resolution <= 0) return 0;
-    const double scale = std::cbrt((budget - kBaseBytes) / std::max(1.0, bytes - kBaseBytes));
-    const long long r = std::min(resolution, (long long)(std::floor(double(resolution) * scale)));
-    return r >= 8 ? r : 0;
+long long fittingResolution(const TriangleMesh& source, const TriangleMesh* target, double budget, long long upTo) {
+    auto fits = [&](long long r) { return estimateMemory(source, target, r).bytes <= budget; };
+    if (upTo < 8 || !fits(8)) return 0;
+    long long lo = 8, hi = upTo;  // fits(lo); the estimate grows with the resolution
+    while (lo < hi) {
+        const long long mid = lo + (hi - lo + 1) / 2;
+        if (fits(mid)) lo = mid;
+        else hi = mid - 1;
+    }
+    return lo;
 }
 
 double defaultMemoryBudget() {
@@ -95,13 +100,15 @@ PreparedScene prepareScene(const Scene& scene, const PrepareSceneOptions& option
                                               scene.resolution, scene.voxelSize);
     if (est.bytes > budget) {
         char msg[400];
-        const long long fits = est.fittingResolution(budget);
+        const TriangleMesh* target = p.hasTarget() ? &p.prepared.targetModel : nullptr;
+        const long long fits = scene.voxelSize > 0.0 ? 0 : fittingResolution(p.inputs.source, target, budget, scene.resolution);
         std::snprintf(msg, sizeof msg,
                       "resolution %lld needs about %.1f GiB (%.3g voxels, %.3g occupied), over the memory budget of "
                       "%.1f GiB (--max-memory); %s",
                       scene.resolution, est.bytes / 1073741824.0, est.latticeVoxels, est.occupiedVoxels,
                       budget / 1073741824.0,
-                      fits ? ("resolution " + std::to_string(fits) + " would fit").c_str() : "no resolution would fit");
+                      fits ? ("resolution " + std::to_string(fits) + " would fit").c_str()
+                           : scene.voxelSize > 0.0 ? "a larger voxel_size would fit" : "no resolution would fit");
         throw InputError(scene.file, msg);
     }
     t = clock::now();

@@ -165,3 +165,28 @@ TEST(BadInput, BadScenes) {
     EXPECT_TRUE(fs::exists(cube));
     fs::remove_all(dir);
 }
+
+TEST(BadInput, OverTheMemoryBudget) {
+    const fs::path dir = testutil::tempDir("bad-memory");
+    testutil::writeFile(dir / "cube.obj", kCube);
+    testutil::writeFile(dir / "sk.json", goodSkeleton().dump());
+    const std::string p = writeScene(dir, "scene.json", (dir / "cube.obj").string(), (dir / "sk.json").string());
+    // Estimated before anything is voxelized: refused at once, with a resolution that fits.
+    const std::string out = (dir / "out").string();
+    const testutil::Run r = testutil::run(std::string(TRANSFORMABLE_CLI) + " run " + p + " --out " + out +
+                                          " --resolution 2000 --max-memory 4G --quiet");
+    EXPECT_EQ(r.status, 2) << r.err;
+    EXPECT_EQ(lines(r.err), 1u) << r.err;
+    EXPECT_EQ(r.err.rfind("transformable: error: " + p + ": resolution 2000 needs about ", 0), 0u) << r.err;
+    EXPECT_NE(r.err.find("over the memory budget of 4.0 GiB"), std::string::npos) << r.err;
+    const size_t at = r.err.find("; resolution ");
+    ASSERT_NE(at, std::string::npos) << r.err;
+    const long long fits = std::stoll(r.err.substr(at + 13));
+    EXPECT_GT(fits, 100);
+    EXPECT_LT(fits, 2000);
+    EXPECT_FALSE(fs::exists(out));
+    // A budget that no resolution fits says so; a malformed budget is bad usage.
+    expectBadInput(dir, p, p, "no resolution would fit", "--max-memory 1M");
+    expectBadInput(dir, p, "--max-memory 12X", "expected a positive size", "--max-memory 12X");
+    fs::remove_all(dir);
+}

@@ -1,3 +1,4 @@
+#include "transformable/Pipeline.h"
 #include "transformable/Prepare.h"
 
 #include "Shapes.h"
@@ -155,4 +156,24 @@ TEST(Prepare, RotationTurnsTheTargetAboutItsCentre) {
     EXPECT_NEAR(size.x, size.y, 1e-9);  // the long side now lies along Z
     EXPECT_GT(size.z, 3.9 * size.x);
     EXPECT_LT(glm::length(r.targetModel.bounds().centre() - source.bounds().centre()), 1e-9);
+}
+
+TEST(MemoryEstimate, GrowsWithTheCubeOfTheResolutionAndFitsWhereItSays) {
+    namespace tf = transformable;
+    const tf::TriangleMesh source = shapes::box(tf::Vec3(0, 0, 0), tf::Vec3(2, 1, 1));
+    const tf::TriangleMesh target = shapes::sphere(tf::Vec3(0.5), 0.5, 64, 32);
+    const tf::MemoryEstimate a = tf::estimateMemory(source, &target, 128), b = tf::estimateMemory(source, &target, 256);
+    // Occupied: the box's 128 x 64 x 64 voxels and the sphere's, plus a surface layer.
+    const double solid = 128.0 * 64 * 64 + 3.1416 / 6 * 64 * 64 * 64;
+    EXPECT_GT(a.occupiedVoxels, solid);
+    EXPECT_LT(a.occupiedVoxels, 1.3 * solid);
+    EXPECT_NEAR((b.bytes - a.bytes) / (a.bytes - tf::estimateMemory(source, &target, 64).bytes), 8.0, 0.6);
+    for (double budget : {0.5e9, 2e9, 8e9}) {
+        const long long r = tf::fittingResolution(source, &target, budget, 2000);
+        ASSERT_GE(r, 8);
+        EXPECT_LE(tf::estimateMemory(source, &target, r).bytes, budget);
+        EXPECT_GT(tf::estimateMemory(source, &target, r + 1).bytes, budget);
+    }
+    EXPECT_EQ(tf::fittingResolution(source, nullptr, 1e6, 128), 0);
+    EXPECT_GT(tf::defaultMemoryBudget(), 1e8);
 }

@@ -291,3 +291,22 @@ TEST(Run, InterruptStopsCleanly) {
     EXPECT_EQ(entries, 0u);  // no partial folder either
     fs::remove_all(dir);
 }
+
+TEST(Run, TimeLimitCoversTheWholeRunAndTheReportSaysWhatItReached) {
+    const fs::path dir = testutil::tempDir("time-limit");
+    const std::string out = (dir / "out").string();
+    const testutil::Run r = testutil::run(std::string(TRANSFORMABLE_CLI) + " run " +
+                                          (fs::path(TRANSFORMABLE_SOURCE_DIR) / "scenes/car-robot/scene.json").string() +
+                                          " --out " + out + " --resolution 32 --iterations 100000000 --time-limit 0.5 --quiet");
+    ASSERT_TRUE(r.status == 0 || r.status == 1) << r.err;
+    const json report = json::parse(testutil::readFile(fs::path(out) / "report.json"));
+    EXPECT_EQ(report["segmentation"]["status"], "time_limit");
+    EXPECT_LT(report["segmentation"]["iterations"].get<long long>(), 100000000);
+    EXPECT_TRUE(report["planning"]["time_limit_reached"].get<bool>());
+    size_t timeouts = 0;
+    for (const auto& s : report["planning"]["segments"]) timeouts += s["status"] == "timeout";
+    EXPECT_GT(timeouts, 0u);
+    // The outputs are complete all the same.
+    for (const char* f : {"transformation.glb", "masks.exr", "preview.png", "frames.png"}) EXPECT_TRUE(fs::exists(fs::path(out) / f)) << f;
+    fs::remove_all(dir);
+}

@@ -35,11 +35,11 @@ struct MemoryEstimate {
     double bytes = 0.0;           // peak resident memory
     long long resolution = 0;     // the resolution estimated
     double voxelSize = 0.0;       // its voxel size
-    // The largest resolution whose estimate fits `budget` bytes (at least 8; 0 if none does).
-    long long fittingResolution(double budget) const;
 };
 MemoryEstimate estimateMemory(const TriangleMesh& source, const TriangleMesh* target, long long resolution,
                               double voxelSize = 0.0);
+// The largest resolution up to `upTo` whose estimate fits `budget` bytes (0 if not even 8 does).
+long long fittingResolution(const TriangleMesh& source, const TriangleMesh* target, double budget, long long upTo);
 // Half of the machine's physical memory: the default budget of a run.
 double defaultMemoryBudget();
 
