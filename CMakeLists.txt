@@ -4,6 +4,8 @@ project(transformable VERSION 0.1.0 LANGUAGES CXX)
 option(TRANSFORMABLE_NATIVE "Build with -march=native" OFF)
 option(TRANSFORMABLE_BUILD_TESTS "Build the tests" ON)
 option(TRANSFORMABLE_BUILD_BENCHMARKS "Build the benchmarks" ON)
+option(TRANSFORMABLE_WEB "Build the web viewer and its tests (needs node and npm)" ON)
+option(TRANSFORMABLE_SANITIZE "Build everything with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -32,6 +34,10 @@ execute_process(COMMAND git rev-parse --short HEAD WORKING_DIRECTORY ${CMAKE_SOU
 configure_file(src/Version.h.in ${CMAKE_BINARY_DIR}/generated/transformable/Version.h @ONLY)
 
 set(TRANSFORMABLE_WARNINGS -Wall -Wextra)
+if(TRANSFORMABLE_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 set(TRANSFORMABLE_ARCH_FLAGS "")
 if(TRANSFORMABLE_NATIVE)
   set(TRANSFORMABLE_ARCH_FLAGS -march=native)
@@ -65,7 +71,9 @@ add_library(transformable_lib STATIC
 )
 set_target_properties(transformable_lib PROPERTIES OUTPUT_NAME transformable)
 # The web viewer: web/ builds its template with npm; the library embeds it (io/ViewerIO.h).
-add_subdirectory(web)
+if(TRANSFORMABLE_WEB)
+  add_subdirectory(web)
+endif()
 if(TRANSFORMABLE_VIEWER_TEMPLATE)
   set(viewer_cpp ${CMAKE_BINARY_DIR}/generated/viewer_template.cpp)
   add_custom_command(OUTPUT ${viewer_cpp}

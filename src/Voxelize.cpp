@@ -152,7 +152,7 @@ std::vector<int16_t> scanlineCrossings(const TriangleMesh& mesh, const VoxelLatt
     // Tiny offsets keep rays off the vertices and edges of meshes with "round" coordinates.
     const double eu = h * 1.2345678e-6, ev = h * 2.3456789e-6;
 
-    std::vector<std::vector<uint32_t>> buckets(size_t(n[u]));
+    std::vector<std::vector<uint32_t>> buckets(static_cast<size_t>(n[u]));
     struct Range {
         int u0, u1, v0, v1;
     };
@@ -179,7 +179,7 @@ std::vector<int16_t> scanlineCrossings(const TriangleMesh& mesh, const VoxelLatt
     std::vector<int16_t> out(l.count(), 0);
     const int nu = n[size_t(u)];
     tbb::parallel_for(tbb::blocked_range<int>(0, nu), [&, u, v, axis, n, o, h, eu, ev](const tbb::blocked_range<int>& range) {
-        std::vector<std::vector<std::pair<double, int>>> rows(size_t(n[v]));
+        std::vector<std::vector<std::pair<double, int>>> rows(static_cast<size_t>(n[v]));
         for (int j = range.begin(); j != range.end(); ++j) {
             for (auto& r : rows) r.clear();
             const double pu = o[u] + h * j + eu;

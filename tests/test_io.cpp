@@ -1,6 +1,7 @@
 #include "TestUtil.h"
 #include "transformable/Error.h"
 #include "transformable/io/MeshIO.h"
+#include "transformable/io/SceneIO.h"
 #include "transformable/io/SkeletonIO.h"
 
 #include <gtest/gtest.h>
@@ -331,4 +332,34 @@ TEST(MeshIO, ReadsRealAssetsMergingMeshes) {
     const io::MeshReadResult j = io::readMesh(jeep);
     EXPECT_EQ(j.meshesInFile, 7u);
     EXPECT_GT(diagnose(j.mesh).bounds.diagonal(), 0.0);
+}
+
+// The fuzzers' seed corpus and every input a fuzzer ever crashed on (tests/fuzz/regressions/,
+// one folder per target): each is read without a crash, accepted or refused with InputError.
+TEST(Fuzz, CorpusAndRegressionsAreReadOrRefusedCleanly) {
+    namespace fs = std::filesystem;
+    const fs::path root = fs::path(TRANSFORMABLE_SOURCE_DIR) / "tests" / "fuzz";
+    size_t files = 0;
+    for (const fs::path& base : {root, root / "regressions"}) {
+        for (const char* target : {"scene_json", "skeleton_json", "bvh"}) {
+            if (!fs::is_directory(base / target)) continue;
+            for (const auto& e : fs::directory_iterator(base / target)) {
+                if (!e.is_regular_file()) continue;
+                SCOPED_TRACE(e.path().string());
+                std::istringstream in(testutil::readFile(e.path()));
+                try {
+                    if (std::string(target) == "scene_json") {
+                        (void)io::readScene(in, e.path().string(), e.path().parent_path().string());
+                    } else if (std::string(target) == "skeleton_json") {
+                        (void)io::readSkeletonJson(in, e.path().string());
+                    } else {
+                        (void)io::readBvh(in, e.path().string());
+                    }
+                } catch (const InputError&) {
+                }
+                ++files;
+            }
+        }
+    }
+    EXPECT_GE(files, 9u);
 }

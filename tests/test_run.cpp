@@ -310,3 +310,45 @@ TEST(Run, TimeLimitCoversTheWholeRunAndTheReportSaysWhatItReached) {
     for (const char* f : {"transformation.glb", "masks.exr", "preview.png", "frames.png"}) EXPECT_TRUE(fs::exists(fs::path(out) / f)) << f;
     fs::remove_all(dir);
 }
+
+TEST(Run, ZUpSourcesAreWrittenYUpAndReadBack) {
+    namespace tf = transformable;
+    const fs::path dir = testutil::tempDir("up");
+    const fs::path scenes = fs::path(TRANSFORMABLE_SOURCE_DIR) / "scenes" / "cylinder-toy";
+    json scene = json::parse(testutil::readFile(scenes / "scene.json"));
+    scene["source"] = (scenes / scene["source"].get<std::string>()).string();
+    scene["target"]["skeleton"] = (scenes / scene["target"]["skeleton"].get<std::string>()).string();
+    if (scene["target"].contains("model")) scene["target"]["model"] = (scenes / scene["target"]["model"].get<std::string>()).string();
+    testutil::writeFile(dir / "y.json", scene.dump());
+    scene["up"] = "z";
+    testutil::writeFile(dir / "z.json", scene.dump());
+    for (const char* s : {"y", "z"}) {
+        const testutil::Run r = testutil::run(std::string(TRANSFORMABLE_CLI) + " run " + (dir / (std::string(s) + ".json")).string() +
+                                              " --out " + (dir / s).string() + " --resolution 28 --iterations 200 --quiet");
+        ASSERT_TRUE(r.status == 0 || r.status == 1) << r.err;
+    }
+    // The same design: read back, the two files give the same source coordinates.
+    const tf::io::GltfAnimation y = tf::io::readGlbAnimation((dir / "y" / "transformation.glb").string());
+    const tf::io::GltfAnimation z = tf::io::readGlbAnimation((dir / "z" / "transformation.glb").string());
+    ASSERT_EQ(y.names, z.names);
+    ASSERT_EQ(y.times.size(), z.times.size());
+    for (size_t i = 0; i < y.names.size(); ++i) {
+        EXPECT_LT(glm::length(y.pivots[i] - z.pivots[i]), 1e-5);
+        const tf::Vec3 p(0.1, 0.2, 0.3);
+        EXPECT_LT(glm::length(y.poses.back()[i].apply(p) - z.poses.back()[i].apply(p)), 1e-4);
+    }
+    // In the file, the Z-up one is turned: (x, y, z) -> (x, z, -y).
+    const json ry = json::parse(testutil::readFile(dir / "y" / "report.json"));
+    const json rz = json::parse(testutil::readFile(dir / "z" / "report.json"));
+    for (auto& kv : ry["poses"]["transformed"].items()) {
+        const auto a = kv.value()["translation"], b = rz["poses"]["transformed"][kv.key()]["translation"];
+        EXPECT_NEAR(b[0].get<double>(), a[0].get<double>(), 1e-9);
+        EXPECT_NEAR(b[1].get<double>(), a[2].get<double>(), 1e-9);
+        EXPECT_NEAR(b[2].get<double>(), -a[1].get<double>(), 1e-9);
+    }
+    EXPECT_EQ(ry["check"]["collision_free"], rz["check"]["collision_free"]);
+    // `check` reads the turned file back into source coordinates and agrees with `run`.
+    const testutil::Run c = testutil::run(std::string(TRANSFORMABLE_CLI) + " check " + (dir / "z").string() + " --quiet");
+    EXPECT_EQ(c.status, rz["check"]["collision_free"].get<bool>() ? 0 : 1) << c.err;
+    fs::remove_all(dir);
+}

@@ -57,6 +57,7 @@ struct Scene {
     std::string volume = "exact";     // "exact" or "bbox"
     std::string sites = "point";      // Voronoi sites: "point" (bone centres) or "segment"
     double kerfVoxels = 1.0;          // gap between parts, in voxels
+    std::string up = "y";             // the source's up axis, "y" or "z"; glTF outputs are converted to Y up
     ObjectiveWeights weights;
     AnnealingSettings annealing;
     PlanningSettings planning;

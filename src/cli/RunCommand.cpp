@@ -222,12 +222,14 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
             gparts.push_back(gp);
             pivots.push_back(gp.pivot);
         }
-        const json extras = {{"generator", "transformable " + version},
+        const json provenance = {{"generator", "transformable " + version},
                              {"scene", scene.name},
                              {"seed", scene.annealing.seed},
                              {"resolution", scene.resolution},
                              {"volume", scene.volume},
                              {"method", a.method}};
+        json extras = provenance;
+        if (scene.up != "y") extras["source_to_gltf"] = tf::io::sourceToGltf(scene.up);
         tf::io::writeGlb(out.path("transformation.glb"), gparts, anim.times, anim.poses, extras);
         files.push_back("transformation.glb");
         // Static models: the coloured parts in place, and the transformed model.
@@ -245,9 +247,13 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
         files.push_back("transformed.glb");
         // Each node's TRS at the start and the end of the clip, for scripts that check a player.
         json poseSource = json::object(), poseTransformed = json::object();
-        auto trs = [](const tf::RigidTransform& w, const tf::Vec3& pivot) {
-            const glm::dquat q = glm::normalize(glm::quat_cast(w.rotation));
-            return json{{"translation", vec(w.apply(pivot))}, {"rotation", {q.x, q.y, q.z, q.w}}};
+        glm::dmat3 C(1.0);  // source -> glTF frame
+        const auto toGltf = tf::io::sourceToGltf(scene.up);
+        for (int row = 0; row < 3; ++row)
+            for (int col = 0; col < 3; ++col) C[col][row] = toGltf[size_t(row)][size_t(col)];
+        auto trs = [&C](const tf::RigidTransform& w, const tf::Vec3& pivot) {
+            const glm::dquat q = glm::normalize(glm::quat_cast(C * w.rotation * glm::transpose(C)));
+            return json{{"translation", vec(C * w.apply(pivot))}, {"rotation", {q.x, q.y, q.z, q.w}}};
         };
         for (size_t i = 0; i < names.size(); ++i) {
             poseSource[names[i]] = trs(anim.poses.front()[i], pivots[i]);
@@ -270,7 +276,7 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
         std::map<std::string, std::string> meta = {{"transformable/version", version},
                                                    {"transformable/scene", scene.name},
                                                    {"transformable/seed", std::to_string(scene.annealing.seed)},
-                                                   {"transformable/options", extras.dump()}};
+                                                   {"transformable/options", provenance.dump()}};
         writeMasks(out.path("masks.exr"), design, "transformed", 640, 480, 9, meta);
         files.push_back("masks.exr");
         tf::io::writePng(out.path("preview.png"),

@@ -99,8 +99,42 @@ tinygltf::Value toValue(const nlohmann::json& j) {
 
 }  // namespace
 
-void writeGlb(const std::string& path, const std::vector<GltfPart>& parts, const std::vector<double>& times,
-              const std::vector<std::vector<RigidTransform>>& poses, const nlohmann::json& extras) {
+namespace {
+
+// The rotation in extras["source_to_gltf"], or none.
+bool frameOf(const nlohmann::json& extras, glm::dmat3& c) {
+    if (!extras.is_object() || !extras.contains("source_to_gltf")) return false;
+    const nlohmann::json& m = extras["source_to_gltf"];
+    for (int r = 0; r < 3; ++r)
+        for (int k = 0; k < 3; ++k) c[k][r] = m.at(size_t(r)).at(size_t(k)).get<double>();  // glm: [column][row]
+    return true;
+}
+
+}  // namespace
+
+std::array<std::array<double, 3>, 3> sourceToGltf(const std::string& up) {
+    if (up == "z") return {{{1, 0, 0}, {0, 0, 1}, {0, -1, 0}}};  // (x, y, z) -> (x, z, -y)
+    return {{{1, 0, 0}, {0, 1, 0}, {0, 0, 1}}};
+}
+
+void writeGlb(const std::string& path, const std::vector<GltfPart>& sourceParts, const std::vector<double>& times,
+              const std::vector<std::vector<RigidTransform>>& sourcePoses, const nlohmann::json& extras) {
+    // Into glTF's frame: x -> C x everywhere, so a pose P becomes C P C^T.
+    glm::dmat3 C(1.0);
+    const bool convert = frameOf(extras, C);
+    std::vector<GltfPart> parts = sourceParts;
+    std::vector<std::vector<RigidTransform>> poses = sourcePoses;
+    if (convert) {
+        for (GltfPart& p : parts) {
+            for (Vec3& v : p.mesh.vertices) v = C * v;
+            p.pivot = C * p.pivot;
+        }
+        for (auto& frame : poses)
+            for (RigidTransform& P : frame) {
+                P.rotation = C * P.rotation * glm::transpose(C);
+                P.translation = C * P.translation;
+            }
+    }
     Writer w;
     tinygltf::Model& m = w.model;
     m.asset.version = "2.0";
@@ -258,6 +292,24 @@ GltfAnimation readGlbAnimation(const std::string& path) {
             w.translation = t - w.rotation * r.pivots[i];
             r.poses[k][i] = w;
         }
+    // Back to source coordinates when writeGlb converted them.
+    const tinygltf::Value& frame = m.asset.extras.Get("source_to_gltf");
+    if (frame.IsArray()) {
+        glm::dmat3 C(1.0);
+        if (frame.ArrayLen() != 3) throw InputError(path, "asset.extras.source_to_gltf: expected a 3x3 matrix");
+        for (int row = 0; row < 3; ++row) {
+            const tinygltf::Value& v = frame.Get(row);
+            if (!v.IsArray() || v.ArrayLen() != 3) throw InputError(path, "asset.extras.source_to_gltf: expected a 3x3 matrix");
+            for (int col = 0; col < 3; ++col) C[col][row] = v.Get(col).GetNumberAsDouble();
+        }
+        const glm::dmat3 Ct = glm::transpose(C);
+        for (Vec3& p : r.pivots) p = Ct * p;
+        for (auto& keyframe : r.poses)
+            for (RigidTransform& P : keyframe) {
+                P.rotation = Ct * P.rotation * C;
+                P.translation = Ct * P.translation;
+            }
+    }
     return r;
 }
 

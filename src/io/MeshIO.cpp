@@ -138,7 +138,11 @@ MeshReadResult readMeshIsolated(const std::string& path) {
         const long pages = ::sysconf(_SC_PHYS_PAGES), page = ::sysconf(_SC_PAGE_SIZE);
         const rlim_t half = pages > 0 && page > 0 ? rlim_t(pages) * rlim_t(page) / 2 : rlim_t(8) << 30;
         const rlimit mem{half, half};
+#if !defined(__SANITIZE_ADDRESS__)  // AddressSanitizer's shadow memory needs far more address space
         ::setrlimit(RLIMIT_AS, &mem);
+#else
+        (void)mem;
+#endif
         ::alarm(120);
         std::string error;
         MeshReadResult r;

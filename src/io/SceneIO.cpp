@@ -32,7 +32,7 @@ Scene readScene(std::istream& in, const std::string& file, const std::string& ba
     const json doc = internal::parseJson(in, file);
     const JsonObject top(doc, "", file);
     top.allowOnly({"name", "source", "target", "symmetry_plane", "resolution", "voxel_size", "volume", "sites",
-                   "kerf", "weights", "annealing", "planning"});
+                   "kerf", "up", "weights", "annealing", "planning"});
     Scene s;
     s.file = file;
     s.name = top.string("name", fs::path(baseDir).filename().string());
@@ -80,6 +80,8 @@ Scene readScene(std::istream& in, const std::string& file, const std::string& ba
     if (s.volume != "exact" && s.volume != "bbox") top.fail("volume", "must be \"exact\" or \"bbox\", got \"" + s.volume + "\"");
     s.sites = top.string("sites", "point");
     if (s.sites != "point" && s.sites != "segment") top.fail("sites", "must be \"point\" or \"segment\", got \"" + s.sites + "\"");
+    s.up = top.string("up", "y");
+    if (s.up != "y" && s.up != "z") top.fail("up", "must be \"y\" or \"z\", got \"" + s.up + "\"");
     s.kerfVoxels = top.number("kerf", 1.0);
     if (s.kerfVoxels < 0.0 || s.kerfVoxels > 8.0) top.fail("kerf", "must be between 0 and 8 voxels");
 
@@ -142,6 +144,7 @@ json sceneToJson(const Scene& s) {
     j["volume"] = s.volume;
     j["sites"] = s.sites;
     j["kerf"] = s.kerfVoxels;
+    j["up"] = s.up;
     const ObjectiveWeights& w = s.weights;
     j["weights"] = {{"w1", w.w1}, {"w1p", w.w1p}, {"w2", w.w2}, {"w3", w.w3}, {"w4", w.w4}, {"w4p", w.w4p}, {"w5", w.w5}};
     j["annealing"] = {{"max_iterations", s.annealing.maxIterations},

@@ -12,6 +12,7 @@ extern const std::size_t transformable_viewer_template_size;
 
 namespace transformable::io {
 
+#if TRANSFORMABLE_HAVE_VIEWER
 namespace {
 
 std::string escapeHtml(const std::string& s) {
@@ -30,6 +31,7 @@ std::string escapeHtml(const std::string& s) {
 }
 
 }  // namespace
+#endif
 
 std::string base64(const std::string& bytes) {
     static const char* const abc = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";

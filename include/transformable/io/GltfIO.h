@@ -4,7 +4,9 @@
 // origin at the part's pivot), TRS only; one animation clip named "transform" with LINEAR
 // translation and rotation channels (unit XYZW quaternions kept in one hemisphere from key
 // to key; input accessors with min and max); one colour per part; `extras` go into
-// asset.extras (provenance). Coordinates are those of the source (Y up, metres).
+// asset.extras (provenance). glTF is Y up in metres: when the source is Z up, `extras` carries
+// "source_to_gltf", a row-major 3x3 rotation that writeGlb applies to every mesh, pivot and
+// pose and that readGlbAnimation undoes, so readers get source coordinates back.
 #pragma once
 
 #include "transformable/Geometry.h"
@@ -38,6 +40,9 @@ struct GltfAnimation {
 // Reads the nodes and the first animation clip of a .glb written by writeGlb (one shared
 // input accessor, LINEAR translation and rotation per node). Throws InputError.
 GltfAnimation readGlbAnimation(const std::string& path);
+
+// The rotation from a source whose up axis is `up` ("y" or "z") to glTF's Y up (row-major).
+std::array<std::array<double, 3>, 3> sourceToGltf(const std::string& up);
 
 // A distinct, deterministic colour for part i of n.
 std::array<float, 4> partColour(size_t i);
