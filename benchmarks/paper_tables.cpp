@@ -11,12 +11,18 @@
 #include "transformable/Animate.h"
 #include "transformable/ExtractParts.h"
 #include "transformable/Kinematics.h"
+#include "transformable/Pictures.h"
 #include "transformable/Pipeline.h"
 #include "transformable/Version.h"
+#include "transformable/io/ImageIO.h"
+
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
+#include <array>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -85,6 +91,70 @@ Outcome runOnce(const PreparedScene& ps, SegmentOptions so, bool plan) {
 
 }  // namespace
 
+// One bar of the exact-vs-bbox plot: a scene, a term (0..2 for Q1..Q3), its relative error
+// (negative when the exact term is 0 and the error undefined).
+struct ErrorBar {
+    std::string scene;
+    int term = 0;
+    double relative = 0.0;
+};
+
+// A grouped bar chart of the relative errors, log scale from 1 % to 10 000 %, as PNG.
+void writeErrorPlot(const std::string& path, const std::vector<ErrorBar>& bars) {
+    using transformable::Image;
+    const int W = 900, H = 520, left = 110, right = 30, top = 60, bottom = 90;
+    Image im;
+    im.width = W;
+    im.height = H;
+    im.rgb.assign(size_t(W) * H * 3, 255);
+    auto fill = [&](int x0, int y0, int x1, int y1, std::array<uint8_t, 3> c) {
+        for (int y = std::max(0, y0); y < std::min(H, y1); ++y)
+            for (int x = std::max(0, x0); x < std::min(W, x1); ++x)
+                for (int k = 0; k < 3; ++k) im.rgb[3 * (size_t(y) * W + size_t(x)) + size_t(k)] = c[size_t(k)];
+    };
+    const double lo = 0.0, hi = 4.0;  // log10 of percent: 1 % .. 10 000 %
+    auto yOf = [&](double pct) {
+        const double l = std::clamp(std::log10(std::max(pct, 1.0)), lo, hi);
+        return int(std::lround(top + (H - top - bottom) * (1.0 - (l - lo) / (hi - lo))));
+    };
+    const std::array<std::array<uint8_t, 3>, 3> colours{{{{66, 114, 196}}, {{220, 90, 60}}, {{90, 170, 90}}}};
+    const std::array<uint8_t, 3> ink{{40, 40, 40}}, grid{{225, 225, 225}};
+    for (int d = 0; d <= 4; ++d) {
+        const int y = yOf(std::pow(10.0, d));
+        fill(left, y, W - right, y + 1, grid);
+        const std::string label = std::to_string(int(std::pow(10.0, d))) + "%";
+        transformable::drawText(im, left - 10 - transformable::textWidth(label, 2), y - 7, label, 2, ink);
+    }
+    fill(left, top, left + 1, H - bottom, ink);
+    fill(left, H - bottom, W - right, H - bottom + 1, ink);
+    std::vector<std::string> scenes;
+    for (const auto& b : bars)
+        if (std::find(scenes.begin(), scenes.end(), b.scene) == scenes.end()) scenes.push_back(b.scene);
+    const int groupW = (W - left - right) / std::max<int>(1, int(scenes.size())), barW = groupW / 5;
+    for (size_t g = 0; g < scenes.size(); ++g) {
+        const int gx = left + int(g) * groupW;
+        for (const auto& b : bars) {
+            if (b.scene != scenes[g]) continue;
+            const int x = gx + barW + b.term * barW;
+            if (b.relative < 0.0) {
+                transformable::drawText(im, x + 2, H - bottom - 20, "-", 2, ink);
+                continue;
+            }
+            fill(x + 2, yOf(100.0 * b.relative), x + barW - 2, H - bottom, colours[size_t(b.term)]);
+        }
+        transformable::drawText(im, gx + (groupW - transformable::textWidth(scenes[g], 2)) / 2, H - bottom + 12, scenes[g], 2, ink);
+    }
+    const std::string title = "bounding-box volume terms: relative error against exact";
+    transformable::drawText(im, (W - transformable::textWidth(title, 2)) / 2, 20, title, 2, ink);
+    for (int k = 0; k < 3; ++k) {
+        const int x = left + 20 + k * 110;
+        fill(x, H - 40, x + 20, H - 26, colours[size_t(k)]);
+        transformable::drawText(im, x + 28, H - 40, "Q" + std::to_string(k + 1), 2, ink);
+    }
+    transformable::drawText(im, left + 360, H - 40, "- : exact term is 0", 2, ink);
+    transformable::io::writePng(path, im, {{"Software", "transformable paper_tables"}});
+}
+
 int main(int argc, char** argv) {
     long long resolution = 64;
     int seeds = 3;
@@ -121,6 +191,7 @@ int main(int argc, char** argv) {
     modes << "## Exact against bounding-box volumes\n\nThe terms of the exact optimizer's segmentation (seed 1) "
              "evaluated both ways, with the relative error of the bounding-box figure; then each mode's optimizer, scored "
              "exactly. Q4 and Q5 are not volumes, so they are the same both ways.\n\n| scene | term | exact | bbox | relative error |\n|---|---|---|---|---|\n";
+    std::vector<ErrorBar> bars;
     std::ostringstream scored;
     scored << "\n| scene | optimizer | exact Q (total) | target IoU | self-collision |\n|---|---|---|---|---|\n";
 
@@ -201,6 +272,7 @@ int main(int argc, char** argv) {
             const double rel = zero ? 0.0 : std::abs(b[k] - e[k]) / std::abs(e[k]);
             modes << "| " << paper.scene << " | Q" << k + 1 << " | " << num(e[k], 4) << " | " << num(b[k], 4) << " | "
                   << (zero ? std::string(b[k] == 0.0 ? "0" : "n/a (exact is 0)") : num(rel)) << " |\n";
+            if (k < 3) bars.push_back({paper.scene, k, zero ? -1.0 : rel});
             js["exact_vs_bbox"]["Q" + std::to_string(k + 1)] = {{"exact", e[k]}, {"bbox", b[k]},
                                                                  {"relative_error", zero ? json(nullptr) : json(rel)}};
         }
@@ -224,8 +296,12 @@ int main(int argc, char** argv) {
     }
     t1 << "\nOur level-1 and level-2 times are this machine's; the paper's are its own machine's. Our skeletons start both "
           "arms at one central joint, so they have fewer joint groups (tree nodes = 2^groups).\n\n";
-    md << t1.str() << vs.str() << "\n" << ablation.str() << "\n" << modes.str() << scored.str();
     std::filesystem::create_directories(outDir);
+    writeErrorPlot(outDir + "/exact-vs-bbox.png", bars);
+    modes << "\n![Relative error of the bounding-box terms](exact-vs-bbox.png)\n\n"
+             "[exact-vs-bbox.png](exact-vs-bbox.png): the relative error of each bounding-box volume term per scene, on a "
+             "log scale (drawn by `paper_tables` with the project's own renderer).\n";
+    md << t1.str() << vs.str() << "\n" << ablation.str() << "\n" << modes.str() << scored.str();
     std::ofstream(outDir + "/results.md") << md.str();
     std::ofstream(outDir + "/results.json") << results.dump(2) << "\n";
     std::fprintf(stderr, "paper_tables: wrote %s/results.md and results.json\n", outDir.c_str());

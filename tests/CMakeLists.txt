@@ -46,3 +46,13 @@ target_compile_definitions(test_badinput PRIVATE
 target_link_libraries(test_badinput PRIVATE GTest::gtest_main nlohmann_json::nlohmann_json)
 add_dependencies(test_badinput transformable)
 gtest_discover_tests(test_badinput DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "badinput")
+
+# The outputs of the four scenes made by the web tests' fixture (web/CMakeLists.txt).
+if(TARGET viewer_template)
+  add_executable(test_outputs test_outputs.cpp)
+  target_compile_options(test_outputs PRIVATE ${TRANSFORMABLE_WARNINGS})
+  target_compile_definitions(test_outputs PRIVATE TRANSFORMABLE_WEB_OUT="${CMAKE_BINARY_DIR}/web/out")
+  target_link_libraries(test_outputs PRIVATE transformable_lib GTest::gtest_main)
+  gtest_discover_tests(test_outputs DISCOVERY_TIMEOUT 60
+                       PROPERTIES LABELS "web" FIXTURES_REQUIRED web_outputs TIMEOUT 120)
+endif()

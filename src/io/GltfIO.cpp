@@ -293,14 +293,18 @@ GltfAnimation readGlbAnimation(const std::string& path) {
             r.poses[k][i] = w;
         }
     // Back to source coordinates when writeGlb converted them.
-    const tinygltf::Value& frame = m.asset.extras.Get("source_to_gltf");
-    if (frame.IsArray()) {
+    const bool converted = m.asset.extras.IsObject() && m.asset.extras.Has("source_to_gltf");
+    if (converted) {
+        const tinygltf::Value& frame = m.asset.extras.Get("source_to_gltf");
         glm::dmat3 C(1.0);
-        if (frame.ArrayLen() != 3) throw InputError(path, "asset.extras.source_to_gltf: expected a 3x3 matrix");
+        if (!frame.IsArray() || frame.ArrayLen() != 3) throw InputError(path, "asset.extras.source_to_gltf: expected a 3x3 matrix");
         for (int row = 0; row < 3; ++row) {
             const tinygltf::Value& v = frame.Get(row);
             if (!v.IsArray() || v.ArrayLen() != 3) throw InputError(path, "asset.extras.source_to_gltf: expected a 3x3 matrix");
-            for (int col = 0; col < 3; ++col) C[col][row] = v.Get(col).GetNumberAsDouble();
+            for (int col = 0; col < 3; ++col) {
+                if (!v.Get(col).IsNumber()) throw InputError(path, "asset.extras.source_to_gltf: expected numbers");
+                C[col][row] = v.Get(col).GetNumberAsDouble();
+            }
         }
         const glm::dmat3 Ct = glm::transpose(C);
         for (Vec3& p : r.pivots) p = Ct * p;
