@@ -30,6 +30,12 @@ json parseJson(const std::string& text, const std::string& file) {
         if (text.empty()) msg = "file is empty";
         throw InputError(file, "invalid JSON at line " + std::to_string(line) + ", column " +
                                    std::to_string(column) + ": " + msg);
+    } catch (const json::exception& e) {
+        // Found by fuzzing: a number too large for a double ("7e308") is out_of_range, not a parse error.
+        std::string msg = e.what();
+        const size_t close = msg.find("] ");
+        if (close != std::string::npos) msg = msg.substr(close + 2);
+        throw InputError(file, "invalid JSON: " + msg);
     }
 }
 

@@ -80,18 +80,43 @@ double Skeleton::boneLength(int bone) const {
     return glm::length(joints[size_t(b.to)].position - joints[size_t(b.from)].position);
 }
 
+namespace {
+
+// Valid UTF-8 without control characters (names go into JSON, glTF and EXR headers).
+bool printableUtf8(const std::string& s) {
+    for (size_t i = 0; i < s.size();) {
+        const unsigned char c = static_cast<unsigned char>(s[i]);
+        size_t n = c < 0x80 ? 1 : (c >> 5) == 0x6 ? 2 : (c >> 4) == 0xe ? 3 : (c >> 3) == 0x1e ? 4 : 0;
+        if (n == 0 || i + n > s.size() || (n == 1 && (c < 0x20 || c == 0x7f)) || (n == 2 && c < 0xc2)) return false;
+        for (size_t k = 1; k < n; ++k)
+            if ((static_cast<unsigned char>(s[i + k]) >> 6) != 0x2) return false;
+        i += n;
+    }
+    return true;
+}
+
+}  // namespace
+
 void Skeleton::validate(const std::string& file) {
     auto fail = [&](const std::string& what) { throw InputError(file, what); };
     if (joints.empty()) fail("skeleton has no joints");
     std::set<std::string> names;
+    // Bone names become file names (parts/<bone>.obj): no folders, no control characters.
+    auto checkName = [&](const std::string& kind, const std::string& n) {
+        if (!printableUtf8(n)) fail("a " + kind + " name is not printable UTF-8");
+        if (n.find_first_of("/\\") != std::string::npos || n == "." || n == "..")
+            fail(kind + " name '" + n + "' cannot be a file name (no '/', '\\', '.' or '..')");
+    };
     for (const auto& j : joints) {
         if (j.name.empty()) fail("a joint has an empty name");
+        checkName("joint", j.name);
         if (!names.insert(j.name).second) fail("duplicate joint name '" + j.name + "'");
         if (!isFinite(j.position)) fail("joint '" + j.name + "' has a non-finite position");
     }
     names.clear();
     for (const auto& b : bones) {
         if (b.name.empty()) fail("a bone has an empty name");
+        checkName("bone", b.name);
         if (!names.insert(b.name).second) fail("duplicate bone name '" + b.name + "'");
         if (b.from < 0 || b.to < 0 || size_t(b.from) >= joints.size() || size_t(b.to) >= joints.size())
             fail("bone '" + b.name + "' refers to an unknown joint");

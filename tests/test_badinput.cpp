@@ -130,6 +130,12 @@ TEST(BadInput, ImpossibleSkeletons) {
     }, "mirror");
     with("duplicate.json", [](json& s) { s["joints"][1]["name"] = "pelvis"; }, "duplicate joint name");
     with("noreal.json", [](json& s) { for (auto& b : s["bones"]) b["virtual"] = true; }, "no real");
+    // Bone names become part file names: nothing that leaves the parts folder.
+    with("path.json", [](json& s) { s["bones"][0]["name"] = "../../escape"; }, "cannot be a file name");
+    with("control.json", [](json& s) { s["bones"][0]["name"] = "spine\n"; }, "not printable UTF-8");
+    // Found by the BVH fuzzer: a joint name that is not UTF-8 broke the JSON report.
+    const fs::path bvh = fs::path(TRANSFORMABLE_SOURCE_DIR) / "tests/fuzz/regressions/bvh/invalid-utf8-joint-name.bvh";
+    expectBadInput(dir, writeScene(dir, "scene.json", cube, bvh.string()), bvh.string(), "not printable UTF-8");
     fs::remove_all(dir);
 }
 
@@ -188,5 +194,13 @@ TEST(BadInput, OverTheMemoryBudget) {
     // A budget that no resolution fits says so; a malformed budget is bad usage.
     expectBadInput(dir, p, p, "no resolution would fit", "--max-memory 1M");
     expectBadInput(dir, p, "--max-memory 12X", "expected a positive size", "--max-memory 12X");
+    fs::remove_all(dir);
+}
+
+TEST(BadInput, NumbersTooLargeForADouble) {
+    // Found by the scene JSON fuzzer: nlohmann's out_of_range escaped as a run-time failure.
+    const fs::path dir = testutil::tempDir("bad-overflow");
+    testutil::writeFile(dir / "big.json", "{\"source\": \"cube.obj\", \"target\": {\"skeleton\": \"sk.json\"}, \"resolution\": 7e308}");
+    expectBadInput(dir, (dir / "big.json").string(), (dir / "big.json").string(), "invalid JSON: number overflow parsing '7e308'");
     fs::remove_all(dir);
 }

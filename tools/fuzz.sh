@@ -5,14 +5,14 @@
 # inputs that once crashed a target) is run first. New inputs go to build-fuzz/corpus/, crashes
 # to build-fuzz/crash-<target>-*; copy a crash into tests/fuzz/regressions/<target>/ when
 # fixing it.
-# Usage: tools/fuzz.sh              (FUZZ_RUNS=N inputs per target, default 20000)
+# Usage: tools/fuzz.sh              (FUZZ_RUNS=N inputs per target, default 100000)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 if [ ! -f build-fuzz/CMakeCache.txt ]; then
   CXX=clang++ cmake -S fuzz -B build-fuzz -DCMAKE_BUILD_TYPE=Debug >&2
 fi
 cmake --build build-fuzz -j "${JOBS:-2}" >&2
-runs=${FUZZ_RUNS:-20000}
+runs=${FUZZ_RUNS:-100000}
 export ASAN_OPTIONS="abort_on_error=1:detect_leaks=1"
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
 for target in scene_json skeleton_json bvh; do
