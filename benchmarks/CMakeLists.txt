@@ -10,6 +10,13 @@ endfunction()
 transformable_benchmark(bench_volume OpenVDB::openvdb)
 transformable_benchmark(bench_segment)
 
+# The peers FCL (collision queries) and OMPL (planning), for these benchmarks only.
+find_package(fcl CONFIG REQUIRED)
+find_package(ompl CONFIG REQUIRED)
+transformable_benchmark(bench_collision fcl)
+transformable_benchmark(bench_planner ${OMPL_LIBRARIES})
+target_include_directories(bench_planner SYSTEM PRIVATE ${OMPL_INCLUDE_DIRS})
+
 # The paper's experiments as one command (not a Google Benchmark): build/benchmarks/paper_tables
 add_executable(paper_tables paper_tables.cpp)
 target_compile_options(paper_tables PRIVATE ${TRANSFORMABLE_WARNINGS} ${TRANSFORMABLE_ARCH_FLAGS})

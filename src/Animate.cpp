@@ -4,6 +4,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <deque>
 #include <cmath>
 #include <set>
 #include <stdexcept>
@@ -44,7 +45,14 @@ Animation animate(const KinematicTree& tree, const CollisionChecker& checker, co
     anim.poses.push_back(tree.forward(current));
     double now = 0.0;
     const auto t2 = clock::now();
-    for (int g : anim.level1.order) {
+    // The level-1 order, except that a group whose plan is not solved while others still wait
+    // is tried again after them, once (the parts in its way may have moved off by then).
+    std::deque<int> queue(anim.level1.order.begin(), anim.level1.order.end());
+    std::vector<int> attempts(size_t(nGroups), 0);
+    while (!queue.empty()) {
+        const int g = queue.front();
+        queue.pop_front();
+        ++attempts[size_t(g)];
         if (o.planner.cancelled && o.planner.cancelled()) {
             anim.cancelled = true;
             break;
@@ -114,7 +122,7 @@ Animation animate(const KinematicTree& tree, const CollisionChecker& checker, co
             return !hit.load();
         };
         PlannerOptions po = o.planner;
-        po.seed = o.planner.seed * 1000003ull + uint64_t(g);
+        po.seed = (o.planner.seed * 1000003ull + uint64_t(g)) * 7919ull + uint64_t(attempts[size_t(g)] - 1);
         const double left = o.timeLimitSeconds - std::chrono::duration<double>(clock::now() - t2).count();
         JointPlan plan;
         if (o.timeLimitSeconds > 0.0 && left <= 0.0) {
@@ -124,10 +132,17 @@ Animation animate(const KinematicTree& tree, const CollisionChecker& checker, co
         } else {
             const bool cut = o.timeLimitSeconds > 0.0 && left < po.timeLimitSeconds;
             if (cut) po.timeLimitSeconds = left;
-            plan = planJoint(problem, po);
+            plan = o.planJointWith ? o.planJointWith(problem, po) : planJoint(problem, po);
             if (cut && plan.status != PlanStatus::Solved && plan.seconds >= 0.99 * left) anim.timeLimitReached = true;
         }
+        if (plan.status != PlanStatus::Solved && plan.status != PlanStatus::Timeout && !queue.empty() &&
+            attempts[size_t(g)] == 1) {
+            queue.push_back(g);  // later, from wherever the other groups leave their parts
+            anim.deferred.push_back(g);
+            continue;
+        }
         gm.status = plan.status;
+        gm.attempts = attempts[size_t(g)];
         gm.iterations = plan.iterations;
         gm.checks = plan.checks;
         gm.nodes = plan.nodes;

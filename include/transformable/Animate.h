@@ -2,7 +2,8 @@
 //
 // In: the kinematic tree of a segmentation, a collision checker for its part meshes, the
 // source solid and labeling (for level 1's self-collision costs), and the planning options.
-// Out: the level-1 order of the joint groups; per group, in that order and with the other
+// Out: the level-1 order of the joint groups; per group, in that order (a group whose first
+// plan is not solved while others wait is planned again after them, once) and with the other
 // groups frozen (earlier ones at their targets, later ones at rest), a level-2 RRT-Blossom
 // path of the group's leading part (its mirror partner follows mirrored, other parts of the
 // group follow at the same fraction of their way); keyframes of every part's world transform
@@ -17,6 +18,7 @@
 #include "transformable/PlanMotion.h"
 #include "transformable/PlanOrder.h"
 
+#include <functional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -33,7 +35,10 @@ struct AnimateOptions {
     double angularSpeed = 1.5;     // radians per second of the animation
     double linearSpeed = 0.5;      // Ds per second of the animation
     double timeLimitSeconds = 0.0; // level 2 in all (0: none); groups not reached move straight, status timeout
-    PlannerOptions planner{1, 3000, 3.0, 0.1, 200, {}};  // seed, iterations and seconds per group, ...
+    PlannerOptions planner{1, 3000, 3.0, 0.1, 200, {}};
+    // The level-2 planner of one joint problem; empty: planJoint (RRT-Blossom). Benchmarks put
+    // another planner here to compare them on the same problems with the same checker.
+    std::function<JointPlan(const JointProblem&, const PlannerOptions&)> planJointWith;  // seed, iterations and seconds per group, ...
 };
 
 struct GroupMotion {
@@ -47,11 +52,13 @@ struct GroupMotion {
     size_t waypoints = 0;
     std::vector<std::pair<int, int>> unavoidable;  // part pairs touching at both ends
     std::vector<std::pair<int, int>> endContacts;  // pairs touching at either end: not checked along the move
+    int attempts = 1;                  // 2 when it was deferred once (see Animation::deferred)
 };
 
 struct Animation {
     OrderResult level1;
     std::vector<GroupMotion> groups;   // in the order they move
+    std::vector<int> deferred;         // groups whose first plan failed and that moved after the others
     std::vector<double> times;         // keyframe times
     std::vector<std::vector<RigidTransform>> poses;  // [keyframe][part]: world transforms
     double level1Seconds = 0.0, level2Seconds = 0.0;

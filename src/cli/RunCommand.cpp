@@ -314,12 +314,16 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
                                 {"tree_nodes", gm.nodes},
                                 {"waypoints", gm.waypoints},
                                 {"seconds", gm.seconds},
+                                {"attempts", gm.attempts},
                                 {"unavoidable_contacts", unavoidable},
                                 {"contacts_at_ends", endContacts}});
             windows.push_back({gm.start, gm.end});
         }
+        json deferred = json::array();
+        for (int g : anim.deferred) deferred.push_back(tree.groups[size_t(g)].name);
         planning = {{"groups", tree.groups.size()},
                     {"order", order},
+                    {"deferred", deferred},
                     {"tree_nodes", anim.level1.nodes},
                     {"tree_edges", anim.level1.edges},
                     {"level1_cost", anim.level1.pathCost},

@@ -1,0 +1,54 @@
+// A segmented car-robot for the planning benchmarks: the scene at a resolution, annealed with
+// seed 1, its part meshes (kerf 1) and its kinematic tree. Built once per resolution.
+#pragma once
+
+#include "transformable/Animate.h"
+#include "transformable/ExtractParts.h"
+#include "transformable/Kinematics.h"
+#include "transformable/Objective.h"
+#include "transformable/Pipeline.h"
+#include "transformable/Segment.h"
+#include "transformable/io/SceneIO.h"
+
+#include <map>
+#include <memory>
+#include <string>
+
+namespace bench {
+
+struct Design {
+    transformable::PreparedScene ps;
+    transformable::SegmentResult seg;
+    transformable::PartExtraction parts;
+    transformable::KinematicTree tree;
+    transformable::AnimateOptions animate;  // the options `run` would use
+};
+
+inline const Design& carRobot(int resolution) {
+    using namespace transformable;
+    static std::map<int, std::unique_ptr<Design>> cache;
+    auto& d = cache[resolution];
+    if (d) return *d;
+    d = std::make_unique<Design>();
+    Scene scene = io::readScene(std::string(TRANSFORMABLE_SOURCE_DIR) + "/scenes/car-robot/scene.json");
+    scene.resolution = resolution;
+    d->ps = prepareScene(scene);
+    SegmentOptions so;
+    so.objective.weights = scene.weights;
+    so.seed = 1;
+    d->seg = segment(d->ps.segmentInput(), so);
+    Objective sites(d->ps.source.solid, nullptr, d->ps.prepared.target, d->ps.prepared.plane, d->ps.prepared.ds, so.objective);
+    d->parts = extractParts(d->ps.source.solid, d->seg.labeling, sites.sites(d->seg.skeleton));
+    d->tree = buildKinematics(d->seg.skeleton, d->seg.bones, d->seg.transforms);
+    AnimateOptions& ao = d->animate;
+    ao.epsRotationDeg = scene.planning.epsRotationDeg;
+    ao.epsLength = scene.planning.epsLength;
+    ao.fps = scene.planning.fps;
+    ao.ds = d->ps.prepared.ds;
+    ao.voxelSize = d->ps.source.solid.lattice.h;
+    ao.sagittalNormal = d->ps.prepared.plane.normal;
+    ao.planner.seed = 1;
+    return *d;
+}
+
+}  // namespace bench
