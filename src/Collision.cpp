@@ -1,6 +1,8 @@
 #include "transformable/Collision.h"
 
 #include <embree3/rtcore.h>
+
+#include <functional>
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
@@ -55,17 +57,13 @@ public:
                     edges.insert({std::min(a, b), std::max(a, b)});
                 }
             p.edges.assign(edges.begin(), edges.end());
-            // Edges sorted along x, with their boxes, so that a query scans only the slab of
-            // edges that can reach the other part's box.
-            std::sort(p.edges.begin(), p.edges.end(), [&](const auto& a, const auto& b) {
-                return std::min(m.vertices[a.first].x, m.vertices[a.second].x) < std::min(m.vertices[b.first].x, m.vertices[b.second].x);
-            });
             for (const auto& e : p.edges) {
                 Box3 eb;
                 eb.extend(m.vertices[e.first]);
                 eb.extend(m.vertices[e.second]);
                 p.edgeBoxes.push_back(eb);
             }
+            buildEdgeTree(p);
             p.scene = rtcNewScene(device_);
             if (!m.triangles.empty()) {
                 RTCGeometry g = rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_TRIANGLE);
@@ -105,13 +103,60 @@ public:
     }
 
 private:
+    // A bounding-box tree over a part's edges (in its own frame): a node holds edges
+    // [first, first + count) when a leaf, else its children follow at node + 1 and `right`.
+    struct EdgeNode {
+        Box3 box;
+        uint32_t first = 0, count = 0, right = 0;
+    };
+
     struct Part {
         TriangleMesh mesh;
         Box3 box;
         std::vector<std::pair<uint32_t, uint32_t>> edges;
-        std::vector<Box3> edgeBoxes;  // in the part's own frame, sorted by min.x
+        std::vector<Box3> edgeBoxes;  // in the part's own frame, in tree order
+        std::vector<EdgeNode> nodes;
         RTCScene scene = nullptr;
     };
+
+    // Reorders the part's edges into a median-split tree, leaves of at most 8 edges.
+    static void buildEdgeTree(Part& p) {
+        std::vector<uint32_t> order(p.edges.size());
+        for (uint32_t i = 0; i < order.size(); ++i) order[i] = i;
+        p.nodes.clear();
+        std::function<void(uint32_t, uint32_t)> build = [&](uint32_t first, uint32_t count) {
+            const size_t at = p.nodes.size();
+            p.nodes.emplace_back();
+            Box3 box;
+            for (uint32_t i = first; i < first + count; ++i) {
+                box.extend(p.edgeBoxes[order[i]].min);
+                box.extend(p.edgeBoxes[order[i]].max);
+            }
+            p.nodes[at].box = box;
+            if (count <= 8) {
+                p.nodes[at].first = first;
+                p.nodes[at].count = count;
+                return;
+            }
+            const Vec3 size = box.size();
+            const int axis = size.x >= size.y && size.x >= size.z ? 0 : size.y >= size.z ? 1 : 2;
+            const uint32_t half = count / 2;
+            std::nth_element(order.begin() + first, order.begin() + first + half, order.begin() + first + count,
+                             [&](uint32_t a, uint32_t b) {
+                                 return p.edgeBoxes[a].min[axis] + p.edgeBoxes[a].max[axis] <
+                                        p.edgeBoxes[b].min[axis] + p.edgeBoxes[b].max[axis];
+                             });
+            build(first, half);
+            p.nodes[at].right = uint32_t(p.nodes.size());
+            build(first + half, count - half);
+        };
+        if (!order.empty()) build(0, uint32_t(order.size()));
+        std::vector<std::pair<uint32_t, uint32_t>> edges(order.size());
+        std::vector<Box3> boxes(order.size());
+        for (size_t i = 0; i < order.size(); ++i) edges[i] = p.edges[order[i]], boxes[i] = p.edgeBoxes[order[i]];
+        p.edges.swap(edges);
+        p.edgeBoxes.swap(boxes);
+    }
 
     // Does an edge of `from`, moved into `to`'s frame, cross `to`'s triangles?
     static bool edgesHit(const Part& from, const RigidTransform& m, const Part& to) {
@@ -119,31 +164,64 @@ private:
         rtcInitIntersectContext(&context);
         // The other part's box seen from `from`: edges outside it cannot hit.
         const Box3 reach = transformedBox(to.box, m.inverse());
-        for (size_t k = 0; k < from.edges.size(); ++k) {
-            const Box3& eb = from.edgeBoxes[k];
-            if (eb.min.x > reach.max.x) break;  // sorted by min.x: no later edge reaches
-            if (!boxesOverlap(eb, reach)) continue;
+        if (from.nodes.empty()) return false;
+        uint32_t stack[64];
+        int top = 0;
+        stack[top++] = 0;
+        while (top > 0) {
+            const EdgeNode& node = from.nodes[stack[--top]];
+            if (!boxesOverlap(node.box, reach)) continue;
+            // Tighter when the parts are turned: the node's box seen from `to`.
+            if (!boxesOverlap(transformedBox(node.box, m), to.box)) continue;
+            if (node.count == 0) {
+                const uint32_t here = uint32_t(&node - from.nodes.data());
+                stack[top++] = node.right;
+                stack[top++] = here + 1;
+                continue;
+            }
+            if (leafHits(from, node, reach, m, to, context)) return true;
+        }
+        return false;
+    }
+
+    // The leaf's edges (at most 8) that can reach `to`, moved into its frame, cast as one
+    // packet of rays from one end to the other: does any cross `to`'s triangles?
+    static bool leafHits(const Part& from, const EdgeNode& leaf, const Box3& reach, const RigidTransform& m,
+                         const Part& to, RTCIntersectContext& context) {
+        RTCRay8 rays;
+        alignas(32) int valid[8];
+        int active = 0;
+        for (int i = 0; i < 8; ++i) {
+            valid[i] = 0;
+            rays.tnear[i] = 0.0f;
+            rays.tfar[i] = 1.0f;
+            rays.mask[i] = 0xFFFFFFFFu;
+            rays.flags[i] = 0;
+            rays.time[i] = 0.0f;
+            rays.org_x[i] = rays.org_y[i] = rays.org_z[i] = 0.0f;
+            rays.dir_x[i] = rays.dir_y[i] = rays.dir_z[i] = 0.0f;
+            rays.id[i] = unsigned(i);
+        }
+        for (uint32_t k = leaf.first; k < leaf.first + leaf.count; ++k) {
+            if (!boxesOverlap(from.edgeBoxes[k], reach)) continue;
             const auto& e = from.edges[k];
             const Vec3 p = m.apply(from.mesh.vertices[e.first]), q = m.apply(from.mesh.vertices[e.second]);
             Box3 seg;
             seg.extend(p);
             seg.extend(q);
             if (!boxesOverlap(seg, to.box)) continue;
-            RTCRay ray;
-            ray.org_x = float(p.x);
-            ray.org_y = float(p.y);
-            ray.org_z = float(p.z);
-            ray.dir_x = float(q.x - p.x);
-            ray.dir_y = float(q.y - p.y);
-            ray.dir_z = float(q.z - p.z);
-            ray.tnear = 0.0f;
-            ray.tfar = 1.0f;
-            ray.mask = 0xFFFFFFFFu;
-            ray.flags = 0;
-            ray.time = 0.0f;
-            rtcOccluded1(to.scene, &context, &ray);
-            if (ray.tfar < 0.0f) return true;  // Embree marks an occluded ray with tfar = -inf
+            rays.org_x[active] = float(p.x);
+            rays.org_y[active] = float(p.y);
+            rays.org_z[active] = float(p.z);
+            rays.dir_x[active] = float(q.x - p.x);
+            rays.dir_y[active] = float(q.y - p.y);
+            rays.dir_z[active] = float(q.z - p.z);
+            valid[active++] = -1;
         }
+        if (active == 0) return false;
+        rtcOccluded8(valid, to.scene, &context, &rays);
+        for (int i = 0; i < active; ++i)
+            if (rays.tfar[i] < 0.0f) return true;  // Embree marks an occluded ray with tfar = -inf
         return false;
     }
 
