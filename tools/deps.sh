@@ -7,7 +7,8 @@ pkgs=(cmake make g++ pkg-config
       libopenvdb-dev libboost-iostreams-dev libtbb-dev libembree-dev libglm-dev
       libopenexr-dev libassimp-dev nlohmann-json3-dev libcli11-dev libtinygltf-dev
       libgtest-dev libbenchmark-dev libpng-dev assimp-testmodels
-      libfcl-dev libompl-dev     # the peers of the collision and planning benchmarks
+      libfcl-dev libompl-dev libboost-serialization-dev libboost-filesystem-dev libboost-system-dev
+                                 # the peers of the collision and planning benchmarks (OMPL links Boost)
       clang libclang-rt-14-dev   # the sanitizer build and the libFuzzer targets
       chromium)                  # the headless viewer test
 # Node.js and npm build the web viewer and run the glTF validator; the machine may carry its own.
