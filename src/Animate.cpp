@@ -47,12 +47,22 @@ Animation animate(const KinematicTree& tree, const CollisionChecker& checker, co
     const auto t2 = clock::now();
     // The level-1 order, except that a group whose plan is not solved while others still wait
     // is tried again after them, once (the parts in its way may have moved off by then).
-    std::deque<int> queue(anim.level1.order.begin(), anim.level1.order.end());
+    // A group whose last plan still fails is split: its parts move one after the other, each
+    // planned on its own (mirrored partners that meet at the sagittal plane cannot always
+    // pass each other moving together).
+    struct Move {
+        int group;
+        std::vector<int> members;  // the parts that move; the first leads
+        bool split;                // one part of a split group
+    };
+    std::deque<Move> queue;
+    for (int g : anim.level1.order) queue.push_back({g, tree.groups[size_t(g)].parts, false});
     std::vector<int> attempts(size_t(nGroups), 0);
     while (!queue.empty()) {
-        const int g = queue.front();
+        const Move move = queue.front();
         queue.pop_front();
-        ++attempts[size_t(g)];
+        const int g = move.group;
+        if (!move.split) ++attempts[size_t(g)];
         if (o.planner.cancelled && o.planner.cancelled()) {
             anim.cancelled = true;
             break;
@@ -60,8 +70,9 @@ Animation animate(const KinematicTree& tree, const CollisionChecker& checker, co
         GroupMotion gm;
         gm.group = g;
         gm.name = tree.groups[size_t(g)].name;
+        if (move.split) gm.part = move.members.front();
         gm.start = now;
-        const std::vector<int>& members = tree.groups[size_t(g)].parts;
+        const std::vector<int>& members = move.members;
         const int leader = members.front();
         JointProblem problem;
         problem.start = tree.stateFor(leader, 0.0);
@@ -135,10 +146,15 @@ Animation animate(const KinematicTree& tree, const CollisionChecker& checker, co
             plan = o.planJointWith ? o.planJointWith(problem, po) : planJoint(problem, po);
             if (cut && plan.status != PlanStatus::Solved && plan.seconds >= 0.99 * left) anim.timeLimitReached = true;
         }
-        if (plan.status != PlanStatus::Solved && plan.status != PlanStatus::Timeout && !queue.empty() &&
-            attempts[size_t(g)] == 1) {
-            queue.push_back(g);  // later, from wherever the other groups leave their parts
+        const bool unsolved = plan.status != PlanStatus::Solved && plan.status != PlanStatus::Timeout;
+        if (unsolved && !move.split && !queue.empty() && attempts[size_t(g)] == 1) {
+            queue.push_back(move);  // later, from wherever the other groups leave their parts
             anim.deferred.push_back(g);
+            continue;
+        }
+        if (unsolved && !move.split && members.size() > 1) {
+            for (auto it = members.rbegin(); it != members.rend(); ++it) queue.push_front({g, {*it}, true});
+            anim.split.push_back(g);
             continue;
         }
         gm.status = plan.status;

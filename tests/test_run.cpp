@@ -2,6 +2,7 @@
 #include "Rasterize.h"
 #include "Shapes.h"
 #include "TestUtil.h"
+#include "transformable/Collision.h"
 #include "transformable/Error.h"
 #include "transformable/io/GltfIO.h"
 #include "transformable/io/ImageIO.h"
@@ -91,7 +92,7 @@ TEST(Run, WritesTheAnimatedGlbAndThePlanningAndCheckFigures) {
     EXPECT_EQ(p["tree_nodes"].get<size_t>(), size_t(1) << groups);
     EXPECT_EQ(p["tree_edges"].get<size_t>(), groups << (groups - 1));
     EXPECT_EQ(p["order"].size(), groups);
-    EXPECT_EQ(p["segments"].size(), groups);
+    EXPECT_GE(p["segments"].size(), groups);  // a split group moves its parts one by one
     for (const char* k : {"level1_seconds", "level2_seconds"}) EXPECT_TRUE(p.contains(k)) << k;
     double last = 0.0;
     for (const auto& s : p["segments"]) {
@@ -350,5 +351,31 @@ TEST(Run, ZUpSourcesAreWrittenYUpAndReadBack) {
     // `check` reads the turned file back into source coordinates and agrees with `run`.
     const testutil::Run c = testutil::run(std::string(TRANSFORMABLE_CLI) + " check " + (dir / "z").string() + " --quiet");
     EXPECT_EQ(c.status, rz["check"]["collision_free"].get<bool>() ? 0 : 1) << c.err;
+    fs::remove_all(dir);
+}
+
+// The three paper scenes end collision-free by `check` (resolution 64), and no part meshes
+// intersect in the source pose.
+TEST(Run, PaperScenesEndCollisionFreeByCheck) {
+    namespace tf = transformable;
+    const fs::path dir = testutil::tempDir("paper-scenes");
+    for (const char* name : {"board-chair", "cylinder-toy", "car-robot"}) {
+        SCOPED_TRACE(name);
+        const std::string out = (dir / name).string();
+        const testutil::Run r = testutil::run(std::string(TRANSFORMABLE_CLI) + " run " +
+                                              (fs::path(TRANSFORMABLE_SOURCE_DIR) / "scenes" / name / "scene.json").string() +
+                                              " --out " + out + " --resolution 64 --quiet");
+        EXPECT_EQ(r.status, 0) << r.err;
+        const json report = json::parse(testutil::readFile(fs::path(out) / "report.json"));
+        EXPECT_TRUE(report["check"]["collision_free"].get<bool>());
+        EXPECT_EQ(report["check"]["in_path_collisions"].get<size_t>(), 0u);
+        const testutil::Run c = testutil::run(std::string(TRANSFORMABLE_CLI) + " check " + out + " --quiet");
+        EXPECT_EQ(c.status, 0) << c.err;
+        const tf::io::GltfAnimation anim = tf::io::readGlbAnimation((fs::path(out) / "transformation.glb").string());
+        std::vector<tf::TriangleMesh> meshes;
+        for (const auto& n : anim.names) meshes.push_back(tf::io::readMesh((fs::path(out) / "parts" / (n + ".obj")).string()).mesh);
+        const auto embree = tf::makeEmbreeChecker(meshes);
+        EXPECT_TRUE(tf::collidingPairs(*embree, anim.poses.front()).empty());
+    }
     fs::remove_all(dir);
 }

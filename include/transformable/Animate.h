@@ -3,7 +3,8 @@
 // In: the kinematic tree of a segmentation, a collision checker for its part meshes, the
 // source solid and labeling (for level 1's self-collision costs), and the planning options.
 // Out: the level-1 order of the joint groups; per group, in that order (a group whose first
-// plan is not solved while others wait is planned again after them, once) and with the other
+// plan is not solved while others wait is planned again after them, once, and one whose
+// plan still fails moves its parts one after the other, each planned alone) and with the other
 // groups frozen (earlier ones at their targets, later ones at rest), a level-2 RRT-Blossom
 // path of the group's leading part (its mirror partner follows mirrored, other parts of the
 // group follow at the same fraction of their way); keyframes of every part's world transform
@@ -53,12 +54,14 @@ struct GroupMotion {
     std::vector<std::pair<int, int>> unavoidable;  // part pairs touching at both ends
     std::vector<std::pair<int, int>> endContacts;  // pairs touching at either end: not checked along the move
     int attempts = 1;                  // 2 when it was deferred once (see Animation::deferred)
+    int part = -1;                     // the one part that moves, when its group was split
 };
 
 struct Animation {
     OrderResult level1;
     std::vector<GroupMotion> groups;   // in the order they move
     std::vector<int> deferred;         // groups whose first plan failed and that moved after the others
+    std::vector<int> split;            // groups whose last plan failed: their parts moved one by one
     std::vector<double> times;         // keyframe times
     std::vector<std::vector<RigidTransform>> poses;  // [keyframe][part]: world transforms
     double level1Seconds = 0.0, level2Seconds = 0.0;

@@ -305,7 +305,7 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
             for (const auto& pr : gm.unavoidable) unavoidable.push_back({names[size_t(pr.first)], names[size_t(pr.second)]});
             json endContacts = json::array();
             for (const auto& pr : gm.endContacts) endContacts.push_back({names[size_t(pr.first)], names[size_t(pr.second)]});
-            segments.push_back({{"group", gm.name},
+            segments.push_back({{"group", gm.part >= 0 ? gm.name + ":" + names[size_t(gm.part)] : gm.name},
                                 {"status", tf::toString(gm.status)},
                                 {"start", gm.start},
                                 {"end", gm.end},
@@ -321,9 +321,12 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
         }
         json deferred = json::array();
         for (int g : anim.deferred) deferred.push_back(tree.groups[size_t(g)].name);
+        json split = json::array();
+        for (int g : anim.split) split.push_back(tree.groups[size_t(g)].name);
         planning = {{"groups", tree.groups.size()},
                     {"order", order},
                     {"deferred", deferred},
+                    {"split", split},
                     {"tree_nodes", anim.level1.nodes},
                     {"tree_edges", anim.level1.edges},
                     {"level1_cost", anim.level1.pathCost},
