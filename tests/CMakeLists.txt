@@ -38,6 +38,15 @@ transformable_test(test_render)
 transformable_test(test_run)
 target_link_libraries(test_run PRIVATE TinyGLTF::TinyGLTF)
 
+# The real-asset scenes end to end: `ctest -L assets`.
+add_executable(test_assets test_assets.cpp)
+target_compile_options(test_assets PRIVATE ${TRANSFORMABLE_WARNINGS})
+target_compile_definitions(test_assets PRIVATE
+  TRANSFORMABLE_SOURCE_DIR="${CMAKE_SOURCE_DIR}" TRANSFORMABLE_CLI="$<TARGET_FILE:transformable>")
+target_link_libraries(test_assets PRIVATE transformable_lib GTest::gtest_main)
+add_dependencies(test_assets transformable)
+gtest_discover_tests(test_assets DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "assets" TIMEOUT 300)
+
 # The bad-input suite: `ctest -L badinput`.
 add_executable(test_badinput test_badinput.cpp)
 target_compile_options(test_badinput PRIVATE ${TRANSFORMABLE_WARNINGS})

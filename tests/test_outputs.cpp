@@ -65,7 +65,7 @@ TEST_P(Outputs, MasksMatchAnIndependentRasterizationAndNameTheParts) {
     for (const char* png : {"preview.png", "frames.png"}) EXPECT_GT(tf::io::readPng((dir / png).string()).width, 300) << png;
 }
 
-INSTANTIATE_TEST_SUITE_P(Scenes, Outputs, ::testing::Values("board-chair", "cylinder-toy", "car-robot", "truck-humanoid"),
+INSTANTIATE_TEST_SUITE_P(Scenes, Outputs, ::testing::Values("board-chair", "cylinder-toy", "car-robot", "truck-humanoid", "jeep-humanoid", "wuson-boxer"),
                          [](const ::testing::TestParamInfo<const char*>& i) {
                              std::string n = i.param;
                              for (char& c : n)

@@ -5,7 +5,8 @@
 //   /tmp/make_scenes scenes
 //
 // Writes OUTDIR/board-chair/, OUTDIR/cylinder-toy/, OUTDIR/car-robot/ (each: scene.json, source
-// OBJ, target OBJ, <target>.skeleton.json) and OUTDIR/truck-humanoid/scene.json. Every model is
+// OBJ, target OBJ, <target>.skeleton.json) and the scene.json of the real-asset scenes
+// (truck-humanoid, jeep-humanoid, wuson-boxer). Every model is
 // a set of closed, outward-oriented (counter-clockwise from outside) triangle shells; Y is up,
 // figures face +Z, everything is mirror-symmetric about X = 0, sizes in metres. The target
 // skeletons are deliberately a little lopsided (the pipeline symmetrizes them). Vertex counts
@@ -405,6 +406,28 @@ static void truckHumanoid(const fs::path& out) {
   writeText(dir / "scene.json", commonKeys(scene).dump(2) + "\n");
 }
 
+// More real assets of assimp-testmodels, with the robust inside test (their meshes are open):
+// the MilkShape jeep -> the rigged DirectX figure BCN_Epileptic (its skin's bones), and the
+// MilkShape toy Wuson -> the boxing BVH skeleton. Both models are long along Z, symmetric about
+// X = 0 and Y up, as the figures are: no turn, the default sagittal plane.
+static void jeepHumanoid(const fs::path& out) {
+  fs::path dir = out / "jeep-humanoid";
+  fs::create_directories(dir);
+  ojson scene = {{"name", "jeep-humanoid"},
+                 {"source", "/usr/share/assimp/models/MS3D/jeep1.ms3d"},
+                 {"target", {{"skeleton", "/usr/share/assimp/models/X/BCN_Epileptic.X"}, {"max_bones", 10}}}};
+  writeText(dir / "scene.json", commonKeys(scene).dump(2) + "\n");
+}
+
+static void wusonBoxer(const fs::path& out) {
+  fs::path dir = out / "wuson-boxer";
+  fs::create_directories(dir);
+  ojson scene = {{"name", "wuson-boxer"},
+                 {"source", "/usr/share/assimp/models/MS3D/Wuson.ms3d"},
+                 {"target", {{"skeleton", "/usr/share/assimp/models/BVH/Boxing_Toes.bvh"}, {"max_bones", 10}}}};
+  writeText(dir / "scene.json", commonKeys(scene).dump(2) + "\n");
+}
+
 int main(int argc, char** argv) {
   if (argc != 2) {
     std::fprintf(stderr, "usage: make_scenes OUTDIR\n");
@@ -415,5 +438,7 @@ int main(int argc, char** argv) {
   cylinderToy(out);
   carRobot(out);
   truckHumanoid(out);
+  jeepHumanoid(out);
+  wusonBoxer(out);
   return 0;
 }

@@ -42,7 +42,7 @@ endif()
 enable_testing()
 
 # `ctest -L web`. One setup test makes the outputs of the four scenes; the checks need it.
-set(web_scenes board-chair cylinder-toy car-robot truck-humanoid)
+set(web_scenes board-chair cylinder-toy car-robot truck-humanoid jeep-humanoid wuson-boxer)
 set(web_out ${CMAKE_CURRENT_BINARY_DIR}/out)
 add_test(NAME web_outputs
   COMMAND bash ${web_dir}/run-scenes.sh $<TARGET_FILE:transformable> ${CMAKE_SOURCE_DIR}/scenes ${web_out} ${web_scenes})

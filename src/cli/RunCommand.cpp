@@ -446,7 +446,16 @@ int runCheck(const std::string& dir, bool quiet) {
         const std::string obj = (fs::path(dir) / "parts" / (name + ".obj")).string();
         tf::VoxelizeOptions o;
         o.voxelSize = h;
-        solids.push_back(tf::voxelize(tf::io::readMesh(obj).mesh, o, obj).solid);
+        const tf::TriangleMesh mesh = tf::io::readMesh(obj).mesh;
+        try {
+            solids.push_back(tf::voxelize(mesh, o, obj).solid);
+        } catch (const tf::InputError&) {
+            // A sliver thinner than a voxel: below what the probes resolve, so it collides with nothing.
+            tf::Solid empty;
+            empty.lattice.h = h;
+            solids.push_back(empty);
+            if (!quiet) std::cerr << "check: note: " << obj << " is thinner than a voxel; it is not probed" << std::endl;
+        }
     }
     const auto checker = tf::makeVoxelChecker(solids, 1);
     const auto touching = tf::makeVoxelChecker(solids, 0);

@@ -94,6 +94,17 @@ public:
         if (in.bad()) throw InputError(file_, "cannot read");
     }
     bool done() const { return pos_ >= tokens_.size(); }
+    size_t left() const { return tokens_.size() - pos_; }
+    int line() const { return done() ? 0 : tokens_[pos_].line; }
+    // Whether every token from here on is a finite number.
+    bool restAreNumbers() const {
+        for (size_t i = pos_; i < tokens_.size(); ++i) {
+            char* end = nullptr;
+            const double d = std::strtod(tokens_[i].text.c_str(), &end);
+            if (end == tokens_[i].text.c_str() || *end != '\0' || !std::isfinite(d)) return false;
+        }
+        return true;
+    }
     const std::string& peek() const {
         static const std::string none;
         return done() ? none : tokens_[pos_].text;
@@ -210,6 +221,7 @@ SkeletonReadResult readBvh(std::istream& in, const std::string& name) {
     t.expect("HIERARCHY");
     t.expect("ROOT");
     BvhParser p{t, {}, 0, {}};
+    std::string extra;  // a warning about motion data past the last frame
     p.joint(t.next("the root joint's name"), Vec3(0.0), -1, 0);
     p.s.root = 0;
     if (!t.done()) {
@@ -228,9 +240,16 @@ SkeletonReadResult readBvh(std::istream& in, const std::string& name) {
                 t.fail("motion data ends after " + std::to_string(k) + " of " + std::to_string(want) + " values");
             t.number("a motion value");
         }
-        if (!t.done()) t.fail("unexpected data after the last frame");
+        // More frames than the Frames: line says (Debian's Boxing_Toes.bvh has one): motion is
+        // not used, so this is a warning; anything but numbers is still an error.
+        if (!t.done() && !t.restAreNumbers()) t.fail("unexpected data after the last frame");
+        if (!t.done())
+            extra = "line " + std::to_string(t.line()) + ": " + std::to_string(t.left()) + " motion values after the last of the " +
+                    std::to_string(frames) + " frames are ignored";
     }
-    return finishImported(std::move(p.s), "bvh", name);
+    SkeletonReadResult r = finishImported(std::move(p.s), "bvh", name);
+    if (!extra.empty()) r.warnings.insert(r.warnings.begin(), extra);
+    return r;
 }
 
 // ---------------------------------------------------------------------------------------
