@@ -99,10 +99,10 @@ struct ErrorBar {
     double relative = 0.0;
 };
 
-// A grouped bar chart of the relative errors, log scale from 1 % to 10 000 %, as PNG.
+// A grouped bar chart of the relative errors, log scale from 1 % to 100 000 %, as PNG.
 void writeErrorPlot(const std::string& path, const std::vector<ErrorBar>& bars) {
     using transformable::Image;
-    const int W = 900, H = 520, left = 110, right = 30, top = 60, bottom = 90;
+    const int W = 1100, H = 520, left = 110, right = 30, top = 60, bottom = 90;
     Image im;
     im.width = W;
     im.height = H;
@@ -112,14 +112,14 @@ void writeErrorPlot(const std::string& path, const std::vector<ErrorBar>& bars) 
             for (int x = std::max(0, x0); x < std::min(W, x1); ++x)
                 for (int k = 0; k < 3; ++k) im.rgb[3 * (size_t(y) * W + size_t(x)) + size_t(k)] = c[size_t(k)];
     };
-    const double lo = 0.0, hi = 4.0;  // log10 of percent: 1 % .. 10 000 %
+    const double lo = 0.0, hi = 5.0;  // log10 of percent: 1 % .. 100 000 %
     auto yOf = [&](double pct) {
         const double l = std::clamp(std::log10(std::max(pct, 1.0)), lo, hi);
         return int(std::lround(top + (H - top - bottom) * (1.0 - (l - lo) / (hi - lo))));
     };
     const std::array<std::array<uint8_t, 3>, 3> colours{{{{66, 114, 196}}, {{220, 90, 60}}, {{90, 170, 90}}}};
     const std::array<uint8_t, 3> ink{{40, 40, 40}}, grid{{225, 225, 225}};
-    for (int d = 0; d <= 4; ++d) {
+    for (int d = 0; d <= 5; ++d) {
         const int y = yOf(std::pow(10.0, d));
         fill(left, y, W - right, y + 1, grid);
         const std::string label = std::to_string(int(std::pow(10.0, d))) + "%";
@@ -142,7 +142,9 @@ void writeErrorPlot(const std::string& path, const std::vector<ErrorBar>& bars) 
             }
             fill(x + 2, yOf(100.0 * b.relative), x + barW - 2, H - bottom, colours[size_t(b.term)]);
         }
-        transformable::drawText(im, gx + (groupW - transformable::textWidth(scenes[g], 2)) / 2, H - bottom + 12, scenes[g], 2, ink);
+        const int scale = transformable::textWidth(scenes[g], 2) > groupW - 6 ? 1 : 2;
+        transformable::drawText(im, gx + (groupW - transformable::textWidth(scenes[g], scale)) / 2, H - bottom + 12, scenes[g],
+                                scale, ink);
     }
     const std::string title = "bounding-box volume terms: relative error against exact";
     transformable::drawText(im, (W - transformable::textWidth(title, 2)) / 2, 20, title, 2, ink);
@@ -153,6 +155,42 @@ void writeErrorPlot(const std::string& path, const std::vector<ErrorBar>& bars) 
     }
     transformable::drawText(im, left + 360, H - 40, "- : exact term is 0", 2, ink);
     transformable::io::writePng(path, im, {{"Software", "transformable paper_tables"}});
+}
+
+// Exact against bbox for one scene: the terms of the exact optimizer's segmentation (`ours`)
+// evaluated both ways, and each mode's optimizer scored exactly.
+void compareModes(const std::string& name, const PreparedScene& ps, const SegmentOptions& so, const Outcome& ours, json& js,
+                  std::ostringstream& modes, std::ostringstream& scored, std::vector<ErrorBar>& bars) {
+    const Scene& scene = ps.scene;
+    const Skeleton& T = ps.prepared.target;
+    ObjectiveOptions exact, bbox;
+    exact.weights = bbox.weights = scene.weights;
+    bbox.volume = VolumeMode::BoundingBox;
+    const Solid* target = ps.hasTarget() ? &ps.target.solid : nullptr;
+    Objective oe(ps.source.solid, target, T, ps.prepared.plane, ps.prepared.ds, exact);
+    Objective ob(ps.source.solid, target, T, ps.prepared.plane, ps.prepared.ds, bbox);
+    const ObjectiveTerms te = oe.evaluate(ours.seg.skeleton), tb = ob.evaluate(ours.seg.skeleton);
+    const double e[5] = {te.q1, te.q2, te.q3, te.q4, te.q5}, b[5] = {tb.q1, tb.q2, tb.q3, tb.q4, tb.q5};
+    for (int k = 0; k < 5; ++k) {
+        const bool zero = std::abs(e[k]) < 1e-12;
+        const double rel = zero ? 0.0 : std::abs(b[k] - e[k]) / std::abs(e[k]);
+        modes << "| " << name << " | Q" << k + 1 << " | " << num(e[k], 4) << " | " << num(b[k], 4) << " | "
+              << (zero ? std::string(b[k] == 0.0 ? "0" : "n/a (exact is 0)") : num(rel)) << " |\n";
+        if (k < 3) bars.push_back({name, k, zero ? -1.0 : rel});
+        js["exact_vs_bbox"]["Q" + std::to_string(k + 1)] = {{"exact", e[k]}, {"bbox", b[k]},
+                                                             {"relative_error", zero ? json(nullptr) : json(rel)}};
+    }
+    SegmentOptions sb = so;
+    sb.objective.volume = VolumeMode::BoundingBox;
+    const Outcome byBox = runOnce(ps, sb, false);
+    for (const Outcome* o : {&ours, &byBox}) {
+        const ObjectiveTerms t = oe.evaluate(o->seg.skeleton);
+        scored << "| " << name << " | " << (o == &ours ? "exact" : "bbox") << " | " << num(t.total(), 4) << " | "
+               << num(o->seg.quality.targetIou) << " | " << num(o->seg.quality.selfCollisionFraction) << " |\n";
+        js[o == &ours ? "optimizer_exact" : "optimizer_bbox"] = {{"exact_total", t.total()},
+                                                                  {"target_iou", o->seg.quality.targetIou},
+                                                                  {"self_collision_fraction", o->seg.quality.selfCollisionFraction}};
+    }
 }
 
 int main(int argc, char** argv) {
@@ -188,7 +226,8 @@ int main(int argc, char** argv) {
     ablation << "## Fig. 8 ablation\n\nEach term left out in turn, seeds 1.." << seeds
              << ", means over the seeds (self-collision and target IoU scored exactly).\n\n"
                 "| scene | left out | final energy | target IoU | self-collision |\n|---|---|---|---|---|\n";
-    modes << "## Exact against bounding-box volumes\n\nThe terms of the exact optimizer's segmentation (seed 1) "
+    modes << "## Exact against bounding-box volumes\n\nThe three paper scenes and the real-asset scenes (truck-humanoid, "
+             "jeep-humanoid, wuson-boxer: Debian's assimp-testmodels, no target model). The terms of the exact optimizer's segmentation (seed 1) "
              "evaluated both ways, with the relative error of the bounding-box figure; then each mode's optimizer, scored "
              "exactly. Q4 and Q5 are not volumes, so they are the same both ways.\n\n| scene | term | exact | bbox | relative error |\n|---|---|---|---|---|\n";
     std::vector<ErrorBar> bars;
@@ -258,36 +297,22 @@ int main(int argc, char** argv) {
             ablation << "| " << paper.scene << " | " << name << " | " << num(energy) << " | " << num(iou) << " | " << num(collision) << " |\n";
             js["ablation"][name] = {{"energy", energy}, {"target_iou", iou}, {"self_collision_fraction", collision}};
         }
-        // Exact against bbox: one segmentation evaluated both ways.
-        ObjectiveOptions exact, bbox;
-        exact.weights = bbox.weights = scene.weights;
-        bbox.volume = VolumeMode::BoundingBox;
-        const Solid* target = ps.hasTarget() ? &ps.target.solid : nullptr;
-        Objective oe(ps.source.solid, target, T, ps.prepared.plane, ps.prepared.ds, exact);
-        Objective ob(ps.source.solid, target, T, ps.prepared.plane, ps.prepared.ds, bbox);
-        const ObjectiveTerms te = oe.evaluate(ours.seg.skeleton), tb = ob.evaluate(ours.seg.skeleton);
-        const double e[5] = {te.q1, te.q2, te.q3, te.q4, te.q5}, b[5] = {tb.q1, tb.q2, tb.q3, tb.q4, tb.q5};
-        for (int k = 0; k < 5; ++k) {
-            const bool zero = std::abs(e[k]) < 1e-12;
-            const double rel = zero ? 0.0 : std::abs(b[k] - e[k]) / std::abs(e[k]);
-            modes << "| " << paper.scene << " | Q" << k + 1 << " | " << num(e[k], 4) << " | " << num(b[k], 4) << " | "
-                  << (zero ? std::string(b[k] == 0.0 ? "0" : "n/a (exact is 0)") : num(rel)) << " |\n";
-            if (k < 3) bars.push_back({paper.scene, k, zero ? -1.0 : rel});
-            js["exact_vs_bbox"]["Q" + std::to_string(k + 1)] = {{"exact", e[k]}, {"bbox", b[k]},
-                                                                 {"relative_error", zero ? json(nullptr) : json(rel)}};
-        }
-        SegmentOptions sb = so;
-        sb.objective.volume = VolumeMode::BoundingBox;
-        const Outcome byBox = runOnce(ps, sb, false);
-        for (const Outcome* o : {&ours, &byBox}) {
-            const ObjectiveTerms t = oe.evaluate(o->seg.skeleton);
-            scored << "| " << paper.scene << " | " << (o == &ours ? "exact" : "bbox") << " | " << num(t.total(), 4) << " | "
-                   << num(o->seg.quality.targetIou) << " | " << num(o->seg.quality.selfCollisionFraction) << " |\n";
-            js[o == &ours ? "optimizer_exact" : "optimizer_bbox"] = {{"exact_total", t.total()},
-                                                                      {"target_iou", o->seg.quality.targetIou},
-                                                                      {"self_collision_fraction", o->seg.quality.selfCollisionFraction}};
-        }
+        compareModes(paper.scene, ps, so, ours, js, modes, scored, bars);
         results["scenes"][paper.scene] = js;
+    }
+    // The real-asset scenes: exact against bbox only (no target model, so Q3 is 0 both ways).
+    for (const char* name : {"truck-humanoid", "jeep-humanoid", "wuson-boxer"}) {
+        std::fprintf(stderr, "paper_tables: %s\n", name);
+        Scene scene = io::readScene(std::string(TRANSFORMABLE_SOURCE_DIR) + "/scenes/" + name + "/scene.json");
+        scene.resolution = resolution;
+        const PreparedScene ps = prepareScene(scene);
+        json js;
+        SegmentOptions so;
+        so.maxIterations = scene.annealing.maxIterations;
+        so.seed = 1;
+        const Outcome ours = runOnce(ps, so, false);
+        compareModes(name, ps, so, ours, js, modes, scored, bars);
+        results["real_assets"][name] = js;
     }
     for (size_t r = 0; r < rows.size(); ++r) {
         t1 << "| " << labels[r] << " | ";
