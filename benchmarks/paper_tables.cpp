@@ -60,6 +60,22 @@ struct Outcome {
     bool planned = false;
 };
 
+// scenes/<name> at `resolution`, loaded, preprocessed and voxelized.
+PreparedScene prepareNamed(const char* name, long long resolution) {
+    std::fprintf(stderr, "paper_tables: %s\n", name);
+    Scene scene = io::readScene(std::string(TRANSFORMABLE_SOURCE_DIR) + "/scenes/" + name + "/scene.json");
+    scene.resolution = resolution;
+    return prepareScene(scene);
+}
+
+// The annealing every table starts from: the scene's Imax, seed 1.
+SegmentOptions seedOne(const Scene& scene) {
+    SegmentOptions so;
+    so.maxIterations = scene.annealing.maxIterations;
+    so.seed = 1;
+    return so;
+}
+
 Outcome runOnce(const PreparedScene& ps, SegmentOptions so, bool plan) {
     Outcome o;
     so.objective.weights = ps.scene.weights;
@@ -235,14 +251,10 @@ int main(int argc, char** argv) {
     scored << "\n| scene | optimizer | exact Q (total) | target IoU | self-collision |\n|---|---|---|---|---|\n";
 
     for (const PaperRow& paper : kPaper) {
-        std::fprintf(stderr, "paper_tables: %s\n", paper.scene);
-        Scene scene = io::readScene(std::string(TRANSFORMABLE_SOURCE_DIR) + "/scenes/" + paper.scene + "/scene.json");
-        scene.resolution = resolution;
-        const PreparedScene ps = prepareScene(scene);
+        const PreparedScene ps = prepareNamed(paper.scene, resolution);
+        const Scene& scene = ps.scene;
         json js;
-        SegmentOptions so;
-        so.maxIterations = scene.annealing.maxIterations;
-        so.seed = 1;
+        const SegmentOptions so = seedOne(scene);
         const Outcome ours = runOnce(ps, so, true);
         SegmentOptions naive = so;
         naive.method = SegmentMethod::Naive;
@@ -302,14 +314,9 @@ int main(int argc, char** argv) {
     }
     // The real-asset scenes: exact against bbox only (no target model, so Q3 is 0 both ways).
     for (const char* name : {"truck-humanoid", "jeep-humanoid", "wuson-boxer"}) {
-        std::fprintf(stderr, "paper_tables: %s\n", name);
-        Scene scene = io::readScene(std::string(TRANSFORMABLE_SOURCE_DIR) + "/scenes/" + name + "/scene.json");
-        scene.resolution = resolution;
-        const PreparedScene ps = prepareScene(scene);
+        const PreparedScene ps = prepareNamed(name, resolution);
         json js;
-        SegmentOptions so;
-        so.maxIterations = scene.annealing.maxIterations;
-        so.seed = 1;
+        const SegmentOptions so = seedOne(ps.scene);
         const Outcome ours = runOnce(ps, so, false);
         compareModes(name, ps, so, ours, js, modes, scored, bars);
         results["real_assets"][name] = js;
