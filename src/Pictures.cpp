@@ -90,12 +90,19 @@ Image blank(int w, int h) {
 
 // Renders posed parts framed on `frame` (or on their own bounds when empty) into an image.
 Image panel(const std::vector<RenderItem>& items, const Box3& frame, const PicturesOptions& o) {
-    const Camera cam = frameBox(frame.empty() ? itemBounds(items) : frame, o.panelWidth, o.panelHeight, o.viewDir);
+    const Camera cam = frameBox(frame.empty() ? itemBounds(items) : frame, o.panelWidth, o.panelHeight, o.viewDir, 30.0, o.up);
     RenderOptions ro;
     ro.samplesPerAxis = o.samplesPerAxis;
     ro.maxRanks = 1;
     return toImage(render(items, cam, ro));
 }
+
+void label(Image& im, const std::string& text) {
+    const int scale = std::max(2, im.width / 160);
+    drawText(im, (im.width - textWidth(text, scale)) / 2, 8, text, scale, {{40, 40, 40}});
+}
+
+}  // namespace
 
 std::vector<RenderItem> posedItems(const PictureParts& parts, const std::vector<RigidTransform>& poses) {
     if (poses.size() != parts.meshes.size() || parts.colours.size() != parts.meshes.size())
@@ -112,17 +119,29 @@ std::vector<RenderItem> posedItems(const PictureParts& parts, const std::vector<
     return items;
 }
 
-void label(Image& im, const std::string& text) {
-    const int scale = std::max(2, im.width / 160);
-    drawText(im, (im.width - textWidth(text, scale)) / 2, 8, text, scale, {{40, 40, 40}});
+Box3 animationBounds(const PictureParts& parts, const std::vector<std::vector<RigidTransform>>& keyframes) {
+    Box3 frame;
+    for (const auto& pose : keyframes) {
+        const Box3 b = itemBounds(posedItems(parts, pose));
+        frame.extend(b.min);
+        frame.extend(b.max);
+    }
+    return frame;
 }
 
-}  // namespace
+PicturesOptions picturesOptionsFor(const std::string& up) {
+    PicturesOptions o;
+    if (up == "z") {  // the Y-up view turned back by glTF's (x, y, z) -> (x, z, -y)
+        o.viewDir = Vec3(o.viewDir.x, -o.viewDir.z, o.viewDir.y);
+        o.up = Vec3(0.0, 0.0, 1.0);
+    }
+    return o;
+}
 
 Image toImage(const RenderResult& r) {
     Image im = blank(r.width, r.height);
-    for (size_t p = 0; p < size_t(r.width) * size_t(r.height); ++p)
-        for (int k = 0; k < 3; ++k) im.rgb[3 * p + size_t(k)] = toSrgb8(r.rgba[4 * p + size_t(k)]);
+    for (size_t p = 0; p < size_t(r.width) * size_t(r.height); ++p)  // premultiplied colour over white
+        for (int k = 0; k < 3; ++k) im.rgb[3 * p + size_t(k)] = toSrgb8(r.rgba[4 * p + size_t(k)] + (1.0f - r.rgba[4 * p + 3]));
     return im;
 }
 
@@ -194,13 +213,8 @@ Image framesPicture(const PictureParts& parts, const std::vector<double>& times,
     const double t0 = times.front(), t1 = times.back();
     for (int k = 0; k < o.frames; ++k) moments.push_back(o.frames == 1 ? t1 : t0 + (t1 - t0) * k / (o.frames - 1));
     std::vector<std::vector<RigidTransform>> at;
-    Box3 frame;
-    for (double t : moments) {
-        at.push_back(sampleAnimation(times, poses, pivots, t));
-        const Box3 b = itemBounds(posedItems(parts, at.back()));
-        frame.extend(b.min);
-        frame.extend(b.max);
-    }
+    for (double t : moments) at.push_back(sampleAnimation(times, poses, pivots, t));
+    const Box3 frame = animationBounds(parts, at);
     std::vector<Image> panels;
     PicturesOptions small = o;
     for (size_t k = 0; k < moments.size(); ++k) {

@@ -39,20 +39,23 @@ std::array<double, 16> Camera::worldToNDC() const {
     const double ty = std::tan(0.5 * fovYDeg * M_PI / 180.0);
     const double tx = ty * double(width) / double(height);
     const std::array<double, 16> c = worldToCamera();
-    // Rows of the projection: x / tx, y / ty, z (kept), w = z.
+    // OpenEXR's (RenderMan's) NDC: (0, 0) at the image's top-left corner, (1, 1) at its
+    // bottom-right, after division by w = camera depth. Rows: x = (x / tx + z) / 2,
+    // y = (z - y / ty) / 2, z kept, w = z.
     std::array<double, 16> m{};
     for (int col = 0; col < 4; ++col) {
-        m[col * 4 + 0] = c[col * 4 + 0] / tx;
-        m[col * 4 + 1] = c[col * 4 + 1] / ty;
+        m[col * 4 + 0] = 0.5 * (c[col * 4 + 0] / tx + c[col * 4 + 2]);
+        m[col * 4 + 1] = 0.5 * (c[col * 4 + 2] - c[col * 4 + 1] / ty);
         m[col * 4 + 2] = c[col * 4 + 2];
         m[col * 4 + 3] = c[col * 4 + 2];
     }
     return m;
 }
 
-Camera frameBox(const Box3& box, int width, int height, Vec3 viewDir, double fovYDeg) {
+Camera frameBox(const Box3& box, int width, int height, Vec3 viewDir, double fovYDeg, Vec3 up) {
     if (box.empty()) throw std::invalid_argument("frameBox: empty box");
     Camera c;
+    c.up = up;
     c.width = width;
     c.height = height;
     c.fovYDeg = fovYDeg;
@@ -204,10 +207,7 @@ RenderResult render(const std::vector<RenderItem>& items, const Camera& camera, 
                 for (int sy = 0; sy < n; ++sy)
                     for (int sx = 0; sx < n; ++sx) {
                         const auto s = trace(x + (sx + 0.5) / n, y + (sy + 0.5) / n);
-                        if (s.first.item < 0) {
-                            for (int k = 0; k < 3; ++k) rgb[k] += options.background[size_t(k)];
-                            continue;
-                        }
+                        if (s.first.item < 0) continue;  // premultiplied: a miss adds nothing
                         ++covered;
                         const auto c = shade(s.first, s.second);
                         for (int k = 0; k < 3; ++k) rgb[k] += c[size_t(k)];

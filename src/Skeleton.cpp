@@ -82,14 +82,30 @@ double Skeleton::boneLength(int bone) const {
 
 namespace {
 
-// Valid UTF-8 without control characters (names go into JSON, glTF and EXR headers).
+// Valid UTF-8 (shortest forms, no surrogates, at most U+10FFFF) without C0 or C1 control
+// characters: names go into JSON, glTF and EXR headers, which reject anything else.
 bool printableUtf8(const std::string& s) {
+    auto byte = [&](size_t i) { return static_cast<unsigned char>(s[i]); };
     for (size_t i = 0; i < s.size();) {
-        const unsigned char c = static_cast<unsigned char>(s[i]);
-        size_t n = c < 0x80 ? 1 : (c >> 5) == 0x6 ? 2 : (c >> 4) == 0xe ? 3 : (c >> 3) == 0x1e ? 4 : 0;
-        if (n == 0 || i + n > s.size() || (n == 1 && (c < 0x20 || c == 0x7f)) || (n == 2 && c < 0xc2)) return false;
-        for (size_t k = 1; k < n; ++k)
-            if ((static_cast<unsigned char>(s[i + k]) >> 6) != 0x2) return false;
+        const unsigned char c = byte(i);
+        if (c < 0x80) {
+            if (c < 0x20 || c == 0x7f) return false;
+            ++i;
+            continue;
+        }
+        size_t n;
+        unsigned char lo = 0x80, hi = 0xbf;  // the second byte's range
+        if (c >= 0xc2 && c <= 0xdf) n = 2;
+        else if (c == 0xe0) n = 3, lo = 0xa0;
+        else if (c >= 0xe1 && c <= 0xef) n = 3, hi = c == 0xed ? 0x9f : 0xbf;
+        else if (c == 0xf0) n = 4, lo = 0x90;
+        else if (c >= 0xf1 && c <= 0xf3) n = 4;
+        else if (c == 0xf4) n = 4, hi = 0x8f;
+        else return false;
+        if (i + n > s.size() || byte(i + 1) < lo || byte(i + 1) > hi) return false;
+        for (size_t k = 2; k < n; ++k)
+            if (byte(i + k) < 0x80 || byte(i + k) > 0xbf) return false;
+        if (c == 0xc2 && byte(i + 1) <= 0x9f) return false;  // U+0080..U+009F: C1 controls
         i += n;
     }
     return true;

@@ -56,7 +56,7 @@ target_link_libraries(test_badinput PRIVATE GTest::gtest_main nlohmann_json::nlo
 add_dependencies(test_badinput transformable)
 gtest_discover_tests(test_badinput DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "badinput")
 
-# The outputs of the four scenes made by the web tests' fixture (web/CMakeLists.txt).
+# The outputs of the six scenes made by the web tests' fixture (web/CMakeLists.txt).
 if(TARGET viewer_template)
   add_executable(test_outputs test_outputs.cpp)
   target_compile_options(test_outputs PRIVATE ${TRANSFORMABLE_WARNINGS})

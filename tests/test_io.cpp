@@ -363,3 +363,14 @@ TEST(Fuzz, CorpusAndRegressionsAreReadOrRefusedCleanly) {
     }
     EXPECT_GE(files, 9u);
 }
+
+TEST(SkeletonIO, NamesMustBeUtf8ThatJsonAccepts) {
+    // Surrogates, overlong forms and C1 controls are not names: nlohmann's dump() rejects them.
+    for (const char* bad : {"Hip\xed\xa0\x80", "Hip\xe0\x80\xaf", "Hip\xc2\x85", "Hip\xf5\x80\x80\x80"}) {
+        std::istringstream in(std::string("HIERARCHY\nROOT ") + bad +
+                              "\n{\n OFFSET 0 0 0\n CHANNELS 3 Xposition Yposition Zposition\n End Site\n {\n  OFFSET 0 1 0\n }\n}\n");
+        EXPECT_THROW(io::readBvh(in, "bad.bvh"), InputError) << bad;
+    }
+    std::istringstream good("HIERARCHY\nROOT H\xc3\xbc" "fte\n{\n OFFSET 0 0 0\n CHANNELS 3 Xposition Yposition Zposition\n End Site\n {\n  OFFSET 0 1 0\n }\n}\n");
+    EXPECT_NO_THROW(io::readBvh(good, "good.bvh"));
+}

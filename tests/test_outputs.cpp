@@ -1,4 +1,4 @@
-// The outputs of `run` on the three paper scenes and truck-humanoid, as made by ctest's
+// The outputs of `run` on the three paper scenes and the three real-asset scenes, as made by ctest's
 // web_outputs fixture (web/run-scenes.sh): masks.exr read back with OpenEXR against an
 // independent rasterization with the file's own camera, the Cryptomatte manifest against the
 // part names, and the pictures. The web tests check the .glb files and the viewer.

@@ -262,3 +262,35 @@ TEST(Pictures, PreviewHasAPanelPerModelAndRoundTripsThroughPng) {
     EXPECT_EQ(sheet.width, 4 * 120 + 5 * 6);
     EXPECT_EQ(sheet.height, 2 * 100 + 3 * 6);
 }
+
+TEST(Render, NdcFollowsOpenExrAndColourIsPremultiplied) {
+    ThreeParts s;
+    const auto items = s.items();
+    const tf::Camera cam = tf::frameBox(tf::itemBounds(items), 200, 100);
+    const std::array<double, 16> m = cam.worldToNDC();
+    auto ndc = [&](const Vec3& p) {  // column-major
+        double o[4];
+        for (int r = 0; r < 4; ++r) o[r] = m[size_t(r)] * p.x + m[size_t(4 + r)] * p.y + m[size_t(8 + r)] * p.z + m[size_t(12 + r)];
+        return std::array<double, 2>{{o[0] / o[3], o[1] / o[3]}};
+    };
+    const auto centre = ndc(cam.target);
+    EXPECT_NEAR(centre[0], 0.5, 1e-9);
+    EXPECT_NEAR(centre[1], 0.5, 1e-9);
+    // The top-left corner of the image is (0, 0), the bottom-right (1, 1).
+    const double ty = std::tan(0.5 * cam.fovYDeg * M_PI / 180.0), tx = ty * 2.0;
+    const Vec3 topLeft = cam.eye + cam.forward() - tx * cam.right() + ty * cam.upward();
+    const Vec3 bottomRight = cam.eye + cam.forward() + tx * cam.right() - ty * cam.upward();
+    EXPECT_NEAR(ndc(topLeft)[0], 0.0, 1e-9);
+    EXPECT_NEAR(ndc(topLeft)[1], 0.0, 1e-9);
+    EXPECT_NEAR(ndc(bottomRight)[0], 1.0, 1e-9);
+    EXPECT_NEAR(ndc(bottomRight)[1], 1.0, 1e-9);
+    // Premultiplied: where nothing is hit the colour is 0; the picture puts it over white.
+    const tf::RenderResult r = tf::render(items, cam);
+    const tf::Image im = tf::toImage(r);
+    for (size_t p = 0; p < r.id.size(); ++p) {
+        for (int k = 0; k < 3; ++k) ASSERT_LE(r.rgba[4 * p + size_t(k)], r.rgba[4 * p + 3] + 1e-6f);
+        if (r.rgba[4 * p + 3] == 0.0f) {
+            ASSERT_EQ(im.rgb[3 * p], 255);
+        }
+    }
+}

@@ -41,7 +41,7 @@ endif()
 # Testing for this directory even when it is added before the top level's enable_testing().
 enable_testing()
 
-# `ctest -L web`. One setup test makes the outputs of the four scenes; the checks need it.
+# `ctest -L web`. One setup test makes the outputs of the six scenes; the checks need it.
 set(web_scenes board-chair cylinder-toy car-robot truck-humanoid jeep-humanoid wuson-boxer)
 set(web_out ${CMAKE_CURRENT_BINARY_DIR}/out)
 add_test(NAME web_outputs

@@ -29,6 +29,7 @@ struct PicturesOptions {
     int panelHeight = 420;             // pixels per panel
     int samplesPerAxis = 3;            // n x n samples per pixel
     Vec3 viewDir{-0.55, -0.45, -0.70}; // from the camera toward the model (a three-quarter view from above)
+    Vec3 up{0.0, 1.0, 0.0};            // the world direction that appears upward
     int frames = 8;                    // moments on the contact sheet
     int columns = 4;                   // contact-sheet columns
 };
@@ -37,6 +38,16 @@ struct PictureParts {
     std::vector<TriangleMesh> meshes;                // source coordinates
     std::vector<std::array<float, 3>> colours;       // linear RGB, one per part
 };
+
+// The default options for a source whose up axis is `up` ("y" or "z"): the same
+// three-quarter view from above, turned with the source.
+PicturesOptions picturesOptionsFor(const std::string& up);
+
+// Each part as a render item in `poses` (id i + 1 for part i), and the box around the parts
+// in every one of `keyframes` (one camera for a whole animation).
+struct RenderItem;
+std::vector<RenderItem> posedItems(const PictureParts& parts, const std::vector<RigidTransform>& poses);
+Box3 animationBounds(const PictureParts& parts, const std::vector<std::vector<RigidTransform>>& keyframes);
 
 Image previewPicture(const PictureParts& parts, const std::vector<RigidTransform>& transformed,
                      const TriangleMesh* target, const PicturesOptions& options = {});
@@ -48,7 +59,7 @@ Image framesPicture(const PictureParts& parts, const std::vector<double>& times,
 
 // Building blocks, also used by the CLI and tests.
 struct RenderResult;
-Image toImage(const RenderResult& r);  // the shaded colour, sRGB-encoded
+Image toImage(const RenderResult& r);  // the shaded colour over white, sRGB-encoded
 // Draws `text` (printable ASCII; lower case is drawn as upper case) with its top-left corner
 // at (x, y), in a 5x7 pixel font magnified `scale` times; clipped to the image.
 void drawText(Image& image, int x, int y, const std::string& text, int scale, std::array<uint8_t, 3> colour);

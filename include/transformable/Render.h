@@ -5,7 +5,8 @@
 // camera depth and world normal; over a regular n x n grid of samples per pixel, the shaded
 // colour with alpha coverage and, for every id seen, the fraction of samples it covers
 // (ranked, most first), which is what Cryptomatte's ranking filter stores. Sampling is a fixed
-// grid, so a render is deterministic on any thread count.
+// grid, so a render is deterministic on any thread count. Colour is premultiplied (nothing
+// behind the parts), as compositors expect; Pictures.h's toImage puts it over white.
 // Preconditions: at least one item with a non-empty mesh; width, height and spp positive.
 #pragma once
 
@@ -33,15 +34,15 @@ struct Camera {
     // OpenEXR's worldToCamera convention: x right, y up, +z along the view direction
     // (a left-handed frame); returned column-major, p_cam = M * (p, 1).
     std::array<double, 16> worldToCamera() const;
-    // Camera space to normalized device coordinates: x, y in [-1, 1] over the image after
-    // division by w (= camera depth); column-major.
+    // World to OpenEXR's normalized device coordinates: (0, 0) at the image's top-left
+    // corner and (1, 1) at its bottom-right after division by w (= camera depth); column-major.
     std::array<double, 16> worldToNDC() const;
 };
 
 // A camera looking along `viewDir` (from the camera toward the model) that frames `box` with
-// a small margin.
+// a small margin, `up` appearing upward.
 Camera frameBox(const Box3& box, int width, int height, Vec3 viewDir = Vec3(-0.55, -0.45, -0.70),
-                double fovYDeg = 30.0);
+                double fovYDeg = 30.0, Vec3 up = Vec3(0.0, 1.0, 0.0));
 
 struct RenderItem {
     const TriangleMesh* mesh = nullptr;          // in its own coordinates
@@ -53,7 +54,6 @@ struct RenderItem {
 struct RenderOptions {
     int samplesPerAxis = 3;                          // n: n x n samples per pixel for colour and coverage
     int maxRanks = 6;                                // ids kept per pixel for coverage (Cryptomatte's 6)
-    std::array<float, 3> background{{1.0f, 1.0f, 1.0f}};  // colour behind everything
 };
 
 inline constexpr float kBackgroundDepth = 1e10f;  // depth written where no surface is hit
@@ -63,7 +63,7 @@ struct RenderResult {
     std::vector<uint32_t> id;        // [pixel] item id at the pixel centre (0 = background)
     std::vector<float> depth;        // [pixel] camera depth at the pixel centre, kBackgroundDepth if none
     std::vector<float> normal;       // [3 * pixel] world normal facing the camera, 0 for background
-    std::vector<float> rgba;         // [4 * pixel] shaded colour over samples, alpha = coverage
+    std::vector<float> rgba;         // [4 * pixel] shaded colour over samples, premultiplied by alpha = coverage
     int ranks = 0;                   // coverage entries per pixel
     std::vector<uint32_t> rankId;    // [ranks * pixel] ids by coverage, most first (0 = unused)
     std::vector<float> rankCoverage; // [ranks * pixel] their fraction of the pixel's samples

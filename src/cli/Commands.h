@@ -48,6 +48,7 @@ struct Design {
     std::vector<Vec3> pivots;
     std::vector<double> times;
     std::vector<std::vector<RigidTransform>> poses;  // [keyframe][part]
+    std::string up = "y";                            // the source's up axis (scene key `up`)
 };
 // The parts' pose for a --view value: source, transformed or time=T (InputError otherwise).
 std::vector<RigidTransform> viewPose(const Design& d, const std::string& view);

@@ -36,28 +36,12 @@ std::vector<RigidTransform> viewPose(const Design& d, const std::string& view) {
 Image writeMasks(const std::string& path, const Design& d, const std::string& view, int width, int height, int spp,
                  const std::map<std::string, std::string>& metadata) {
     const std::vector<RigidTransform> pose = viewPose(d, view);
-    auto items = [&](const std::vector<RigidTransform>& p) {
-        std::vector<tf::RenderItem> v;
-        for (size_t i = 0; i < d.parts.meshes.size(); ++i) {
-            tf::RenderItem it;
-            it.mesh = &d.parts.meshes[i];
-            it.pose = p[i];
-            it.colour = d.parts.colours[i];
-            it.id = uint32_t(i + 1);
-            v.push_back(it);
-        }
-        return v;
-    };
-    Box3 frame;  // every keyframe's bounds: one camera for all views
-    for (const auto& p : d.poses) {
-        const Box3 b = tf::itemBounds(items(p));
-        frame.extend(b.min);
-        frame.extend(b.max);
-    }
-    const tf::Camera cam = tf::frameBox(frame, width, height);
+    const tf::PicturesOptions po = tf::picturesOptionsFor(d.up);
+    // Every keyframe's bounds: one camera for all views.
+    const tf::Camera cam = tf::frameBox(tf::animationBounds(d.parts, d.poses), width, height, po.viewDir, 30.0, po.up);
     tf::RenderOptions ro;
     ro.samplesPerAxis = std::max(1, int(std::lround(std::sqrt(double(spp)))));
-    const tf::RenderResult r = tf::render(items(pose), cam, ro);
+    const tf::RenderResult r = tf::render(tf::posedItems(d.parts, pose), cam, ro);
     std::map<std::string, std::string> meta = metadata;
     meta["transformable/view"] = view;
     meta["transformable/samples_per_pixel"] = std::to_string(ro.samplesPerAxis * ro.samplesPerAxis);
@@ -96,6 +80,8 @@ int runRender(const RenderArgs& a) {
     const json report = readJsonFile(reportPath, "no such file (is this the output folder of `transformable run`?)");
     const tf::io::GltfAnimation anim = tf::io::readGlbAnimation((fs::path(a.dir) / "transformation.glb").string());
     Design d;
+    if (report.contains("scene") && report["scene"].contains("up") && report["scene"]["up"].is_string())
+        d.up = report["scene"]["up"].get<std::string>();
     d.names = anim.names;
     d.pivots = anim.pivots;
     d.times = anim.times;
@@ -111,7 +97,12 @@ int runRender(const RenderArgs& a) {
         const json& t = report["transformable"];
         meta["transformable/version"] = t.value("version", "") + "+" + t.value("git_commit", "");
     }
-    if (report.contains("options")) meta["transformable/options"] = report["options"].dump();
+    if (report.contains("options")) {
+        meta["transformable/options"] = report["options"].dump();
+        if (report["options"].contains("seed")) meta["transformable/seed"] = report["options"]["seed"].dump();
+    }
+    if (report.contains("scene") && report["scene"].contains("name") && report["scene"]["name"].is_string())
+        meta["transformable/scene"] = report["scene"]["name"].get<std::string>();
     const std::string out = a.out.empty() ? (fs::path(a.dir) / "masks.exr").string() : a.out;
     Image picture;
     writeAtomically(out, [&](const std::string& tmp) { picture = writeMasks(tmp, d, a.view, a.width, a.height, a.spp, meta); });

@@ -273,6 +273,7 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
         design.pivots = pivots;
         design.times = anim.times;
         design.poses = anim.poses;
+        design.up = scene.up;
         std::map<std::string, std::string> meta = {{"transformable/version", version},
                                                    {"transformable/scene", scene.name},
                                                    {"transformable/seed", std::to_string(scene.annealing.seed)},
@@ -280,10 +281,11 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
         writeMasks(out.path("masks.exr"), design, "transformed", 640, 480, 9, meta);
         files.push_back("masks.exr");
         tf::io::writePng(out.path("preview.png"),
-                         tf::previewPicture(design.parts, anim.poses.back(), in.hasTargetModel ? &in.targetModel : nullptr),
+                         tf::previewPicture(design.parts, anim.poses.back(), in.hasTargetModel ? &prep.targetModel : nullptr,
+                                            tf::picturesOptionsFor(scene.up)),
                          meta);
         files.push_back("preview.png");
-        tf::PicturesOptions sheet;
+        tf::PicturesOptions sheet = tf::picturesOptionsFor(scene.up);
         sheet.panelWidth = sheet.panelHeight = 300;
         sheet.samplesPerAxis = 2;
         tf::io::writePng(out.path("frames.png"), tf::framesPicture(design.parts, anim.times, anim.poses, pivots, sheet), meta);
@@ -449,8 +451,10 @@ int runCheck(const std::string& dir, bool quiet) {
         const tf::TriangleMesh mesh = tf::io::readMesh(obj).mesh;
         try {
             solids.push_back(tf::voxelize(mesh, o, obj).solid);
-        } catch (const tf::InputError&) {
-            // A sliver thinner than a voxel: below what the probes resolve, so it collides with nothing.
+        } catch (const tf::InputError& e) {
+            // A sliver thinner than a voxel: below what the probes resolve, so it collides with
+            // nothing. Any other problem with the part is bad input.
+            if (std::string(e.what()).find("encloses no volume") == std::string::npos) throw;
             tf::Solid empty;
             empty.lattice.h = h;
             solids.push_back(empty);

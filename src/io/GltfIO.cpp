@@ -264,6 +264,9 @@ GltfAnimation readGlbAnimation(const std::string& path) {
         throw InputError(path, "cannot read glTF: " + err);
     GltfAnimation r;
     for (const auto& n : m.nodes) {
+        // Node names name the part files (parts/<name>.obj): nothing that leaves that folder.
+        if (n.name.empty() || n.name == "." || n.name == ".." || n.name.find_first_of("/\\") != std::string::npos)
+            throw InputError(path, "node name '" + n.name + "' cannot be a part file name");
         r.names.push_back(n.name);
         r.pivots.push_back(n.translation.size() == 3 ? Vec3(n.translation[0], n.translation[1], n.translation[2]) : Vec3(0.0));
     }
@@ -307,6 +310,11 @@ GltfAnimation readGlbAnimation(const std::string& path) {
             }
         }
         const glm::dmat3 Ct = glm::transpose(C);
+        const glm::dmat3 I = Ct * C;
+        for (int a = 0; a < 3; ++a)
+            for (int b = 0; b < 3; ++b)
+                if (std::abs(I[a][b] - (a == b ? 1.0 : 0.0)) > 1e-6 || glm::determinant(C) < 0.0)
+                    throw InputError(path, "asset.extras.source_to_gltf: not a rotation");
         for (Vec3& p : r.pivots) p = Ct * p;
         for (auto& keyframe : r.poses)
             for (RigidTransform& P : keyframe) {
