@@ -247,13 +247,11 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
         files.push_back("transformed.glb");
         // Each node's TRS at the start and the end of the clip, for scripts that check a player.
         json poseSource = json::object(), poseTransformed = json::object();
-        glm::dmat3 C(1.0);  // source -> glTF frame
-        const auto toGltf = tf::io::sourceToGltf(scene.up);
-        for (int row = 0; row < 3; ++row)
-            for (int col = 0; col < 3; ++col) C[col][row] = toGltf[size_t(row)][size_t(col)];
+        const glm::dmat3 C = tf::io::sourceToGltfMatrix(scene.up);
         auto trs = [&C](const tf::RigidTransform& w, const tf::Vec3& pivot) {
-            const glm::dquat q = glm::normalize(glm::quat_cast(C * w.rotation * glm::transpose(C)));
-            return json{{"translation", vec(C * w.apply(pivot))}, {"rotation", {q.x, q.y, q.z, q.w}}};
+            const tf::RigidTransform g = tf::io::inFrame(w, C);
+            const glm::dquat q = glm::normalize(glm::quat_cast(g.rotation));
+            return json{{"translation", vec(g.apply(C * pivot))}, {"rotation", {q.x, q.y, q.z, q.w}}};
         };
         for (size_t i = 0; i < names.size(); ++i) {
             poseSource[names[i]] = trs(anim.poses.front()[i], pivots[i]);

@@ -117,6 +117,21 @@ std::array<std::array<double, 3>, 3> sourceToGltf(const std::string& up) {
     return {{{1, 0, 0}, {0, 1, 0}, {0, 0, 1}}};
 }
 
+glm::dmat3 sourceToGltfMatrix(const std::string& up) {
+    const auto rows = sourceToGltf(up);
+    glm::dmat3 c(1.0);
+    for (int r = 0; r < 3; ++r)
+        for (int k = 0; k < 3; ++k) c[k][r] = rows[size_t(r)][size_t(k)];  // glm: [column][row]
+    return c;
+}
+
+RigidTransform inFrame(const RigidTransform& pose, const glm::dmat3& C) {
+    RigidTransform r;
+    r.rotation = C * pose.rotation * glm::transpose(C);
+    r.translation = C * pose.translation;
+    return r;
+}
+
 void writeGlb(const std::string& path, const std::vector<GltfPart>& sourceParts, const std::vector<double>& times,
               const std::vector<std::vector<RigidTransform>>& sourcePoses, const nlohmann::json& extras) {
     // Into glTF's frame: x -> C x everywhere, so a pose P becomes C P C^T.
@@ -130,10 +145,7 @@ void writeGlb(const std::string& path, const std::vector<GltfPart>& sourceParts,
             p.pivot = C * p.pivot;
         }
         for (auto& frame : poses)
-            for (RigidTransform& P : frame) {
-                P.rotation = C * P.rotation * glm::transpose(C);
-                P.translation = C * P.translation;
-            }
+            for (RigidTransform& P : frame) P = inFrame(P, C);
     }
     Writer w;
     tinygltf::Model& m = w.model;
@@ -317,10 +329,7 @@ GltfAnimation readGlbAnimation(const std::string& path) {
                     throw InputError(path, "asset.extras.source_to_gltf: not a rotation");
         for (Vec3& p : r.pivots) p = Ct * p;
         for (auto& keyframe : r.poses)
-            for (RigidTransform& P : keyframe) {
-                P.rotation = Ct * P.rotation * C;
-                P.translation = Ct * P.translation;
-            }
+            for (RigidTransform& P : keyframe) P = inFrame(P, Ct);
     }
     return r;
 }

@@ -41,8 +41,12 @@ struct GltfAnimation {
 // input accessor, LINEAR translation and rotation per node). Throws InputError.
 GltfAnimation readGlbAnimation(const std::string& path);
 
-// The rotation from a source whose up axis is `up` ("y" or "z") to glTF's Y up (row-major).
+// The rotation from a source whose up axis is `up` ("y" or "z") to glTF's Y up (row-major,
+// as asset.extras.source_to_gltf holds it), and the same as a matrix.
 std::array<std::array<double, 3>, 3> sourceToGltf(const std::string& up);
+glm::dmat3 sourceToGltfMatrix(const std::string& up);
+// A pose seen in the frame x -> C x: C P C^T (C a rotation).
+RigidTransform inFrame(const RigidTransform& pose, const glm::dmat3& C);
 
 // A distinct, deterministic colour for part i of n.
 std::array<float, 4> partColour(size_t i);
