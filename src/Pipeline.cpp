@@ -42,8 +42,7 @@ constexpr double kBaseBytes = 160e6;
 constexpr double kBytesPerLatticeVoxel = 8.0;
 constexpr double kBytesPerOccupiedVoxel = 260.0;
 
-void addSolid(MemoryEstimate& e, const TriangleMesh& mesh, double h) {
-    const MeshDiagnostics d = diagnose(mesh);
+void addSolid(MemoryEstimate& e, const MeshDiagnostics& d, double h) {
     if (d.bounds.empty()) return;
     const Vec3 s = d.bounds.size();
     const double lattice = (s.x / h + 4.0) * (s.y / h + 4.0) * (s.z / h + 4.0);
@@ -52,21 +51,30 @@ void addSolid(MemoryEstimate& e, const TriangleMesh& mesh, double h) {
     e.occupiedVoxels += std::min(lattice, enclosed);
 }
 
-}  // namespace
-
-MemoryEstimate estimateMemory(const TriangleMesh& source, const TriangleMesh* target, long long resolution,
-                              double voxelSize) {
+// The estimate from the meshes' diagnostics (computed once, whatever the resolutions tried).
+MemoryEstimate estimateFrom(const Box3& sourceBox, const MeshDiagnostics& source, const MeshDiagnostics* target,
+                            long long resolution, double voxelSize) {
     MemoryEstimate e;
     e.resolution = resolution;
-    e.voxelSize = voxelSize > 0.0 ? voxelSize : voxelSizeFor(source.bounds(), resolution);
+    e.voxelSize = voxelSize > 0.0 ? voxelSize : voxelSizeFor(sourceBox, resolution);
     addSolid(e, source, e.voxelSize);
     if (target) addSolid(e, *target, e.voxelSize);
     e.bytes = kBaseBytes + kBytesPerLatticeVoxel * e.latticeVoxels + kBytesPerOccupiedVoxel * e.occupiedVoxels;
     return e;
 }
 
+}  // namespace
+
+MemoryEstimate estimateMemory(const TriangleMesh& source, const TriangleMesh* target, long long resolution,
+                              double voxelSize) {
+    const MeshDiagnostics t = target ? diagnose(*target) : MeshDiagnostics{};
+    return estimateFrom(source.bounds(), diagnose(source), target ? &t : nullptr, resolution, voxelSize);
+}
+
 long long fittingResolution(const TriangleMesh& source, const TriangleMesh* target, double budget, long long upTo) {
-    auto fits = [&](long long r) { return estimateMemory(source, target, r).bytes <= budget; };
+    const Box3 box = source.bounds();
+    const MeshDiagnostics s = diagnose(source), t = target ? diagnose(*target) : MeshDiagnostics{};
+    auto fits = [&](long long r) { return estimateFrom(box, s, target ? &t : nullptr, r, 0.0).bytes <= budget; };
     if (upTo < 8 || !fits(8)) return 0;
     long long lo = 8, hi = upTo;  // fits(lo); the estimate grows with the resolution
     while (lo < hi) {
