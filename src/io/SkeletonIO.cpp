@@ -98,11 +98,9 @@ public:
     int line() const { return done() ? 0 : tokens_[pos_].line; }
     // Whether every token from here on is a finite number.
     bool restAreNumbers() const {
-        for (size_t i = pos_; i < tokens_.size(); ++i) {
-            char* end = nullptr;
-            const double d = std::strtod(tokens_[i].text.c_str(), &end);
-            if (end == tokens_[i].text.c_str() || *end != '\0' || !std::isfinite(d)) return false;
-        }
+        double d;
+        for (size_t i = pos_; i < tokens_.size(); ++i)
+            if (!finiteNumber(tokens_[i].text, d)) return false;
         return true;
     }
     const std::string& peek() const {
@@ -119,11 +117,15 @@ public:
     }
     double number(const char* what) {
         const std::string w = next(what);
-        char* end = nullptr;
-        const double d = std::strtod(w.c_str(), &end);
-        if (end == w.c_str() || *end != '\0' || !std::isfinite(d))
-            failBefore(std::string("expected ") + what + ", got '" + w + "'");
+        double d;
+        if (!finiteNumber(w, d)) failBefore(std::string("expected ") + what + ", got '" + w + "'");
         return d;
+    }
+    // The whole of `w` as a finite number.
+    static bool finiteNumber(const std::string& w, double& d) {
+        char* end = nullptr;
+        d = std::strtod(w.c_str(), &end);
+        return end != w.c_str() && *end == '\0' && std::isfinite(d);
     }
     long long integer(const char* what, long long lo, long long hi) {
         const double d = number(what);

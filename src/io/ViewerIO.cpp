@@ -67,7 +67,7 @@ void writeViewerHtml(const std::string& path, const std::string& glbBytes, const
     const std::string titleKey = "@@TRANSFORMABLE_TITLE@@", glbKey = "@@TRANSFORMABLE_GLB_BASE64@@";
     const size_t t = page.find(titleKey), g = page.find(glbKey);
     if (t == std::string::npos || g == std::string::npos || t > g)
-        throw RuntimeFailure(path, "the embedded viewer template lacks its placeholders");
+        throw RuntimeFailure(path, "the embedded viewer template lacks its title and .glb markers");
     // Assembled from the pieces, so nothing substituted is searched again.
     std::ofstream out(path, std::ios::binary);
     if (!out) throw RuntimeFailure(path, "cannot write");
