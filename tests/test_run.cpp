@@ -1,5 +1,5 @@
 // `transformable run`: segment, plan, export transformation.glb, check.
-#include "Rasterize.h"
+#include "MasksCheck.h"
 #include "Shapes.h"
 #include "TestUtil.h"
 #include "transformable/Collision.h"
@@ -28,41 +28,8 @@ void checkMasksAndPictures(const std::string& out, const json& report) {
     std::set<std::string> files;
     for (const auto& f : report["files"]) files.insert(f.get<std::string>());
     for (const char* f : {"masks.exr", "preview.png", "frames.png"}) EXPECT_TRUE(files.count(f)) << f;
-    const tf::io::MasksExr m = tf::io::readMasksExr((fs::path(out) / "masks.exr").string());
+    testutil::expectMasksMatchTheParts(out, report);
     const tf::io::GltfAnimation anim = tf::io::readGlbAnimation((fs::path(out) / "transformation.glb").string());
-    const size_t parts = anim.names.size();
-    ASSERT_EQ(parts, report["parts"].size());
-    std::vector<tf::TriangleMesh> meshes;
-    std::vector<tf::RenderItem> items(parts);
-    for (size_t i = 0; i < parts; ++i) meshes.push_back(tf::io::readMesh((fs::path(out) / "parts" / (anim.names[i] + ".obj")).string()).mesh);
-    for (size_t i = 0; i < parts; ++i) {
-        items[i].mesh = &meshes[i];
-        items[i].pose = anim.poses.back()[i];
-        items[i].id = uint32_t(i + 1);
-    }
-    const std::vector<uint32_t> theirs = testutil::rasterize(items, m.camera);
-    std::vector<size_t> a(parts + 1, 0), b(parts + 1, 0);
-    for (size_t p = 0; p < m.partId.size(); ++p) {
-        ASSERT_LE(m.partId[p], parts);
-        ++a[m.partId[p]];
-        ++b[theirs[p]];
-    }
-    for (size_t i = 1; i <= parts; ++i) {
-        if (b[i] < 100) continue;  // a few pixels of a hidden part say nothing about 1 %
-        EXPECT_NEAR(double(a[i]), double(b[i]), 0.01 * double(b[i])) << anim.names[i - 1];
-    }
-    std::string key;
-    for (const auto& kv : m.strings)
-        if (kv.first.size() > 9 && kv.first.rfind("/manifest") == kv.first.size() - 9) key = kv.first;
-    ASSERT_FALSE(key.empty());
-    std::set<std::string> manifest, names(anim.names.begin(), anim.names.end());
-    const json parsed = json::parse(m.strings.at(key));
-    for (auto& kv : parsed.items()) manifest.insert(kv.key());
-    EXPECT_EQ(manifest, names);
-    for (const char* png : {"preview.png", "frames.png"}) {
-        const tf::Image im = tf::io::readPng((fs::path(out) / png).string());
-        EXPECT_GT(im.width, 300) << png;
-    }
     // The render verb: another view, another size, and a PNG beside it.
     const std::string exr = (fs::path(out) / "mid.exr").string(), pngPath = (fs::path(out) / "mid.png").string();
     const double mid = 0.5 * anim.times.back();
