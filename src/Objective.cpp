@@ -51,36 +51,76 @@ size_t scatterStride(size_t n) {
 }
 
 constexpr size_t kChunk = 16;
+constexpr size_t kSeeds = 32;  // scattered points searched first, to lift the running max early
+
+// The squared distance from p to B, or, as soon as a point of B closer than sqrt(cmax)
+// turns up, that point's squared distance (then < cmax), with the point in `hit`. B is
+// scanned in its scattered order, so for most p such a point turns up in the first chunk.
+// Compiled twice, for AVX2 and for the baseline ISA; the loader picks the one the CPU runs
+// (the build stays portable). Only exact float operations: both give the same result.
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && !defined(__SANITIZE_ADDRESS__)
+__attribute__((target_clones("avx2", "default")))
+#endif
+float nearestBelow(const PointCloud& B, float px, float py, float pz, float cmax, float hit[3]) {
+    const size_t nb = B.x.size();
+    float cmin = std::numeric_limits<float>::infinity();
+    float d2[kChunk];
+    size_t j = 0;
+    for (; j + kChunk <= nb; j += kChunk) {
+        for (size_t c = 0; c < kChunk; ++c) {
+            const float dx = B.x[j + c] - px, dy = B.y[j + c] - py, dz = B.z[j + c] - pz;
+            d2[c] = dx * dx + dy * dy + dz * dz;
+        }
+        float m = d2[0];
+        for (size_t c = 1; c < kChunk; ++c) m = std::min(m, d2[c]);
+        if (m < cmax) {
+            for (size_t c = 0; c < kChunk; ++c)
+                if (d2[c] == m) {
+                    hit[0] = B.x[j + c];
+                    hit[1] = B.y[j + c];
+                    hit[2] = B.z[j + c];
+                    break;
+                }
+            return m;
+        }
+        cmin = std::min(cmin, m);
+    }
+    for (; j < nb; ++j) {
+        const float dx = B.x[j] - px, dy = B.y[j] - py, dz = B.z[j] - pz;
+        const float d = dx * dx + dy * dy + dz * dz;
+        if (d < cmax) {
+            hit[0] = B.x[j];
+            hit[1] = B.y[j];
+            hit[2] = B.z[j];
+            return d;
+        }
+        cmin = std::min(cmin, d);
+    }
+    return cmin;
+}
 
 // max over a in A of min over b in B of |a - b|^2, starting from `floor2` (a running max
-// from elsewhere). Both sets are stored in scattered order, so the max rises early and, for
-// most a, some b closer than the max turns up within the first chunks; only the a that
-// raise the max need a full scan.
+// from elsewhere); exact. A point a needs no exact distance once some b closer than the
+// running max is found (early break, Taha and Hanbury 2015). A few scattered points of A
+// come first, so the max rises early; then A is walked in its spatial order and the b that
+// served the previous a is tried first: neighbouring a are usually served by it, at the
+// cost of one distance. Only the a that raise the max need a full scan of B.
 float directed2(const PointCloud& A, const PointCloud& B, float floor2) {
-    const size_t na = A.x.size(), nb = B.x.size();
+    const size_t na = A.x.size();
     float cmax = floor2;
-    float d2[kChunk];
+    float hit[3] = {0, 0, 0};
+    const size_t seeds = std::min(kSeeds, na);
+    for (size_t i = 0; i < seeds; ++i) cmax = std::max(cmax, nearestBelow(B, A.x[i], A.y[i], A.z[i], cmax, hit));
+    bool haveHit = false;
     for (size_t i = 0; i < na; ++i) {
-        const float px = A.x[i], py = A.y[i], pz = A.z[i];
-        float cmin = std::numeric_limits<float>::infinity();
-        size_t j = 0;
-        for (; j + kChunk <= nb; j += kChunk) {
-            for (size_t c = 0; c < kChunk; ++c) {
-                const float dx = B.x[j + c] - px, dy = B.y[j + c] - py, dz = B.z[j + c] - pz;
-                d2[c] = dx * dx + dy * dy + dz * dz;
-            }
-            float m = d2[0];
-            for (size_t c = 1; c < kChunk; ++c) m = std::min(m, d2[c]);
-            cmin = std::min(cmin, m);
-            if (cmin < cmax) break;
+        const float px = A.sx[i], py = A.sy[i], pz = A.sz[i];
+        if (haveHit) {
+            const float dx = hit[0] - px, dy = hit[1] - py, dz = hit[2] - pz;
+            if (dx * dx + dy * dy + dz * dz < cmax) continue;
         }
-        if (cmin >= cmax) {
-            for (; j < nb; ++j) {
-                const float dx = B.x[j] - px, dy = B.y[j] - py, dz = B.z[j] - pz;
-                cmin = std::min(cmin, dx * dx + dy * dy + dz * dz);
-            }
-            if (cmin > cmax) cmax = cmin;
-        }
+        const float d = nearestBelow(B, px, py, pz, cmax, hit);
+        if (d < cmax) haveHit = true;
+        else cmax = d;
     }
     return cmax;
 }
@@ -93,10 +133,16 @@ PointCloud makePointCloud(const std::vector<Vec3>& points) {
     c.x.resize(n);
     c.y.resize(n);
     c.z.resize(n);
+    c.sx.resize(n);
+    c.sy.resize(n);
+    c.sz.resize(n);
     for (size_t k = 0, at = 0; k < n; ++k, at = (at + stride) % n) {
         c.x[k] = float(points[at].x);
         c.y[k] = float(points[at].y);
         c.z[k] = float(points[at].z);
+        c.sx[k] = float(points[k].x);
+        c.sy[k] = float(points[k].y);
+        c.sz[k] = float(points[k].z);
     }
     return c;
 }

@@ -248,15 +248,34 @@ PartFigures measureParts(const PartQuery& q) {
 
     for (size_t i = 0; i < n; ++i) f.volume[i] = double(lab.weight[i]) * unit;
 
-    // Which pairs can overlap at all. V(Ti(Pi) ∩ Tj(Pj)) is symmetric: probe i < j only.
+    // Which pairs can overlap at all. V(Ti(Pi) ∩ Tj(Pj)) is symmetric: probe i < j only,
+    // each voxel of Pi mapped by Tj^-1 Ti straight into the source lattice, where it must
+    // fall inside Pj's voxel box before its label is read.
     std::vector<std::vector<uint16_t>> partners(n);
+    std::vector<internal::LatticeMap> pairMap(moved ? n * n : 0), targetMap(moved && q.target ? n : 0);
+    std::vector<internal::IndexBox> partBox(n);
+    for (size_t j = 0; j < n; ++j) partBox[j] = internal::IndexBox::of(s.lattice, lab.bounds[j]);
     if (moved)
-        for (size_t i = 0; i < n; ++i)
-            for (size_t j = 0; j < n; ++j)
-                if (i < j && boxOverlapVolume(moverBox[i], moverBox[j]) > 0.0) partners[i].push_back(uint16_t(j));
-    std::vector<RigidTransform> toSource(n);  // Tj^-1
-    if (moved)
-        for (size_t j = 0; j < n; ++j) toSource[j] = q.transforms[j].inverse();
+        for (size_t i = 0; i < n; ++i) {
+            if (q.target) targetMap[i] = internal::LatticeMap::of(q.transforms[i], q.target->lattice);
+            for (size_t j = i + 1; j < n; ++j) {
+                if (!(boxOverlapVolume(moverBox[i], moverBox[j]) > 0.0)) continue;
+                partners[i].push_back(uint16_t(j));
+                pairMap[i * n + j] = internal::LatticeMap::of(q.transforms[i].then(q.transforms[j].inverse()), s.lattice);
+            }
+        }
+    // Cylinders in float: start a, axis d, 1/|d|^2, radius^2.
+    struct FloatCylinder {
+        float ax, ay, az, dx, dy, dz, inv, r2;
+    };
+    std::vector<FloatCylinder> cylinders(cyl ? n : 0);
+    for (size_t i = 0; cyl && i < n; ++i) {
+        const Cylinder& c = q.cylinders[i];
+        const Vec3 d = c.b - c.a;
+        const double dd = glm::dot(d, d);
+        cylinders[i] = {float(c.a.x), float(c.a.y), float(c.a.z), float(d.x), float(d.y), float(d.z),
+                        dd > 0 ? float(1.0 / dd) : 0.0f, float(c.radius * c.radius)};
+    }
 
     struct Sums {
         std::vector<uint64_t> inCyl, inTarget, pair;
@@ -272,39 +291,53 @@ PartFigures measureParts(const PartQuery& q) {
     const Sums sums = tbb::parallel_reduce(
         tbb::blocked_range<size_t>(0, s.size(), kBlock), zero(),
         [&](const tbb::blocked_range<size_t>& range, Sums acc) {
-            for (size_t v = range.begin(); v != range.end(); ++v) {
-                const uint16_t i = lab.label[v];
-                const uint32_t w = s.weight[v];
-                const Vec3 p(s.x[v], s.y[v], s.z[v]);
+            // Runs of voxels with one label: the mapping and box tests of a run are
+            // branch-free loops the compiler vectorizes; only hits read the lattices.
+            int32_t hit[kBlock];
+            for (size_t r0 = range.begin(); r0 < range.end();) {
+                const uint16_t i = lab.label[r0];
+                size_t r1 = r0 + 1;
+                while (r1 < range.end() && r1 - r0 < kBlock && lab.label[r1] == i) ++r1;
+                const size_t m = r1 - r0;
+                const float* X = s.x.data() + r0;
+                const float* Y = s.y.data() + r0;
+                const float* Z = s.z.data() + r0;
+                const uint16_t* W = s.weight.data() + r0;
                 if (cyl) {
-                    const Cylinder& c = q.cylinders[i];
-                    const Vec3 d = c.b - c.a, pa = p - c.a;
-                    const double dd = glm::dot(d, d);
-                    const double t = dd > 0 ? glm::dot(pa, d) / dd : 0.0;
-                    if (t >= 0.0 && t <= 1.0) {
-                        const Vec3 r = pa - t * d;
-                        if (glm::dot(r, r) <= c.radius * c.radius) acc.inCyl[i] += w;
+                    const FloatCylinder& c = cylinders[i];
+                    const float cax = c.ax, cay = c.ay, caz = c.az, cdx = c.dx, cdy = c.dy, cdz = c.dz, inv = c.inv, r2 = c.r2;
+                    uint32_t in = 0;  // at most kBlock full weights: no overflow
+                    for (size_t v = 0; v < m; ++v) {
+                        const float ax = X[v] - cax, ay = Y[v] - cay, az = Z[v] - caz;
+                        const float t = (ax * cdx + ay * cdy + az * cdz) * inv;
+                        const float rx = ax - t * cdx, ry = ay - t * cdy, rz = az - t * cdz;
+                        const bool inside = (t >= 0.0f) & (t <= 1.0f) & (rx * rx + ry * ry + rz * rz <= r2);
+                        in += uint32_t(W[v]) * uint32_t(inside);
                     }
+                    acc.inCyl[i] += in;
                 }
-                if (!moved) continue;
-                const Vec3 y = q.transforms[i].apply(p);
-                if (q.target) {
+                if (moved && q.target) {
                     // Nearest-voxel occupancy: the lattices share their phase (Voxelize alignTo).
-                    const long long t = voxelAt(q.target->lattice, y.x, y.y, y.z);
-                    if (t >= 0) acc.inTarget[i] += std::min<uint32_t>(w, q.target->occupancy[size_t(t)]);
-                    ++acc.probes;
+                    const internal::IndexBox all = internal::IndexBox::whole(q.target->lattice);
+                    targetMap[i].voxelsIn(X, Y, Z, m, all, q.target->lattice, hit);
+                    uint64_t in = 0;
+                    for (size_t v = 0; v < m; ++v)
+                        if (hit[v] >= 0) in += std::min<uint32_t>(W[v], q.target->occupancy[size_t(hit[v])]);
+                    acc.inTarget[i] += in;
+                    acc.probes += m;
                 }
-                for (uint16_t j : partners[i]) {
-                    const Box3& bj = moverBox[j];
-                    if (y.x < bj.min.x || y.y < bj.min.y || y.z < bj.min.z || y.x > bj.max.x || y.y > bj.max.y ||
-                        y.z > bj.max.z)
-                        continue;
-                    const Vec3 z = toSource[j].apply(y);
-                    const long long idx = voxelAt(s.lattice, z.x, z.y, z.z);
-                    ++acc.probes;
-                    if (idx < 0 || lab.dense[size_t(idx)] != j + 1) continue;
-                    acc.pair[size_t(i) * n + j] += std::min<uint32_t>(w, s.occupancy[size_t(idx)]);
-                }
+                if (moved)
+                    for (uint16_t j : partners[i]) {
+                        if (pairMap[size_t(i) * n + j].voxelsIn(X, Y, Z, m, partBox[j], s.lattice, hit) == 0) continue;
+                        uint64_t in = 0;
+                        for (size_t v = 0; v < m; ++v) {
+                            if (hit[v] < 0) continue;
+                            ++acc.probes;
+                            if (lab.dense[size_t(hit[v])] == j + 1) in += std::min<uint32_t>(W[v], s.occupancy[size_t(hit[v])]);
+                        }
+                        acc.pair[size_t(i) * n + j] += in;
+                    }
+                r0 = r1;
             }
             return acc;
         },

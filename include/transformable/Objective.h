@@ -41,14 +41,17 @@ struct ObjectiveOptions {
     SiteKind sites = SiteKind::Point;     // Voronoi sites: bone centres or bone segments
 };
 
-// A point set in structure-of-arrays form, stored in a scattered order of the input.
+// A point set in structure-of-arrays form, stored twice: in a scattered order of the input
+// (x, y, z) and in the input's own order (sx, sy, sz), which should be spatially coherent
+// (lattice order, say) for speed; the distances are exact in any order.
 struct PointCloud {
-    std::vector<float> x, y, z;
+    std::vector<float> x, y, z;     // scattered
+    std::vector<float> sx, sy, sz;  // input order
 };
 PointCloud makePointCloud(const std::vector<Vec3>& points);
 
 // The symmetric Hausdorff distance max(h(A, B), h(B, A)); exact (early-break search,
-// Taha and Hanbury 2015). Empty sets give 0.
+// Taha and Hanbury 2015, with the previous point's neighbour tried first). Empty sets give 0.
 double hausdorff(const PointCloud& a, const PointCloud& b);
 
 class Objective {
