@@ -1,10 +1,13 @@
-// Seconds per annealing iteration on car-robot: one full objective evaluation (Voronoi
-// labeling, Q1 to Q5) of a moved skeleton, exact and bbox, at resolutions 64 and 128, and
-// the terms alone. The paper needed 16.09 s per iteration for this scene (Table 1).
+// Seconds per annealing iteration on car-robot. BM_Anneal runs the real annealer (the
+// scene's options, seed 1, to its own stop) at resolution 128 with all five terms, exact
+// and bbox in one run, and reports its seconds per iteration beside the paper's 16.09 s
+// (Table 1). The others time one objective evaluation (Voronoi labeling, Q1 to Q5) of a
+// skeleton whose every joint moved, and the terms alone.
 //
 // Run: build/benchmarks/bench_segment
 #include "transformable/Objective.h"
 #include "transformable/Pipeline.h"
+#include "transformable/Segment.h"
 #include "transformable/Voxelize.h"
 #include "transformable/io/SceneIO.h"
 
@@ -19,6 +22,7 @@ using namespace transformable;
 namespace {
 
 struct Fixture {
+    PreparedScene scene;
     PrepareResult prepared;
     Solid source, target;
     std::vector<Skeleton> states;  // skeletons along a random walk from S0
@@ -31,7 +35,8 @@ const Fixture& fixture(int resolution) {
     f = std::make_unique<Fixture>();
     Scene scene = io::readScene(std::string(TRANSFORMABLE_SOURCE_DIR) + "/scenes/car-robot/scene.json");
     scene.resolution = resolution;
-    const PreparedScene ps = prepareScene(scene);
+    f->scene = prepareScene(scene);
+    const PreparedScene& ps = f->scene;
     f->prepared = ps.prepared;
     f->source = ps.source.solid;
     f->target = ps.target.solid;
@@ -67,6 +72,27 @@ void iteration(benchmark::State& state, VolumeMode mode, unsigned terms) {
     state.counters["paper_s_per_iteration"] = 16.09;
 }
 
+void anneal(benchmark::State& state, VolumeMode mode) {
+    const Fixture& f = fixture(int(state.range(0)));
+    SegmentOptions o;
+    o.objective.weights = f.scene.scene.weights;
+    o.objective.volume = mode;
+    o.maxIterations = f.scene.scene.annealing.maxIterations;
+    o.seed = 1;
+    SegmentResult r;
+    for (auto _ : state) {
+        r = segment(f.scene.segmentInput(), o);
+        benchmark::DoNotOptimize(r.terms.q1);
+    }
+    state.counters["iterations"] = double(r.iterations);
+    state.counters["ms_per_iteration"] = 1000.0 * r.secondsPerIteration;
+    state.counters["paper_s_per_iteration"] = 16.09;
+    state.counters["voxels"] = double(f.source.size());
+}
+
+void BM_Anneal_Exact(benchmark::State& s) { anneal(s, VolumeMode::Exact); }
+void BM_Anneal_BBox(benchmark::State& s) { anneal(s, VolumeMode::BoundingBox); }
+
 void BM_Iteration_Exact(benchmark::State& s) { iteration(s, VolumeMode::Exact, AllTerms); }
 void BM_Iteration_BBox(benchmark::State& s) { iteration(s, VolumeMode::BoundingBox, AllTerms); }
 void BM_Terms_Q1toQ4_Exact(benchmark::State& s) { iteration(s, VolumeMode::Exact, TermQ1 | TermQ2 | TermQ3 | TermQ4); }
@@ -74,6 +100,8 @@ void BM_Terms_Q5(benchmark::State& s) { iteration(s, VolumeMode::Exact, TermQ5);
 
 }  // namespace
 
+BENCHMARK(BM_Anneal_Exact)->Arg(128)->Iterations(1)->Unit(benchmark::kSecond);
+BENCHMARK(BM_Anneal_BBox)->Arg(128)->Iterations(1)->Unit(benchmark::kSecond);
 BENCHMARK(BM_Iteration_Exact)->Arg(64)->Arg(128)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Iteration_BBox)->Arg(64)->Arg(128)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Terms_Q1toQ4_Exact)->Arg(128)->Unit(benchmark::kMillisecond);

@@ -5,9 +5,12 @@
 //    length, collision-free), in place of the paper's user study (Table 2);
 //  - the Fig. 8 ablation (each term left out) over several seeds;
 //  - exact against bounding-box volumes: the terms of one segmentation both ways, and the
-//    segmentation each mode's optimizer ends at, scored exactly.
+//    segmentation each mode's optimizer ends at, scored exactly;
+//  - the seed study: the optimizer against the naive method, and with Q2 against without
+//    (Fig. 8c), per seed over many seeds, exact and bbox.
 //
-// Run: build/benchmarks/paper_tables [--resolution N] [--seeds K] [--out DIR]   (default 64, 3, docs)
+// Run: build/benchmarks/paper_tables [--resolution N] [--seeds K] [--study-seeds K] [--out DIR]
+//      (default 64, 3, 10, docs)
 #include "transformable/Animate.h"
 #include "transformable/ExtractParts.h"
 #include "transformable/Kinematics.h"
@@ -103,6 +106,65 @@ Outcome runOnce(const PreparedScene& ps, SegmentOptions so, bool plan) {
     o.check = checkAnimation(o.anim.times, o.anim.poses, pivots, windows, *deep, 4, touching.get());
     o.planned = true;
     return o;
+}
+
+struct Spread {
+    double mean = 0.0, sd = 0.0;
+};
+Spread spread(const std::vector<double>& v) {
+    Spread r;
+    if (v.empty()) return r;
+    for (double x : v) r.mean += x / double(v.size());
+    for (double x : v) r.sd += (x - r.mean) * (x - r.mean) / double(std::max<size_t>(1, v.size() - 1));
+    r.sd = std::sqrt(r.sd);
+    return r;
+}
+std::string show(const Spread& s) { return num(s.mean) + " ± " + num(s.sd, 2); }
+
+// The seed study of one scene: the naive method once, then the optimizer over seeds 1..k
+// with all terms and without Q2, exact and bbox (each scored exactly). Counts the seeds that
+// beat naive on both target IoU and self-collision, and the seeds where dropping Q2 raised
+// the self-collision (paired by seed).
+void seedStudy(const char* name, const PreparedScene& ps, const SegmentOptions& so, int k, std::ostream& table,
+               std::ostream& fig8c, json& js) {
+    SegmentOptions naive = so;
+    naive.method = SegmentMethod::Naive;
+    const QualityMetrics base = runOnce(ps, naive, false).seg.quality;
+    table << "| " << name << " | naive | | " << num(base.targetIou) << " | " << num(base.selfCollisionFraction) << " | | |\n";
+    js["naive"] = {{"target_iou", base.targetIou}, {"self_collision_fraction", base.selfCollisionFraction}};
+    for (VolumeMode mode : {VolumeMode::Exact, VolumeMode::BoundingBox}) {
+        std::vector<double> collision[2];
+        for (int without = 0; without < 2; ++without) {
+            std::vector<double> iou, energy;
+            int beats = 0;
+            json runs = json::array();
+            for (int seed = 1; seed <= k; ++seed) {
+                SegmentOptions a = so;
+                a.seed = uint64_t(seed);
+                a.objective.volume = mode;
+                if (without) a.objective.terms = AllTerms & ~TermQ2;
+                const SegmentResult r = runOnce(ps, a, false).seg;
+                iou.push_back(r.quality.targetIou);
+                collision[without].push_back(r.quality.selfCollisionFraction);
+                energy.push_back(r.terms.total());
+                beats += r.quality.targetIou > base.targetIou && r.quality.selfCollisionFraction < base.selfCollisionFraction;
+                runs.push_back({{"seed", seed},
+                                {"target_iou", r.quality.targetIou},
+                                {"self_collision_fraction", r.quality.selfCollisionFraction},
+                                {"energy", r.terms.total()},
+                                {"Q2", r.terms.q2}});
+            }
+            const std::string terms = without ? "without Q2" : "all";
+            table << "| " << name << " | sa, " << toString(mode) << " | " << terms << " | " << show(spread(iou)) << " | "
+                  << show(spread(collision[without])) << " | " << show(spread(energy)) << " | " << beats << " / " << k << " |\n";
+            js[std::string(toString(mode)) + (without ? "_without_Q2" : "_all")] = {{"runs", runs}, {"beat_naive_on_both", beats}};
+        }
+        int raised = 0;
+        for (int i = 0; i < k; ++i) raised += collision[1][size_t(i)] > collision[0][size_t(i)];
+        fig8c << "| " << name << " | " << toString(mode) << " | " << show(spread(collision[0])) << " | "
+              << show(spread(collision[1])) << " | " << raised << " / " << k << " |\n";
+        js[std::string(toString(mode)) + "_dropping_Q2_raised_self_collision"] = raised;
+    }
 }
 
 }  // namespace
@@ -211,25 +273,35 @@ void compareModes(const std::string& name, const PreparedScene& ps, const Segmen
 
 int main(int argc, char** argv) {
     long long resolution = 64;
-    int seeds = 3;
+    int seeds = 3, studySeeds = 10;
     std::string outDir = std::string(TRANSFORMABLE_SOURCE_DIR) + "/docs";
     for (int i = 1; i + 1 < argc; i += 2) {
         const std::string k = argv[i];
         if (k == "--resolution") resolution = std::stoll(argv[i + 1]);
         else if (k == "--seeds") seeds = std::stoi(argv[i + 1]);
+        else if (k == "--study-seeds") studySeeds = std::stoi(argv[i + 1]);
         else if (k == "--out") outDir = argv[i + 1];
     }
     json results;
     results["transformable"] = {{"version", TRANSFORMABLE_VERSION}, {"git_commit", TRANSFORMABLE_GIT_COMMIT}};
     results["resolution"] = resolution;
     results["seeds"] = seeds;
+    results["study_seeds"] = studySeeds;
     std::ostringstream md;
     md << "# Results\n\nGenerated by `build/benchmarks/paper_tables --resolution " << resolution << " --seeds " << seeds
-       << "` (transformable " << TRANSFORMABLE_VERSION << ", " << TRANSFORMABLE_GIT_COMMIT
+       << " --study-seeds " << studySeeds << "` (transformable " << TRANSFORMABLE_VERSION << ", " << TRANSFORMABLE_GIT_COMMIT
        << ") on this project's 2-core machine; the JSON twin is `results.json`. Every figure is from our code except the"
           " columns marked *paper*.\n\n";
 
-    std::ostringstream t1, vs, ablation, modes;
+    std::ostringstream t1, vs, ablation, modes, study, fig8c;
+    study << "## Seed study: the optimizer against the naive method\n\nSeeds 1.." << studySeeds
+          << " of the annealer (the scene's options otherwise), each segmentation scored exactly; mean ± standard deviation "
+             "over the seeds. The last column counts the seeds whose result beats the naive method on both target IoU "
+             "(higher) and self-collision (lower).\n\n| scene | method | terms | target IoU | self-collision | final energy "
+             "| seeds beating naive on both |\n|---|---|---|---|---|---|---|\n";
+    fig8c << "## Seed study: Fig. 8c, dropping Q2\n\nThe self-collision of the runs above with all terms and without Q2, "
+             "and the seeds (paired) where dropping Q2 raised it.\n\n| scene | volumes | self-collision, all terms | "
+             "without Q2 | seeds where it rose |\n|---|---|---|---|---|\n";
     t1 << "## Table 1\n\n| | " ;
     for (const auto& p : kPaper) t1 << p.scene << " (ours) | " << p.scene << " (paper) | ";
     t1 << "\n|---|---|---|---|---|---|---|\n";
@@ -310,6 +382,7 @@ int main(int argc, char** argv) {
             js["ablation"][name] = {{"energy", energy}, {"target_iou", iou}, {"self_collision_fraction", collision}};
         }
         compareModes(paper.scene, ps, so, ours, js, modes, scored, bars);
+        seedStudy(paper.scene, ps, so, studySeeds, study, fig8c, js["seed_study"]);
         results["scenes"][paper.scene] = js;
     }
     // The real-asset scenes: exact against bbox only (no target model, so Q3 is 0 both ways).
@@ -333,7 +406,8 @@ int main(int argc, char** argv) {
     modes << "\n![Relative error of the bounding-box terms](exact-vs-bbox.png)\n\n"
              "[exact-vs-bbox.png](exact-vs-bbox.png): the relative error of each bounding-box volume term per scene, on a "
              "log scale (drawn by `paper_tables` with the project's own renderer).\n";
-    md << t1.str() << vs.str() << "\n" << ablation.str() << "\n" << modes.str() << scored.str();
+    md << t1.str() << vs.str() << "\n" << ablation.str() << "\n" << modes.str() << scored.str() << "\n" << study.str() << "\n"
+       << fig8c.str();
     std::ofstream(outDir + "/results.md") << md.str();
     std::ofstream(outDir + "/results.json") << results.dump(2) << "\n";
     std::fprintf(stderr, "paper_tables: wrote %s/results.md and results.json\n", outDir.c_str());

@@ -73,30 +73,9 @@ struct LatticeMap {
     }
     // For each of m points: the lattice index of the voxel containing the mapped point when
     // that voxel lies in `box` (which must lie inside the lattice `l`, whose voxel count must
-    // fit in 31 bits), else -1. Returns the number of hits. Branch-free, so it vectorizes.
+    // fit in 31 bits), else -1. Returns the number of hits.
     size_t voxelsIn(const float* x, const float* y, const float* z, size_t m, const IndexBox& box,
-                    const VoxelLattice& l, int32_t* out) const {
-        const float lo0 = float(box.lo[0]), lo1 = float(box.lo[1]), lo2 = float(box.lo[2]);
-        const float hi0 = float(box.hi[0] + 1), hi1 = float(box.hi[1] + 1), hi2 = float(box.hi[2] + 1);
-        const float top0 = float(box.hi[0]), top1 = float(box.hi[1]), top2 = float(box.hi[2]);
-        const int32_t sy = l.nx, sz = l.nx * l.ny;
-        const float a0 = a[0], a1 = a[1], a2 = a[2], a3 = a[3], a4 = a[4], a5 = a[5], a6 = a[6], a7 = a[7], a8 = a[8];
-        const float b0 = b[0], b1 = b[1], b2 = b[2];
-        int32_t hits = 0;
-        for (size_t v = 0; v < m; ++v) {
-            const float fx = a0 * x[v] + a1 * y[v] + a2 * z[v] + b0;
-            const float fy = a3 * x[v] + a4 * y[v] + a5 * z[v] + b1;
-            const float fz = a6 * x[v] + a7 * y[v] + a8 * z[v] + b2;
-            const bool in = (fx >= lo0) & (fy >= lo1) & (fz >= lo2) & (fx < hi0) & (fy < hi1) & (fz < hi2);
-            // Clamped into the box before truncation, so neither conversion nor index overflows.
-            const int32_t i = int32_t(std::min(std::max(fx, lo0), top0));
-            const int32_t j = int32_t(std::min(std::max(fy, lo1), top1));
-            const int32_t k = int32_t(std::min(std::max(fz, lo2), top2));
-            out[v] = in ? k * sz + j * sy + i : -1;
-            hits += int32_t(in);
-        }
-        return size_t(hits);
-    }
+                    const VoxelLattice& l, int32_t* out) const;
 };
 
 }  // namespace transformable::internal

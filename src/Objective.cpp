@@ -1,6 +1,7 @@
 #include "transformable/Objective.h"
 
 #include "LatticeSampling.h"
+#include "Simd.h"
 #include "transformable/BoneTransform.h"
 #include "transformable/Error.h"
 
@@ -56,11 +57,7 @@ constexpr size_t kSeeds = 32;  // scattered points searched first, to lift the r
 // The squared distance from p to B, or, as soon as a point of B closer than sqrt(cmax)
 // turns up, that point's squared distance (then < cmax), with the point in `hit`. B is
 // scanned in its scattered order, so for most p such a point turns up in the first chunk.
-// Compiled twice, for AVX2 and for the baseline ISA; the loader picks the one the CPU runs
-// (the build stays portable). Only exact float operations: both give the same result.
-#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && !defined(__SANITIZE_ADDRESS__)
-__attribute__((target_clones("avx2", "default")))
-#endif
+TRANSFORMABLE_AVX2_CLONES
 float nearestBelow(const PointCloud& B, float px, float py, float pz, float cmax, float hit[3]) {
     const size_t nb = B.x.size();
     float cmin = std::numeric_limits<float>::infinity();

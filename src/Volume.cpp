@@ -1,6 +1,7 @@
 #include "transformable/Volume.h"
 
 #include "LatticeSampling.h"
+#include "Simd.h"
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -16,6 +17,32 @@ namespace transformable {
 
 using internal::sampleFixed;
 using internal::voxelAt;
+
+// Branch-free, so it vectorizes.
+TRANSFORMABLE_AVX2_CLONES
+size_t internal::LatticeMap::voxelsIn(const float* x, const float* y, const float* z, size_t m, const IndexBox& box,
+                                      const VoxelLattice& l, int32_t* out) const {
+    const float a0 = a[0], a1 = a[1], a2 = a[2], a3 = a[3], a4 = a[4], a5 = a[5], a6 = a[6], a7 = a[7], a8 = a[8];
+    const float b0 = b[0], b1 = b[1], b2 = b[2];
+    const float lo0 = float(box.lo[0]), lo1 = float(box.lo[1]), lo2 = float(box.lo[2]);
+    const float hi0 = float(box.hi[0] + 1), hi1 = float(box.hi[1] + 1), hi2 = float(box.hi[2] + 1);
+    const float top0 = float(box.hi[0]), top1 = float(box.hi[1]), top2 = float(box.hi[2]);
+    const int32_t sy = l.nx, sz = l.nx * l.ny;
+    int32_t hits = 0;
+    for (size_t v = 0; v < m; ++v) {
+        const float fx = a0 * x[v] + a1 * y[v] + a2 * z[v] + b0;
+        const float fy = a3 * x[v] + a4 * y[v] + a5 * z[v] + b1;
+        const float fz = a6 * x[v] + a7 * y[v] + a8 * z[v] + b2;
+        const bool in = (fx >= lo0) & (fy >= lo1) & (fz >= lo2) & (fx < hi0) & (fy < hi1) & (fz < hi2);
+        // Clamped into the box before truncation, so neither conversion nor index overflows.
+        const int32_t i = int32_t(std::min(std::max(fx, lo0), top0));
+        const int32_t j = int32_t(std::min(std::max(fy, lo1), top1));
+        const int32_t k = int32_t(std::min(std::max(fz, lo2), top2));
+        out[v] = in ? k * sz + j * sy + i : -1;
+        hits += int32_t(in);
+    }
+    return size_t(hits);
+}
 
 const char* toString(VolumeMode m) { return m == VolumeMode::BoundingBox ? "bbox" : "exact"; }
 
@@ -77,6 +104,50 @@ OverlapResult overlap(const Solid& a, const Solid& b, const RigidTransform& tb, 
     return r;
 }
 
+namespace {
+
+// For m points, the nearest of k sites (a point site has inv = 0; a segment runs from a by
+// d, with inv = 1 / |d|^2): its index in lab, the squared distance in best. Site-outer,
+// voxel-inner: the inner loops vectorize.
+TRANSFORMABLE_AVX2_CLONES
+void nearestSites(const float* X, const float* Y, const float* Z, size_t m, size_t k, const float* ax, const float* ay,
+                  const float* az, const float* dx, const float* dy, const float* dz, const float* inv, float* best,
+                  uint32_t* lab) {
+    for (size_t v = 0; v < m; ++v) {
+        best[v] = std::numeric_limits<float>::infinity();
+        lab[v] = 0;
+    }
+    for (size_t i = 0; i < k; ++i) {
+        const float sx = ax[i], sy = ay[i], sz = az[i], ex = dx[i], ey = dy[i], ez = dz[i], si = inv[i];
+        const uint32_t li = uint32_t(i);
+        if (si == 0.0f) {
+            // A point site: plain squared distance.
+            for (size_t v = 0; v < m; ++v) {
+                const float px = X[v] - sx, py = Y[v] - sy, pz = Z[v] - sz;
+                const float d2 = px * px + py * py + pz * pz;
+                const float b = best[v];
+                const uint32_t l = lab[v];
+                lab[v] = d2 < b ? li : l;
+                best[v] = std::min(d2, b);
+            }
+            continue;
+        }
+        for (size_t v = 0; v < m; ++v) {
+            const float px = X[v] - sx, py = Y[v] - sy, pz = Z[v] - sz;
+            float t = (px * ex + py * ey + pz * ez) * si;
+            t = std::min(std::max(t, 0.0f), 1.0f);
+            const float qx = px - t * ex, qy = py - t * ey, qz = pz - t * ez;
+            const float d2 = qx * qx + qy * qy + qz * qz;
+            const float b = best[v];
+            const uint32_t l = lab[v];
+            lab[v] = d2 < b ? li : l;
+            best[v] = std::min(d2, b);
+        }
+    }
+}
+
+}  // namespace
+
 void labelVoronoi(const Solid& s, const std::vector<Site>& sites, Labeling& out) {
     const size_t k = sites.size();
     if (k == 0 || k > 65534) throw std::invalid_argument("labelVoronoi: need 1 to 65534 sites");
@@ -118,38 +189,7 @@ void labelVoronoi(const Solid& s, const std::vector<Site>& sites, Labeling& out)
             const float* X = s.x.data() + b0;
             const float* Y = s.y.data() + b0;
             const float* Z = s.z.data() + b0;
-            for (size_t v = 0; v < m; ++v) {
-                best[v] = inf;
-                lab[v] = 0;
-            }
-            // Site-outer, voxel-inner: the inner loop vectorizes.
-            for (size_t i = 0; i < k; ++i) {
-                const float sx = ax[i], sy = ay[i], sz = az[i], ex = dx[i], ey = dy[i], ez = dz[i], si = inv[i];
-                const uint32_t li = uint32_t(i);
-                if (si == 0.0f) {
-                    // A point site: plain squared distance.
-                    for (size_t v = 0; v < m; ++v) {
-                        const float px = X[v] - sx, py = Y[v] - sy, pz = Z[v] - sz;
-                        const float d2 = px * px + py * py + pz * pz;
-                        const float b = best[v];
-                        const uint32_t l = lab[v];
-                        lab[v] = d2 < b ? li : l;
-                        best[v] = std::min(d2, b);
-                    }
-                    continue;
-                }
-                for (size_t v = 0; v < m; ++v) {
-                    const float px = X[v] - sx, py = Y[v] - sy, pz = Z[v] - sz;
-                    float t = (px * ex + py * ey + pz * ez) * si;
-                    t = std::min(std::max(t, 0.0f), 1.0f);
-                    const float qx = px - t * ex, qy = py - t * ey, qz = pz - t * ez;
-                    const float d2 = qx * qx + qy * qy + qz * qz;
-                    const float b = best[v];
-                    const uint32_t l = lab[v];
-                    lab[v] = d2 < b ? li : l;
-                    best[v] = std::min(d2, b);
-                }
-            }
+            nearestSites(X, Y, Z, m, k, ax.data(), ay.data(), az.data(), dx.data(), dy.data(), dz.data(), inv.data(), best, lab);
             // Accumulate runs of equal labels in registers; flush a run into its label.
             uint32_t runLabel = lab[0];
             uint64_t runWeight = 0;
