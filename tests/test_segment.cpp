@@ -52,6 +52,22 @@ TEST(Objective, HausdorffIsExact) {
         for (int i = 0; i < nb; ++i) b.push_back(Vec3(u(rng), u(rng), u(rng) * 0.2) + shift);
         EXPECT_NEAR(hausdorff(makePointCloud(a), makePointCloud(b)), bruteHausdorff(a, b), 1e-5) << trial;
     }
+    // Lattice-ordered shells, as the objective passes them: the search walks them in this
+    // order and tries the previous point's neighbour first.
+    for (int trial = 0; trial < 4; ++trial) {
+        std::vector<Vec3> a, b;
+        for (int k = -12; k <= 12; ++k)
+            for (int j = -12; j <= 12; ++j)
+                for (int i = -12; i <= 12; ++i) {
+                    const Vec3 p(i, j, k);
+                    const double r = glm::length(p);
+                    if (r <= 10.0 && r > 9.0) a.push_back(0.1 * p);
+                    if (std::abs(p.x) <= 6 && std::abs(p.y) <= 3 + trial && std::abs(p.z) <= 8 &&
+                        (std::abs(p.x) == 6 || std::abs(p.y) == 3 + trial || std::abs(p.z) == 8))
+                        b.push_back(0.1 * p + Vec3(0.4 * trial, -0.2 * trial, 0.1));
+                }
+        EXPECT_NEAR(hausdorff(makePointCloud(a), makePointCloud(b)), bruteHausdorff(a, b), 1e-5) << "shell " << trial;
+    }
     EXPECT_EQ(hausdorff(makePointCloud({}), makePointCloud({Vec3(1.0)})), 0.0);
     EXPECT_EQ(parseTerms("q2, Q5", "--without"), unsigned(TermQ2 | TermQ5));
     EXPECT_THROW(parseTerms("Q6", "--without"), InputError);
