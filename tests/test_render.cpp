@@ -254,6 +254,18 @@ TEST(Pictures, PreviewHasAPanelPerModelAndRoundTripsThroughPng) {
     EXPECT_EQ(back.width, three.width);
     EXPECT_EQ(back.height, three.height);
     EXPECT_EQ(back.rgb, three.rgb);
+    // Cut short inside the pixel data, then inside the header: libpng's error jumps end as
+    // InputError, with nothing leaked (the sanitizer build runs this).
+    {
+        std::ifstream in(path, std::ios::binary);
+        const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+        for (size_t keep : {bytes.size() / 2, size_t(20)}) {
+            const std::string cut = tmpPath("cut.png");
+            std::ofstream(cut, std::ios::binary) << bytes.substr(0, keep);
+            EXPECT_THROW(tf::io::readPng(cut), tf::InputError) << keep;
+            std::filesystem::remove(cut);
+        }
+    }
     std::filesystem::remove(path);
     // A contact sheet of 8 moments on 4 columns.
     const std::vector<double> times = {0.0, 1.0};

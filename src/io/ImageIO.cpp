@@ -48,6 +48,44 @@ struct FileCloser {
     }
 };
 
+// libpng reports an error by longjmp to the last setjmp. Every call into it happens in one
+// of these three functions, which own no C++ object, so a jump skips no destructor; the
+// callers allocate before and throw after.
+bool pngWrite(png_structp png, png_infop info, std::FILE* f, const unsigned char* rgb, int width, int height,
+              png_text* chunks, int chunkCount) {
+    if (setjmp(png_jmpbuf(png))) return false;
+    png_init_io(png, f);
+    png_set_IHDR(png, info, png_uint_32(width), png_uint_32(height), 8, PNG_COLOR_TYPE_RGB, PNG_INTERLACE_NONE,
+                 PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
+    png_set_sRGB_gAMA_and_cHRM(png, info, PNG_sRGB_INTENT_PERCEPTUAL);
+    if (chunkCount > 0) png_set_text(png, info, chunks, chunkCount);
+    png_write_info(png, info);
+    for (int y = 0; y < height; ++y) png_write_row(png, const_cast<png_bytep>(rgb + 3 * size_t(y) * size_t(width)));
+    png_write_end(png, nullptr);
+    return true;
+}
+// Reads the header and sets up 8-bit RGB rows; gives the size and the bytes per row.
+bool pngReadHeader(png_structp png, png_infop info, std::FILE* f, png_uint_32* width, png_uint_32* height,
+                   size_t* rowBytes) {
+    if (setjmp(png_jmpbuf(png))) return false;
+    png_init_io(png, f);
+    png_read_info(png, info);
+    png_set_strip_16(png);
+    png_set_strip_alpha(png);
+    png_set_palette_to_rgb(png);
+    png_set_gray_to_rgb(png);
+    png_read_update_info(png, info);
+    *width = png_get_image_width(png, info);
+    *height = png_get_image_height(png, info);
+    *rowBytes = png_get_rowbytes(png, info);
+    return true;
+}
+bool pngReadRows(png_structp png, unsigned char* rgb, size_t rowBytes, png_uint_32 height) {
+    if (setjmp(png_jmpbuf(png))) return false;
+    for (png_uint_32 y = 0; y < height; ++y) png_read_row(png, rgb + rowBytes * y, nullptr);
+    return true;
+}
+
 }  // namespace
 
 uint32_t murmurHash3(const std::string& bytes, uint32_t seed) {
@@ -114,11 +152,7 @@ void writePng(const std::string& path, const Image& image, const std::map<std::s
     w.png = png_create_write_struct(PNG_LIBPNG_VER_STRING, nullptr, nullptr, nullptr);
     if (!w.png) throw RuntimeFailure(path, "libpng: cannot create a writer");
     w.info = png_create_info_struct(w.png);
-    if (!w.info || setjmp(png_jmpbuf(w.png))) throw RuntimeFailure(path, "libpng: write failed");
-    png_init_io(w.png, f.get());
-    png_set_IHDR(w.png, w.info, png_uint_32(image.width), png_uint_32(image.height), 8, PNG_COLOR_TYPE_RGB,
-                 PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
-    png_set_sRGB_gAMA_and_cHRM(w.png, w.info, PNG_sRGB_INTENT_PERCEPTUAL);
+    if (!w.info) throw RuntimeFailure(path, "libpng: cannot create a writer");
     std::vector<png_text> chunks;
     std::vector<std::string> keys, values;
     keys.reserve(text.size());
@@ -133,11 +167,8 @@ void writePng(const std::string& path, const Image& image, const std::map<std::s
         t.text_length = values.back().size();
         chunks.push_back(t);
     }
-    if (!chunks.empty()) png_set_text(w.png, w.info, chunks.data(), int(chunks.size()));
-    png_write_info(w.png, w.info);
-    for (int y = 0; y < image.height; ++y)
-        png_write_row(w.png, const_cast<png_bytep>(&image.rgb[3 * size_t(y) * size_t(image.width)]));
-    png_write_end(w.png, nullptr);
+    if (!pngWrite(w.png, w.info, f.get(), image.rgb.data(), image.width, image.height, chunks.data(), int(chunks.size())))
+        throw RuntimeFailure(path, "libpng: write failed");
 }
 
 Image readPng(const std::string& path) {
@@ -147,19 +178,17 @@ Image readPng(const std::string& path) {
     r.png = png_create_read_struct(PNG_LIBPNG_VER_STRING, nullptr, nullptr, nullptr);
     if (!r.png) throw RuntimeFailure(path, "libpng: cannot create a reader");
     r.info = png_create_info_struct(r.png);
-    if (!r.info || setjmp(png_jmpbuf(r.png))) throw InputError(path, "not a readable PNG");
-    png_init_io(r.png, f.get());
-    png_read_info(r.png, r.info);
-    png_set_strip_16(r.png);
-    png_set_strip_alpha(r.png);
-    png_set_palette_to_rgb(r.png);
-    png_set_gray_to_rgb(r.png);
-    png_read_update_info(r.png, r.info);
+    if (!r.info) throw RuntimeFailure(path, "libpng: cannot create a reader");
+    png_uint_32 width = 0, height = 0;
+    size_t rowBytes = 0;
+    if (!pngReadHeader(r.png, r.info, f.get(), &width, &height, &rowBytes)) throw InputError(path, "not a readable PNG");
+    if (width == 0 || height == 0 || rowBytes != 3 * size_t(width))
+        throw InputError(path, "not a readable PNG (unexpected row layout)");
     Image im;
-    im.width = int(png_get_image_width(r.png, r.info));
-    im.height = int(png_get_image_height(r.png, r.info));
-    im.rgb.resize(size_t(im.width) * size_t(im.height) * 3);
-    for (int y = 0; y < im.height; ++y) png_read_row(r.png, &im.rgb[3 * size_t(y) * size_t(im.width)], nullptr);
+    im.width = int(width);
+    im.height = int(height);
+    im.rgb.resize(rowBytes * height);
+    if (!pngReadRows(r.png, im.rgb.data(), rowBytes, height)) throw InputError(path, "not a readable PNG");
     return im;
 }
 
