@@ -16,7 +16,6 @@
 namespace transformable {
 
 using internal::sampleFixed;
-using internal::voxelAt;
 
 // Branch-free, so it vectorizes.
 TRANSFORMABLE_AVX2_CLONES
@@ -287,6 +286,10 @@ PartFigures measureParts(const PartQuery& q) {
     }
 
     for (size_t i = 0; i < n; ++i) f.volume[i] = double(lab.weight[i]) * unit;
+    // Lattice indices are 32-bit in the probe loops.
+    constexpr size_t kMaxIndexable = size_t(std::numeric_limits<int32_t>::max());
+    if (s.lattice.count() > kMaxIndexable || (q.target && q.target->lattice.count() > kMaxIndexable))
+        throw std::invalid_argument("measureParts: a lattice has more than 2^31 - 1 voxels");
 
     // Which pairs can overlap at all. V(Ti(Pi) ∩ Tj(Pj)) is symmetric: probe i < j only,
     // each voxel of Pi mapped by Tj^-1 Ti straight into the source lattice, where it must
