@@ -150,6 +150,27 @@ TEST(Segment, TermsLeftOutAreZeroAndNaiveGivesEveryBoneABlock) {
     for (size_t i = 0; i < v.labeling.labels(); ++i) EXPECT_GT(v.labeling.weight[i], 0u);
 }
 
+// Fig. 8c in the paper's own volume mode: with bounding boxes, leaving Q2 out raises the
+// self-collision (means over seeds 1 to 6). With exact volumes and the paper's weights it
+// does not (docs/results.md, the seed study): exact overlaps are 16 to 170 times smaller.
+TEST(Segment, DroppingQ2RaisesSelfCollisionWithThePapersBoundingBoxes) {
+    for (const char* scene : {"car-robot", "cylinder-toy"}) {
+        SCOPED_TRACE(scene);
+        const auto s = setup(scene, 48);
+        double with = 0.0, without = 0.0;
+        for (uint64_t seed = 1; seed <= 6; ++seed) {
+            SegmentOptions o;
+            o.seed = seed;
+            o.objective.weights = s->scene.weights;
+            o.objective.volume = VolumeMode::BoundingBox;
+            with += segment(s->segmentInput(), o).quality.selfCollisionFraction / 6.0;
+            o.objective.terms = AllTerms & ~TermQ2;
+            without += segment(s->segmentInput(), o).quality.selfCollisionFraction / 6.0;
+        }
+        EXPECT_GT(without, 1.1 * with);
+    }
+}
+
 TEST(ExtractParts, ClosedMeshesAKerfApart) {
     const auto s = setup("car-robot", 48);
     const SegmentResult r = segment(s->segmentInput(), SegmentOptions{});
