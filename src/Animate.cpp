@@ -141,7 +141,7 @@ Animation animate(const KinematicTree& tree, const CollisionChecker& checker, co
             plan.path = {problem.start, problem.goal};
             anim.timeLimitReached = true;
         } else {
-            const bool cut = o.timeLimitSeconds > 0.0 && left < po.timeLimitSeconds;
+            const bool cut = o.timeLimitSeconds > 0.0 && (po.timeLimitSeconds <= 0.0 || left < po.timeLimitSeconds);
             if (cut) po.timeLimitSeconds = left;
             plan = o.planJointWith ? o.planJointWith(problem, po) : planJoint(problem, po);
             if (cut && plan.status != PlanStatus::Solved && plan.seconds >= 0.99 * left) anim.timeLimitReached = true;

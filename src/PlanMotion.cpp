@@ -118,7 +118,9 @@ JointPlan planJoint(const JointProblem& p, const PlannerOptions& o) {
     trees[1].states.push_back(p.goal);
     trees[1].parent.push_back(-1);
     const Vec3 axes[3] = {Vec3(1, 0, 0), Vec3(0, 1, 0), Vec3(0, 0, 1)};
-    for (long long it = 0; it < o.maxIterations && elapsed() < o.timeLimitSeconds && !(o.cancelled && o.cancelled()); ++it) {
+    const bool timed = o.timeLimitSeconds > 0.0;
+    for (long long it = 0; it < o.maxIterations && !(timed && elapsed() >= o.timeLimitSeconds) && !(o.cancelled && o.cancelled());
+         ++it) {
         plan.iterations = it + 1;
         Tree& grow = trees[it % 2];
         const Tree& other = trees[1 - it % 2];

@@ -78,3 +78,22 @@ TEST(PlanMotion, RrtBlossomPassesThePegThroughTheSlot) {
     }
     EXPECT_GE(solved, 19);
 }
+
+// No clock by default: a search that cannot succeed spends exactly its expansion budget, and
+// the same seed repeats it check for check, so a plan does not depend on the machine's speed.
+TEST(PlanMotion, BudgetIsExpansionsNotSeconds) {
+    const PegAndSlot s;
+    JointProblem walled = s.problem;
+    walled.valid = [&](const JointState& x) {  // only a small neighbourhood of each end is free
+        return stateDistance(x, s.problem.start, s.problem) < 0.6 || stateDistance(x, s.problem.goal, s.problem) < 0.6;
+    };
+    PlannerOptions o;
+    EXPECT_EQ(o.timeLimitSeconds, 0.0);
+    o.maxIterations = 150;
+    const JointPlan a = planJoint(walled, o), b = planJoint(walled, o);
+    EXPECT_NE(a.status, PlanStatus::Solved);
+    EXPECT_EQ(a.iterations, 150);
+    EXPECT_EQ(a.checks, b.checks);
+    EXPECT_EQ(a.nodes, b.nodes);
+    EXPECT_EQ(a.path.size(), b.path.size());
+}

@@ -36,7 +36,9 @@ struct AnimateOptions {
     double angularSpeed = 1.5;     // radians per second of the animation
     double linearSpeed = 0.5;      // Ds per second of the animation
     double timeLimitSeconds = 0.0; // level 2 in all (0: none); groups not reached move straight, status timeout
-    PlannerOptions planner{1, 3000, 3.0, 0.1, 200, {}};
+    // Per group: a budget of expansions and no clock, so a seed plans alike on any machine and
+    // thread count (only timeLimitSeconds, when set, depends on the clock).
+    PlannerOptions planner{1, 1000, 0.0, 0.1, 200, {}};
     // The level-2 planner of one joint problem; empty: planJoint (RRT-Blossom). Benchmarks put
     // another planner here to compare them on the same problems with the same checker.
     std::function<JointPlan(const JointProblem&, const PlannerOptions&)> planJointWith;  // seed, iterations and seconds per group, ...

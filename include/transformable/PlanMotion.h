@@ -38,8 +38,8 @@ struct JointProblem {
 
 struct PlannerOptions {
     uint64_t seed = 1;
-    long long maxIterations = 4000;   // expansions (both trees together)
-    double timeLimitSeconds = 10.0;
+    long long maxIterations = 4000;   // expansions (both trees together): the budget, the same on any machine
+    double timeLimitSeconds = 0.0;    // wall-clock limit as well (0: none); a limit makes results machine-dependent
     double goalBias = 0.1;            // chance of sampling the other tree's root
     int shortcutAttempts = 200;
     std::function<bool()> cancelled;  // polled every iteration; true stops the search (status failed)
