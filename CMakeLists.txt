@@ -88,8 +88,10 @@ else()
   target_compile_definitions(transformable_lib PRIVATE TRANSFORMABLE_HAVE_VIEWER=0)
 endif()
 # Lets GCC if-convert float selects in the labeling and probing loops so that they
-# vectorize; results are unchanged (no fast-math: IEEE arithmetic is kept).
-set_source_files_properties(src/Volume.cpp src/Objective.cpp PROPERTIES COMPILE_OPTIONS -fno-trapping-math)
+# vectorize; results are unchanged (no fast-math: IEEE arithmetic is kept). No contraction
+# into fused multiply-adds either, so a native build and the AVX2 and baseline clones
+# (src/Simd.h) all give the portable build's results.
+set_source_files_properties(src/Volume.cpp src/Objective.cpp PROPERTIES COMPILE_OPTIONS "-fno-trapping-math;-ffp-contract=off")
 target_include_directories(transformable_lib PUBLIC
   $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/include>
   $<BUILD_INTERFACE:${CMAKE_BINARY_DIR}/generated>)

@@ -69,7 +69,8 @@ JointPlan planWithOmpl(const JointProblem& p, const PlannerOptions& o) {
     planner->setRange(p.epsRotation);
     ss.setPlanner(planner);
     JointPlan plan;
-    const ob::PlannerStatus status = ss.solve(o.timeLimitSeconds);
+    // OMPL counts no expansions of ours: it gets a clock, 3 s per problem unless one is given.
+    const ob::PlannerStatus status = ss.solve(o.timeLimitSeconds > 0.0 ? o.timeLimitSeconds : 3.0);
     if (status == ob::PlannerStatus::EXACT_SOLUTION) {
         plan.status = PlanStatus::Solved;
         ss.simplifySolution(0.2);

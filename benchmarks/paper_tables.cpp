@@ -297,7 +297,8 @@ int main(int argc, char** argv) {
     study << "## Seed study: the optimizer against the naive method\n\nSeeds 1.." << studySeeds
           << " of the annealer (the scene's options otherwise), each segmentation scored exactly; mean ± standard deviation "
              "over the seeds. The last column counts the seeds whose result beats the naive method on both target IoU "
-             "(higher) and self-collision (lower).\n\n| scene | method | terms | target IoU | self-collision | final energy "
+             "(higher) and self-collision (lower). The final energy is each run's own objective, so bbox and exact energies do "
+             "not compare.\n\n| scene | method | terms | target IoU | self-collision | final energy (own volumes) "
              "| seeds beating naive on both |\n|---|---|---|---|---|---|---|\n";
     fig8c << "## Seed study: Fig. 8c, dropping Q2\n\nThe self-collision of the runs above with all terms and without Q2, "
              "and the seeds (paired) where dropping Q2 raised it.\n\n| scene | volumes | self-collision, all terms | "

@@ -144,7 +144,9 @@ Animation animate(const KinematicTree& tree, const CollisionChecker& checker, co
             const bool cut = o.timeLimitSeconds > 0.0 && (po.timeLimitSeconds <= 0.0 || left < po.timeLimitSeconds);
             if (cut) po.timeLimitSeconds = left;
             plan = o.planJointWith ? o.planJointWith(problem, po) : planJoint(problem, po);
-            if (cut && plan.status != PlanStatus::Solved && plan.seconds >= 0.99 * left) anim.timeLimitReached = true;
+            // The clock stopped it, not the expansion budget.
+            if (cut && plan.status != PlanStatus::Solved && plan.iterations < po.maxIterations && plan.seconds >= 0.99 * left)
+                anim.timeLimitReached = true;
         }
         const bool unsolved = plan.status != PlanStatus::Solved && plan.status != PlanStatus::Timeout;
         if (unsolved && !move.split && !queue.empty() && attempts[size_t(g)] == 1) {

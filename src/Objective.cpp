@@ -145,6 +145,10 @@ PointCloud makePointCloud(const std::vector<Vec3>& points) {
 }
 
 double hausdorff(const PointCloud& a, const PointCloud& b) {
+    for (const PointCloud* c : {&a, &b})
+        if (c->sx.size() != c->x.size() || c->y.size() != c->x.size() || c->z.size() != c->x.size() ||
+            c->sy.size() != c->x.size() || c->sz.size() != c->x.size())
+            throw std::invalid_argument("hausdorff: a point cloud not built by makePointCloud");
     if (a.x.empty() || b.x.empty()) return 0.0;
     const float h1 = directed2(a, b, 0.0f);
     const float h2 = directed2(b, a, h1);

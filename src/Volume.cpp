@@ -33,10 +33,11 @@ size_t internal::LatticeMap::voxelsIn(const float* x, const float* y, const floa
         const float fy = a3 * x[v] + a4 * y[v] + a5 * z[v] + b1;
         const float fz = a6 * x[v] + a7 * y[v] + a8 * z[v] + b2;
         const bool in = (fx >= lo0) & (fy >= lo1) & (fz >= lo2) & (fx < hi0) & (fy < hi1) & (fz < hi2);
-        // Clamped into the box before truncation, so neither conversion nor index overflows.
-        const int32_t i = int32_t(std::min(std::max(fx, lo0), top0));
-        const int32_t j = int32_t(std::min(std::max(fy, lo1), top1));
-        const int32_t k = int32_t(std::min(std::max(fz, lo2), top2));
+        // Clamped into the box before truncation, so neither conversion nor index overflows
+        // (std::max(lo, NaN) is lo: a NaN point is a miss, not undefined behaviour).
+        const int32_t i = int32_t(std::min(top0, std::max(lo0, fx)));
+        const int32_t j = int32_t(std::min(top1, std::max(lo1, fy)));
+        const int32_t k = int32_t(std::min(top2, std::max(lo2, fz)));
         out[v] = in ? k * sz + j * sy + i : -1;
         hits += int32_t(in);
     }

@@ -268,6 +268,9 @@ VoxelizeResult voxelize(const TriangleMesh& input, const VoxelizeOptions& o, con
         s.lattice.nz += 1;
     }
     const VoxelLattice& l = s.lattice;
+    if (l.count() > o.maxVoxels)  // the estimate above rounds; this is the lattice itself
+        throw InputError(name, "the lattice would have " + std::to_string(l.count()) + " voxels, more than the limit of " +
+                                   std::to_string(o.maxVoxels));
 
     // Inside test.
     InsideTest test = o.insideTest;

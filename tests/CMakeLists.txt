@@ -34,6 +34,8 @@ transformable_test(test_scenes)
 transformable_test(test_cli)
 
 transformable_test(test_render)
+find_package(PNG REQUIRED)
+target_link_libraries(test_render PRIVATE PNG::PNG)  # writes an interlaced PNG for the reader
 
 transformable_test(test_run)
 target_link_libraries(test_run PRIVATE TinyGLTF::TinyGLTF)

@@ -8,6 +8,7 @@
 #include "transformable/io/ImageIO.h"
 
 #include <gtest/gtest.h>
+#include <png.h>
 #include <nlohmann/json.hpp>
 #include <tbb/global_control.h>
 
@@ -305,4 +306,33 @@ TEST(Render, NdcFollowsOpenExrAndColourIsPremultiplied) {
             ASSERT_EQ(im.rgb[3 * p], 255);
         }
     }
+}
+
+// An Adam7-interlaced PNG (written here with libpng itself) reads back pixel for pixel.
+TEST(Pictures, InterlacedPngReadsBack) {
+    const int W = 37, H = 23;
+    std::vector<unsigned char> rgb(size_t(W) * H * 3);
+    for (size_t i = 0; i < rgb.size(); ++i) rgb[i] = static_cast<unsigned char>((i * 7919u) >> 3);
+    const std::string path = tmpPath("interlaced.png");
+    std::FILE* f = std::fopen(path.c_str(), "wb");
+    ASSERT_NE(f, nullptr);
+    png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, nullptr, nullptr, nullptr);
+    png_infop info = png_create_info_struct(png);
+    std::vector<png_bytep> rows(H);
+    for (int y = 0; y < H; ++y) rows[size_t(y)] = &rgb[size_t(y) * W * 3];
+    if (setjmp(png_jmpbuf(png))) FAIL() << "libpng could not write the test image";
+    png_init_io(png, f);
+    png_set_IHDR(png, info, W, H, 8, PNG_COLOR_TYPE_RGB, PNG_INTERLACE_ADAM7, PNG_COMPRESSION_TYPE_DEFAULT,
+                 PNG_FILTER_TYPE_DEFAULT);
+    png_write_info(png, info);
+    png_set_interlace_handling(png);
+    png_write_image(png, rows.data());
+    png_write_end(png, nullptr);
+    png_destroy_write_struct(&png, &info);
+    std::fclose(f);
+    const tf::Image back = tf::io::readPng(path);
+    EXPECT_EQ(back.width, W);
+    EXPECT_EQ(back.height, H);
+    EXPECT_EQ(back.rgb, rgb);
+    std::filesystem::remove(path);
 }

@@ -81,7 +81,7 @@ struct VoxelizeOptions {
     bool alignToGiven = false;   // put voxel centres on the lattice through `alignTo`
     Vec3 alignTo{0.0};           // a voxel centre of another lattice (with alignToGiven)
     InsideTest insideTest = InsideTest::Auto;  // which inside test to run
-    size_t maxVoxels = size_t(1) << 31;        // refuse larger lattices (InputError)
+    size_t maxVoxels = (size_t(1) << 31) - 1;  // refuse larger lattices (InputError); indices are 31-bit
 };
 
 struct VoxelizeResult {

@@ -64,9 +64,10 @@ bool pngWrite(png_structp png, png_infop info, std::FILE* f, const unsigned char
     png_write_end(png, nullptr);
     return true;
 }
-// Reads the header and sets up 8-bit RGB rows; gives the size and the bytes per row.
+// Reads the header and sets up 8-bit RGB rows (interlaced images de-interlaced); gives the
+// size, the bytes per row and the number of passes over the rows.
 bool pngReadHeader(png_structp png, png_infop info, std::FILE* f, png_uint_32* width, png_uint_32* height,
-                   size_t* rowBytes) {
+                   size_t* rowBytes, int* passes) {
     if (setjmp(png_jmpbuf(png))) return false;
     png_init_io(png, f);
     png_read_info(png, info);
@@ -74,15 +75,17 @@ bool pngReadHeader(png_structp png, png_infop info, std::FILE* f, png_uint_32* w
     png_set_strip_alpha(png);
     png_set_palette_to_rgb(png);
     png_set_gray_to_rgb(png);
+    *passes = png_set_interlace_handling(png);
     png_read_update_info(png, info);
     *width = png_get_image_width(png, info);
     *height = png_get_image_height(png, info);
     *rowBytes = png_get_rowbytes(png, info);
     return true;
 }
-bool pngReadRows(png_structp png, unsigned char* rgb, size_t rowBytes, png_uint_32 height) {
+bool pngReadRows(png_structp png, unsigned char* rgb, size_t rowBytes, png_uint_32 height, int passes) {
     if (setjmp(png_jmpbuf(png))) return false;
-    for (png_uint_32 y = 0; y < height; ++y) png_read_row(png, rgb + rowBytes * y, nullptr);
+    for (int pass = 0; pass < passes; ++pass)
+        for (png_uint_32 y = 0; y < height; ++y) png_read_row(png, rgb + rowBytes * y, nullptr);
     return true;
 }
 
@@ -169,6 +172,7 @@ void writePng(const std::string& path, const Image& image, const std::map<std::s
     }
     if (!pngWrite(w.png, w.info, f.get(), image.rgb.data(), image.width, image.height, chunks.data(), int(chunks.size())))
         throw RuntimeFailure(path, "libpng: write failed");
+    if (std::fclose(f.release()) != 0) throw RuntimeFailure(path, "cannot write (the file did not close)");
 }
 
 Image readPng(const std::string& path) {
@@ -181,14 +185,18 @@ Image readPng(const std::string& path) {
     if (!r.info) throw RuntimeFailure(path, "libpng: cannot create a reader");
     png_uint_32 width = 0, height = 0;
     size_t rowBytes = 0;
-    if (!pngReadHeader(r.png, r.info, f.get(), &width, &height, &rowBytes)) throw InputError(path, "not a readable PNG");
+    int passes = 1;
+    if (!pngReadHeader(r.png, r.info, f.get(), &width, &height, &rowBytes, &passes))
+        throw InputError(path, "not a readable PNG");
     if (width == 0 || height == 0 || rowBytes != 3 * size_t(width))
         throw InputError(path, "not a readable PNG (unexpected row layout)");
+    if (size_t(width) * size_t(height) > (size_t(1) << 28))
+        throw InputError(path, "a PNG of " + std::to_string(width) + " x " + std::to_string(height) + " pixels is too large");
     Image im;
     im.width = int(width);
     im.height = int(height);
     im.rgb.resize(rowBytes * height);
-    if (!pngReadRows(r.png, im.rgb.data(), rowBytes, height)) throw InputError(path, "not a readable PNG");
+    if (!pngReadRows(r.png, im.rgb.data(), rowBytes, height, passes)) throw InputError(path, "not a readable PNG");
     return im;
 }
 
