@@ -207,12 +207,12 @@ TEST(Check, ReadsTheFilesAndFindsInPathCollisions) {
 
 TEST(Run, SameSeedSameReportAcrossRunsAndThreadCounts) {
     const fs::path dir = testutil::tempDir("determinism");
-    auto report = [&](const std::string& name, int threads) {
+    auto report = [&](const std::string& name, int threads, const std::string& scene = "cylinder-toy",
+                      const std::string& options = "--resolution 32 --iterations 300") {
         const std::string out = (dir / name).string();
         const testutil::Run r = testutil::run(std::string(TRANSFORMABLE_CLI) + " run " +
-                                              (fs::path(TRANSFORMABLE_SOURCE_DIR) / "scenes/cylinder-toy/scene.json").string() +
-                                              " --out " + out + " --resolution 32 --iterations 300 --quiet --threads " +
-                                              std::to_string(threads));
+                                              (fs::path(TRANSFORMABLE_SOURCE_DIR) / "scenes" / scene / "scene.json").string() +
+                                              " --out " + out + " " + options + " --quiet --threads " + std::to_string(threads));
         EXPECT_TRUE(r.status == 0 || r.status == 1) << r.err;
         json j = json::parse(testutil::readFile(fs::path(out) / "report.json"));
         // Everything but the clocks and the command line.
@@ -238,6 +238,11 @@ TEST(Run, SameSeedSameReportAcrossRunsAndThreadCounts) {
     EXPECT_EQ(a, b);
     EXPECT_EQ(a, c);
     EXPECT_EQ(testutil::readFile(dir / "a" / "energy.csv"), testutil::readFile(dir / "c" / "energy.csv"));
+    // The board-chair's front legs fail as a pair, are planned again and then split: the
+    // searches that spend their whole expansion budget plan alike on 1 and 2 threads too.
+    const std::string chair2 = report("chair2", 2, "board-chair", "--resolution 64");
+    EXPECT_NE(chair2.find("hip_front.L+hip_front.R:leg_front.L"), std::string::npos) << "no split to exercise";
+    EXPECT_EQ(chair2, report("chair1", 1, "board-chair", "--resolution 64"));
     fs::remove_all(dir);
 }
 
