@@ -44,6 +44,7 @@ inline const Design& carRobot(int resolution) {
     ao.epsRotationDeg = scene.planning.epsRotationDeg;
     ao.epsLength = scene.planning.epsLength;
     ao.fps = scene.planning.fps;
+    ao.planner.maxIterations = scene.planning.maxExpansions;
     ao.ds = d->ps.prepared.ds;
     ao.voxelSize = d->ps.source.solid.lattice.h;
     ao.sagittalNormal = d->ps.prepared.plane.normal;

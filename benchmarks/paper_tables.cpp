@@ -92,6 +92,7 @@ Outcome runOnce(const PreparedScene& ps, SegmentOptions so, bool plan) {
     ao.epsRotationDeg = ps.scene.planning.epsRotationDeg;
     ao.epsLength = ps.scene.planning.epsLength;
     ao.fps = ps.scene.planning.fps;
+    ao.planner.maxIterations = ps.scene.planning.maxExpansions;
     ao.ds = ps.prepared.ds;
     ao.voxelSize = ps.source.solid.lattice.h;
     ao.sagittalNormal = ps.prepared.plane.normal;

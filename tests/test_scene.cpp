@@ -1,4 +1,5 @@
 #include "TestUtil.h"
+#include "transformable/Animate.h"
 #include "transformable/Error.h"
 #include "transformable/io/SceneIO.h"
 
@@ -49,6 +50,7 @@ TEST(Scene, DefaultsAndRelativePaths) {
     EXPECT_EQ(s.annealing.maxIterations, 4000);
     EXPECT_EQ(s.annealing.seed, 1u);
     EXPECT_DOUBLE_EQ(s.planning.epsRotationDeg, 30.0);
+    EXPECT_EQ(s.planning.maxExpansions, AnimateOptions{}.planner.maxIterations);  // one default
     EXPECT_FALSE(s.planeNormalGiven);
 }
 
@@ -62,7 +64,7 @@ TEST(Scene, FullDesignExample) {
       "volume": "bbox",
       "weights": {"w1": 1.6, "w1p": 2.0, "w2": 1.0, "w3": 1.7, "w4": 3.2, "w4p": 1.1, "w5": 0.5},
       "annealing": {"max_iterations": 300, "energy_threshold": 0.1, "seed": 7},
-      "planning": {"eps_rotation_deg": 20, "eps_length": 0.1, "fps": 24}
+      "planning": {"eps_rotation_deg": 20, "eps_length": 0.1, "fps": 24, "max_expansions": 500}
     })");
     const Scene s = parse(j);
     EXPECT_EQ(s.target.model, "/scenes/shared/chair.obj");
@@ -75,12 +77,14 @@ TEST(Scene, FullDesignExample) {
     EXPECT_DOUBLE_EQ(s.weights.w5, 0.5);
     EXPECT_EQ(s.annealing.seed, 7u);
     EXPECT_DOUBLE_EQ(s.planning.fps, 24.0);
+    EXPECT_EQ(s.planning.maxExpansions, 500);
     // The writer's output reads back to the same scene.
     std::istringstream in(io::sceneToJson(s).dump());
     const Scene t = io::readScene(in, "again.json", "/elsewhere");
     EXPECT_EQ(t.source, s.source);
     EXPECT_EQ(t.annealing.seed, s.annealing.seed);
     EXPECT_EQ(t.planePoint, s.planePoint);
+    EXPECT_EQ(t.planning.maxExpansions, 500);
 }
 
 TEST(Scene, UnknownKeysAndWrongTypesNameTheKeyPath) {
@@ -118,6 +122,7 @@ TEST(Scene, UnknownKeysAndWrongTypesNameTheKeyPath) {
 TEST(Scene, AbsurdValuesAreRejected) {
     for (const json& bad : {json{{"resolution", -5}}, json{{"resolution", 100000}}, json{{"resolution", 12.5}},
                             json{{"annealing", {{"max_iterations", 0}}}}, json{{"planning", {{"fps", 0}}}},
+                            json{{"planning", {{"max_expansions", 0}}}}, json{{"planning", {{"max_expansions", 2.5}}}},
                             json{{"weights", {{"w1", -1}}}}, json{{"kerf", 100}}, json{{"voxel_size", -0.1}}}) {
         json j = minimal();
         j.update(bad);

@@ -33,6 +33,7 @@ struct PlanningSettings {
     double epsRotationDeg = 30.0;  // RRT-Blossom rotation step
     double epsLength = 0.05;       // telescopic step, as a fraction of Ds
     double fps = 30.0;             // keyframe rate of the animation
+    long long maxExpansions = 1000;  // RRT-Blossom expansions per joint group: the search's budget
 };
 
 struct TargetSettings {

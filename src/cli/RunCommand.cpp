@@ -199,6 +199,7 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
         ao.epsRotationDeg = scene.planning.epsRotationDeg;
         ao.epsLength = scene.planning.epsLength;
         ao.fps = scene.planning.fps;
+        ao.planner.maxIterations = scene.planning.maxExpansions;
         ao.ds = prep.ds;
         ao.voxelSize = source.solid.lattice.h;
         ao.sagittalNormal = prep.plane.normal;

@@ -106,13 +106,14 @@ Scene readScene(std::istream& in, const std::string& file, const std::string& ba
     }
     if (top.has("planning")) {
         const JsonObject p = top.object("planning");
-        p.allowOnly({"eps_rotation_deg", "eps_length", "fps"});
+        p.allowOnly({"eps_rotation_deg", "eps_length", "fps", "max_expansions"});
         s.planning.epsRotationDeg = p.number("eps_rotation_deg", s.planning.epsRotationDeg);
         positive(p, "eps_rotation_deg", s.planning.epsRotationDeg, 180.0);
         s.planning.epsLength = p.number("eps_length", s.planning.epsLength);
         positive(p, "eps_length", s.planning.epsLength, 1.0);
         s.planning.fps = p.number("fps", s.planning.fps);
         positive(p, "fps", s.planning.fps, 1000.0);
+        s.planning.maxExpansions = p.integer("max_expansions", s.planning.maxExpansions, 1, 100000000);
     }
     return s;
 }
@@ -153,7 +154,8 @@ json sceneToJson(const Scene& s) {
                       {"move_radius", s.annealing.moveRadius}};
     j["planning"] = {{"eps_rotation_deg", s.planning.epsRotationDeg},
                      {"eps_length", s.planning.epsLength},
-                     {"fps", s.planning.fps}};
+                     {"fps", s.planning.fps},
+                     {"max_expansions", s.planning.maxExpansions}};
     return j;
 }
 
