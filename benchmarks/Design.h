@@ -6,9 +6,9 @@
 #include "transformable/ExtractParts.h"
 #include "transformable/Kinematics.h"
 #include "transformable/Objective.h"
-#include "transformable/Pipeline.h"
 #include "transformable/Segment.h"
-#include "transformable/io/SceneIO.h"
+
+#include "Scenes.h"
 
 #include <map>
 #include <memory>
@@ -30,9 +30,8 @@ inline const Design& carRobot(int resolution) {
     auto& d = cache[resolution];
     if (d) return *d;
     d = std::make_unique<Design>();
-    Scene scene = io::readScene(std::string(TRANSFORMABLE_SOURCE_DIR) + "/scenes/car-robot/scene.json");
-    scene.resolution = resolution;
-    d->ps = prepareScene(scene);
+    d->ps = loadScene("car-robot", resolution);
+    const Scene& scene = d->ps.scene;
     SegmentOptions so;
     so.objective.weights = scene.weights;
     so.seed = 1;

@@ -5,11 +5,10 @@
 // skeleton whose every joint moved, and the terms alone.
 //
 // Run: build/benchmarks/bench_segment
+#include "Scenes.h"
+
 #include "transformable/Objective.h"
-#include "transformable/Pipeline.h"
 #include "transformable/Segment.h"
-#include "transformable/Voxelize.h"
-#include "transformable/io/SceneIO.h"
 
 #include <benchmark/benchmark.h>
 
@@ -23,9 +22,10 @@ namespace {
 
 struct Fixture {
     PreparedScene scene;
-    PrepareResult prepared;
-    Solid source, target;
     std::vector<Skeleton> states;  // skeletons along a random walk from S0
+    const PrepareResult& prepared() const { return scene.prepared; }
+    const Solid& source() const { return scene.source.solid; }
+    const Solid& target() const { return scene.target.solid; }
 };
 
 const Fixture& fixture(int resolution) {
@@ -33,22 +33,17 @@ const Fixture& fixture(int resolution) {
     auto& f = cache[resolution];
     if (f) return *f;
     f = std::make_unique<Fixture>();
-    Scene scene = io::readScene(std::string(TRANSFORMABLE_SOURCE_DIR) + "/scenes/car-robot/scene.json");
-    scene.resolution = resolution;
-    f->scene = prepareScene(scene);
-    const PreparedScene& ps = f->scene;
-    f->prepared = ps.prepared;
-    f->source = ps.source.solid;
-    f->target = ps.target.solid;
+    f->scene = bench::loadScene("car-robot", resolution);
+    const PrepareResult& prepared = f->prepared();
     std::mt19937_64 rng(1);
-    std::normal_distribution<double> g(0.0, 0.02 * f->prepared.ds);
-    Skeleton s = f->prepared.embedded;
-    const Plane& plane = f->prepared.plane;
+    std::normal_distribution<double> g(0.0, 0.02 * prepared.ds);
+    Skeleton s = prepared.embedded;
+    const Plane& plane = prepared.plane;
     for (int k = 0; k < 64; ++k) {
         for (auto& j : s.joints) {
             if (j.symmetry == Symmetry::Right) continue;
-            j.position = glm::clamp(j.position + Vec3(g(rng), g(rng), g(rng)), f->prepared.sourceBounds.min,
-                                    f->prepared.sourceBounds.max);
+            j.position = glm::clamp(j.position + Vec3(g(rng), g(rng), g(rng)), prepared.sourceBounds.min,
+                                    prepared.sourceBounds.max);
             if (j.symmetry == Symmetry::Central) j.position = plane.project(j.position);
             else s.joints[size_t(j.mirror)].position = plane.mirror(j.position);
         }
@@ -62,13 +57,13 @@ void iteration(benchmark::State& state, VolumeMode mode, unsigned terms) {
     ObjectiveOptions o;
     o.volume = mode;
     o.terms = terms;
-    Objective objective(f.source, &f.target, f.prepared.target, f.prepared.plane, f.prepared.ds, o);
+    Objective objective(f.source(), &f.target(), f.prepared().target, f.prepared().plane, f.prepared().ds, o);
     size_t k = 0;
     for (auto _ : state) {
         const ObjectiveTerms t = objective.evaluate(f.states[k++ % f.states.size()]);
         benchmark::DoNotOptimize(t.q1 + t.q5);
     }
-    state.counters["voxels"] = double(f.source.size());
+    state.counters["voxels"] = double(f.source().size());
     state.counters["paper_s_per_iteration"] = 16.09;
 }
 
@@ -87,7 +82,7 @@ void anneal(benchmark::State& state, VolumeMode mode) {
     state.counters["iterations"] = double(r.iterations);
     state.counters["ms_per_iteration"] = 1000.0 * r.secondsPerIteration;
     state.counters["paper_s_per_iteration"] = 16.09;
-    state.counters["voxels"] = double(f.source.size());
+    state.counters["voxels"] = double(f.source().size());
 }
 
 void BM_Anneal_Exact(benchmark::State& s) { anneal(s, VolumeMode::Exact); }

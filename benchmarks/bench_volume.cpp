@@ -4,11 +4,11 @@
 // csgDifferenceCopy on level sets, counted with sdfInteriorMask), the peer.
 //
 // Run: build/benchmarks/bench_volume   (add --benchmark_filter=/128 for one resolution)
+#include "Scenes.h"
+
 #include "transformable/BoneTransform.h"
-#include "transformable/Pipeline.h"
 #include "transformable/Volume.h"
 #include "transformable/Voxelize.h"
-#include "transformable/io/SceneIO.h"
 
 #include <benchmark/benchmark.h>
 #include <openvdb/openvdb.h>
@@ -40,9 +40,7 @@ const Fixture& fixture(int resolution) {
     auto& f = cache[resolution];
     if (f) return *f;
     f = std::make_unique<Fixture>();
-    Scene scene = io::readScene(std::string(TRANSFORMABLE_SOURCE_DIR) + "/scenes/car-robot/scene.json");
-    scene.resolution = resolution;
-    const PreparedScene ps = prepareScene(scene);
+    const PreparedScene ps = bench::loadScene("car-robot", resolution);
     f->inputs = ps.inputs;
     f->prepared = ps.prepared;
     f->source = ps.source.solid;

@@ -11,6 +11,8 @@
 //
 // Run: build/benchmarks/paper_tables [--resolution N] [--seeds K] [--study-seeds K] [--out DIR]
 //      (default 64, 3, 10, docs)
+#include "Scenes.h"
+
 #include "transformable/Animate.h"
 #include "transformable/ExtractParts.h"
 #include "transformable/Kinematics.h"
@@ -63,12 +65,10 @@ struct Outcome {
     bool planned = false;
 };
 
-// scenes/<name> at `resolution`, loaded, preprocessed and voxelized.
+// scenes/<name> at `resolution`, with a progress line.
 PreparedScene prepareNamed(const char* name, long long resolution) {
     std::fprintf(stderr, "paper_tables: %s\n", name);
-    Scene scene = io::readScene(std::string(TRANSFORMABLE_SOURCE_DIR) + "/scenes/" + name + "/scene.json");
-    scene.resolution = resolution;
-    return prepareScene(scene);
+    return bench::loadScene(name, resolution);
 }
 
 // The annealing every table starts from: the scene's Imax, seed 1.

@@ -1,0 +1,19 @@
+// scenes/<name>/scene.json at a resolution, loaded, preprocessed and voxelized: the start of
+// every benchmark and of paper_tables.
+#pragma once
+
+#include "transformable/Pipeline.h"
+#include "transformable/io/SceneIO.h"
+
+#include <string>
+
+namespace bench {
+
+inline transformable::PreparedScene loadScene(const std::string& name, long long resolution) {
+    transformable::Scene scene =
+        transformable::io::readScene(std::string(TRANSFORMABLE_SOURCE_DIR) + "/scenes/" + name + "/scene.json");
+    scene.resolution = resolution;
+    return transformable::prepareScene(scene);
+}
+
+}  // namespace bench
