@@ -288,6 +288,14 @@ static void writeScene(const fs::path& outdir, const std::string& name, const st
   writeText(dir / "scene.json", commonKeys(scene).dump(2) + "\n");
 }
 
+// A scene that only names files installed elsewhere (the real assets): its folder and
+// scene.json, named after the scene.
+static void writeAssetScene(const fs::path& outdir, const ojson& scene) {
+  const fs::path dir = outdir / scene["name"].get<std::string>();
+  fs::create_directories(dir);
+  writeText(dir / "scene.json", commonKeys(scene).dump(2) + "\n");
+}
+
 // ---------------------------------------------------------------- scenes
 // Board (8 vertices) standing on the floor -> chair: L-shaped seat + backrest and four legs
 // (44 vertices; the paper's has 38). Skeleton: seat, backrest, 4 legs; 4 virtual rails.
@@ -394,16 +402,13 @@ static void carRobot(const fs::path& out) {
 // the figure is turned by -90 degrees about Y (its left, +X, goes to +Z) and the sagittal
 // plane's normal is +Z, so that the positive side stays the figure's left.
 static void truckHumanoid(const fs::path& out) {
-  fs::path dir = out / "truck-humanoid";
-  fs::create_directories(dir);
-  ojson scene = {{"name", "truck-humanoid"},
-                 {"source", "/usr/share/assimp/models/glTF/CesiumMilkTruck/CesiumMilkTruck.gltf"},
-                 {"target",
-                  {{"skeleton", "/usr/share/assimp/models/BVH/01_01.bvh"},
-                   {"max_bones", 10},
-                   {"rotate_deg", {0, -90, 0}}}},
-                 {"symmetry_plane", {{"normal", {0, 0, 1}}}}};
-  writeText(dir / "scene.json", commonKeys(scene).dump(2) + "\n");
+  writeAssetScene(out, {{"name", "truck-humanoid"},
+                        {"source", "/usr/share/assimp/models/glTF/CesiumMilkTruck/CesiumMilkTruck.gltf"},
+                        {"target",
+                         {{"skeleton", "/usr/share/assimp/models/BVH/01_01.bvh"},
+                          {"max_bones", 10},
+                          {"rotate_deg", {0, -90, 0}}}},
+                        {"symmetry_plane", {{"normal", {0, 0, 1}}}}});
 }
 
 // More real assets of assimp-testmodels, with the robust inside test (their meshes are open):
@@ -411,21 +416,15 @@ static void truckHumanoid(const fs::path& out) {
 // MilkShape toy Wuson -> the boxing BVH skeleton. Both models are long along Z, symmetric about
 // X = 0 and Y up, as the figures are: no turn, the default sagittal plane.
 static void jeepHumanoid(const fs::path& out) {
-  fs::path dir = out / "jeep-humanoid";
-  fs::create_directories(dir);
-  ojson scene = {{"name", "jeep-humanoid"},
-                 {"source", "/usr/share/assimp/models/MS3D/jeep1.ms3d"},
-                 {"target", {{"skeleton", "/usr/share/assimp/models/X/BCN_Epileptic.X"}, {"max_bones", 10}}}};
-  writeText(dir / "scene.json", commonKeys(scene).dump(2) + "\n");
+  writeAssetScene(out, {{"name", "jeep-humanoid"},
+                        {"source", "/usr/share/assimp/models/MS3D/jeep1.ms3d"},
+                        {"target", {{"skeleton", "/usr/share/assimp/models/X/BCN_Epileptic.X"}, {"max_bones", 10}}}});
 }
 
 static void wusonBoxer(const fs::path& out) {
-  fs::path dir = out / "wuson-boxer";
-  fs::create_directories(dir);
-  ojson scene = {{"name", "wuson-boxer"},
-                 {"source", "/usr/share/assimp/models/MS3D/Wuson.ms3d"},
-                 {"target", {{"skeleton", "/usr/share/assimp/models/BVH/Boxing_Toes.bvh"}, {"max_bones", 10}}}};
-  writeText(dir / "scene.json", commonKeys(scene).dump(2) + "\n");
+  writeAssetScene(out, {{"name", "wuson-boxer"},
+                        {"source", "/usr/share/assimp/models/MS3D/Wuson.ms3d"},
+                        {"target", {{"skeleton", "/usr/share/assimp/models/BVH/Boxing_Toes.bvh"}, {"max_bones", 10}}}});
 }
 
 int main(int argc, char** argv) {
