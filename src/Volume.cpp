@@ -298,6 +298,7 @@ PartFigures measureParts(const PartQuery& q) {
     std::vector<std::vector<uint16_t>> partners(n);
     std::vector<internal::LatticeMap> pairMap(moved ? n * n : 0), targetMap(moved && q.target ? n : 0);
     std::vector<internal::IndexBox> partBox(n);
+    const internal::IndexBox targetBox = q.target ? internal::IndexBox::whole(q.target->lattice) : internal::IndexBox();
     for (size_t j = 0; j < n; ++j) partBox[j] = internal::IndexBox::of(s.lattice, lab.bounds[j]);
     if (moved)
         for (size_t i = 0; i < n; ++i) {
@@ -362,8 +363,7 @@ PartFigures measureParts(const PartQuery& q) {
                 }
                 if (moved && q.target) {
                     // Nearest-voxel occupancy: the lattices share their phase (Voxelize alignTo).
-                    const internal::IndexBox all = internal::IndexBox::whole(q.target->lattice);
-                    targetMap[i].voxelsIn(X, Y, Z, m, all, q.target->lattice, hit);
+                    targetMap[i].voxelsIn(X, Y, Z, m, targetBox, q.target->lattice, hit);
                     uint64_t in = 0;
                     for (size_t v = 0; v < m; ++v)
                         if (hit[v] >= 0) in += std::min<uint32_t>(W[v], q.target->occupancy[size_t(hit[v])]);
