@@ -53,6 +53,10 @@ add_library(transformable_lib STATIC
   src/BoneTransform.cpp
   src/Objective.cpp
   src/Segment.cpp
+  src/DistanceTransform.cpp
+  src/TargetField.cpp
+  src/Refine.cpp
+  src/Quality.cpp
   src/ExtractParts.cpp
   src/Kinematics.cpp
   src/PlanOrder.cpp

@@ -37,7 +37,8 @@ inline const Design& carRobot(int resolution) {
     so.seed = 1;
     d->seg = segment(d->ps.segmentInput(), so);
     Objective sites(d->ps.source.solid, nullptr, d->ps.prepared.target, d->ps.prepared.plane, d->ps.prepared.ds, so.objective);
-    d->parts = extractParts(d->ps.source.solid, d->seg.labeling, sites.sites(d->seg.skeleton));
+    const std::vector<Site> st = sites.sites(d->seg.skeleton);
+    d->parts = extractParts(d->ps.source.solid, d->seg.labeling, &st);
     d->tree = buildKinematics(d->seg.skeleton, d->seg.bones, d->seg.transforms);
     AnimateOptions& ao = d->animate;
     ao.epsRotationDeg = scene.planning.epsRotationDeg;

@@ -85,7 +85,8 @@ Outcome runOnce(const PreparedScene& ps, SegmentOptions so, bool plan) {
     o.seg = segment(ps.segmentInput(), so);
     if (!plan) return o;
     Objective sites(ps.source.solid, nullptr, ps.prepared.target, ps.prepared.plane, ps.prepared.ds, so.objective);
-    const PartExtraction parts = extractParts(ps.source.solid, o.seg.labeling, sites.sites(o.seg.skeleton));
+    const std::vector<Site> st = sites.sites(o.seg.skeleton);
+    const PartExtraction parts = extractParts(ps.source.solid, o.seg.labeling, &st);
     const KinematicTree tree = buildKinematics(o.seg.skeleton, o.seg.bones, o.seg.transforms);
     const auto embree = makeEmbreeChecker(parts.meshes);
     AnimateOptions ao;

@@ -2,6 +2,8 @@
 
 #include "transformable/Error.h"
 
+#include "DistanceTransform.h"
+
 #include <openvdb/openvdb.h>
 #include <openvdb/tools/LevelSetRebuild.h>
 #include <openvdb/tools/Prune.h>
@@ -68,10 +70,14 @@ SolidGridStats solidGridStats(const Solid& s) {
     return r;
 }
 
-PartExtraction extractParts(const Solid& s, const Labeling& lab, const std::vector<Site>& sites, const ExtractOptions& o) {
+PartExtraction extractParts(const Solid& s, const Labeling& lab, const ExtractOptions& o) {
+    return extractParts(s, lab, nullptr, o);
+}
+
+PartExtraction extractParts(const Solid& s, const Labeling& lab, const std::vector<Site>* sites, const ExtractOptions& o) {
+    if (sites && sites->size() != lab.labels()) throw std::invalid_argument("extractParts: one site per part");
     openvdb::initialize();
     const size_t n = lab.labels();
-    if (sites.size() != n) throw std::invalid_argument("extractParts: one site per part");
     const VoxelLattice& l = s.lattice;
     const double h = l.h;
     const float background = float(o.bandVoxels * h);
@@ -87,47 +93,86 @@ PartExtraction extractParts(const Solid& s, const Labeling& lab, const std::vect
         grid->setGridClass(openvdb::GRID_LEVEL_SET);
         fields->grids[p] = grid;
         if (lab.weight[p] == 0) return;
-        // Every voxel of the part's box, two voxels wider.
+        // Every voxel of the part's box, wider by the band: the distance to the other parts'
+        // voxels there (exact, on the box) places the cuts.
+        const int pad = sites ? 2 : o.bandVoxels + 2;
         const Box3& b = lab.bounds[p];
-        const int i0 = std::max(0, int(std::floor((b.min.x - l.origin.x) / h)) - 2);
-        const int j0 = std::max(0, int(std::floor((b.min.y - l.origin.y) / h)) - 2);
-        const int k0 = std::max(0, int(std::floor((b.min.z - l.origin.z) / h)) - 2);
-        const int i1 = std::min(l.nx - 1, int(std::ceil((b.max.x - l.origin.x) / h)) + 2);
-        const int j1 = std::min(l.ny - 1, int(std::ceil((b.max.y - l.origin.y) / h)) + 2);
-        const int k1 = std::min(l.nz - 1, int(std::ceil((b.max.z - l.origin.z) / h)) + 2);
-        auto in = solid->getConstAccessor();
-        auto acc = grid->getAccessor();
-        const Site& me = sites[p];
-        const double halfKerf = 0.5 * o.kerfVoxels * h;
-        const bool point = me.a == me.b;
+        const int i0 = std::max(0, int(std::floor((b.min.x - l.origin.x) / h)) - pad);
+        const int j0 = std::max(0, int(std::floor((b.min.y - l.origin.y) / h)) - pad);
+        const int k0 = std::max(0, int(std::floor((b.min.z - l.origin.z) / h)) - pad);
+        const int i1 = std::min(l.nx - 1, int(std::ceil((b.max.x - l.origin.x) / h)) + pad);
+        const int j1 = std::min(l.ny - 1, int(std::ceil((b.max.y - l.origin.y) / h)) + pad);
+        const int k1 = std::min(l.nz - 1, int(std::ceil((b.max.z - l.origin.z) / h)) + pad);
+        if (sites) {
+            // Voronoi labels: the exact bisector planes of the sites (segments: half the
+            // difference of the distances), pulled back by kerf/2.
+            auto in = solid->getConstAccessor();
+            auto acc = grid->getAccessor();
+            const Site& me = (*sites)[p];
+            const double halfKerf = 0.5 * o.kerfVoxels * h;
+            const bool point = me.a == me.b;
+            for (int k = k0; k <= k1; ++k)
+                for (int j = j0; j <= j1; ++j)
+                    for (int i = i0; i <= i1; ++i) {
+                        const Vec3 x = l.centre(i, j, k);
+                        float d = in.getValue(openvdb::Coord(i, j, k));
+                        // Distance past the bisector towards each other site.
+                        for (size_t q = 0; q < n && d < background; ++q) {
+                            if (q == p || lab.weight[q] == 0) continue;
+                            const Site& other = (*sites)[q];
+                            double cut;
+                            if (point && other.a == other.b) {
+                                const Vec3 e = other.a - me.a;
+                                const double len = glm::length(e);
+                                if (len <= 0.0) continue;
+                                cut = (glm::dot(x - me.a, x - me.a) - glm::dot(x - other.a, x - other.a)) / (2.0 * len);
+                            } else {
+                                auto dist = [&](const Site& st) {
+                                    const Vec3 dd = st.b - st.a;
+                                    const double L2 = glm::dot(dd, dd);
+                                    const double t = L2 > 0 ? std::clamp(glm::dot(x - st.a, dd) / L2, 0.0, 1.0) : 0.0;
+                                    return glm::length(x - st.a - t * dd);
+                                };
+                                cut = 0.5 * (dist(me) - dist(other));
+                            }
+                            d = std::max(d, float(cut + halfKerf));
+                        }
+                        if (d < background) acc.setValue(openvdb::Coord(i, j, k), std::max(d, -background));
+                    }
+        } else {
+        const int bx = i1 - i0 + 1, by = j1 - j0 + 1, bz = k1 - k0 + 1;
+        std::vector<float> other(size_t(bx) * size_t(by) * size_t(bz), internal::kFarSquared), own(other);
+        const uint16_t me = uint16_t(p + 1);
         for (int k = k0; k <= k1; ++k)
             for (int j = j0; j <= j1; ++j)
                 for (int i = i0; i <= i1; ++i) {
-                    const Vec3 x = l.centre(i, j, k);
+                    const uint16_t m = lab.dense[l.index(i, j, k)];
+                    const size_t at = (size_t(k - k0) * size_t(by) + size_t(j - j0)) * size_t(bx) + size_t(i - i0);
+                    if (m && m != me) other[at] = 0.0f;
+                    if (m == me) own[at] = 0.0f;
+                }
+        internal::squaredDistanceTransform(other, bx, by, bz);
+        internal::squaredDistanceTransform(own, bx, by, bz);
+        auto in = solid->getConstAccessor();
+        auto acc = grid->getAccessor();
+        // Two neighbouring voxels of different parts are one voxel apart; each part's surface
+        // is pulled back by kerf/2 from the face between them (decision 8).
+        // (A hair inside, so that no lattice point lies exactly on the zero level.)
+        const double cutAt = (0.5 + 0.5 * o.kerfVoxels - 1e-3) * h;
+        for (int k = k0; k <= k1; ++k)
+            for (int j = j0; j <= j1; ++j)
+                for (int i = i0; i <= i1; ++i) {
                     float d = in.getValue(openvdb::Coord(i, j, k));
-                    // Distance past the bisector towards each other site.
-                    for (size_t q = 0; q < n && d < background; ++q) {
-                        if (q == p || lab.weight[q] == 0) continue;
-                        const Site& other = sites[q];
-                        double cut;
-                        if (point && other.a == other.b) {
-                            const Vec3 e = other.a - me.a;
-                            const double len = glm::length(e);
-                            if (len <= 0.0) continue;
-                            cut = (glm::dot(x - me.a, x - me.a) - glm::dot(x - other.a, x - other.a)) / (2.0 * len);
-                        } else {
-                            auto dist = [&](const Site& st) {
-                                const Vec3 dd = st.b - st.a;
-                                const double L2 = glm::dot(dd, dd);
-                                const double t = L2 > 0 ? std::clamp(glm::dot(x - st.a, dd) / L2, 0.0, 1.0) : 0.0;
-                                return glm::length(x - st.a - t * dd);
-                            };
-                            cut = 0.5 * (dist(me) - dist(other));
-                        }
-                        d = std::max(d, float(cut + halfKerf));
-                    }
+                    if (d >= background) continue;
+                    const size_t at = (size_t(k - k0) * size_t(by) + size_t(j - j0)) * size_t(bx) + size_t(i - i0);
+                    const float sq = other[at];
+                    if (sq < internal::kFarSquared) d = std::max(d, float(cutAt - std::sqrt(double(sq)) * h));
+                    // Never farther than a voxel from the part's own voxels (where the solid's
+                    // distance, rebuilt from open or nested shells, may claim empty space).
+                    d = std::max(d, float((std::sqrt(double(std::min(own[at], 1e6f))) - 1.0) * h));
                     if (d < background) acc.setValue(openvdb::Coord(i, j, k), std::max(d, -background));
                 }
+        }
         std::vector<openvdb::Vec3s> points;
         std::vector<openvdb::Vec3I> tris;
         std::vector<openvdb::Vec4I> quads;

@@ -2,6 +2,7 @@
 
 #include "LatticeSampling.h"
 #include "Simd.h"
+#include "TargetField.h"
 #include "transformable/BoneTransform.h"
 #include "transformable/Error.h"
 
@@ -27,8 +28,8 @@ unsigned parseTerms(const std::string& list, const std::string& what) {
         if (item.empty()) continue;
         std::string up = item;
         for (auto& c : up) c = char(std::toupper(static_cast<unsigned char>(c)));
-        if (up.size() != 2 || up[0] != 'Q' || up[1] < '1' || up[1] > '5')
-            throw InputError("", what + ": unknown term '" + item + "' (use Q1 to Q5)");
+        if (up.size() != 2 || up[0] != 'Q' || up[1] < '1' || up[1] > '6')
+            throw InputError("", what + ": unknown term '" + item + "' (use Q1 to Q6)");
         mask |= 1u << (up[1] - '1');
     }
     return mask;
@@ -36,9 +37,38 @@ unsigned parseTerms(const std::string& list, const std::string& what) {
 
 std::string termsToString(unsigned terms) {
     std::string r;
-    for (int i = 0; i < 5; ++i)
+    for (int i = 0; i < 6; ++i)
         if (terms & (1u << i)) r += std::string(r.empty() ? "" : ",") + "Q" + std::to_string(i + 1);
     return r;
+}
+
+ObjectiveWeights weightsFor(WeightProfile profile) {
+    ObjectiveWeights w;  // the paper's numbers
+    if (profile == WeightProfile::Design) {
+        // docs/design.md 6b: Q2 and Q3 scaled by the measured ratio of their bounding-box to
+        // their exact values (geometric mean over the paper scenes at resolution 128, seed 1:
+        // Q2 x22, Q3 x0.65), so they weigh what they weighed in the paper's runs; and Q6.
+        w.w2 = 22.0;
+        w.w3 = 1.1;
+        w.w6 = 1.0;
+    }
+    return w;
+}
+
+ObjectiveWeights effectiveWeights(const Scene& scene) {
+    ObjectiveWeights w = weightsFor(scene.weightProfile == "design" ? WeightProfile::Design : WeightProfile::Paper);
+    const ObjectiveWeights& o = scene.weights;
+    for (const std::string& k : scene.weightOverrides) {
+        if (k == "w1") w.w1 = o.w1;
+        else if (k == "w1p") w.w1p = o.w1p;
+        else if (k == "w2") w.w2 = o.w2;
+        else if (k == "w3") w.w3 = o.w3;
+        else if (k == "w4") w.w4 = o.w4;
+        else if (k == "w4p") w.w4p = o.w4p;
+        else if (k == "w5") w.w5 = o.w5;
+        else if (k == "w6") w.w6 = o.w6;
+    }
+    return w;
 }
 
 namespace {
@@ -160,6 +190,25 @@ Objective::Objective(const Solid& source, const Solid* target, const Skeleton& t
     : source_(source), targetSolid_(target), target_(targetSkeleton), plane_(plane), ds_(ds), options_(options) {
     bones_ = realBones(target_);
     if (bones_.empty()) throw std::invalid_argument("Objective: the skeleton has no real bone");
+    if ((options_.terms & TermQ6) && options_.weights.w6 > 0.0 && bones_.size() < 256) {
+        field_ = std::make_shared<internal::TargetField>(
+            internal::makeTargetField(source.lattice.h, target, target_, bones_, 0.25));
+        // Surface voxels (less than half inside, or beside one that is), every k-th in lattice
+        // order so that at most kSamples remain.
+        constexpr size_t kSamples = 8192;
+        const VoxelLattice& l = source.lattice;
+        const long long off[6] = {1, -1, l.nx, -(long long)l.nx, (long long)l.nx * l.ny, -(long long)l.nx * l.ny};
+        const uint16_t half = uint16_t((kFullOccupancy + 1) / 2);
+        std::vector<size_t> surface;
+        for (size_t v = 0; v < source.size(); ++v) {
+            bool on = source.weight[v] < half;
+            for (long long o : off) on = on || source.occupancy[size_t((long long)source.voxel[v] + o)] < half;
+            if (on) surface.push_back(v);
+        }
+        const size_t step = std::max<size_t>(1, (surface.size() + kSamples - 1) / kSamples);
+        for (size_t k = 0; k < surface.size(); k += step)
+            surface_.emplace_back(source.x[surface[k]], source.y[surface[k]], source.z[surface[k]]);
+    }
 }
 
 std::vector<Site> Objective::sites(const Skeleton& s) const {
@@ -187,7 +236,7 @@ ObjectiveTerms Objective::evaluate(const Skeleton& s, const Labeling& lab, const
 
     std::vector<RigidTransform> transforms;
     if (given) transforms = *given;
-    else if (t & (TermQ2 | TermQ3 | TermQ5)) transforms = partTransforms(s, target_, plane_.normal);
+    else if (t & (TermQ2 | TermQ3 | TermQ5 | TermQ6)) transforms = partTransforms(s, target_, plane_.normal);
     PartQuery pq;
     pq.source = &source_;
     pq.labeling = &lab;
@@ -215,6 +264,23 @@ ObjectiveTerms Objective::evaluate(const Skeleton& s, const Labeling& lab, const
             q.q4 += w.w4 * (1.0 - std::acos(-1.0) * len * len * len / 36.0 / V);
         }
         q.q4 += w.w4p * (1.0 - s.bounds().volume() / V);
+    }
+    if (field_ && !surface_.empty()) {
+        // Q6: the surface voxels' best placement by any part, against the target field.
+        constexpr float kReach = 8.0f;
+        const uint64_t sum = tbb::parallel_reduce(
+            tbb::blocked_range<size_t>(0, surface_.size(), 512), uint64_t(0),
+            [&](const tbb::blocked_range<size_t>& r, uint64_t acc) {
+                for (size_t k = r.begin(); k != r.end(); ++k) {
+                    float best = kReach;
+                    for (size_t i = 0; i < n && best > 0.0f; ++i)
+                        best = std::min(best, field_->distance(transforms[i].apply(surface_[k]), kReach));
+                    acc += uint64_t(std::lround(double(best) / kReach * 65535.0));  // integer: thread-independent
+                }
+                return acc;
+            },
+            [](uint64_t a, uint64_t b) { return a + b; });
+        q.q6 = w.w6 * 100.0 * double(sum) / 65535.0 / double(surface_.size());
     }
     if (t & TermQ5) {
         // Surface voxels of each part (a 6-neighbour outside the part), moved by Ti.

@@ -34,6 +34,21 @@ SegmentInput PreparedScene::segmentInput() const {
     return si;
 }
 
+RefineResult refineScene(const PreparedScene& ps, const SegmentResult& seg, const RefineOptions& options) {
+    RefineInput in;
+    in.source = &ps.source.solid;
+    in.target = ps.hasTarget() ? &ps.target.solid : nullptr;
+    in.targetSkeleton = &ps.prepared.target;
+    in.bones = seg.bones;
+    in.transforms = seg.transforms;
+    in.start = &seg.labeling;
+    for (int b : seg.bones) {
+        const Bone& bone = seg.skeleton.bones[size_t(b)];
+        in.sites.push_back(0.5 * (seg.skeleton.joints[size_t(bone.from)].position + seg.skeleton.joints[size_t(bone.to)].position));
+    }
+    return refine(in, options);
+}
+
 namespace {
 
 // Measured with /usr/bin/time on car-robot `run` at resolutions 128 and 256 (peak RSS

@@ -30,7 +30,7 @@ Split splitBox() {
     s.source = voxelize(shapes::box(Vec3(0.0), Vec3(2, 1, 1)), o).solid;
     const std::vector<Site> sites = {Site{Vec3(0.5, 0.5, 0.5), Vec3(0.5, 0.5, 0.5)}, Site{Vec3(1.5, 0.5, 0.5), Vec3(1.5, 0.5, 0.5)}};
     labelVoronoi(s.source, sites, s.labeling);
-    s.meshes = extractParts(s.source, s.labeling, sites).meshes;
+    s.meshes = extractParts(s.source, s.labeling, &sites).meshes;
     return s;
 }
 
@@ -69,7 +69,8 @@ TEST(Collision, EmbreeAndVoxelCheckersAgreeOnRandomPoses) {
     so.maxIterations = 200;
     const SegmentResult r = segment(si, so);
     Objective obj(source, nullptr, p.target, p.plane, p.ds, {});
-    const PartExtraction parts = extractParts(source, r.labeling, obj.sites(r.skeleton));
+    const std::vector<Site> st = obj.sites(r.skeleton);
+    const PartExtraction parts = extractParts(source, r.labeling, &st);
     const auto embree = makeEmbreeChecker(parts.meshes);
     const auto deep = makeVoxelChecker(source, r.labeling, 1);   // penetration beyond a voxel
     const auto near = makeVoxelChecker(source, r.labeling, -1);  // within a voxel of contact

@@ -70,7 +70,7 @@ TEST(Objective, HausdorffIsExact) {
     }
     EXPECT_EQ(hausdorff(makePointCloud({}), makePointCloud({Vec3(1.0)})), 0.0);
     EXPECT_EQ(parseTerms("q2, Q5", "--without"), unsigned(TermQ2 | TermQ5));
-    EXPECT_THROW(parseTerms("Q6", "--without"), InputError);
+    EXPECT_THROW(parseTerms("Q7", "--without"), InputError);
 }
 
 TEST(Annealing, TemperatureAndAcceptanceFollowThePaper) {
@@ -175,7 +175,8 @@ TEST(ExtractParts, ClosedMeshesAKerfApart) {
     const auto s = setup("car-robot", 48);
     const SegmentResult r = segment(s->segmentInput(), SegmentOptions{});
     Objective obj(s->source.solid, &s->target.solid, s->prepared.target, s->prepared.plane, s->prepared.ds, {});
-    const PartExtraction parts = extractParts(s->source.solid, r.labeling, obj.sites(r.skeleton), ExtractOptions{1.0, 3});
+    const std::vector<Site> st = obj.sites(r.skeleton);
+    const PartExtraction parts = extractParts(s->source.solid, r.labeling, &st, ExtractOptions{1.0, 3});
     ASSERT_EQ(parts.meshes.size(), r.labeling.labels());
     double sum = 0.0;
     std::vector<Solid> solids;

@@ -263,8 +263,7 @@ struct Skeleton {
 static ojson commonKeys(ojson scene) {
   scene["resolution"] = 128;
   scene["volume"] = "exact";
-  scene["weights"] = {{"w1", 1.6}, {"w1p", 2.0}, {"w2", 1.0}, {"w3", 1.7},
-                      {"w4", 3.2}, {"w4p", 1.1}, {"w5", 1.2}};
+  scene["weights"] = "paper";  // the paper's numbers (docs/design.md 6b)
   scene["annealing"] = {{"max_iterations", 4000}, {"energy_threshold", 0.0}, {"seed", 1}};
   scene["planning"] = {{"eps_rotation_deg", 30}, {"eps_length", 0.05}, {"fps", 30}};
   return scene;

@@ -31,7 +31,11 @@ struct ExtractOptions {
     int bandVoxels = 3;       // half width of the distance fields' narrow band
 };
 
-PartExtraction extractParts(const Solid& source, const Labeling& labeling, const std::vector<Site>& sites,
+PartExtraction extractParts(const Solid& source, const Labeling& labeling, const ExtractOptions& options = {});
+// For a Voronoi labeling, the sites that made it (Objective::sites): the cuts are then the
+// exact bisector planes of the sites, pulled back by kerf/2, instead of the label mask's
+// voxel faces. The same parts, with flat cuts.
+PartExtraction extractParts(const Solid& source, const Labeling& labeling, const std::vector<Site>* sites,
                             const ExtractOptions& options = {});
 
 // A solid as OpenVDB grids: a narrow-band level set (rebuilt from the occupancies) and an

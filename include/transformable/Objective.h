@@ -17,12 +17,13 @@
 #include "transformable/Volume.h"
 #include "transformable/Voxelize.h"
 
+#include <memory>
 #include <string>
 #include <vector>
 
 namespace transformable {
 
-enum Term : unsigned { TermQ1 = 1, TermQ2 = 2, TermQ3 = 4, TermQ4 = 8, TermQ5 = 16, AllTerms = 31 };
+enum Term : unsigned { TermQ1 = 1, TermQ2 = 2, TermQ3 = 4, TermQ4 = 8, TermQ5 = 16, TermQ6 = 32, AllTerms = 63 };
 // Parses "Q2,Q5" (case-insensitive) into a mask of terms; throws InputError naming `what`.
 unsigned parseTerms(const std::string& list, const std::string& what);
 std::string termsToString(unsigned terms);
@@ -31,7 +32,8 @@ enum class SiteKind { Point, Segment };
 
 struct ObjectiveTerms {
     double q1 = 0, q2 = 0, q3 = 0, q4 = 0, q5 = 0;
-    double total() const { return q1 + q2 + q3 + q4 + q5; }
+    double q6 = 0;  // fit (not in the paper): how far the source's surface lands outside the target
+    double total() const { return q1 + q2 + q3 + q4 + q5 + q6; }
 };
 
 struct ObjectiveOptions {
@@ -53,6 +55,10 @@ PointCloud makePointCloud(const std::vector<Vec3>& points);
 // The symmetric Hausdorff distance max(h(A, B), h(B, A)); exact (early-break search,
 // Taha and Hanbury 2015, with the previous point's neighbour tried first). Empty sets give 0.
 double hausdorff(const PointCloud& a, const PointCloud& b);
+
+namespace internal {
+struct TargetField;
+}
 
 class Objective {
 public:
@@ -81,6 +87,9 @@ private:
     ObjectiveOptions options_;
     std::vector<int> bones_;
     Labeling labeling_;
+    // Q6: the target field and a scattered subset of the source's surface voxels.
+    std::shared_ptr<const internal::TargetField> field_;
+    std::vector<Vec3> surface_;
 };
 
 struct QualityMetrics {

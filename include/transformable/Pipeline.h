@@ -4,6 +4,7 @@
 #pragma once
 
 #include "transformable/Prepare.h"
+#include "transformable/Refine.h"
 #include "transformable/Scene.h"
 #include "transformable/Segment.h"
 #include "transformable/Voxelize.h"
@@ -46,6 +47,10 @@ double defaultMemoryBudget();
 struct PrepareSceneOptions {
     double maxMemoryBytes = 0.0;  // refuse (InputError) when the estimate exceeds this; 0: defaultMemoryBudget()
 };
+
+// The second level (Refine.h) of a segmentation of this scene: the target model (or the
+// target skeleton's capsules), the parts' transforms, their bone centres in S as sites.
+RefineResult refineScene(const PreparedScene& scene, const SegmentResult& segmentation, const RefineOptions& options);
 
 // The scene's preprocessing options (rotation, sagittal plane, file names for messages).
 PrepareOptions prepareOptionsFor(const Scene& scene);

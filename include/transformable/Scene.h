@@ -20,7 +20,12 @@ struct ObjectiveWeights {
     double w4 = 3.2;   // Q4: short bones
     double w4p = 1.1;  // Q4: skeleton bounding box covering the source
     double w5 = 1.2;   // Q5: gaps between transformed parts (Hausdorff over Ds)
+    double w6 = 0.0;   // Q6: surface no part places inside the target (ours; 0 in the paper)
 };
+
+// The weight profiles: the paper's numbers, and ours for exact volumes (docs/design.md 6b).
+enum class WeightProfile { Paper, Design };
+ObjectiveWeights weightsFor(WeightProfile profile);
 
 struct AnnealingSettings {
     long long maxIterations = 4000;  // Imax
@@ -58,10 +63,18 @@ struct Scene {
     std::string volume = "exact";     // "exact" or "bbox"
     std::string sites = "point";      // Voronoi sites: "point" (bone centres) or "segment"
     double kerfVoxels = 1.0;          // gap between parts, in voxels
+    std::string refine = "none";      // second level (Refine.h): "icm" or "none"
+    double hollowVoxels = 3.0;        // parts may be hollow below this depth, voxels (< 0: solid)
     std::string up = "y";             // the source's up axis, "y" or "z"; glTF outputs are converted to Y up
-    ObjectiveWeights weights;
+    std::string weightProfile = "paper";  // "paper" (the paper's numbers) or "design" (docs/design.md 6b)
+    ObjectiveWeights weights;          // overrides of the profile's numbers (see weightOverrides)
+    std::vector<std::string> weightOverrides;  // the keys the scene's "weights" object set
     AnnealingSettings annealing;
     PlanningSettings planning;
 };
+
+// The weights a run uses: the scene's profile, with the numbers the scene's "weights" object
+// gave on top.
+ObjectiveWeights effectiveWeights(const Scene& scene);
 
 }  // namespace transformable

@@ -28,8 +28,9 @@ struct MeasureArgs {
 };
 
 struct SegmentArgs {
-    std::string scene, out, volume, method = "sa", without, sites, maxMemory;
+    std::string scene, out, volume, method = "sa", without, sites, maxMemory, refine, weights;
     long long seed = -1, iterations = -1, resolution = -1;
+    double hollow = -2.0;  // below -1: the scene's
     int threads = 0;
     double timeLimit = 0.0;
     bool quiet = false, force = false;

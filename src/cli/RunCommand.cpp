@@ -10,6 +10,7 @@
 #include "transformable/io/ImageIO.h"
 #include "transformable/io/ViewerIO.h"
 #include "transformable/Pictures.h"
+#include "transformable/Quality.h"
 #include "transformable/Segment.h"
 #include "transformable/Version.h"
 #include "transformable/Volume.h"
@@ -105,6 +106,9 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
     }
     if (!a.volume.empty()) scene.volume = a.volume;
     if (!a.sites.empty()) scene.sites = a.sites;
+    if (!a.refine.empty()) scene.refine = a.refine;
+    if (!a.weights.empty()) scene.weightProfile = a.weights;
+    if (a.hollow >= -1.0) scene.hollowVoxels = a.hollow;
     const unsigned without = tf::parseTerms(a.without, "--without");
     std::unique_ptr<tbb::global_control> threads;
     if (a.threads > 0)
@@ -121,7 +125,7 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
     const tf::VoxelizeResult& target = ps.target;
     const tf::SegmentInput si = ps.segmentInput();
     tf::SegmentOptions so;
-    so.objective.weights = scene.weights;
+    so.objective.weights = tf::effectiveWeights(scene);
     so.objective.volume = scene.volume == "bbox" ? tf::VolumeMode::BoundingBox : tf::VolumeMode::Exact;
     so.objective.terms = tf::AllTerms & ~without;
     so.objective.sites = scene.sites == "segment" ? tf::SiteKind::Segment : tf::SiteKind::Point;
@@ -151,11 +155,37 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
         return 130;
     }
 
+    // The second level: per-voxel labels, hollow parts (Refine.h). Everything below takes
+    // part shape from its result.
+    tf::RefineOptions ro;
+    ro.method = scene.refine == "none" ? tf::RefineMethod::None : tf::RefineMethod::Icm;
+    ro.hollowVoxels = scene.hollowVoxels;
+    const tf::RefineResult refined = tf::refineScene(ps, r, ro);
+    const tf::Solid& kept = refined.kept;
+    const tf::Labeling& labeling = refined.labeling;
+    tf::QualityInput qi;
+    qi.source = &source.solid;
+    qi.kept = &kept;
+    qi.labeling = &labeling;
+    qi.transforms = r.transforms;
+    qi.target = si.target;
+    qi.leftRight = prep.plane.normal;
+    qi.up = scene.up == "z" ? tf::Vec3(0, 0, 1) : tf::Vec3(0, 1, 0);
+    const tf::DesignQuality quality = tf::measureDesign(qi);
+    if (!a.quiet && ro.method != tf::RefineMethod::None)
+        std::cerr << "refine: energy " << refined.energyStart << " -> " << refined.energyEnd << " in " << refined.sweeps
+                  << " sweeps, " << refined.changed << " voxels changed, " << refined.leftOut << " left out, "
+                  << refined.seconds << " s" << std::endl;
+
     // Outputs.
     const auto t3 = clock::now();
+    // Voronoi labels keep their exact bisector cuts; refined labels and the naive method's
+    // blocks are cut along their label masks.
     tf::Objective sitesOf(source.solid, si.target, prep.target, prep.plane, prep.ds, so.objective);
-    const tf::PartExtraction parts = tf::extractParts(source.solid, r.labeling, sitesOf.sites(r.skeleton),
-                                                      tf::ExtractOptions{scene.kerfVoxels, 3});
+    const std::vector<tf::Site> voronoiSites = sitesOf.sites(r.skeleton);
+    const bool voronoi = ro.method == tf::RefineMethod::None && so.method == tf::SegmentMethod::Annealing;
+    const tf::PartExtraction parts =
+        tf::extractParts(kept, labeling, voronoi ? &voronoiSites : nullptr, tf::ExtractOptions{scene.kerfVoxels, 3});
     std::filesystem::create_directories(out.path("parts"));
     std::vector<std::string> names, files;
     json partList = json::array();
@@ -167,7 +197,7 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
         files.push_back(file);
         partList.push_back({{"bone", bone},
                             {"file", file},
-                            {"volume", r.labeling.volume(i, source.solid)},
+                            {"volume", labeling.volume(i, kept)},
                             {"triangles", parts.meshes[i].triangles.size()}});
     }
     const std::string version = std::string(TRANSFORMABLE_VERSION) + "+" + TRANSFORMABLE_GIT_COMMIT;
@@ -207,7 +237,7 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
         ao.planner.cancelled = [] { return gInterrupted.load(); };
         if (a.timeLimit > 0.0) ao.timeLimitSeconds = remaining();
         if (!a.quiet) std::cerr << "plan: " << tree.groups.size() << " joint groups" << std::endl;
-        const tf::Animation anim = tf::animate(tree, *embree, source.solid, r.labeling, ao);
+        const tf::Animation anim = tf::animate(tree, *embree, kept, labeling, ao);
         if (anim.cancelled || gInterrupted) {
             std::cerr << "transformable: interrupted; nothing written" << std::endl;
             return 130;
@@ -340,8 +370,8 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
                     {"seconds", since(t4)},
                     {"paper_level2_seconds_car_robot", 92.13}};
         // Checked by voxel probes, not by the planner's Embree test (decision 13).
-        const auto voxels = tf::makeVoxelChecker(source.solid, r.labeling, 1);
-        const auto touching = tf::makeVoxelChecker(source.solid, r.labeling, 0);
+        const auto voxels = tf::makeVoxelChecker(kept, labeling, 1);
+        const auto touching = tf::makeVoxelChecker(kept, labeling, 0);
         const tf::CheckResult c = tf::checkAnimation(anim.times, anim.poses, pivots, windows, *voxels, 4, touching.get());
         json first = json::array();
         for (const auto& f : c.first) first.push_back({{"time", f.first}, {"parts", {names[size_t(f.second.first)], names[size_t(f.second.second)]}}});
@@ -395,7 +425,7 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
                          {"threads", a.threads},
                          {"kerf", scene.kerfVoxels}};
     report["objective"] = {{"Q1", r.terms.q1}, {"Q2", r.terms.q2}, {"Q3", r.terms.q3},
-                           {"Q4", r.terms.q4}, {"Q5", r.terms.q5}, {"total", r.terms.total()}};
+                           {"Q4", r.terms.q4}, {"Q5", r.terms.q5}, {"Q6", r.terms.q6}, {"total", r.terms.total()}};
     report["segmentation"] = {{"method", a.method == "naive" ? "naive" : "sa"},
                               {"volume", scene.volume},
                               {"parts", r.bones.size()},
@@ -405,9 +435,28 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
                               {"seconds_per_iteration", r.secondsPerIteration},
                               {"initial_energy", r.initialEnergy},
                               {"paper_seconds_per_iteration_car_robot", 16.09}};
-    report["quality"] = {{"target_iou", r.quality.targetIou},
-                         {"self_collision_fraction", r.quality.selfCollisionFraction},
-                         {"parts_volume_fraction", r.quality.partsVolumeFraction}};
+    report["quality"] = {{"end_pose_overlap_fraction", quality.endPoseOverlapFraction},
+                         {"target_precision", quality.targetPrecision},
+                         {"target_recall", quality.targetRecall},
+                         {"target_iou", quality.targetIou},
+                         {"silhouette_iou", {{"front", quality.silhouette.front},
+                                             {"side", quality.silhouette.side},
+                                             {"top", quality.silhouette.top}}},
+                         {"parts_volume_fraction", quality.partsVolumeFraction},
+                         {"source_surface_kept", quality.sourceSurfaceKept},
+                         {"largest_part_fraction", quality.largestPartFraction},
+                         {"components_per_part", quality.maxComponents},
+                         {"components", quality.componentsPerPart},
+                         {"self_collision_fraction", quality.endPoseOverlapFraction * quality.partsVolumeFraction}};
+    report["refinement"] = {{"method", tf::toString(ro.method)},
+                            {"hollow_voxels", ro.hollowVoxels},
+                            {"energy_start", refined.energyStart},
+                            {"energy_end", refined.energyEnd},
+                            {"sweeps", refined.sweeps},
+                            {"changed_voxels", refined.changed},
+                            {"left_out_voxels", refined.leftOut},
+                            {"reattached_voxels", refined.reattached},
+                            {"seconds", refined.seconds}};
     report["parts"] = partList;
     if (plan) {
         report["planning"] = planning;

@@ -79,6 +79,15 @@ int main(int argc, char** argv) {
             ->check(CLI::IsMember({"sa", "naive"}));
         c->add_option("--without", sargs.without, "terms to leave out, e.g. Q2,Q5");
         c->add_option("--sites", sargs.sites, "point or segment (default: the scene's)")->check(CLI::IsMember({"point", "segment"}));
+        c->add_option("--weights", sargs.weights,
+                      "weight profile: paper (the paper's numbers) or design (calibrated for exact volumes, with Q6; "
+                      "default: the scene's)")
+            ->check(CLI::IsMember({"paper", "design"}));
+        c->add_option("--refine", sargs.refine, "second level: icm (per-voxel labels) or none (default: the scene's)")
+            ->check(CLI::IsMember({"icm", "none"}));
+        c->add_option("--hollow", sargs.hollow,
+                      "parts may be hollow deeper than this many voxels below the surface; -1: solid (default: the scene's)")
+            ->check(CLI::Range(-1.0, 1000.0));
         c->add_option("--time-limit", sargs.timeLimit,
                       "seconds for the whole run: annealing stops at the limit and planning gets what is left; "
                       "the report says what was reached")

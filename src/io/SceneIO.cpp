@@ -32,7 +32,7 @@ Scene readScene(std::istream& in, const std::string& file, const std::string& ba
     const json doc = internal::parseJson(in, file);
     const JsonObject top(doc, "", file);
     top.allowOnly({"name", "source", "target", "symmetry_plane", "resolution", "voxel_size", "volume", "sites",
-                   "kerf", "up", "weights", "annealing", "planning"});
+                   "kerf", "up", "refine", "hollow", "weights", "annealing", "planning"});
     Scene s;
     s.file = file;
     s.name = top.string("name", fs::path(baseDir).filename().string());
@@ -84,15 +84,30 @@ Scene readScene(std::istream& in, const std::string& file, const std::string& ba
     if (s.up != "y" && s.up != "z") top.fail("up", "must be \"y\" or \"z\", got \"" + s.up + "\"");
     s.kerfVoxels = top.number("kerf", 1.0);
     if (s.kerfVoxels < 0.0 || s.kerfVoxels > 8.0) top.fail("kerf", "must be between 0 and 8 voxels");
+    s.refine = top.string("refine", "none");
+    if (s.refine != "icm" && s.refine != "none") top.fail("refine", "must be \"icm\" or \"none\", got \"" + s.refine + "\"");
+    s.hollowVoxels = top.number("hollow", 3.0);
+    if (s.hollowVoxels < -1.0 || s.hollowVoxels > 1000.0) top.fail("hollow", "must be between -1 (solid parts) and 1000 voxels");
 
-    if (top.has("weights")) {
+    if (top.has("weights") && top.at("weights").is_string()) {
+        s.weightProfile = top.string("weights");
+        if (s.weightProfile != "paper" && s.weightProfile != "design")
+            top.fail("weights", "must be \"paper\", \"design\" or an object of weights, got \"" + s.weightProfile + "\"");
+    } else if (top.has("weights")) {
         const JsonObject w = top.object("weights");
-        w.allowOnly({"w1", "w1p", "w2", "w3", "w4", "w4p", "w5"});
+        w.allowOnly({"profile", "w1", "w1p", "w2", "w3", "w4", "w4p", "w5", "w6"});
+        if (w.has("profile")) {
+            s.weightProfile = w.string("profile");
+            if (s.weightProfile != "paper" && s.weightProfile != "design")
+                w.fail(w.keyPath("profile"), "must be \"paper\" or \"design\", got \"" + s.weightProfile + "\"");
+        }
         ObjectiveWeights& d = s.weights;
         for (auto [key, value] : {std::pair<const char*, double*>{"w1", &d.w1}, {"w1p", &d.w1p}, {"w2", &d.w2},
-                                  {"w3", &d.w3}, {"w4", &d.w4}, {"w4p", &d.w4p}, {"w5", &d.w5}}) {
+                                  {"w3", &d.w3}, {"w4", &d.w4}, {"w4p", &d.w4p}, {"w5", &d.w5}, {"w6", &d.w6}}) {
+            if (!w.has(key)) continue;
             *value = w.number(key, *value);
             if (*value < 0.0 || *value > 1e6) w.fail(w.keyPath(key), "must be between 0 and 1e6");
+            s.weightOverrides.push_back(key);
         }
     }
     if (top.has("annealing")) {
@@ -145,9 +160,12 @@ json sceneToJson(const Scene& s) {
     j["volume"] = s.volume;
     j["sites"] = s.sites;
     j["kerf"] = s.kerfVoxels;
+    j["refine"] = s.refine;
+    j["hollow"] = s.hollowVoxels;
     j["up"] = s.up;
-    const ObjectiveWeights& w = s.weights;
-    j["weights"] = {{"w1", w.w1}, {"w1p", w.w1p}, {"w2", w.w2}, {"w3", w.w3}, {"w4", w.w4}, {"w4p", w.w4p}, {"w5", w.w5}};
+    const ObjectiveWeights w = effectiveWeights(s);
+    j["weights"] = {{"profile", s.weightProfile}, {"w1", w.w1}, {"w1p", w.w1p}, {"w2", w.w2}, {"w3", w.w3},
+                    {"w4", w.w4}, {"w4p", w.w4p}, {"w5", w.w5}, {"w6", w.w6}};
     j["annealing"] = {{"max_iterations", s.annealing.maxIterations},
                       {"energy_threshold", s.annealing.energyThreshold},
                       {"seed", s.annealing.seed},

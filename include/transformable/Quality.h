@@ -1,0 +1,55 @@
+// Quality.h: how well a design works, measured exactly on the voxels (docs/design.md
+// decision 15).
+//
+// In: the source solid Ms, the design's kept solid and labeling (Refine.h; for a one-level
+// run, Ms and the annealer's labels), the parts' transforms Ti, the target model Mt on a
+// lattice of Ms's voxel size (optional) and the target figure's axes (its left-right axis,
+// the sagittal normal, and its up axis). Out: the figures of report.json `quality`.
+// Everything is sampled on a lattice of Ms's voxel size aligned with the figure's axes: a
+// point is in the transformed model when Ti^-1 takes it into a voxel of part i that is at
+// least half inside, and in the target when Mt's occupancy there is at least one half.
+#pragma once
+
+#include "transformable/Geometry.h"
+#include "transformable/Volume.h"
+#include "transformable/Voxelize.h"
+
+#include <vector>
+
+namespace transformable {
+
+struct SilhouetteIou {
+    double front = 0.0;  // projected along the figure's front axis (up x left-right)
+    double side = 0.0;   // along its left-right axis
+    double top = 0.0;    // along its up axis
+};
+
+struct DesignQuality {
+    double endPoseOverlapFraction = 0.0;  // volume inside two or more transformed parts / part volume
+    double targetPrecision = 0.0;         // V(model ∩ Mt) / V(model)   (0 without a target)
+    double targetRecall = 0.0;            // V(model ∩ Mt) / V(Mt)
+    double targetIou = 0.0;               // V(model ∩ Mt) / V(model ∪ Mt)
+    SilhouetteIou silhouette;             // of the model against Mt (0 without a target)
+    double partsVolumeFraction = 0.0;     // Σ V(Pi) / V(Ms)
+    double sourceSurfaceKept = 0.0;       // surface voxels of Ms that belong to a part / all of them
+    double largestPartFraction = 0.0;     // V(largest part) / Σ V(Pi)
+    std::vector<int> componentsPerPart;   // 6-connected pieces of each part
+    int maxComponents = 0;                // the largest of those
+};
+
+struct QualityInput {
+    const Solid* source = nullptr;           // Ms
+    const Solid* kept = nullptr;             // the design's solid (Ms less hollows)
+    const Labeling* labeling = nullptr;      // on `kept`
+    std::vector<RigidTransform> transforms;  // Ti
+    const Solid* target = nullptr;           // Mt (optional)
+    Vec3 leftRight{1.0, 0.0, 0.0};           // the figure's left-right axis (sagittal normal)
+    Vec3 up{0.0, 1.0, 0.0};                  // the figure's up axis
+};
+
+DesignQuality measureDesign(const QualityInput& input);
+
+// IoU of two silhouettes given as row-major masks of equal size (1 when both are empty).
+double maskIou(const std::vector<char>& a, const std::vector<char>& b);
+
+}  // namespace transformable

@@ -1,0 +1,88 @@
+// Refine.h: the second level of the segmentation (docs/design.md decision 14): after
+// annealing has fixed the skeleton S and so every part's rigid transform Ti, each source
+// voxel takes one part label, or none where hollowing allows it.
+//
+// In: the voxelized source Ms, the target model Mt (optional; without one, the target
+// skeleton's bone capsules stand for it), the target skeleton T, the parts' transforms Ti,
+// their sites (a voxel of part i that stays in part i: the bone centre of S) and the
+// annealer's labeling as the start. Out: the kept solid (Ms less the interior voxels left
+// out) and its labeling, each part one 6-connected piece holding its site.
+//
+// The energy, summed over the source voxels v with label l(v):
+//  (a) target: Ti(v) inside the target costs -coverReward (plus regionCost when it lands
+//      nearer another target bone than bone i); outside, outsideCost + outsideSlope times
+//      its distance to the target in voxels;
+//  (b) overlap: overlapWeight for every voxel of another part whose image falls in the same
+//      target-space voxel;
+//  (c) boundary: smoothness for every pair of 6-neighbours with different parts (half of it
+//      between a part and a left-out voxel);
+//  (d) connectivity, as a constraint: each part is cut down to the 6-connected piece of its
+//      site, and the voxels cut off join a neighbouring part (or are left out when allowed).
+// A left-out voxel costs 0 and is allowed only deeper than `hollowVoxels` below the source
+// surface, so the source's outer surface is always kept. The minimizer is iterated
+// conditional modes in lattice order with the overlap counts kept live (every step lowers
+// the energy; deterministic, independent of the thread count); see docs/design.md for the
+// measurements behind the choice.
+#pragma once
+
+#include "transformable/Geometry.h"
+#include "transformable/Skeleton.h"
+#include "transformable/Volume.h"
+#include "transformable/Voxelize.h"
+
+#include <cstdint>
+#include <vector>
+
+namespace transformable {
+
+enum class RefineMethod { None, Icm };
+const char* toString(RefineMethod m);
+
+struct RefineOptions {
+    RefineMethod method = RefineMethod::Icm;  // None keeps the annealer's labels (and solid parts)
+    double hollowVoxels = 3.0;   // interior voxels deeper than this below the surface may be left out (< 0: never)
+    double coverReward = 1.0;    // (a) a voxel whose image lies inside the target
+    double regionCost = 0.5;     // (a) ... but nearer another target bone
+    double outsideCost = 1.0;    // (a) a voxel whose image lies outside the target
+    double outsideSlope = 0.25;  // (a) ... per voxel of distance to the target
+    double overlapWeight = 4.0;  // (b) per voxel of another part in the same target voxel
+    double smoothness = 0.3;     // (c) per pair of neighbours in different parts
+    double capsuleRadius = 0.25; // without a target model: bone capsules of this radius over bone length
+    int maxSweeps = 12;          // ICM sweeps (it stops earlier when no label changes)
+    int rounds = 2;              // ICM, majority filter and connectivity, this many times
+    int majorityPasses = 2;      // 3x3x3 majority filter passes after each ICM
+};
+
+struct RefineInput {
+    const Solid* source = nullptr;           // Ms
+    const Solid* target = nullptr;           // Mt on a lattice of Ms's voxel size (optional)
+    const Skeleton* targetSkeleton = nullptr;  // T (for the regions, and the capsules without Mt)
+    std::vector<int> bones;                  // real bone of T for each part
+    std::vector<RigidTransform> transforms;  // Ti
+    std::vector<Vec3> sites;                 // a point of each part in source coordinates
+    const Labeling* start = nullptr;         // the annealer's labels on Ms
+};
+
+struct RefineResult {
+    Solid kept;              // Ms less the voxels left out (same lattice)
+    Labeling labeling;       // on `kept`
+    double energyStart = 0.0, energyEnd = 0.0;  // of the start labels and of the result
+    int sweeps = 0;          // ICM sweeps run in all
+    size_t changed = 0;      // voxels whose label differs from the start (left out included)
+    size_t leftOut = 0;      // interior voxels left out
+    size_t reattached = 0;   // voxels moved by the connectivity step
+    double seconds = 0.0;
+};
+
+RefineResult refine(const RefineInput& input, const RefineOptions& options = {});
+
+// The same solid and labels with nothing refined (RefineMethod::None): a copy.
+RefineResult keepLabels(const Solid& source, const Labeling& labeling);
+
+// Recomputes a labeling's per-part weights and boxes from its labels on `solid`.
+void recountLabeling(const Solid& solid, Labeling& labeling, size_t parts);
+
+// Per part, the number of 6-connected pieces of its voxels (0 for an empty part).
+std::vector<int> componentsPerPart(const Solid& solid, const Labeling& labeling);
+
+}  // namespace transformable

@@ -1,0 +1,443 @@
+#include "transformable/Refine.h"
+
+#include "DistanceTransform.h"
+#include "LatticeSampling.h"
+#include "TargetField.h"
+
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <deque>
+#include <limits>
+#include <stdexcept>
+
+namespace transformable {
+
+const char* toString(RefineMethod m) { return m == RefineMethod::None ? "none" : "icm"; }
+
+void recountLabeling(const Solid& s, Labeling& lab, size_t n) {
+    lab.weight.assign(n, 0);
+    lab.bounds.assign(n, Box3());
+    lab.dense.assign(s.lattice.count(), 0);
+    const double hh = 0.5 * s.lattice.h;
+    for (size_t v = 0; v < s.size(); ++v) {
+        const uint16_t l = lab.label[v];
+        if (l >= n) throw std::invalid_argument("recountLabeling: a label past the last part");
+        lab.dense[s.voxel[v]] = uint16_t(l + 1);
+        lab.weight[l] += s.weight[v];
+        const Vec3 p(s.x[v], s.y[v], s.z[v]);
+        lab.bounds[l].extend(p - Vec3(hh));
+        lab.bounds[l].extend(p + Vec3(hh));
+    }
+}
+
+std::vector<int> componentsPerPart(const Solid& s, const Labeling& lab) {
+    const VoxelLattice& L = s.lattice;
+    const size_t n = lab.labels();
+    std::vector<int> count(n, 0);
+    std::vector<char> seen(L.count(), 0);
+    const long long off[6] = {1, -1, L.nx, -(long long)L.nx, (long long)L.nx * L.ny, -(long long)L.nx * L.ny};
+    std::vector<size_t> stack;
+    for (size_t v = 0; v < s.size(); ++v) {
+        const size_t start = s.voxel[v];
+        const uint16_t m = lab.dense[start];
+        if (!m || seen[start]) continue;
+        ++count[m - 1u];
+        seen[start] = 1;
+        stack.assign(1, start);
+        while (!stack.empty()) {
+            const size_t c = stack.back();
+            stack.pop_back();
+            const auto ijk = L.ijk(c);
+            for (int a = 0; a < 6; ++a) {
+                const int axis = a / 2, dir = a % 2 ? -1 : 1;
+                const int q = ijk[size_t(axis)] + dir;
+                if (q < 0 || q >= (axis == 0 ? L.nx : axis == 1 ? L.ny : L.nz)) continue;
+                const size_t d = size_t((long long)c + off[a]);
+                if (lab.dense[d] == m && !seen[d]) {
+                    seen[d] = 1;
+                    stack.push_back(d);
+                }
+            }
+        }
+    }
+    return count;
+}
+
+RefineResult keepLabels(const Solid& source, const Labeling& labeling) {
+    RefineResult r;
+    r.kept = source;
+    r.labeling = labeling;
+    return r;
+}
+
+namespace {
+
+constexpr int16_t kNone = -1;     // left out (hollow)
+constexpr int16_t kOrphan = -2;   // cut off from its part, waiting for a new one
+
+// Depth of every source voxel below the surface: distance in voxels to the nearest voxel
+// centre that is less than half inside.
+std::vector<float> depthBelowSurface(const Solid& s) {
+    const VoxelLattice& L = s.lattice;
+    std::vector<float> f(L.count(), 0.0f);
+    for (size_t v = 0; v < s.size(); ++v)
+        if (s.weight[v] >= (kFullOccupancy + 1) / 2) f[s.voxel[v]] = internal::kFarSquared;
+    internal::squaredDistanceTransform(f, L.nx, L.ny, L.nz);
+    std::vector<float> depth(s.size());
+    for (size_t v = 0; v < s.size(); ++v) depth[v] = std::sqrt(f[s.voxel[v]]);
+    return depth;
+}
+
+class Refiner {
+public:
+    Refiner(const RefineInput& in, const RefineOptions& o) : in_(in), o_(o), s_(*in.source), L_(s_.lattice) {
+        n_ = in.transforms.size();
+        if (n_ == 0 || n_ > 250) throw std::invalid_argument("refine: between 1 and 250 parts");
+        if (in.bones.size() != n_ || in.sites.size() != n_) throw std::invalid_argument("refine: one bone and site per part");
+        if (in.start->label.size() != s_.size()) throw std::invalid_argument("refine: the start labels are not of the source");
+        field_ = internal::makeTargetField(s_.lattice.h, in.target, *in.targetSkeleton, in.bones, o.capsuleRadius);
+        const std::vector<float> depth = depthBelowSurface(s_);
+        const size_t V = s_.size();
+        droppable_.assign(V, 0);
+        if (o.hollowVoxels >= 0.0)
+            for (size_t v = 0; v < V; ++v) droppable_[v] = depth[v] > o.hollowVoxels;
+        index_.assign(L_.count(), -1);
+        for (size_t v = 0; v < V; ++v) index_[s_.voxel[v]] = int32_t(v);
+        unaries();
+        label_.resize(V);
+        for (size_t v = 0; v < V; ++v) label_[v] = int16_t(in.start->label[v]);
+        fixSites();
+        counts_.assign(field_.grid.count() * n_, 0);
+        total_.assign(field_.grid.count(), 0);
+        for (size_t v = 0; v < V; ++v) add(v, label_[v], +1);
+    }
+
+    RefineResult run() {
+        RefineResult r;
+        r.energyStart = energy();
+        for (int round = 0; round < std::max(1, o_.rounds); ++round) {
+            for (int sweep = 0; sweep < o_.maxSweeps; ++sweep) {
+                ++r.sweeps;
+                if (icmSweep() == 0) break;
+            }
+            smoothLabels();
+            r.reattached += connect();
+        }
+        r.energyEnd = energy();
+        for (size_t v = 0; v < s_.size(); ++v) {
+            if (label_[v] != int16_t(in_.start->label[v])) ++r.changed;
+            if (label_[v] == kNone) ++r.leftOut;
+        }
+        build(r);
+        return r;
+    }
+
+private:
+    // (a) per voxel and part, and the target voxel its image falls in.
+    void unaries() {
+        const size_t V = s_.size();
+        cell_.assign(V * n_, -1);
+        unary_.assign(V * n_, 0.0f);
+        const VoxelLattice& G = field_.grid;
+        const float far = float(o_.outsideCost + o_.outsideSlope * 2.0 * double(std::max({G.nx, G.ny, G.nz})));
+        tbb::parallel_for(size_t(0), V, [&](size_t v) {
+            const Vec3 x(s_.x[v], s_.y[v], s_.z[v]);
+            for (size_t i = 0; i < n_; ++i) {
+                const Vec3 y = in_.transforms[i].apply(x);
+                const long long c = internal::voxelAt(G, y.x, y.y, y.z);
+                float u = far;
+                if (c >= 0) {
+                    const float d = field_.outside[size_t(c)];
+                    if (d <= 0.0f)
+                        u = float(-o_.coverReward + (field_.region[size_t(c)] != i ? o_.regionCost : 0.0));
+                    else
+                        u = float(o_.outsideCost + o_.outsideSlope * double(d));
+                    cell_[v * n_ + i] = int32_t(c);
+                }
+                unary_[v * n_ + i] = u;
+            }
+        });
+    }
+
+    // Each part's site voxel: the occupied voxel at the site, or its part's voxel nearest to it.
+    void fixSites() {
+        fixed_.assign(s_.size(), 0);
+        site_.assign(n_, -1);
+        for (size_t i = 0; i < n_; ++i) {
+            const Vec3 p = in_.sites[i];
+            const long long at = internal::voxelAt(L_, p.x, p.y, p.z);
+            long long v = at >= 0 ? index_[size_t(at)] : -1;
+            if (v < 0 || label_[size_t(v)] != int16_t(i)) {
+                double best = std::numeric_limits<double>::infinity();
+                v = -1;
+                for (size_t u = 0; u < s_.size(); ++u) {
+                    if (label_[u] != int16_t(i)) continue;
+                    const double d = glm::length(Vec3(s_.x[u], s_.y[u], s_.z[u]) - p);
+                    if (d < best) {
+                        best = d;
+                        v = (long long)u;
+                    }
+                }
+            }
+            if (v < 0) continue;  // an empty part stays empty
+            site_[i] = v;
+            fixed_[size_t(v)] = 1;
+            label_[size_t(v)] = int16_t(i);
+        }
+    }
+
+    void add(size_t v, int16_t l, int sign) {
+        if (l < 0) return;
+        const int32_t c = cell_[v * n_ + size_t(l)];
+        if (c < 0) return;
+        counts_[size_t(c) * n_ + size_t(l)] = uint8_t(int(counts_[size_t(c) * n_ + size_t(l)]) + sign);
+        total_[size_t(c)] = uint16_t(int(total_[size_t(c)]) + sign);
+    }
+
+    // Voxels of other parts in the target voxel of v's image under part l (v itself removed).
+    int others(size_t v, size_t l) const {
+        const int32_t c = cell_[v * n_ + l];
+        if (c < 0) return 0;
+        return int(total_[size_t(c)]) - int(counts_[size_t(c) * n_ + l]);
+    }
+
+    template <class F>
+    void neighbours(size_t v, F&& f) const {
+        const size_t idx = s_.voxel[v];
+        const auto ijk = L_.ijk(idx);
+        const long long off[6] = {1, -1, L_.nx, -(long long)L_.nx, (long long)L_.nx * L_.ny, -(long long)L_.nx * L_.ny};
+        for (int a = 0; a < 6; ++a) {
+            const int axis = a / 2, dir = a % 2 ? -1 : 1;
+            const int q = ijk[size_t(axis)] + dir;
+            if (q < 0 || q >= (axis == 0 ? L_.nx : axis == 1 ? L_.ny : L_.nz)) continue;
+            const int32_t u = index_[size_t((long long)idx + off[a])];
+            if (u >= 0) f(size_t(u));
+        }
+    }
+
+    double pairCost(int16_t a, int16_t b) const {
+        if (a == b) return 0.0;
+        if (a < 0 || b < 0) return 0.5 * o_.smoothness;
+        return o_.smoothness;
+    }
+
+    double local(size_t v, int16_t l) const {
+        double e = 0.0;
+        if (l >= 0) e = double(unary_[v * n_ + size_t(l)]) + o_.overlapWeight * others(v, size_t(l));
+        neighbours(v, [&](size_t u) { e += pairCost(l, label_[u]); });
+        return e;
+    }
+
+    size_t icmSweep() {
+        size_t changed = 0;
+        for (size_t v = 0; v < s_.size(); ++v) {
+            if (fixed_[v]) continue;
+            const int16_t now = label_[v];
+            add(v, now, -1);
+            int16_t best = now;
+            double bestE = local(v, now);
+            if (droppable_[v] && now != kNone) {
+                const double e = local(v, kNone);
+                if (e < bestE) {
+                    bestE = e;
+                    best = kNone;
+                }
+            }
+            for (size_t l = 0; l < n_; ++l) {
+                if (int16_t(l) == now) continue;
+                const double e = local(v, int16_t(l));
+                if (e < bestE) {
+                    bestE = e;
+                    best = int16_t(l);
+                }
+            }
+            label_[v] = best;
+            add(v, best, +1);
+            if (best != now) ++changed;
+        }
+        return changed;
+    }
+
+    // A majority filter over each kept voxel's 3x3x3 neighbourhood (kept voxels only),
+    // twice, all voxels at once: it removes the one-voxel slivers and notches that ICM leaves
+    // and that would mesh as zero-thickness walls.
+    void smoothLabels() {
+        const size_t V = s_.size();
+        for (int pass = 0; pass < o_.majorityPasses; ++pass) {
+            std::vector<int16_t> next = label_;
+            tbb::parallel_for(size_t(0), V, [&](size_t v) {
+                if (fixed_[v] || label_[v] < 0) return;
+                thread_local std::vector<int> votes;
+                votes.assign(n_, 0);
+                const auto c = L_.ijk(s_.voxel[v]);
+                for (int dz = -1; dz <= 1; ++dz)
+                    for (int dy = -1; dy <= 1; ++dy)
+                        for (int dx = -1; dx <= 1; ++dx) {
+                            const int i = c[0] + dx, j = c[1] + dy, k = c[2] + dz;
+                            if (i < 0 || j < 0 || k < 0 || i >= L_.nx || j >= L_.ny || k >= L_.nz) continue;
+                            const int32_t u = index_[L_.index(i, j, k)];
+                            if (u >= 0 && label_[size_t(u)] >= 0) ++votes[size_t(label_[size_t(u)])];
+                        }
+                int16_t best = label_[v];
+                for (size_t l = 0; l < n_; ++l)
+                    if (votes[l] > votes[size_t(best)]) best = int16_t(l);
+                next[v] = best;
+            });
+            for (size_t v = 0; v < V; ++v)
+                if (next[v] != label_[v]) {
+                    add(v, label_[v], -1);
+                    label_[v] = next[v];
+                    add(v, label_[v], +1);
+                }
+        }
+    }
+
+    double energy() const {
+        double e = 0.0;
+        for (size_t v = 0; v < s_.size(); ++v) {
+            const int16_t l = label_[v];
+            if (l >= 0) e += double(unary_[v * n_ + size_t(l)]) + 0.5 * o_.overlapWeight * others(v, size_t(l));
+            neighbours(v, [&](size_t u) { e += 0.5 * pairCost(l, label_[u]); });
+        }
+        return e;
+    }
+
+    // (d): each part keeps the 6-connected piece of its site; the rest joins a neighbouring
+    // part, or is left out where allowed. Returns the voxels moved.
+    size_t connect() {
+        const size_t V = s_.size();
+        std::vector<char> reached(V, 0);
+        std::deque<size_t> queue;
+        for (size_t i = 0; i < n_; ++i) {
+            if (site_[i] < 0) continue;
+            reached[size_t(site_[i])] = 1;
+            queue.push_back(size_t(site_[i]));
+            while (!queue.empty()) {
+                const size_t v = queue.front();
+                queue.pop_front();
+                neighbours(v, [&](size_t u) {
+                    if (!reached[u] && label_[u] == int16_t(i)) {
+                        reached[u] = 1;
+                        queue.push_back(u);
+                    }
+                });
+            }
+        }
+        size_t moved = 0;
+        for (size_t v = 0; v < V; ++v) {
+            if (label_[v] < 0 || reached[v]) continue;
+            add(v, label_[v], -1);
+            label_[v] = droppable_[v] ? kNone : kOrphan;
+            ++moved;
+        }
+        // Orphans join the part they touch first, growing out from the connected parts
+        // through orphans, then (where an orphan touches none) through left-out voxels,
+        // which are kept on the way.
+        for (int pass = 0; pass < 2; ++pass) {
+            std::vector<int32_t> parent(V, -1);
+            std::vector<char> seen(V, 0);
+            queue.clear();
+            for (size_t v = 0; v < V; ++v)
+                if (label_[v] >= 0) {
+                    seen[v] = 1;
+                    queue.push_back(v);
+                }
+            bool any = false;
+            while (!queue.empty()) {
+                const size_t v = queue.front();
+                queue.pop_front();
+                neighbours(v, [&](size_t u) {
+                    if (seen[u]) return;
+                    const bool through = label_[u] == kOrphan || (pass == 1 && label_[u] == kNone);
+                    if (!through) return;
+                    seen[u] = 1;
+                    parent[u] = int32_t(v);
+                    queue.push_back(u);
+                    any = any || label_[u] == kOrphan;
+                });
+            }
+            if (!any) continue;
+            // Labels flow from the parents, in the order the search reached the voxels.
+            std::vector<size_t> order;
+            for (size_t v = 0; v < V; ++v)
+                if (label_[v] == kOrphan && seen[v]) order.push_back(v);
+            for (size_t v : order) {
+                // Walk back to a part voxel, then label the path.
+                std::vector<size_t> path;
+                size_t u = v;
+                while (label_[u] < 0) {
+                    path.push_back(u);
+                    u = size_t(parent[u]);
+                }
+                for (size_t w : path) {
+                    label_[w] = label_[u];
+                    add(w, label_[w], +1);
+                }
+            }
+        }
+        for (size_t v = 0; v < V; ++v)
+            if (label_[v] == kOrphan) label_[v] = kNone;  // unreachable: nothing to join (cannot happen on a 6-connected solid)
+        return moved;
+    }
+
+    void build(RefineResult& r) const {
+        Solid& k = r.kept;
+        k.lattice = L_;
+        k.occupancy.assign(L_.count(), 0);
+        k.insideTest = s_.insideTest;
+        Labeling& lab = r.labeling;
+        const double hh = 0.5 * L_.h;
+        for (size_t v = 0; v < s_.size(); ++v) {
+            if (label_[v] < 0) continue;
+            k.occupancy[s_.voxel[v]] = s_.weight[v];
+            k.x.push_back(s_.x[v]);
+            k.y.push_back(s_.y[v]);
+            k.z.push_back(s_.z[v]);
+            k.weight.push_back(s_.weight[v]);
+            k.voxel.push_back(s_.voxel[v]);
+            k.weightSum += s_.weight[v];
+            if (s_.weight[v] >= (kFullOccupancy + 1) / 2) ++k.interiorVoxels;
+            const Vec3 p(s_.x[v], s_.y[v], s_.z[v]);
+            k.bounds.extend(p - Vec3(hh));
+            k.bounds.extend(p + Vec3(hh));
+            lab.label.push_back(uint16_t(label_[v]));
+        }
+        recountLabeling(k, lab, n_);
+    }
+
+    const RefineInput& in_;
+    const RefineOptions& o_;
+    const Solid& s_;
+    const VoxelLattice& L_;
+    size_t n_ = 0;
+    internal::TargetField field_;
+    std::vector<char> droppable_, fixed_;
+    std::vector<int32_t> index_;     // lattice -> voxel of s_, -1 where unoccupied
+    std::vector<int32_t> cell_;      // [voxel][part]: target-space voxel of the image, -1 off the grid
+    std::vector<float> unary_;       // [voxel][part]
+    std::vector<int16_t> label_;
+    std::vector<long long> site_;
+    std::vector<uint8_t> counts_;    // [target voxel][part]
+    std::vector<uint16_t> total_;    // [target voxel]
+};
+
+}  // namespace
+
+RefineResult refine(const RefineInput& in, const RefineOptions& o) {
+    if (!in.source || !in.start || !in.targetSkeleton) throw std::invalid_argument("refine: source, start labels and target skeleton are required");
+    const auto t0 = std::chrono::steady_clock::now();
+    RefineResult r;
+    if (o.method == RefineMethod::None) {
+        r = keepLabels(*in.source, *in.start);
+    } else {
+        Refiner refiner(in, o);
+        r = refiner.run();
+    }
+    r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return r;
+}
+
+}  // namespace transformable

@@ -1,0 +1,79 @@
+#include "TargetField.h"
+
+#include "DistanceTransform.h"
+#include "LatticeSampling.h"
+
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace transformable::internal {
+
+namespace {
+
+double segmentDistance(const Vec3& p, const Vec3& a, const Vec3& b) {
+    const Vec3 d = b - a;
+    const double L2 = glm::dot(d, d);
+    const double t = L2 > 0 ? std::clamp(glm::dot(p - a, d) / L2, 0.0, 1.0) : 0.0;
+    return glm::length(p - a - t * d);
+}
+
+}  // namespace
+
+float TargetField::distance(const Vec3& p, float far) const {
+    const long long c = voxelAt(grid, p.x, p.y, p.z);
+    return c < 0 ? far : outside[size_t(c)];
+}
+
+TargetField makeTargetField(double h, const Solid* target, const Skeleton& T, const std::vector<int>& bones, double capsuleRadius) {
+    const size_t n = bones.size();
+    std::vector<std::pair<Vec3, Vec3>> bone(n);
+    std::vector<double> radius(n);
+    Box3 box;
+    for (size_t i = 0; i < n; ++i) {
+        const Bone& b = T.bones[size_t(bones[i])];
+        bone[i] = {T.joints[size_t(b.from)].position, T.joints[size_t(b.to)].position};
+        radius[i] = std::max(2.0 * h, capsuleRadius * glm::length(bone[i].second - bone[i].first));
+        box.extend(glm::min(bone[i].first, bone[i].second) - Vec3(radius[i]));
+        box.extend(glm::max(bone[i].first, bone[i].second) + Vec3(radius[i]));
+    }
+    if (target) box = target->bounds;
+    const Vec3 size = box.max - box.min;
+    const int margin = std::max(6, int(0.25 * std::max({size.x, size.y, size.z}) / h));
+    TargetField f;
+    f.grid = VoxelLattice::covering(box, h, margin);
+    const VoxelLattice& G = f.grid;
+    std::vector<float> feature(G.count(), internal::kFarSquared);
+    f.region.assign(G.count(), 0);
+    tbb::parallel_for(0, G.nz, [&](int k) {
+        for (int j = 0; j < G.ny; ++j)
+            for (int i = 0; i < G.nx; ++i) {
+                const Vec3 p = G.centre(i, j, k);
+                double best = std::numeric_limits<double>::infinity();
+                size_t nearest = 0;
+                bool inside = false;
+                for (size_t b = 0; b < n; ++b) {
+                    const double d = segmentDistance(p, bone[b].first, bone[b].second);
+                    if (!target && d <= radius[b]) inside = true;
+                    if (d < best) {
+                        best = d;
+                        nearest = b;
+                    }
+                }
+                if (target) inside = internal::sampleFixed(*target, p.x, p.y, p.z) >= (kFullOccupancy + 1) / 2;
+                const size_t c = G.index(i, j, k);
+                if (inside) {
+                    feature[c] = 0.0f;
+                    f.region[c] = uint8_t(nearest);
+                }
+            }
+    });
+    internal::squaredDistanceTransform(feature, G.nx, G.ny, G.nz);
+    f.outside.resize(G.count());
+    for (size_t c = 0; c < G.count(); ++c) f.outside[c] = std::sqrt(feature[c]);
+    return f;
+}
+
+}  // namespace transformable::internal

@@ -1,0 +1,29 @@
+// TargetField.h (internal): the target in target space for the design terms (Objective's Q6
+// and Refine.h): on a lattice of the source's voxel size around the target, each voxel's
+// distance to the target in voxels (0 inside) and, inside, the part whose target bone is
+// nearest. The target is the target model, or without one the union of the target bones'
+// capsules (radius capsuleRadius times the bone's length, at least two voxels).
+#pragma once
+
+#include "transformable/Skeleton.h"
+#include "transformable/Voxelize.h"
+
+#include <cstdint>
+#include <vector>
+
+namespace transformable::internal {
+
+struct TargetField {
+    VoxelLattice grid;
+    std::vector<float> outside;    // distance to the target, voxels (0 inside)
+    std::vector<uint8_t> region;   // inside: the part whose target bone is nearest
+
+    // Distance to the target of a point (voxels); `far` off the lattice.
+    float distance(const Vec3& p, float far) const;
+};
+
+// `bones`: the real bone of T of each part (at most 255 parts).
+TargetField makeTargetField(double voxelSize, const Solid* target, const Skeleton& targetSkeleton,
+                            const std::vector<int>& bones, double capsuleRadius);
+
+}  // namespace transformable::internal
