@@ -132,6 +132,7 @@ public:
             if (label_[v] == kNone) ++r.leftOut;
         }
         build(r);
+        for (long long v : site_) r.siteVoxels.push_back(v < 0 ? -1 : (long long)s_.voxel[size_t(v)]);
         return r;
     }
 

@@ -144,3 +144,34 @@ TEST(Scene, MissingAndFolderScenes) {
     }
     std::filesystem::remove_all(dir);
 }
+
+TEST(Scene, RefineHollowAndWeightProfiles) {
+    const Scene d = parse(minimal());
+    EXPECT_EQ(d.refine, "none");
+    EXPECT_EQ(d.hollowVoxels, 3.0);
+    EXPECT_EQ(d.weightProfile, "paper");
+    const ObjectiveWeights paper = effectiveWeights(d);
+    EXPECT_EQ(paper.w2, 1.0);
+    EXPECT_EQ(paper.w3, 1.7);
+    EXPECT_EQ(paper.w6, 0.0);
+
+    json j = minimal();
+    j["refine"] = "icm";
+    j["hollow"] = 2.5;
+    j["weights"] = {{"profile", "design"}, {"w5", 0.5}};
+    const Scene s = parse(j);
+    EXPECT_EQ(s.refine, "icm");
+    EXPECT_EQ(s.hollowVoxels, 2.5);
+    const ObjectiveWeights w = effectiveWeights(s);
+    EXPECT_EQ(w.w5, 0.5);                             // the scene's number over the profile's
+    EXPECT_EQ(w.w2, weightsFor(WeightProfile::Design).w2);  // the profile's numbers otherwise
+    EXPECT_GT(w.w6, 0.0);
+    // The written scene reads back to the same weights.
+    const Scene back = parse(io::sceneToJson(s));
+    EXPECT_EQ(effectiveWeights(back).w5, 0.5);
+    EXPECT_EQ(effectiveWeights(back).w6, w.w6);
+
+    EXPECT_NE(error(R"({"source": "a.obj", "target": {"skeleton": "b.json"}, "refine": "graphcut"})").find("refine"), std::string::npos);
+    EXPECT_NE(error(R"({"source": "a.obj", "target": {"skeleton": "b.json"}, "hollow": -3})").find("hollow"), std::string::npos);
+    EXPECT_NE(error(R"({"source": "a.obj", "target": {"skeleton": "b.json"}, "weights": "fancy"})").find("weights"), std::string::npos);
+}

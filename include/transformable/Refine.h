@@ -71,6 +71,7 @@ struct RefineResult {
     size_t changed = 0;      // voxels whose label differs from the start (left out included)
     size_t leftOut = 0;      // interior voxels left out
     size_t reattached = 0;   // voxels moved by the connectivity step
+    std::vector<long long> siteVoxels;  // per part, the lattice index of its site voxel (-1: empty part)
     double seconds = 0.0;
 };
 

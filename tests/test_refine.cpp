@@ -1,0 +1,229 @@
+// The second level (Refine.h), the distance transform under it and the design metrics
+// (Quality.h).
+#include "DistanceTransform.h"
+#include "Shapes.h"
+#include "transformable/Pipeline.h"
+#include "transformable/Quality.h"
+#include "transformable/Refine.h"
+#include "transformable/io/SceneIO.h"
+
+#include <gtest/gtest.h>
+#include <tbb/global_control.h>
+
+#include <cmath>
+#include <filesystem>
+#include <random>
+
+using namespace transformable;
+
+TEST(DistanceTransform, MatchesBruteForce) {
+    const int nx = 13, ny = 9, nz = 7;
+    std::mt19937 rng(7);
+    std::vector<float> f(size_t(nx) * ny * nz, internal::kFarSquared);
+    std::vector<std::array<int, 3>> features;
+    for (int n = 0; n < 6; ++n) {
+        const std::array<int, 3> c = {int(rng() % nx), int(rng() % ny), int(rng() % nz)};
+        features.push_back(c);
+        f[(size_t(c[2]) * ny + size_t(c[1])) * nx + size_t(c[0])] = 0.0f;
+    }
+    internal::squaredDistanceTransform(f, nx, ny, nz);
+    for (int k = 0; k < nz; ++k)
+        for (int j = 0; j < ny; ++j)
+            for (int i = 0; i < nx; ++i) {
+                int best = 1 << 30;
+                for (const auto& c : features)
+                    best = std::min(best, (i - c[0]) * (i - c[0]) + (j - c[1]) * (j - c[1]) + (k - c[2]) * (k - c[2]));
+                EXPECT_EQ(f[(size_t(k) * ny + size_t(j)) * nx + size_t(i)], float(best)) << i << " " << j << " " << k;
+            }
+}
+
+namespace {
+
+// A unit cube cut in two halves at x = 0.5, on its own lattice, and the cube as the target.
+struct Halves {
+    Solid cube, target;
+    Labeling labeling;
+};
+
+Halves halves() {
+    Halves h;
+    VoxelizeOptions o;
+    o.resolution = 40;
+    h.cube = voxelize(shapes::box(Vec3(0.0), Vec3(1.0)), o).solid;
+    h.target = voxelizeLike(shapes::box(Vec3(0.0), Vec3(1.0)), h.cube).solid;
+    labelVoronoi(h.cube, {Site{Vec3(0.25, 0.5, 0.5), Vec3(0.25, 0.5, 0.5)}, Site{Vec3(0.75, 0.5, 0.5), Vec3(0.75, 0.5, 0.5)}},
+                 h.labeling);
+    return h;
+}
+
+QualityInput qualityOf(const Halves& h, const std::vector<RigidTransform>& t) {
+    QualityInput q;
+    q.source = &h.cube;
+    q.kept = &h.cube;
+    q.labeling = &h.labeling;
+    q.transforms = t;
+    q.target = &h.target;
+    return q;
+}
+
+}  // namespace
+
+TEST(Quality, HandComputedCases) {
+    const Halves h = halves();
+    // In place: the model is the target.
+    const DesignQuality a = measureDesign(qualityOf(h, {RigidTransform{}, RigidTransform{}}));
+    EXPECT_EQ(a.endPoseOverlapFraction, 0.0);
+    EXPECT_NEAR(a.targetPrecision, 1.0, 1e-9);
+    EXPECT_NEAR(a.targetRecall, 1.0, 1e-9);
+    EXPECT_NEAR(a.targetIou, 1.0, 1e-9);
+    EXPECT_NEAR(a.silhouette.front, 1.0, 1e-9);
+    EXPECT_NEAR(a.partsVolumeFraction, 1.0, 1e-12);
+    EXPECT_NEAR(a.largestPartFraction, 0.5, 0.01);
+    EXPECT_EQ(a.sourceSurfaceKept, 1.0);
+    EXPECT_EQ(a.maxComponents, 1);
+    // The right half slid left by a quarter: a quarter of the part volume lies in both
+    // halves; the model is x in [0, 0.75].
+    RigidTransform slide;
+    slide.translation = Vec3(-0.25, 0.0, 0.0);
+    const DesignQuality b = measureDesign(qualityOf(h, {RigidTransform{}, slide}));
+    EXPECT_NEAR(b.endPoseOverlapFraction, 0.25, 0.02);
+    EXPECT_NEAR(b.targetPrecision, 1.0, 0.01);
+    EXPECT_NEAR(b.targetRecall, 0.75, 0.02);
+    EXPECT_NEAR(b.targetIou, 0.75, 0.02);
+    EXPECT_NEAR(b.silhouette.front, 0.75, 0.03);  // along z: x in [0, 0.75] of [0, 1]
+    EXPECT_NEAR(b.silhouette.side, 1.0, 1e-9);    // along x: the whole square
+    EXPECT_NEAR(b.silhouette.top, 0.75, 0.03);    // along y
+    // Lifted clear of the target by two cube sizes: nothing inside.
+    RigidTransform lift;
+    lift.translation = Vec3(0.0, 2.0, 0.0);
+    const DesignQuality c = measureDesign(qualityOf(h, {lift, lift}));
+    EXPECT_EQ(c.targetPrecision, 0.0);
+    EXPECT_EQ(c.targetIou, 0.0);
+    EXPECT_EQ(c.silhouette.side, 0.0);
+}
+
+TEST(Quality, ComponentsAndSurfaceKept) {
+    Halves h = halves();
+    // Two voxels of part 0 far inside part 1: part 0 now has three pieces.
+    const VoxelLattice& l = h.cube.lattice;
+    std::vector<size_t> moved;
+    for (size_t v = 0; v < h.cube.size() && moved.size() < 2; ++v)
+        if (h.labeling.label[v] == 1 && std::abs(h.cube.x[v] - 0.8f) < 0.02f && std::abs(h.cube.y[v] - (moved.empty() ? 0.3f : 0.7f)) < 0.02f &&
+            std::abs(h.cube.z[v] - 0.5f) < 0.02f)
+            moved.push_back(v);
+    ASSERT_EQ(moved.size(), 2u);
+    for (size_t v : moved) h.labeling.label[v] = 0;
+    recountLabeling(h.cube, h.labeling, 2);
+    EXPECT_EQ(componentsPerPart(h.cube, h.labeling), (std::vector<int>{3, 1}));
+    // A kept solid without one surface voxel keeps all but that one.
+    Solid kept = h.cube;
+    size_t surface = 0;
+    for (size_t v = 0; v < h.cube.size(); ++v)
+        if (h.cube.weight[v] < kFullOccupancy / 2) ++surface;
+    kept.occupancy[h.cube.voxel[0]] = 0;
+    QualityInput q = qualityOf(h, {RigidTransform{}, RigidTransform{}});
+    q.kept = &kept;
+    EXPECT_LT(measureDesign(q).sourceSurfaceKept, 1.0);
+    EXPECT_GT(measureDesign(q).sourceSurfaceKept, 1.0 - 2.0 / double(surface));
+    (void)l;
+}
+
+namespace {
+
+struct Refined {
+    PreparedScene scene;
+    SegmentResult segmentation;
+};
+
+Refined segmented(const std::string& name, long long resolution) {
+    Scene s = io::readScene((std::filesystem::path(TRANSFORMABLE_SOURCE_DIR) / "scenes" / name / "scene.json").string());
+    s.resolution = resolution;
+    Refined r;
+    r.scene = prepareScene(s);
+    SegmentOptions so;
+    so.maxIterations = 60;
+    so.seed = 3;
+    r.segmentation = segment(r.scene.segmentInput(), so);
+    return r;
+}
+
+DesignQuality quality(const Refined& r, const Solid& kept, const Labeling& lab) {
+    QualityInput q;
+    q.source = &r.scene.source.solid;
+    q.kept = &kept;
+    q.labeling = &lab;
+    q.transforms = r.segmentation.transforms;
+    q.target = r.scene.hasTarget() ? &r.scene.target.solid : nullptr;
+    q.leftRight = r.scene.prepared.plane.normal;
+    return q.target ? measureDesign(q) : measureDesign(q);
+}
+
+}  // namespace
+
+class RefineScenes : public ::testing::TestWithParam<const char*> {};
+
+// On each paper scene: the same labels on 1 and 2 threads; every part one piece holding
+// its site; the whole outer surface kept; interior voxels left out only below the hollow
+// depth; and the end-pose overlap no larger than the annealer's.
+TEST_P(RefineScenes, DeterministicConnectedAndOverlapNoWorse) {
+    const Refined r = segmented(GetParam(), 40);
+    RefineOptions o;
+    o.hollowVoxels = 2.0;
+    RefineResult one, two;
+    {
+        tbb::global_control c(tbb::global_control::max_allowed_parallelism, 1);
+        one = refineScene(r.scene, r.segmentation, o);
+    }
+    {
+        tbb::global_control c(tbb::global_control::max_allowed_parallelism, 2);
+        two = refineScene(r.scene, r.segmentation, o);
+    }
+    EXPECT_EQ(one.labeling.label, two.labeling.label);
+    EXPECT_EQ(one.kept.voxel, two.kept.voxel);
+    for (size_t i = 0; i < one.labeling.labels(); ++i) {
+        if (one.labeling.weight[i] == 0) continue;
+        EXPECT_EQ(componentsPerPart(one.kept, one.labeling)[i], 1) << "part " << i;
+        // The site voxel: at the bone centre of S, or its part's voxel nearest to it.
+        ASSERT_GE(one.siteVoxels[i], 0);
+        EXPECT_EQ(one.labeling.dense[size_t(one.siteVoxels[i])], i + 1) << "site of part " << i;
+        const Bone& b = r.segmentation.skeleton.bones[size_t(r.segmentation.bones[i])];
+        const Vec3 site = 0.5 * (r.segmentation.skeleton.joints[size_t(b.from)].position +
+                                 r.segmentation.skeleton.joints[size_t(b.to)].position);
+        const auto c = one.kept.lattice.ijk(size_t(one.siteVoxels[i]));
+        EXPECT_LT(glm::length(one.kept.lattice.centre(c[0], c[1], c[2]) - site), 0.25 * r.scene.prepared.ds);
+    }
+    const DesignQuality before = quality(r, r.scene.source.solid, r.segmentation.labeling);
+    const DesignQuality after = quality(r, one.kept, one.labeling);
+    EXPECT_EQ(after.sourceSurfaceKept, 1.0);
+    EXPECT_LE(after.endPoseOverlapFraction, before.endPoseOverlapFraction + 0.01);
+    EXPECT_LE(after.partsVolumeFraction, 1.0);
+    // Left-out voxels are all deeper than two voxels: none within two voxels of the outside.
+    const Solid& s = r.scene.source.solid;
+    const VoxelLattice& l = s.lattice;
+    for (size_t v = 0; v < s.size(); ++v) {
+        if (one.kept.occupancy[s.voxel[v]] > 0) continue;
+        const auto c = l.ijk(s.voxel[v]);
+        for (int dz = -2; dz <= 2; ++dz)
+            for (int dy = -2; dy <= 2; ++dy)
+                for (int dx = -2; dx <= 2; ++dx) {
+                    if (dx * dx + dy * dy + dz * dz > 4) continue;
+                    ASSERT_GE(s.occupancy[l.index(c[0] + dx, c[1] + dy, c[2] + dz)], (kFullOccupancy + 1) / 2)
+                        << "a voxel within two voxels of the surface was left out";
+                }
+    }
+}
+
+INSTANTIATE_TEST_SUITE_P(Paper, RefineScenes, ::testing::Values("car-robot", "cylinder-toy", "board-chair"),
+                         [](const ::testing::TestParamInfo<const char*>& i) {
+                             std::string n = i.param;
+                             for (char& ch : n)
+                                 if (ch == '-') ch = '_';
+                             return n;
+                         });
+
+TEST(Refine, NoneKeepsTheLabels) {
+    const Halves h = halves();
+    const RefineResult r = keepLabels(h.cube, h.labeling);
+    EXPECT_EQ(r.labeling.label, h.labeling.label);
+    EXPECT_EQ(r.kept.weightSum, h.cube.weightSum);
+}
