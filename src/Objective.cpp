@@ -28,8 +28,8 @@ unsigned parseTerms(const std::string& list, const std::string& what) {
         if (item.empty()) continue;
         std::string up = item;
         for (auto& c : up) c = char(std::toupper(static_cast<unsigned char>(c)));
-        if (up.size() != 2 || up[0] != 'Q' || up[1] < '1' || up[1] > '6')
-            throw InputError("", what + ": unknown term '" + item + "' (use Q1 to Q6)");
+        if (up.size() != 2 || up[0] != 'Q' || up[1] < '1' || up[1] > '7')
+            throw InputError("", what + ": unknown term '" + item + "' (use Q1 to Q7)");
         mask |= 1u << (up[1] - '1');
     }
     return mask;
@@ -37,7 +37,7 @@ unsigned parseTerms(const std::string& list, const std::string& what) {
 
 std::string termsToString(unsigned terms) {
     std::string r;
-    for (int i = 0; i < 6; ++i)
+    for (int i = 0; i < 7; ++i)
         if (terms & (1u << i)) r += std::string(r.empty() ? "" : ",") + "Q" + std::to_string(i + 1);
     return r;
 }
@@ -67,6 +67,7 @@ ObjectiveWeights effectiveWeights(const Scene& scene) {
         else if (k == "w4p") w.w4p = o.w4p;
         else if (k == "w5") w.w5 = o.w5;
         else if (k == "w6") w.w6 = o.w6;
+        else if (k == "w7") w.w7 = o.w7;
     }
     return w;
 }
@@ -209,6 +210,83 @@ Objective::Objective(const Solid& source, const Solid* target, const Skeleton& t
         for (size_t k = 0; k < surface.size(); k += step)
             surface_.emplace_back(source.x[surface[k]], source.y[surface[k]], source.z[surface[k]]);
     }
+    if ((options_.terms & TermQ7) && options_.weights.w7 > 0.0) silhouettes_ = makeSilhouettes(source, target);
+}
+
+std::shared_ptr<const Objective::Silhouettes> Objective::makeSilhouettes(const Solid& source, const Solid* target) const {
+    auto sh = std::make_shared<Silhouettes>();
+    Silhouettes& S = *sh;
+    S.ex = glm::normalize(plane_.normal);
+    Vec3 ey = options_.up - glm::dot(options_.up, S.ex) * S.ex;
+    if (glm::length(ey) < 1e-9) ey = std::abs(S.ex.x) < 0.9 ? Vec3(1, 0, 0) : Vec3(0, 1, 0);
+    S.ey = glm::normalize(ey - glm::dot(ey, S.ex) * S.ex);
+    S.ez = glm::cross(S.ex, S.ey);
+    const double h = source.lattice.h;
+    // The target's points: its voxels at least half inside, or without a model the bone
+    // capsules' voxels.
+    std::vector<Vec3> points;
+    if (target) {
+        for (size_t v = 0; v < target->size(); ++v)
+            if (target->weight[v] >= (kFullOccupancy + 1) / 2) points.emplace_back(target->x[v], target->y[v], target->z[v]);
+    } else {
+        const internal::TargetField f = internal::makeTargetField(h, nullptr, target_, bones_, 0.25);
+        for (int k = 0; k < f.grid.nz; ++k)
+            for (int j = 0; j < f.grid.ny; ++j)
+                for (int i = 0; i < f.grid.nx; ++i)
+                    if (f.outside[f.grid.index(i, j, k)] <= 0.0f) points.push_back(f.grid.centre(i, j, k));
+    }
+    if (points.empty()) return nullptr;
+    Box3 box;
+    auto frame = [&S](const Vec3& p) { return Vec3(glm::dot(p, S.ex), glm::dot(p, S.ey), glm::dot(p, S.ez)); };
+    for (const Vec3& p : points) box.extend(frame(p));
+    const Vec3 size = box.max - box.min;
+    S.pixel = 2.5 * h;
+    S.lo = box.min - 0.5 * size;  // room for half the target's size on each side
+    S.nu = int(std::ceil(2.0 * size.x / S.pixel)) + 2;
+    S.nv = int(std::ceil(2.0 * size.y / S.pixel)) + 2;
+    S.nw = int(std::ceil(2.0 * size.z / S.pixel)) + 2;
+    S.front.assign(size_t(S.nu) * size_t(S.nv), 0);
+    S.side.assign(size_t(S.nw) * size_t(S.nv), 0);
+    for (const Vec3& p : points) {
+        const Vec3 f = (frame(p) - S.lo) / S.pixel;
+        const int u = std::clamp(int(f.x), 0, S.nu - 1), v = std::clamp(int(f.y), 0, S.nv - 1), w = std::clamp(int(f.z), 0, S.nw - 1);
+        S.front[size_t(v) * size_t(S.nu) + size_t(u)] = 1;
+        S.side[size_t(v) * size_t(S.nw) + size_t(w)] = 1;
+    }
+    const VoxelLattice& l = source.lattice;
+    for (size_t v = 0; v < source.size(); ++v) {
+        const auto c = l.ijk(source.voxel[v]);
+        if (source.weight[v] >= (kFullOccupancy + 1) / 2 && c[0] % 2 == 0 && c[1] % 2 == 0 && c[2] % 2 == 0)
+            S.samples.push_back(uint32_t(v));
+    }
+    return sh;
+}
+
+double Objective::silhouetteIou(const Labeling& lab, const std::vector<RigidTransform>& transforms) const {
+    const Silhouettes& S = *silhouettes_;
+    std::vector<char> front(S.front.size(), 0), side(S.side.size(), 0);
+    std::vector<RigidTransform> toFrame(transforms.size());
+    const glm::dmat3 F = glm::transpose(glm::dmat3(S.ex, S.ey, S.ez));  // rows: the frame's axes
+    for (size_t i = 0; i < transforms.size(); ++i) {
+        toFrame[i].rotation = F * transforms[i].rotation;
+        toFrame[i].translation = (F * transforms[i].translation - S.lo) / S.pixel;
+        toFrame[i].rotation = toFrame[i].rotation / S.pixel;
+    }
+    for (uint32_t v : S.samples) {
+        const Vec3 f = toFrame[lab.label[v]].apply(Vec3(source_.x[v], source_.y[v], source_.z[v]));
+        const int u = std::clamp(int(f.x), 0, S.nu - 1), y = std::clamp(int(f.y), 0, S.nv - 1), w = std::clamp(int(f.z), 0, S.nw - 1);
+        front[size_t(y) * size_t(S.nu) + size_t(u)] = 1;
+        side[size_t(y) * size_t(S.nw) + size_t(w)] = 1;
+    }
+    auto iou = [](const std::vector<char>& a, const std::vector<char>& b) {
+        size_t both = 0, either = 0;
+        for (size_t i = 0; i < a.size(); ++i) {
+            both += a[i] && b[i];
+            either += a[i] || b[i];
+        }
+        return either ? double(both) / double(either) : 1.0;
+    };
+    return 0.5 * (iou(front, S.front) + iou(side, S.side));
 }
 
 std::vector<Site> Objective::sites(const Skeleton& s) const {
@@ -236,7 +314,7 @@ ObjectiveTerms Objective::evaluate(const Skeleton& s, const Labeling& lab, const
 
     std::vector<RigidTransform> transforms;
     if (given) transforms = *given;
-    else if (t & (TermQ2 | TermQ3 | TermQ5 | TermQ6)) transforms = partTransforms(s, target_, plane_.normal);
+    else if (t & (TermQ2 | TermQ3 | TermQ5 | TermQ6 | TermQ7)) transforms = partTransforms(s, target_, plane_.normal);
     PartQuery pq;
     pq.source = &source_;
     pq.labeling = &lab;
@@ -265,6 +343,7 @@ ObjectiveTerms Objective::evaluate(const Skeleton& s, const Labeling& lab, const
         }
         q.q4 += w.w4p * (1.0 - s.bounds().volume() / V);
     }
+    if (silhouettes_) q.q7 = w.w7 * 100.0 * (1.0 - silhouetteIou(lab, transforms));
     if (field_ && !surface_.empty()) {
         // Q6: the surface voxels' best placement by any part, against the target field.
         constexpr float kReach = 8.0f;

@@ -163,19 +163,19 @@ private:
         });
     }
 
-    // Each part's site voxel: the occupied voxel at the site, or its part's voxel nearest to it.
+    // Each part's site voxel: its start voxel nearest to the site among those that must be
+    // kept (so that the part is a piece of the outer shell, not an island in a hollow), or
+    // among all its voxels when it has none of those.
     void fixSites() {
         fixed_.assign(s_.size(), 0);
         site_.assign(n_, -1);
         for (size_t i = 0; i < n_; ++i) {
             const Vec3 p = in_.sites[i];
-            const long long at = internal::voxelAt(L_, p.x, p.y, p.z);
-            long long v = at >= 0 ? index_[size_t(at)] : -1;
-            if (v < 0 || label_[size_t(v)] != int16_t(i)) {
+            long long v = -1;
+            for (int pass = 0; pass < 2 && v < 0; ++pass) {
                 double best = std::numeric_limits<double>::infinity();
-                v = -1;
                 for (size_t u = 0; u < s_.size(); ++u) {
-                    if (label_[u] != int16_t(i)) continue;
+                    if (label_[u] != int16_t(i) || (pass == 0 && droppable_[u])) continue;
                     const double d = glm::length(Vec3(s_.x[u], s_.y[u], s_.z[u]) - p);
                     if (d < best) {
                         best = d;
@@ -186,7 +186,6 @@ private:
             if (v < 0) continue;  // an empty part stays empty
             site_[i] = v;
             fixed_[size_t(v)] = 1;
-            label_[size_t(v)] = int16_t(i);
         }
     }
 

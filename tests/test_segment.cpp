@@ -1,3 +1,4 @@
+#include "Shapes.h"
 #include "TestUtil.h"
 #include "transformable/Error.h"
 #include "transformable/ExtractParts.h"
@@ -232,4 +233,28 @@ TEST(Cli, SegmentWritesItsOutputsAndRefusesToOverwrite) {
     }
     EXPECT_EQ(entries, 1u);
     fs::remove_all(dir);
+}
+
+// Q7 is 0 where the transformed parts' silhouettes are the target's and grows as they part.
+TEST(Objective, SilhouetteTermSeesTheTarget) {
+    VoxelizeOptions vo;
+    vo.resolution = 32;
+    const Solid cube = voxelize(shapes::box(Vec3(0.0), Vec3(1.0)), vo).solid;
+    const Solid target = voxelizeLike(shapes::box(Vec3(0.0), Vec3(1.0)), cube).solid;
+    Skeleton t;
+    t.joints = {{"a", Vec3(0.5, 0.1, 0.5), Symmetry::Central, -1}, {"b", Vec3(0.5, 0.9, 0.5), Symmetry::Central, -1}};
+    t.bones = {{"spine", 0, 1, false}};
+    t.root = 0;
+    ObjectiveOptions oo;
+    oo.terms = TermQ7;
+    oo.weights.w7 = 1.0;
+    Objective objective(cube, &target, t, Plane{Vec3(0.5, 0.5, 0.5), Vec3(1, 0, 0)}, 1.0, oo);
+    Labeling lab;
+    labelVoronoi(cube, {Site{Vec3(0.5), Vec3(0.5)}}, lab);
+    const std::vector<RigidTransform> still = {RigidTransform{}};
+    EXPECT_LT(objective.evaluate(t, lab, &still).q7, 5.0);  // the images' pixel rounding only
+    RigidTransform away;
+    away.translation = Vec3(0.0, 0.5, 0.0);  // half out of the target: about a third of IoU lost
+    const std::vector<RigidTransform> moved = {away};
+    EXPECT_GT(objective.evaluate(t, lab, &moved).q7, 25.0);
 }

@@ -23,7 +23,7 @@
 
 namespace transformable {
 
-enum Term : unsigned { TermQ1 = 1, TermQ2 = 2, TermQ3 = 4, TermQ4 = 8, TermQ5 = 16, TermQ6 = 32, AllTerms = 63 };
+enum Term : unsigned { TermQ1 = 1, TermQ2 = 2, TermQ3 = 4, TermQ4 = 8, TermQ5 = 16, TermQ6 = 32, TermQ7 = 64, AllTerms = 127 };
 // Parses "Q2,Q5" (case-insensitive) into a mask of terms; throws InputError naming `what`.
 unsigned parseTerms(const std::string& list, const std::string& what);
 std::string termsToString(unsigned terms);
@@ -33,7 +33,8 @@ enum class SiteKind { Point, Segment };
 struct ObjectiveTerms {
     double q1 = 0, q2 = 0, q3 = 0, q4 = 0, q5 = 0;
     double q6 = 0;  // fit (not in the paper): how far the source's surface lands outside the target
-    double total() const { return q1 + q2 + q3 + q4 + q5 + q6; }
+    double q7 = 0;  // silhouettes (not in the paper): 1 - the front and side silhouette IoU
+    double total() const { return q1 + q2 + q3 + q4 + q5 + q6 + q7; }
 };
 
 struct ObjectiveOptions {
@@ -41,6 +42,7 @@ struct ObjectiveOptions {
     VolumeMode volume = VolumeMode::Exact;  // exact voxels or the paper's bounding boxes
     unsigned terms = AllTerms;            // terms that count (the others are 0)
     SiteKind sites = SiteKind::Point;     // Voronoi sites: bone centres or bone segments
+    Vec3 up{0.0, 1.0, 0.0};               // the figure's up axis (Q7's silhouettes)
 };
 
 // A point set in structure-of-arrays form, stored twice: in a scattered order of the input
@@ -90,6 +92,19 @@ private:
     // Q6: the target field and a scattered subset of the source's surface voxels.
     std::shared_ptr<const internal::TargetField> field_;
     std::vector<Vec3> surface_;
+    // Q7: the figure's frame, the silhouette images' geometry, the target's silhouettes and
+    // the source voxels sampled on every second lattice point.
+    struct Silhouettes {
+        Vec3 ex{1, 0, 0}, ey{0, 1, 0}, ez{0, 0, 1};
+        Vec3 lo{0.0};       // frame coordinates of pixel (0, 0, 0)
+        double pixel = 1.0;
+        int nu = 0, nv = 0, nw = 0;
+        std::vector<char> front, side;  // target masks: (u, v) and (w, v)
+        std::vector<uint32_t> samples;  // source voxel numbers
+    };
+    std::shared_ptr<const Silhouettes> silhouettes_;
+    std::shared_ptr<const Silhouettes> makeSilhouettes(const Solid& source, const Solid* target) const;
+    double silhouetteIou(const Labeling& lab, const std::vector<RigidTransform>& transforms) const;
 };
 
 struct QualityMetrics {

@@ -4,8 +4,8 @@
 //
 // In: the voxelized source Ms, the target model Mt (optional; without one, the target
 // skeleton's bone capsules stand for it), the target skeleton T, the parts' transforms Ti,
-// their sites (a voxel of part i that stays in part i: the bone centre of S) and the
-// annealer's labeling as the start. Out: the kept solid (Ms less the interior voxels left
+// their sites (the bone centres of S: part i keeps its start voxel nearest to the site
+// among those that must be kept) and the annealer's labeling as the start. Out: the kept solid (Ms less the interior voxels left
 // out) and its labeling, each part one 6-connected piece holding its site.
 //
 // The energy, summed over the source voxels v with label l(v):
@@ -17,7 +17,8 @@
 //  (c) boundary: smoothness for every pair of 6-neighbours with different parts (half of it
 //      between a part and a left-out voxel);
 //  (d) connectivity, as a constraint: each part is cut down to the 6-connected piece of its
-//      site, and the voxels cut off join a neighbouring part (or are left out when allowed).
+//      site voxel, and the voxels cut off join a neighbouring part (or are left out when
+//      allowed). The site voxel lies on the kept shell, so no part is an island in a hollow.
 // A left-out voxel costs 0 and is allowed only deeper than `hollowVoxels` below the source
 // surface, so the source's outer surface is always kept. The minimizer is iterated
 // conditional modes in lattice order with the overlap counts kept live (every step lowers

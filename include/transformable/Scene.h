@@ -21,6 +21,7 @@ struct ObjectiveWeights {
     double w4p = 1.1;  // Q4: skeleton bounding box covering the source
     double w5 = 1.2;   // Q5: gaps between transformed parts (Hausdorff over Ds)
     double w6 = 0.0;   // Q6: surface no part places inside the target (ours; 0 in the paper)
+    double w7 = 0.0;   // Q7: 1 - the transformed model's silhouette IoU with the target (ours; 0 in the paper)
 };
 
 // The weight profiles: the paper's numbers, and ours for exact volumes (docs/design.md 6b).

@@ -126,6 +126,7 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
     const tf::SegmentInput si = ps.segmentInput();
     tf::SegmentOptions so;
     so.objective.weights = tf::effectiveWeights(scene);
+    so.objective.up = scene.up == "z" ? tf::Vec3(0, 0, 1) : tf::Vec3(0, 1, 0);
     so.objective.volume = scene.volume == "bbox" ? tf::VolumeMode::BoundingBox : tf::VolumeMode::Exact;
     so.objective.terms = tf::AllTerms & ~without;
     so.objective.sites = scene.sites == "segment" ? tf::SiteKind::Segment : tf::SiteKind::Point;
@@ -425,7 +426,7 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
                          {"threads", a.threads},
                          {"kerf", scene.kerfVoxels}};
     report["objective"] = {{"Q1", r.terms.q1}, {"Q2", r.terms.q2}, {"Q3", r.terms.q3},
-                           {"Q4", r.terms.q4}, {"Q5", r.terms.q5}, {"Q6", r.terms.q6}, {"total", r.terms.total()}};
+                           {"Q4", r.terms.q4}, {"Q5", r.terms.q5}, {"Q6", r.terms.q6}, {"Q7", r.terms.q7}, {"total", r.terms.total()}};
     report["segmentation"] = {{"method", a.method == "naive" ? "naive" : "sa"},
                               {"volume", scene.volume},
                               {"parts", r.bones.size()},

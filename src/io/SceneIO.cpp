@@ -95,7 +95,7 @@ Scene readScene(std::istream& in, const std::string& file, const std::string& ba
             top.fail("weights", "must be \"paper\", \"design\" or an object of weights, got \"" + s.weightProfile + "\"");
     } else if (top.has("weights")) {
         const JsonObject w = top.object("weights");
-        w.allowOnly({"profile", "w1", "w1p", "w2", "w3", "w4", "w4p", "w5", "w6"});
+        w.allowOnly({"profile", "w1", "w1p", "w2", "w3", "w4", "w4p", "w5", "w6", "w7"});
         if (w.has("profile")) {
             s.weightProfile = w.string("profile");
             if (s.weightProfile != "paper" && s.weightProfile != "design")
@@ -103,7 +103,7 @@ Scene readScene(std::istream& in, const std::string& file, const std::string& ba
         }
         ObjectiveWeights& d = s.weights;
         for (auto [key, value] : {std::pair<const char*, double*>{"w1", &d.w1}, {"w1p", &d.w1p}, {"w2", &d.w2},
-                                  {"w3", &d.w3}, {"w4", &d.w4}, {"w4p", &d.w4p}, {"w5", &d.w5}, {"w6", &d.w6}}) {
+                                  {"w3", &d.w3}, {"w4", &d.w4}, {"w4p", &d.w4p}, {"w5", &d.w5}, {"w6", &d.w6}, {"w7", &d.w7}}) {
             if (!w.has(key)) continue;
             *value = w.number(key, *value);
             if (*value < 0.0 || *value > 1e6) w.fail(w.keyPath(key), "must be between 0 and 1e6");
@@ -165,7 +165,7 @@ json sceneToJson(const Scene& s) {
     j["up"] = s.up;
     const ObjectiveWeights w = effectiveWeights(s);
     j["weights"] = {{"profile", s.weightProfile}, {"w1", w.w1}, {"w1p", w.w1p}, {"w2", w.w2}, {"w3", w.w3},
-                    {"w4", w.w4}, {"w4p", w.w4p}, {"w5", w.w5}, {"w6", w.w6}};
+                    {"w4", w.w4}, {"w4p", w.w4p}, {"w5", w.w5}, {"w6", w.w6}, {"w7", w.w7}};
     j["annealing"] = {{"max_iterations", s.annealing.maxIterations},
                       {"energy_threshold", s.annealing.energyThreshold},
                       {"seed", s.annealing.seed},
