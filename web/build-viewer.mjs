@@ -10,7 +10,7 @@ import path from 'node:path';
 import * as esbuild from 'esbuild';
 
 const here = path.dirname(fileURLToPath(import.meta.url));
-const PLACEHOLDERS = ['@@TRANSFORMABLE_TITLE@@', '@@TRANSFORMABLE_GLB_BASE64@@'];
+const PLACEHOLDERS = ['@@TRANSFORMABLE_TITLE@@', '@@TRANSFORMABLE_GLB_BASE64@@', '@@TRANSFORMABLE_TARGET_BASE64@@'];
 
 const out = process.argv[2];
 if (!out || process.argv.length > 3) {

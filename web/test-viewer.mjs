@@ -2,7 +2,8 @@
 // through SwiftShader, no network): the page loads with no console or page error, the canvas is
 // not blank, the play button and the time scrubber work, and at t = 0 and t = end the part
 // nodes equal poses.source / poses.transformed of the report.json beside the viewer (skipped
-// when the report has no poses). Hovering the model should show a part name (warning only).
+// when the report has no poses); with a target model, its ghost's toggle shows and hides it.
+// Hovering the model should show a part name (warning only).
 // Usage: node test-viewer.mjs VIEWER.html [SCREENSHOT.png]
 // Exit status: 0 pass, 1 failure, 2 unreadable input or no browser.
 import { mkdtemp, readFile, rm } from 'node:fs/promises';
@@ -130,6 +131,23 @@ try {
   }, { png: canvasPng.toString('base64'), background: BACKGROUND });
   if (pixels.fraction < 0.005 || pixels.colours < 16)
     fail(`the canvas looks blank: ${(100 * pixels.fraction).toFixed(1)}% model pixels, ${pixels.colours} colours`);
+
+  // The target ghost: its toggle shows when the page holds a target model, and hides it.
+  const hasTarget = await page.evaluate(() => {
+    const t = document.getElementById('transformable-target').textContent.trim();
+    return t.length > 0 && !t.startsWith('@');
+  });
+  const toggleShown = await page.evaluate(() => !document.getElementById('ghost-toggle').hidden);
+  if (hasTarget !== toggleShown)
+    fail(`the target toggle is ${toggleShown ? 'shown' : 'hidden'} but the page ${hasTarget ? 'holds' : 'lacks'} a target`);
+  if (hasTarget) {
+    await page.click('#ghost');
+    await page.waitForTimeout(300);
+    const without = await page.locator('#view canvas').screenshot();
+    if (without.equals(canvasPng)) fail('hiding the target ghost changed nothing on the canvas');
+    await page.click('#ghost');
+    await page.waitForTimeout(100);
+  }
 
   // Play from the end restarts and the scrubber moves.
   await page.click('#play');

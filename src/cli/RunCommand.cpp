@@ -277,6 +277,19 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
         tf::io::writeGlb(out.path("transformed.glb"), moved, {}, {}, extras);
         files.push_back("source.glb");
         files.push_back("transformed.glb");
+        // The prepared target model (scaled, turned and aligned like the skeleton), in the
+        // frame of transformed.glb: to judge the design against, and the viewer's ghost.
+        std::string targetBytes;
+        if (in.hasTargetModel) {
+            tf::io::GltfPart tp;
+            tp.name = "target";
+            tp.mesh = prep.targetModel;
+            tp.colour = {{0.7f, 0.7f, 0.7f, 1.0f}};
+            tf::io::writeGlb(out.path("target.glb"), {tp}, {}, {}, extras);
+            files.push_back("target.glb");
+            std::ifstream tglb(out.path("target.glb"), std::ios::binary);
+            targetBytes.assign((std::istreambuf_iterator<char>(tglb)), std::istreambuf_iterator<char>());
+        }
         // Each node's TRS at the start and the end of the clip, for scripts that check a player.
         json poseSource = json::object(), poseTransformed = json::object();
         const glm::dmat3 C = tf::io::sourceToGltfMatrix(scene.up);
@@ -323,7 +336,7 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
         if (tf::io::viewerAvailable()) {
             std::ifstream glb(out.path("transformation.glb"), std::ios::binary);
             const std::string bytes((std::istreambuf_iterator<char>(glb)), std::istreambuf_iterator<char>());
-            tf::io::writeViewerHtml(out.path("viewer.html"), bytes, scene.name + ": transformable");
+            tf::io::writeViewerHtml(out.path("viewer.html"), bytes, scene.name + ": transformable", targetBytes);
             files.push_back("viewer.html");
         } else if (!a.quiet) {
             std::cerr << "transformable: note: built without node and npm, so no viewer.html" << std::endl;

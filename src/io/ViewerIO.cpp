@@ -61,22 +61,26 @@ bool viewerAvailable() {
 #endif
 }
 
-void writeViewerHtml(const std::string& path, const std::string& glbBytes, const std::string& title) {
+void writeViewerHtml(const std::string& path, const std::string& glbBytes, const std::string& title,
+                     const std::string& targetGlbBytes) {
 #if TRANSFORMABLE_HAVE_VIEWER
     const std::string page(reinterpret_cast<const char*>(transformable_viewer_template), transformable_viewer_template_size);
-    const std::string titleKey = "@@TRANSFORMABLE_TITLE@@", glbKey = "@@TRANSFORMABLE_GLB_BASE64@@";
-    const size_t t = page.find(titleKey), g = page.find(glbKey);
-    if (t == std::string::npos || g == std::string::npos || t > g)
-        throw RuntimeFailure(path, "the embedded viewer template lacks its title and .glb markers");
+    const std::string titleKey = "@@TRANSFORMABLE_TITLE@@", glbKey = "@@TRANSFORMABLE_GLB_BASE64@@",
+                      targetKey = "@@TRANSFORMABLE_TARGET_BASE64@@";
+    const size_t t = page.find(titleKey), g = page.find(glbKey), tg = page.find(targetKey);
+    if (t == std::string::npos || g == std::string::npos || tg == std::string::npos || t > g || g > tg)
+        throw RuntimeFailure(path, "the embedded viewer template lacks its title, .glb and target markers");
     // Assembled from the pieces, so nothing substituted is searched again.
     std::ofstream out(path, std::ios::binary);
     if (!out) throw RuntimeFailure(path, "cannot write");
     out << page.substr(0, t) << escapeHtml(title) << page.substr(t + titleKey.size(), g - t - titleKey.size())
-        << base64(glbBytes) << page.substr(g + glbKey.size());
+        << base64(glbBytes) << page.substr(g + glbKey.size(), tg - g - glbKey.size()) << base64(targetGlbBytes)
+        << page.substr(tg + targetKey.size());
     if (!out) throw RuntimeFailure(path, "cannot write");
 #else
     (void)glbBytes;
     (void)title;
+    (void)targetGlbBytes;
     throw RuntimeFailure(path, "this build has no web viewer (node and npm were missing at build time)");
 #endif
 }

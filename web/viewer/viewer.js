@@ -78,6 +78,23 @@ async function main() {
   scene.background = new Color(0xe9ecf0);
   scene.add(gltf.scene);
 
+  // The target model as a ghost over the transformed model, with a toggle (when there is one).
+  const targetData = $('transformable-target').textContent.trim();
+  if (targetData && !targetData.startsWith('@')) {
+    const target = await new GLTFLoader().parseAsync(decodeBase64(targetData), '');
+    target.scene.traverse((object) => {
+      if (!object.isMesh) return;
+      object.material = object.material.clone();
+      object.material.transparent = true;
+      object.material.opacity = 0.25;
+      object.material.depthWrite = false;
+    });
+    target.scene.name = 'target';
+    scene.add(target.scene);
+    $('ghost-toggle').hidden = false;
+    $('ghost').addEventListener('change', () => { target.scene.visible = $('ghost').checked; });
+  }
+
   // Time is driven by hand: action.time is set and the mixer updated by 0 (no looping).
   const mixer = new AnimationMixer(gltf.scene);
   const action = mixer.clipAction(clip);

@@ -11,7 +11,10 @@
 namespace transformable::io {
 
 bool viewerAvailable();  // false when built without the viewer template
-void writeViewerHtml(const std::string& path, const std::string& glbBytes, const std::string& title);
+// `targetGlbBytes`: the prepared target model (target.glb), shown as a ghost with a toggle;
+// empty for none.
+void writeViewerHtml(const std::string& path, const std::string& glbBytes, const std::string& title,
+                     const std::string& targetGlbBytes = "");
 std::string base64(const std::string& bytes);  // standard alphabet with '=' padding
 
 }  // namespace transformable::io
