@@ -71,7 +71,7 @@ TEST(Objective, HausdorffIsExact) {
     }
     EXPECT_EQ(hausdorff(makePointCloud({}), makePointCloud({Vec3(1.0)})), 0.0);
     EXPECT_EQ(parseTerms("q2, Q5", "--without"), unsigned(TermQ2 | TermQ5));
-    EXPECT_THROW(parseTerms("Q7", "--without"), InputError);
+    EXPECT_THROW(parseTerms("Q8", "--without"), InputError);
 }
 
 TEST(Annealing, TemperatureAndAcceptanceFollowThePaper) {
