@@ -1,5 +1,8 @@
 #include "transformable/Collision.h"
 
+#include "DistanceTransform.h"
+#include "LatticeSampling.h"
+
 #include <embree3/rtcore.h>
 
 #include <functional>
@@ -396,6 +399,94 @@ std::vector<std::pair<int, int>> collidingPairs(const CollisionChecker& c, const
     for (size_t k = 0; k < pairs.size(); ++k)
         if (hit[k]) r.push_back(pairs[k]);
     return r;
+}
+
+}  // namespace transformable
+
+namespace transformable {
+
+std::vector<Solid> partSolids(const Solid& s, const Labeling& lab) {
+    std::vector<Solid> parts(lab.labels());
+    for (Solid& p : parts) {
+        p.lattice = s.lattice;
+        p.occupancy.assign(s.lattice.count(), 0);
+        p.insideTest = s.insideTest;
+    }
+    const double hh = 0.5 * s.lattice.h;
+    for (size_t v = 0; v < s.size(); ++v) {
+        Solid& p = parts[lab.label[v]];
+        p.occupancy[s.voxel[v]] = s.weight[v];
+        p.x.push_back(s.x[v]);
+        p.y.push_back(s.y[v]);
+        p.z.push_back(s.z[v]);
+        p.weight.push_back(s.weight[v]);
+        p.voxel.push_back(s.voxel[v]);
+        p.weightSum += s.weight[v];
+        if (s.weight[v] >= (kFullOccupancy + 1) / 2) ++p.interiorVoxels;
+        const Vec3 c(s.x[v], s.y[v], s.z[v]);
+        p.bounds.extend(c - Vec3(hh));
+        p.bounds.extend(c + Vec3(hh));
+    }
+    return parts;
+}
+
+PoseOverlap measurePoseOverlap(const std::vector<Solid>& parts, const std::vector<RigidTransform>& pose) {
+    if (pose.size() != parts.size()) throw std::invalid_argument("measurePoseOverlap: one transform per part");
+    const size_t n = parts.size();
+    const uint16_t half = uint16_t((kFullOccupancy + 1) / 2);
+    // Depth below each part's surface at its voxels: the distance to the nearest voxel centre
+    // less than half inside, less half a voxel (so an outer voxel is half a voxel deep).
+    std::vector<std::vector<float>> depth(n);
+    tbb::parallel_for(size_t(0), n, [&](size_t b) {
+        const Solid& s = parts[b];
+        const VoxelLattice& l = s.lattice;
+        std::vector<float> f(l.count(), 0.0f);
+        for (size_t v = 0; v < s.size(); ++v)
+            if (s.weight[v] >= half) f[s.voxel[v]] = internal::kFarSquared;
+        internal::squaredDistanceTransform(f, l.nx, l.ny, l.nz);
+        for (float& x : f) x = x > 0.0f ? std::sqrt(x) - 0.5f : 0.0f;
+        depth[b] = std::move(f);
+    });
+    struct Row {
+        size_t inside = 0, all = 0, pairs = 0;
+        float deepest = 0.0f;
+    };
+    std::vector<Row> rows(n);
+    tbb::parallel_for(size_t(0), n, [&](size_t a) {
+        const Solid& A = parts[a];
+        Row& r = rows[a];
+        std::vector<RigidTransform> toB(n);
+        for (size_t b = 0; b < n; ++b) toB[b] = pose[a].then(pose[b].inverse());
+        std::vector<char> hit(n, 0);
+        for (size_t v = 0; v < A.size(); ++v) {
+            if (A.weight[v] < half) continue;
+            ++r.all;
+            const Vec3 x(A.x[v], A.y[v], A.z[v]);
+            bool in = false;
+            for (size_t b = 0; b < n; ++b) {
+                if (b == a || parts[b].size() == 0) continue;
+                const Vec3 y = toB[b].apply(x);
+                if (!parts[b].bounds.contains(y)) continue;
+                const long long idx = internal::voxelAt(parts[b].lattice, y.x, y.y, y.z);
+                if (idx < 0 || parts[b].occupancy[size_t(idx)] < half) continue;
+                in = true;
+                hit[b] = 1;
+                r.deepest = std::max(r.deepest, depth[b][size_t(idx)]);
+            }
+            r.inside += in;
+        }
+        for (size_t b = a + 1; b < n; ++b) r.pairs += hit[b];
+    });
+    PoseOverlap o;
+    size_t inside = 0, all = 0;
+    for (const Row& r : rows) {
+        inside += r.inside;
+        all += r.all;
+        o.overlappingPairs += r.pairs;
+        o.maxPenetrationVoxels = std::max(o.maxPenetrationVoxels, double(r.deepest));
+    }
+    o.overlapFraction = all ? 0.5 * double(inside) / double(all) : 0.0;
+    return o;
 }
 
 }  // namespace transformable

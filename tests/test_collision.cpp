@@ -106,3 +106,21 @@ TEST(Collision, EmbreeAndVoxelCheckersAgreeOnRandomPoses) {
     EXPECT_GT(collisions, 50);  // the poses do test both answers
     EXPECT_LT(collisions, 950);
 }
+
+// The end pose measured with no pair excused: the right cube slid left by a quarter overlaps
+// the left one in a quarter of a cube (an eighth of the part volume), a quarter deep.
+TEST(Collision, PoseOverlapIsMeasuredOnTheEndPose) {
+    const Split s = splitBox();
+    const std::vector<Solid> parts = partSolids(s.source, s.labeling);
+    ASSERT_EQ(parts.size(), 2u);
+    const PoseOverlap rest = measurePoseOverlap(parts, {RigidTransform{}, RigidTransform{}});
+    EXPECT_EQ(rest.overlapFraction, 0.0);
+    EXPECT_EQ(rest.overlappingPairs, 0u);
+    RigidTransform slide;
+    slide.translation = Vec3(-0.25, 0.0, 0.0);
+    const PoseOverlap o = measurePoseOverlap(parts, {RigidTransform{}, slide});
+    EXPECT_NEAR(o.overlapFraction, 0.125, 0.01);
+    EXPECT_EQ(o.overlappingPairs, 1u);
+    const double h = s.source.lattice.h;
+    EXPECT_NEAR(o.maxPenetrationVoxels, 0.25 / h - 0.5, 1.0);
+}

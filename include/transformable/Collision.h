@@ -36,6 +36,18 @@ std::unique_ptr<CollisionChecker> makeVoxelChecker(const Solid& source, const La
 // The same from one solid per part (each voxelized on its own), peeled by `layers` >= 0.
 std::unique_ptr<CollisionChecker> makeVoxelChecker(const std::vector<Solid>& parts, int layers = 1);
 
+// How far the parts overlap in one pose, from one solid per part (each on its own lattice):
+// every voxel centre of a part at least half inside is taken into each other part's lattice.
+struct PoseOverlap {
+    double overlapFraction = 0.0;       // (voxels inside another part) / 2 / (all part voxels)
+    double maxPenetrationVoxels = 0.0;  // deepest such voxel below the other part's surface, in voxels
+    size_t overlappingPairs = 0;        // pairs with at least one voxel inside the other
+};
+PoseOverlap measurePoseOverlap(const std::vector<Solid>& parts, const std::vector<RigidTransform>& pose);
+
+// One solid per part of a labeling (the voxels of each label, on the solid's lattice).
+std::vector<Solid> partSolids(const Solid& solid, const Labeling& labeling);
+
 // The pairs (a < b) that collide in `pose` (one transform per part); with `moving`, only
 // pairs with at least one moving part.
 std::vector<std::pair<int, int>> collidingPairs(const CollisionChecker& checker, const std::vector<RigidTransform>& pose,

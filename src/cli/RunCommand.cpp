@@ -395,6 +395,17 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
                  {"resample_factor", 4},
                  {"method", "voxel probes: along a move, one voxel layer peeled off each part; at its ends, the whole parts"},
                  {"first_collisions", first}};
+        // The end pose measured honestly, with no pair excused (docs/design.md decision 12).
+        const tf::PoseOverlap endPose = tf::measurePoseOverlap(tf::partSolids(kept, labeling), anim.poses.back());
+        check["end_pose_overlap_fraction"] = endPose.overlapFraction;
+        check["max_penetration_voxels"] = endPose.maxPenetrationVoxels;
+        check["end_pose_overlapping_pairs"] = endPose.overlappingPairs;
+        check["end_pose_collision_free"] = endPose.maxPenetrationVoxels <= 1.0;
+        if (!a.quiet && endPose.maxPenetrationVoxels > 1.0)
+            std::cerr << "transformable: warning: " << a.out << ": the transformed pose overlaps: "
+                      << 100.0 * endPose.overlapFraction << " % of the part volume lies inside another part, up to "
+                      << endPose.maxPenetrationVoxels << " voxels deep (collision_free covers the moves only; see check)"
+                      << std::endl;
         collisionFree = c.collisionFree;
         if (!a.quiet)
             std::cerr << "plan: order " << order.dump() << ", level 2 " << anim.level2Seconds << " s; check: "
@@ -538,6 +549,11 @@ int runCheck(const std::string& dir, bool quiet) {
                        {"method", "voxel probes of the part meshes re-voxelized from parts/*.obj (one voxel layer peeled "
                                   "off along a move, whole at its ends); poses from transformation.glb"},
                        {"first_collisions", first}};
+    const tf::PoseOverlap endPose = tf::measurePoseOverlap(solids, anim.poses.back());
+    report["check"]["end_pose_overlap_fraction"] = endPose.overlapFraction;
+    report["check"]["max_penetration_voxels"] = endPose.maxPenetrationVoxels;
+    report["check"]["end_pose_overlapping_pairs"] = endPose.overlappingPairs;
+    report["check"]["end_pose_collision_free"] = endPose.maxPenetrationVoxels <= 1.0;
     const std::string tmp = reportPath + ".partial";
     writeText(tmp, report.dump(2) + "\n");
     std::error_code ec;
