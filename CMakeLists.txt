@@ -45,6 +45,7 @@ endif()
 
 add_library(transformable_lib STATIC
   src/JsonUtil.cpp
+  src/Scene.cpp
   src/Mesh.cpp
   src/Skeleton.cpp
   src/Prepare.cpp
