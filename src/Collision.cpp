@@ -406,27 +406,9 @@ std::vector<std::pair<int, int>> collidingPairs(const CollisionChecker& c, const
 namespace transformable {
 
 std::vector<Solid> partSolids(const Solid& s, const Labeling& lab) {
-    std::vector<Solid> parts(lab.labels());
-    for (Solid& p : parts) {
-        p.lattice = s.lattice;
-        p.occupancy.assign(s.lattice.count(), 0);
-        p.insideTest = s.insideTest;
-    }
-    const double hh = 0.5 * s.lattice.h;
-    for (size_t v = 0; v < s.size(); ++v) {
-        Solid& p = parts[lab.label[v]];
-        p.occupancy[s.voxel[v]] = s.weight[v];
-        p.x.push_back(s.x[v]);
-        p.y.push_back(s.y[v]);
-        p.z.push_back(s.z[v]);
-        p.weight.push_back(s.weight[v]);
-        p.voxel.push_back(s.voxel[v]);
-        p.weightSum += s.weight[v];
-        if (s.weight[v] >= (kFullOccupancy + 1) / 2) ++p.interiorVoxels;
-        const Vec3 c(s.x[v], s.y[v], s.z[v]);
-        p.bounds.extend(c - Vec3(hh));
-        p.bounds.extend(c + Vec3(hh));
-    }
+    const std::vector<int16_t> select(lab.label.begin(), lab.label.end());
+    std::vector<Solid> parts;
+    for (size_t i = 0; i < lab.labels(); ++i) parts.push_back(selectVoxels(s, select, int16_t(i)));
     return parts;
 }
 

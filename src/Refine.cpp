@@ -384,28 +384,12 @@ private:
     }
 
     void build(RefineResult& r) const {
-        Solid& k = r.kept;
-        k.lattice = L_;
-        k.occupancy.assign(L_.count(), 0);
-        k.insideTest = s_.insideTest;
-        Labeling& lab = r.labeling;
-        const double hh = 0.5 * L_.h;
-        for (size_t v = 0; v < s_.size(); ++v) {
-            if (label_[v] < 0) continue;
-            k.occupancy[s_.voxel[v]] = s_.weight[v];
-            k.x.push_back(s_.x[v]);
-            k.y.push_back(s_.y[v]);
-            k.z.push_back(s_.z[v]);
-            k.weight.push_back(s_.weight[v]);
-            k.voxel.push_back(s_.voxel[v]);
-            k.weightSum += s_.weight[v];
-            if (s_.weight[v] >= (kFullOccupancy + 1) / 2) ++k.interiorVoxels;
-            const Vec3 p(s_.x[v], s_.y[v], s_.z[v]);
-            k.bounds.extend(p - Vec3(hh));
-            k.bounds.extend(p + Vec3(hh));
-            lab.label.push_back(uint16_t(label_[v]));
-        }
-        recountLabeling(k, lab, n_);
+        std::vector<int16_t> kept(label_.size());
+        for (size_t v = 0; v < label_.size(); ++v) kept[v] = label_[v] >= 0 ? 1 : 0;
+        r.kept = selectVoxels(s_, kept, 1);
+        for (int16_t l : label_)
+            if (l >= 0) r.labeling.label.push_back(uint16_t(l));
+        recountLabeling(r.kept, r.labeling, n_);
     }
 
     const RefineInput& in_;

@@ -247,6 +247,30 @@ void labelVoronoi(const Solid& s, const std::vector<Site>& sites, Labeling& out)
 
 Cylinder boneCylinder(const Vec3& a, const Vec3& b) { return Cylinder{a, b, glm::length(b - a) / 6.0}; }
 
+Solid selectVoxels(const Solid& s, const std::vector<int16_t>& select, int16_t value) {
+    if (select.size() != s.size()) throw std::invalid_argument("selectVoxels: one entry per occupied voxel");
+    Solid k;
+    k.lattice = s.lattice;
+    k.occupancy.assign(s.lattice.count(), 0);
+    k.insideTest = s.insideTest;
+    const double hh = 0.5 * s.lattice.h;
+    for (size_t v = 0; v < s.size(); ++v) {
+        if (select[v] != value) continue;
+        k.occupancy[s.voxel[v]] = s.weight[v];
+        k.x.push_back(s.x[v]);
+        k.y.push_back(s.y[v]);
+        k.z.push_back(s.z[v]);
+        k.weight.push_back(s.weight[v]);
+        k.voxel.push_back(s.voxel[v]);
+        k.weightSum += s.weight[v];
+        if (s.weight[v] >= (kFullOccupancy + 1) / 2) ++k.interiorVoxels;
+        const Vec3 c(s.x[v], s.y[v], s.z[v]);
+        k.bounds.extend(c - Vec3(hh));
+        k.bounds.extend(c + Vec3(hh));
+    }
+    return k;
+}
+
 PartFigures measureParts(const PartQuery& q) {
     if (!q.source || !q.labeling) throw std::invalid_argument("measureParts: source and labeling are required");
     const Solid& s = *q.source;

@@ -25,6 +25,10 @@ float sampleOccupancy(const Solid& solid, const Vec3& p);
 // V(solid).
 double volume(const Solid& solid);
 
+// The voxels of `solid` whose entry in `select` (one per occupied voxel) equals `value`, as a
+// solid on the same lattice (occupancies, lists and bounds).
+Solid selectVoxels(const Solid& solid, const std::vector<int16_t>& select, int16_t value);
+
 struct OverlapResult {
     double intersection = 0.0;  // V(A ∩ T(B))
     double difference = 0.0;    // V(A − T(B))

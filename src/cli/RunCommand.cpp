@@ -91,6 +91,14 @@ private:
     bool committed_ = false;
 };
 
+// The end pose's figures in report.json `check` (docs/design.md decision 12).
+void addEndPose(json& check, const tf::PoseOverlap& p) {
+    check["end_pose_overlap_fraction"] = p.overlapFraction;
+    check["max_penetration_voxels"] = p.maxPenetrationVoxels;
+    check["end_pose_overlapping_pairs"] = p.overlappingPairs;
+    check["end_pose_collision_free"] = p.maxPenetrationVoxels <= 1.0;
+}
+
 }  // namespace
 
 int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
@@ -397,10 +405,7 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
                  {"first_collisions", first}};
         // The end pose measured honestly, with no pair excused (docs/design.md decision 12).
         const tf::PoseOverlap endPose = tf::measurePoseOverlap(tf::partSolids(kept, labeling), anim.poses.back());
-        check["end_pose_overlap_fraction"] = endPose.overlapFraction;
-        check["max_penetration_voxels"] = endPose.maxPenetrationVoxels;
-        check["end_pose_overlapping_pairs"] = endPose.overlappingPairs;
-        check["end_pose_collision_free"] = endPose.maxPenetrationVoxels <= 1.0;
+        addEndPose(check, endPose);
         if (!a.quiet && endPose.maxPenetrationVoxels > 1.0)
             std::cerr << "transformable: warning: " << a.out << ": the transformed pose overlaps: "
                       << 100.0 * endPose.overlapFraction << " % of the part volume lies inside another part, up to "
@@ -550,10 +555,7 @@ int runCheck(const std::string& dir, bool quiet) {
                                   "off along a move, whole at its ends); poses from transformation.glb"},
                        {"first_collisions", first}};
     const tf::PoseOverlap endPose = tf::measurePoseOverlap(solids, anim.poses.back());
-    report["check"]["end_pose_overlap_fraction"] = endPose.overlapFraction;
-    report["check"]["max_penetration_voxels"] = endPose.maxPenetrationVoxels;
-    report["check"]["end_pose_overlapping_pairs"] = endPose.overlappingPairs;
-    report["check"]["end_pose_collision_free"] = endPose.maxPenetrationVoxels <= 1.0;
+    addEndPose(report["check"], endPose);
     const std::string tmp = reportPath + ".partial";
     writeText(tmp, report.dump(2) + "\n");
     std::error_code ec;
