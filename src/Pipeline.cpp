@@ -42,6 +42,19 @@ RefineResult refineScene(const PreparedScene& ps, const SegmentResult& seg, cons
     in.bones = seg.bones;
     in.transforms = seg.transforms;
     in.start = &seg.labeling;
+    in.plane = ps.prepared.plane;
+    // Mirror partners: the part whose bone joins the mirror joints of this one's.
+    const Skeleton& S = seg.skeleton;
+    auto mirrorOf = [&](int j) { return S.joints[size_t(j)].mirror >= 0 ? S.joints[size_t(j)].mirror : j; };
+    for (size_t i = 0; i < seg.bones.size(); ++i) {
+        const Bone& b = S.bones[size_t(seg.bones[i])];
+        int partner = -1;
+        for (size_t k = 0; k < seg.bones.size(); ++k) {
+            const Bone& c = S.bones[size_t(seg.bones[k])];
+            if (c.from == mirrorOf(b.from) && c.to == mirrorOf(b.to)) partner = int(k);
+        }
+        in.mirror.push_back(partner);
+    }
     for (int b : seg.bones) {
         const Bone& bone = seg.skeleton.bones[size_t(b)];
         in.sites.push_back(0.5 * (seg.skeleton.joints[size_t(bone.from)].position + seg.skeleton.joints[size_t(bone.to)].position));

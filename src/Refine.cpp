@@ -10,6 +10,7 @@
 #include <chrono>
 #include <cmath>
 #include <deque>
+#include <glm/gtc/quaternion.hpp>
 #include <limits>
 #include <stdexcept>
 
@@ -99,6 +100,7 @@ public:
         if (in.bones.size() != n_ || in.sites.size() != n_) throw std::invalid_argument("refine: one bone and site per part");
         if (in.start->label.size() != s_.size()) throw std::invalid_argument("refine: the start labels are not of the source");
         field_ = internal::makeTargetField(s_.lattice.h, in.target, *in.targetSkeleton, in.bones, o.capsuleRadius);
+        transforms_ = in.transforms;
         const std::vector<float> depth = depthBelowSurface(s_);
         const size_t V = s_.size();
         droppable_.assign(V, 0);
@@ -118,14 +120,17 @@ public:
     RefineResult run() {
         RefineResult r;
         r.energyStart = energy();
-        for (int round = 0; round < std::max(1, o_.rounds); ++round) {
+        const int rounds = o_.fitTransforms ? std::max(1, o_.fitRounds) : std::max(1, o_.rounds);
+        for (int round = 0; round < rounds; ++round) {
             for (int sweep = 0; sweep < o_.maxSweeps; ++sweep) {
                 ++r.sweeps;
                 if (icmSweep() == 0) break;
             }
             smoothLabels();
             r.reattached += connect();
+            if (o_.fitTransforms && round + 1 < rounds) fitTransforms();
         }
+        r.transforms = transforms_;
         r.energyEnd = energy();
         for (size_t v = 0; v < s_.size(); ++v) {
             if (label_[v] != int16_t(in_.start->label[v])) ++r.changed;
@@ -147,7 +152,7 @@ private:
         tbb::parallel_for(size_t(0), V, [&](size_t v) {
             const Vec3 x(s_.x[v], s_.y[v], s_.z[v]);
             for (size_t i = 0; i < n_; ++i) {
-                const Vec3 y = in_.transforms[i].apply(x);
+                const Vec3 y = transforms_[i].apply(x);
                 const long long c = internal::voxelAt(G, y.x, y.y, y.z);
                 float u = far;
                 if (c >= 0) {
@@ -295,6 +300,109 @@ private:
         }
     }
 
+    // The energy (a) + (b) of part i's voxels `samples` moved by t instead of its transform.
+    double placementCost(size_t i, const std::vector<uint32_t>& samples, const RigidTransform& t) const {
+        const VoxelLattice& G = field_.grid;
+        const double far = o_.outsideCost + o_.outsideSlope * 2.0 * double(std::max({G.nx, G.ny, G.nz}));
+        double e = 0.0;
+        for (uint32_t v : samples) {
+            const Vec3 y = t.apply(Vec3(s_.x[v], s_.y[v], s_.z[v]));
+            const long long c = internal::voxelAt(G, y.x, y.y, y.z);
+            if (c < 0) {
+                e += far;
+                continue;
+            }
+            const float d = field_.outside[size_t(c)];
+            e += d <= 0.0f ? -o_.coverReward : o_.outsideCost + o_.outsideSlope * double(d);
+            e += o_.overlapWeight * double(int(total_[size_t(c)]) - int(counts_[size_t(c) * n_ + i]));
+        }
+        return e;
+    }
+
+    // Coordinate descent on each part's transform (a mirrored pair together, mirrored; a
+    // central part within the sagittal plane), steps halving from 4 voxels and 8 degrees.
+    void fitTransforms() {
+        const Vec3 nrm = glm::normalize(in_.plane.normal);
+        RigidTransform mirror;  // the reflection about the sagittal plane
+        mirror.rotation = glm::dmat3(1.0) - 2.0 * glm::outerProduct(nrm, nrm);
+        mirror.translation = 2.0 * glm::dot(in_.plane.point, nrm) * nrm;
+        std::vector<std::vector<uint32_t>> samples(n_);
+        std::vector<size_t> count(n_, 0);
+        for (size_t v = 0; v < s_.size(); ++v)
+            if (label_[v] >= 0) ++count[size_t(label_[v])];
+        std::vector<size_t> seen(n_, 0);
+        for (size_t v = 0; v < s_.size(); ++v) {
+            if (label_[v] < 0) continue;
+            const size_t i = size_t(label_[v]);
+            const size_t step = std::max<size_t>(1, count[i] / 3000);
+            if (seen[i]++ % step == 0) samples[i].push_back(uint32_t(v));
+        }
+        std::vector<char> done(n_, 0);
+        for (size_t i = 0; i < n_; ++i) {
+            if (done[i] || samples[i].empty()) continue;
+            const int m = i < in_.mirror.size() ? in_.mirror[i] : -1;
+            const bool central = m == int(i), paired = m >= 0 && !central && !samples[size_t(m)].empty();
+            done[i] = 1;
+            if (paired) done[size_t(m)] = 1;
+            // The image's centre: moves turn about it.
+            Vec3 centre(0.0);
+            for (uint32_t v : samples[i]) centre += transforms_[i].apply(Vec3(s_.x[v], s_.y[v], s_.z[v]));
+            centre /= double(samples[i].size());
+            const RigidTransform mStart = paired ? transforms_[size_t(m)] : RigidTransform{};
+            const RigidTransform tStart = transforms_[i];
+            // The partner's transform for a move D of part i (D applied after tStart): M D M after mStart.
+            auto partner = [&](const RigidTransform& d) { return mStart.then(mirror.then(d).then(mirror)); };
+            auto total = [&](const RigidTransform& d) {
+                double e = placementCost(i, samples[i], tStart.then(d));
+                if (paired) e += placementCost(size_t(m), samples[size_t(m)], partner(d));
+                return e;
+            };
+            RigidTransform d;  // the move so far, in target space
+            double best = total(d);
+            double stepT = 4.0 * L_.h, stepR = 8.0 * std::acos(-1.0) / 180.0;
+            const Vec3 axes[3] = {Vec3(1, 0, 0), Vec3(0, 1, 0), Vec3(0, 0, 1)};
+            for (int evals = 0; evals < 600 && stepT > 0.5 * L_.h;) {
+                bool improved = false;
+                for (int k = 0; k < 12; ++k) {
+                    const Vec3 axis = axes[(k / 2) % 3];
+                    const double sign = k % 2 ? -1.0 : 1.0;
+                    RigidTransform step;
+                    if (k < 6) {
+                        Vec3 dir = axis;
+                        if (central) dir -= glm::dot(dir, nrm) * nrm;  // stay in the plane
+                        if (glm::length(dir) < 1e-9) continue;
+                        step.translation = sign * stepT * dir;
+                    } else {
+                        const Vec3 ax = central ? nrm : axis;
+                        if (central && k >= 8) continue;  // one axis only: the normal
+                        const glm::dmat3 R = glm::mat3_cast(glm::angleAxis(sign * stepR, ax));
+                        const Vec3 c = d.apply(centre);  // turn about the moved image's centre
+                        step.rotation = R;
+                        step.translation = c - R * c;
+                    }
+                    const RigidTransform trial = d.then(step);
+                    const double e = total(trial);
+                    ++evals;
+                    if (e < best - 1e-9) {
+                        best = e;
+                        d = trial;
+                        improved = true;
+                    }
+                }
+                if (!improved) {
+                    stepT *= 0.5;
+                    stepR *= 0.5;
+                }
+            }
+            transforms_[i] = tStart.then(d);
+            if (paired) transforms_[size_t(m)] = partner(d);
+        }
+        // The images moved: new target voxels and unaries, and the counts again.
+        for (size_t v = 0; v < s_.size(); ++v) add(v, label_[v], -1);
+        unaries();
+        for (size_t v = 0; v < s_.size(); ++v) add(v, label_[v], +1);
+    }
+
     double energy() const {
         double e = 0.0;
         for (size_t v = 0; v < s_.size(); ++v) {
@@ -406,6 +514,7 @@ private:
     std::vector<long long> site_;
     std::vector<uint8_t> counts_;    // [target voxel][part]
     std::vector<uint16_t> total_;    // [target voxel]
+    std::vector<RigidTransform> transforms_;  // the parts' transforms (moved by fitTransforms)
 };
 
 }  // namespace
@@ -416,6 +525,7 @@ RefineResult refine(const RefineInput& in, const RefineOptions& o) {
     RefineResult r;
     if (o.method == RefineMethod::None) {
         r = keepLabels(*in.source, *in.start);
+        r.transforms = in.transforms;
     } else {
         Refiner refiner(in, o);
         r = refiner.run();

@@ -227,3 +227,59 @@ TEST(Refine, NoneKeepsTheLabels) {
     EXPECT_EQ(r.labeling.label, h.labeling.label);
     EXPECT_EQ(r.kept.weightSum, h.cube.weightSum);
 }
+
+// Fitting the transforms: the same result on 1 and 2 threads, mirrored parts stay mirrored
+// about the sagittal plane, and the chair's transformed model fits its target better than
+// with the annealer's transforms.
+TEST(Refine, FittedTransformsStayMirroredAndFitBetter) {
+    const Refined r = segmented("board-chair", 40);
+    RefineOptions o;
+    const RefineResult icm = refineScene(r.scene, r.segmentation, o);
+    o.fitTransforms = true;
+    RefineResult one, two;
+    {
+        tbb::global_control c(tbb::global_control::max_allowed_parallelism, 1);
+        one = refineScene(r.scene, r.segmentation, o);
+    }
+    {
+        tbb::global_control c(tbb::global_control::max_allowed_parallelism, 2);
+        two = refineScene(r.scene, r.segmentation, o);
+    }
+    EXPECT_EQ(one.labeling.label, two.labeling.label);
+    ASSERT_EQ(one.transforms.size(), r.segmentation.transforms.size());
+    const Vec3 n = glm::normalize(r.scene.prepared.plane.normal);
+    RigidTransform m;
+    m.rotation = glm::dmat3(1.0) - 2.0 * glm::outerProduct(n, n);
+    m.translation = 2.0 * glm::dot(r.scene.prepared.plane.point, n) * n;
+    const Skeleton& S = r.segmentation.skeleton;
+    size_t pairs = 0;
+    for (size_t i = 0; i < one.transforms.size(); ++i)
+        for (size_t k = 0; k < one.transforms.size(); ++k) {
+            const Bone& a = S.bones[size_t(r.segmentation.bones[i])];
+            const Bone& b = S.bones[size_t(r.segmentation.bones[k])];
+            if (i == k || S.joints[size_t(a.to)].mirror != b.to) continue;
+            // Mirrored at the start, so mirrored after: Tk = M Ti M on any point.
+            const Vec3 p(0.3, 0.7, -0.2);
+            const Vec3 mirrored = m.apply(one.transforms[i].apply(m.apply(p)));
+            const Vec3 before = m.apply(r.segmentation.transforms[i].apply(m.apply(p)));
+            if (glm::length(before - r.segmentation.transforms[k].apply(p)) > 1e-6) continue;
+            EXPECT_LT(glm::length(mirrored - one.transforms[k].apply(p)), 1e-6) << "parts " << i << " and " << k;
+            ++pairs;
+        }
+    EXPECT_GT(pairs, 0u);
+    QualityInput qi;
+    qi.source = &r.scene.source.solid;
+    qi.target = &r.scene.target.solid;
+    qi.leftRight = n;
+    qi.kept = &icm.kept;
+    qi.labeling = &icm.labeling;
+    qi.transforms = icm.transforms;
+    const DesignQuality before = measureDesign(qi);
+    qi.kept = &one.kept;
+    qi.labeling = &one.labeling;
+    qi.transforms = one.transforms;
+    const DesignQuality after = measureDesign(qi);
+    EXPECT_GT(after.targetIou, before.targetIou);
+    EXPECT_EQ(after.sourceSurfaceKept, 1.0);
+    EXPECT_EQ(after.maxComponents, 1);
+}

@@ -351,3 +351,28 @@ TEST(Run, PaperScenesEndCollisionFreeByCheck) {
     }
     fs::remove_all(dir);
 }
+
+// A refined design with hollow parts: `check`, from the files alone, measures the end pose
+// as `run` did (the hollows stay hollow when the part meshes are voxelized again), and the
+// design's figures hold: surface kept, every part one piece, target.glb written.
+TEST(Run, HollowRefinedDesignIsCheckedAsRunMeasuredIt) {
+    const fs::path dir = testutil::tempDir("hollow");
+    const std::string out = (dir / "out").string();
+    const testutil::Run r = testutil::run(std::string(TRANSFORMABLE_CLI) + " run " +
+                                          (fs::path(TRANSFORMABLE_SOURCE_DIR) / "scenes/cylinder-toy/scene.json").string() +
+                                          " --out " + out + " --resolution 48 --iterations 150 --refine icm --hollow 2 --quiet");
+    ASSERT_TRUE(r.status == 0 || r.status == 1) << r.err;
+    const json run = json::parse(testutil::readFile(fs::path(out) / "report.json"));
+    ASSERT_GT(run["refinement"]["left_out_voxels"].get<long long>(), 0);
+    EXPECT_EQ(run["quality"]["source_surface_kept"].get<double>(), 1.0);
+    EXPECT_EQ(run["quality"]["components_per_part"].get<int>(), 1);
+    EXPECT_TRUE(fs::exists(fs::path(out) / "target.glb"));
+    const testutil::Run c = testutil::run(std::string(TRANSFORMABLE_CLI) + " check " + out + " --quiet");
+    ASSERT_TRUE(c.status == 0 || c.status == 1) << c.err;
+    const json checked = json::parse(testutil::readFile(fs::path(out) / "report.json"));
+    EXPECT_NEAR(checked["check"]["end_pose_overlap_fraction"].get<double>(),
+                run["check"]["end_pose_overlap_fraction"].get<double>(), 0.02);
+    EXPECT_NEAR(checked["check"]["end_pose_overlap_fraction"].get<double>(),
+                run["quality"]["end_pose_overlap_fraction"].get<double>(), 0.02);
+    fs::remove_all(dir);
+}

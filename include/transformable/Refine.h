@@ -5,7 +5,11 @@
 // In: the voxelized source Ms, the target model Mt (optional; without one, the target
 // skeleton's bone capsules stand for it), the target skeleton T, the parts' transforms Ti,
 // their sites (the bone centres of S: part i keeps its start voxel nearest to the site
-// among those that must be kept) and the annealer's labeling as the start. Out: the kept solid (Ms less the interior voxels left
+// among those that must be kept) and the annealer's labeling as the start. With
+// fitTransforms, each round also moves every part's rigid transform (by coordinate descent
+// on the same energy, a mirrored pair moving mirrored and a central part within the
+// sagittal plane) so that its voxels sit better in the target; the animation can realize
+// any per-part transform (Kinematics.h). Out: the kept solid (Ms less the interior voxels left
 // out) and its labeling, each part one 6-connected piece holding its site.
 //
 // The energy, summed over the source voxels v with label l(v):
@@ -52,6 +56,8 @@ struct RefineOptions {
     int maxSweeps = 12;          // ICM sweeps (it stops earlier when no label changes)
     int rounds = 2;              // ICM, majority filter and connectivity, this many times
     int majorityPasses = 2;      // 3x3x3 majority filter passes after each ICM
+    bool fitTransforms = false;  // after each round, move each part's transform to fit its voxels into the target
+    int fitRounds = 4;           // rounds when fitting transforms
 };
 
 struct RefineInput {
@@ -61,6 +67,8 @@ struct RefineInput {
     std::vector<int> bones;                  // real bone of T for each part
     std::vector<RigidTransform> transforms;  // Ti
     std::vector<Vec3> sites;                 // a point of each part in source coordinates
+    std::vector<int> mirror;                 // per part, its mirror partner (itself when central; -1: none)
+    Plane plane;                             // the sagittal plane (mirrored parts move mirrored about it)
     const Labeling* start = nullptr;         // the annealer's labels on Ms
 };
 
@@ -73,6 +81,7 @@ struct RefineResult {
     size_t leftOut = 0;      // interior voxels left out
     size_t reattached = 0;   // voxels moved by the connectivity step
     std::vector<long long> siteVoxels;  // per part, the lattice index of its site voxel (-1: empty part)
+    std::vector<RigidTransform> transforms;  // the parts' transforms (moved when fitTransforms)
     double seconds = 0.0;
 };
 

@@ -168,6 +168,7 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
     // part shape from its result.
     tf::RefineOptions ro;
     ro.method = scene.refine == "none" ? tf::RefineMethod::None : tf::RefineMethod::Icm;
+    ro.fitTransforms = scene.refine == "fit";
     ro.hollowVoxels = scene.hollowVoxels;
     const tf::RefineResult refined = tf::refineScene(ps, r, ro);
     const tf::Solid& kept = refined.kept;
@@ -176,7 +177,7 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
     qi.source = &source.solid;
     qi.kept = &kept;
     qi.labeling = &labeling;
-    qi.transforms = r.transforms;
+    qi.transforms = refined.transforms;
     qi.target = si.target;
     qi.leftRight = prep.plane.normal;
     qi.up = scene.up == "z" ? tf::Vec3(0, 0, 1) : tf::Vec3(0, 1, 0);
@@ -232,7 +233,7 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
     bool collisionFree = true;
     if (plan) {
         const auto t4 = clock::now();
-        const tf::KinematicTree tree = tf::buildKinematics(r.skeleton, r.bones, r.transforms);
+        const tf::KinematicTree tree = tf::buildKinematics(r.skeleton, r.bones, refined.transforms);
         const auto embree = tf::makeEmbreeChecker(parts.meshes);
         tf::AnimateOptions ao;
         ao.epsRotationDeg = scene.planning.epsRotationDeg;
@@ -276,11 +277,12 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
         tf::io::writeGlb(out.path("source.glb"), gparts, {}, {}, extras);
         std::vector<tf::io::GltfPart> moved = gparts;
         for (size_t i = 0; i < moved.size(); ++i) {
-            moved[i].mesh.transform(tf::Affine{{{{r.transforms[i].rotation[0][0], r.transforms[i].rotation[1][0], r.transforms[i].rotation[2][0]},
-                                                 {r.transforms[i].rotation[0][1], r.transforms[i].rotation[1][1], r.transforms[i].rotation[2][1]},
-                                                 {r.transforms[i].rotation[0][2], r.transforms[i].rotation[1][2], r.transforms[i].rotation[2][2]}}},
-                                               r.transforms[i].translation});
-            moved[i].pivot = r.transforms[i].apply(moved[i].pivot);
+            const tf::RigidTransform& t = refined.transforms[i];
+            moved[i].mesh.transform(tf::Affine{{{{t.rotation[0][0], t.rotation[1][0], t.rotation[2][0]},
+                                                 {t.rotation[0][1], t.rotation[1][1], t.rotation[2][1]},
+                                                 {t.rotation[0][2], t.rotation[1][2], t.rotation[2][2]}}},
+                                               t.translation});
+            moved[i].pivot = t.apply(moved[i].pivot);
         }
         tf::io::writeGlb(out.path("transformed.glb"), moved, {}, {}, extras);
         files.push_back("source.glb");
@@ -478,7 +480,7 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
                          {"components_per_part", quality.maxComponents},
                          {"components", quality.componentsPerPart},
                          {"self_collision_fraction", quality.endPoseOverlapFraction * quality.partsVolumeFraction}};
-    report["refinement"] = {{"method", tf::toString(ro.method)},
+    report["refinement"] = {{"method", scene.refine},
                             {"hollow_voxels", ro.hollowVoxels},
                             {"energy_start", refined.energyStart},
                             {"energy_end", refined.energyEnd},
@@ -522,10 +524,14 @@ int runCheck(const std::string& dir, bool quiet) {
     const tf::io::GltfAnimation anim = tf::io::readGlbAnimation((fs::path(dir) / "transformation.glb").string());
     const double h = report["inputs"]["voxel_size"].get<double>();
     std::vector<tf::Solid> solids;
+    // Hollow parts have inner walls facing their hollows: the winding test would turn those
+    // shells outward and fill the hollows, so such parts are voxelized by crossing parity.
+    const bool hollow = report.contains("refinement") && report["refinement"].value("left_out_voxels", 0) > 0;
     for (const std::string& name : anim.names) {
         const std::string obj = (fs::path(dir) / "parts" / (name + ".obj")).string();
         tf::VoxelizeOptions o;
         o.voxelSize = h;
+        if (hollow) o.insideTest = tf::InsideTest::ParityVote;
         const tf::TriangleMesh mesh = tf::io::readMesh(obj).mesh;
         try {
             solids.push_back(tf::voxelize(mesh, o, obj).solid);

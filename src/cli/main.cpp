@@ -83,8 +83,10 @@ int main(int argc, char** argv) {
                       "weight profile: paper (the paper's numbers) or design (calibrated for exact volumes, with Q6; "
                       "default: the scene's)")
             ->check(CLI::IsMember({"paper", "design"}));
-        c->add_option("--refine", sargs.refine, "second level: icm (per-voxel labels) or none (default: the scene's)")
-            ->check(CLI::IsMember({"icm", "none"}));
+        c->add_option("--refine", sargs.refine,
+                      "second level: icm (per-voxel labels), fit (icm, and each part's transform fitted to the target) "
+                      "or none (default: the scene's)")
+            ->check(CLI::IsMember({"icm", "fit", "none"}));
         c->add_option("--hollow", sargs.hollow,
                       "parts may be hollow deeper than this many voxels below the surface; -1: solid (default: the scene's)")
             ->check(CLI::Range(-1.0, 1000.0));
