@@ -376,3 +376,33 @@ TEST(Run, HollowRefinedDesignIsCheckedAsRunMeasuredIt) {
                 run["quality"]["end_pose_overlap_fraction"].get<double>(), 0.02);
     fs::remove_all(dir);
 }
+
+// --restarts keeps the best-scoring of its seeds and says so; its design is that seed's.
+TEST(Run, RestartsKeepTheBestSeed) {
+    const fs::path dir = testutil::tempDir("restarts");
+    const std::string out = (dir / "out").string();
+    const testutil::Run r = testutil::run(std::string(TRANSFORMABLE_CLI) + " segment " +
+                                          (fs::path(TRANSFORMABLE_SOURCE_DIR) / "scenes/board-chair/scene.json").string() +
+                                          " --out " + out + " --resolution 32 --iterations 60 --refine fit --restarts 3 --seed 5 --quiet");
+    ASSERT_EQ(r.status, 0) << r.err;
+    const json report = json::parse(testutil::readFile(fs::path(out) / "report.json"));
+    const json& rs = report["restarts"];
+    ASSERT_EQ(rs["count"].get<int>(), 3);
+    ASSERT_EQ(rs["scores"].size(), 3u);
+    double best = -1e9;
+    uint64_t bestSeed = 0;
+    for (const auto& s : rs["scores"])
+        if (s["score"].get<double>() > best) {
+            best = s["score"].get<double>();
+            bestSeed = s["seed"].get<uint64_t>();
+        }
+    EXPECT_EQ(rs["chosen_seed"].get<uint64_t>(), bestSeed);
+    EXPECT_EQ(report["options"]["seed"].get<uint64_t>(), bestSeed);
+    EXPECT_GE(bestSeed, 5u);
+    EXPECT_LE(bestSeed, 7u);
+    const json& q = report["quality"];
+    EXPECT_NEAR(0.5 * (q["silhouette_iou"]["front"].get<double>() + q["silhouette_iou"]["side"].get<double>()) -
+                    2.0 * q["end_pose_overlap_fraction"].get<double>(),
+                best, 1e-9);
+    fs::remove_all(dir);
+}

@@ -32,6 +32,7 @@ struct SegmentArgs {
     long long seed = -1, iterations = -1, resolution = -1;
     double hollow = -2.0;  // below -1: the scene's
     int threads = 0;
+    int restarts = 1;  // seeds to try, keeping the best design
     double timeLimit = 0.0;
     bool quiet = false, force = false;
 };

@@ -32,6 +32,7 @@
 #include <cmath>
 #include <cstdio>
 #include <iomanip>
+#include <limits>
 #include <iostream>
 #include <sstream>
 
@@ -157,31 +158,54 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
         }
         return !gInterrupted.load();
     };
-    const tf::SegmentResult r = tf::segment(si, so);
-    if (!a.quiet && so.method == tf::SegmentMethod::Annealing) std::fprintf(stderr, "\n");
-    if (r.status == tf::SegmentStatus::Cancelled) {
-        std::cerr << "transformable: interrupted; nothing written" << std::endl;
-        return 130;
-    }
-
     // The second level: per-voxel labels, hollow parts (Refine.h). Everything below takes
     // part shape from its result.
     tf::RefineOptions ro;
     ro.method = scene.refine == "none" ? tf::RefineMethod::None : tf::RefineMethod::Icm;
     ro.fitTransforms = scene.refine == "fit";
     ro.hollowVoxels = scene.hollowVoxels;
-    const tf::RefineResult refined = tf::refineScene(ps, r, ro);
-    const tf::Solid& kept = refined.kept;
-    const tf::Labeling& labeling = refined.labeling;
     tf::QualityInput qi;
     qi.source = &source.solid;
-    qi.kept = &kept;
-    qi.labeling = &labeling;
-    qi.transforms = refined.transforms;
     qi.target = si.target;
     qi.leftRight = prep.plane.normal;
     qi.up = scene.up == "z" ? tf::Vec3(0, 0, 1) : tf::Vec3(0, 1, 0);
-    const tf::DesignQuality quality = tf::measureDesign(qi);
+    // --restarts N: N seeds from the scene's, each segmented and refined; the design that
+    // scores best (mean of the front and side silhouette IoU, less twice the end-pose overlap;
+    // without a target, the least overlap) is kept, the first on ties.
+    const int restarts = std::max(1, a.restarts);
+    const uint64_t firstSeed = scene.annealing.seed;
+    tf::SegmentResult r;
+    tf::RefineResult refined;
+    tf::DesignQuality quality;
+    json restartScores = json::array();
+    double bestScore = -std::numeric_limits<double>::infinity();
+    for (int k = 0; k < restarts; ++k) {
+        so.seed = firstSeed + uint64_t(k);
+        tf::SegmentResult rk = tf::segment(si, so);
+        if (!a.quiet && so.method == tf::SegmentMethod::Annealing) std::fprintf(stderr, "\n");
+        if (rk.status == tf::SegmentStatus::Cancelled) {
+            std::cerr << "transformable: interrupted; nothing written" << std::endl;
+            return 130;
+        }
+        tf::RefineResult fk = tf::refineScene(ps, rk, ro);
+        qi.kept = &fk.kept;
+        qi.labeling = &fk.labeling;
+        qi.transforms = fk.transforms;
+        const tf::DesignQuality qk = tf::measureDesign(qi);
+        const double score = si.target ? 0.5 * (qk.silhouette.front + qk.silhouette.side) - 2.0 * qk.endPoseOverlapFraction
+                                       : -qk.endPoseOverlapFraction;
+        restartScores.push_back({{"seed", so.seed}, {"score", score}});
+        if (score > bestScore) {
+            bestScore = score;
+            r = std::move(rk);
+            refined = std::move(fk);
+            quality = qk;
+            scene.annealing.seed = so.seed;
+        }
+    }
+    so.seed = scene.annealing.seed;
+    const tf::Solid& kept = refined.kept;
+    const tf::Labeling& labeling = refined.labeling;
     if (!a.quiet && ro.method != tf::RefineMethod::None)
         std::cerr << "refine: energy " << refined.energyStart << " -> " << refined.energyEnd << " in " << refined.sweeps
                   << " sweeps, " << refined.changed << " voxels changed, " << refined.leftOut << " left out, "
@@ -480,6 +504,9 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
                          {"components_per_part", quality.maxComponents},
                          {"components", quality.componentsPerPart},
                          {"self_collision_fraction", quality.endPoseOverlapFraction * quality.partsVolumeFraction}};
+    if (restarts > 1)
+        report["restarts"] = {{"count", restarts}, {"first_seed", firstSeed}, {"chosen_seed", scene.annealing.seed},
+                              {"scores", restartScores}};
     report["refinement"] = {{"method", scene.refine},
                             {"hollow_voxels", ro.hollowVoxels},
                             {"energy_start", refined.energyStart},

@@ -87,6 +87,10 @@ int main(int argc, char** argv) {
                       "second level: icm (per-voxel labels), fit (icm, and each part's transform fitted to the target) "
                       "or none (default: the scene's)")
             ->check(CLI::IsMember({"icm", "fit", "none"}));
+        c->add_option("--restarts", sargs.restarts,
+                      "try this many seeds (the scene's seed and the next ones) and keep the design whose silhouettes "
+                      "match the target best (report.json restarts)")
+            ->check(CLI::Range(1, 1000));
         c->add_option("--hollow", sargs.hollow,
                       "parts may be hollow deeper than this many voxels below the surface; -1: solid (default: the scene's)")
             ->check(CLI::Range(-1.0, 1000.0));
