@@ -78,4 +78,33 @@ struct LatticeMap {
                     const VoxelLattice& l, int32_t* out) const;
 };
 
+// Calls f(neighbour index) for each of the six face neighbours of lattice voxel `idx` that
+// lie inside the lattice; returns how many lie outside it.
+template <class F>
+inline int forEachFaceNeighbour(const VoxelLattice& l, size_t idx, F&& f) {
+    const auto ijk = l.ijk(idx);
+    const long long off[6] = {1, -1, l.nx, -(long long)l.nx, (long long)l.nx * l.ny, -(long long)l.nx * l.ny};
+    int outside = 0;
+    for (int a = 0; a < 6; ++a) {
+        const int axis = a / 2, dir = a % 2 ? -1 : 1;
+        const int q = ijk[size_t(axis)] + dir;
+        if (q < 0 || q >= (axis == 0 ? l.nx : axis == 1 ? l.ny : l.nz)) {
+            ++outside;
+            continue;
+        }
+        f(size_t((long long)idx + off[a]));
+    }
+    return outside;
+}
+
+// A surface voxel of a solid: occupied voxel v is less than half inside, or a face neighbour
+// is (or lies off the lattice).
+inline bool onSurface(const Solid& s, size_t v) {
+    const uint16_t half = uint16_t((kFullOccupancy + 1) / 2);
+    if (s.weight[v] < half) return true;
+    bool beside = false;
+    if (forEachFaceNeighbour(s.lattice, s.voxel[v], [&](size_t u) { beside = beside || s.occupancy[u] < half; }) > 0) return true;
+    return beside;
+}
+
 }  // namespace transformable::internal

@@ -167,15 +167,9 @@ Objective::Objective(const Solid& source, const Solid* target, const Skeleton& t
         // Surface voxels (less than half inside, or beside one that is), every k-th in lattice
         // order so that at most kSamples remain.
         constexpr size_t kSamples = 8192;
-        const VoxelLattice& l = source.lattice;
-        const long long off[6] = {1, -1, l.nx, -(long long)l.nx, (long long)l.nx * l.ny, -(long long)l.nx * l.ny};
-        const uint16_t half = uint16_t((kFullOccupancy + 1) / 2);
         std::vector<size_t> surface;
-        for (size_t v = 0; v < source.size(); ++v) {
-            bool on = source.weight[v] < half;
-            for (long long o : off) on = on || source.occupancy[size_t((long long)source.voxel[v] + o)] < half;
-            if (on) surface.push_back(v);
-        }
+        for (size_t v = 0; v < source.size(); ++v)
+            if (internal::onSurface(source, v)) surface.push_back(v);
         const size_t step = std::max<size_t>(1, (surface.size() + kSamples - 1) / kSamples);
         for (size_t k = 0; k < surface.size(); k += step)
             surface_.emplace_back(source.x[surface[k]], source.y[surface[k]], source.z[surface[k]]);

@@ -28,25 +28,11 @@ constexpr uint32_t kHalf = (kFullOccupancy + 1) / 2;
 
 // Surface voxels of a solid: occupied, and less than half inside or beside a voxel that is.
 double surfaceKept(const Solid& s, const Solid& kept) {
-    const VoxelLattice& L = s.lattice;
-    const long long off[6] = {1, -1, L.nx, -(long long)L.nx, (long long)L.nx * L.ny, -(long long)L.nx * L.ny};
     size_t surface = 0, held = 0;
     for (size_t v = 0; v < s.size(); ++v) {
-        const size_t idx = s.voxel[v];
-        bool onSurface = s.weight[v] < kHalf;
-        const auto ijk = L.ijk(idx);
-        for (int a = 0; a < 6 && !onSurface; ++a) {
-            const int axis = a / 2, dir = a % 2 ? -1 : 1;
-            const int q = ijk[size_t(axis)] + dir;
-            if (q < 0 || q >= (axis == 0 ? L.nx : axis == 1 ? L.ny : L.nz)) {
-                onSurface = true;
-                break;
-            }
-            onSurface = s.occupancy[size_t((long long)idx + off[a])] < kHalf;
-        }
-        if (!onSurface) continue;
+        if (!internal::onSurface(s, v)) continue;
         ++surface;
-        held += kept.occupancy.size() == s.occupancy.size() && kept.occupancy[idx] > 0;
+        held += kept.occupancy.size() == s.occupancy.size() && kept.occupancy[s.voxel[v]] > 0;
     }
     return surface ? double(held) / double(surface) : 1.0;
 }

@@ -16,8 +16,6 @@
 
 namespace transformable {
 
-const char* toString(RefineMethod m) { return m == RefineMethod::None ? "none" : "icm"; }
-
 void recountLabeling(const Solid& s, Labeling& lab, size_t n) {
     lab.weight.assign(n, 0);
     lab.bounds.assign(n, Box3());
@@ -39,7 +37,6 @@ std::vector<int> componentsPerPart(const Solid& s, const Labeling& lab) {
     const size_t n = lab.labels();
     std::vector<int> count(n, 0);
     std::vector<char> seen(L.count(), 0);
-    const long long off[6] = {1, -1, L.nx, -(long long)L.nx, (long long)L.nx * L.ny, -(long long)L.nx * L.ny};
     std::vector<size_t> stack;
     for (size_t v = 0; v < s.size(); ++v) {
         const size_t start = s.voxel[v];
@@ -51,17 +48,12 @@ std::vector<int> componentsPerPart(const Solid& s, const Labeling& lab) {
         while (!stack.empty()) {
             const size_t c = stack.back();
             stack.pop_back();
-            const auto ijk = L.ijk(c);
-            for (int a = 0; a < 6; ++a) {
-                const int axis = a / 2, dir = a % 2 ? -1 : 1;
-                const int q = ijk[size_t(axis)] + dir;
-                if (q < 0 || q >= (axis == 0 ? L.nx : axis == 1 ? L.ny : L.nz)) continue;
-                const size_t d = size_t((long long)c + off[a]);
+            internal::forEachFaceNeighbour(L, c, [&](size_t d) {
                 if (lab.dense[d] == m && !seen[d]) {
                     seen[d] = 1;
                     stack.push_back(d);
                 }
-            }
+            });
         }
     }
     return count;
@@ -148,24 +140,27 @@ private:
         cell_.assign(V * n_, -1);
         unary_.assign(V * n_, 0.0f);
         const VoxelLattice& G = field_.grid;
-        const float far = float(o_.outsideCost + o_.outsideSlope * 2.0 * double(std::max({G.nx, G.ny, G.nz})));
         tbb::parallel_for(size_t(0), V, [&](size_t v) {
             const Vec3 x(s_.x[v], s_.y[v], s_.z[v]);
             for (size_t i = 0; i < n_; ++i) {
                 const Vec3 y = transforms_[i].apply(x);
                 const long long c = internal::voxelAt(G, y.x, y.y, y.z);
-                float u = far;
-                if (c >= 0) {
-                    const float d = field_.outside[size_t(c)];
-                    if (d <= 0.0f)
-                        u = float(-o_.coverReward + (field_.region[size_t(c)] != i ? o_.regionCost : 0.0));
-                    else
-                        u = float(o_.outsideCost + o_.outsideSlope * double(d));
-                    cell_[v * n_ + i] = int32_t(c);
-                }
-                unary_[v * n_ + i] = u;
+                if (c >= 0) cell_[v * n_ + i] = int32_t(c);
+                unary_[v * n_ + i] = float(targetCost(c, i, true));
             }
         });
+    }
+
+    // (a) for an image in target voxel c (-1: off the grid) of part i; `region` adds the cost
+    // of landing nearer another target bone.
+    double targetCost(long long c, size_t i, bool region) const {
+        if (c < 0) {
+            const VoxelLattice& G = field_.grid;
+            return o_.outsideCost + o_.outsideSlope * 2.0 * double(std::max({G.nx, G.ny, G.nz}));
+        }
+        const float d = field_.outside[size_t(c)];
+        if (d > 0.0f) return o_.outsideCost + o_.outsideSlope * double(d);
+        return -o_.coverReward + (region && field_.region[size_t(c)] != i ? o_.regionCost : 0.0);
     }
 
     // Each part's site voxel: its start voxel nearest to the site among those that must be
@@ -209,18 +204,13 @@ private:
         return int(total_[size_t(c)]) - int(counts_[size_t(c) * n_ + l]);
     }
 
+    // f(u) for each occupied face neighbour u of voxel v.
     template <class F>
     void neighbours(size_t v, F&& f) const {
-        const size_t idx = s_.voxel[v];
-        const auto ijk = L_.ijk(idx);
-        const long long off[6] = {1, -1, L_.nx, -(long long)L_.nx, (long long)L_.nx * L_.ny, -(long long)L_.nx * L_.ny};
-        for (int a = 0; a < 6; ++a) {
-            const int axis = a / 2, dir = a % 2 ? -1 : 1;
-            const int q = ijk[size_t(axis)] + dir;
-            if (q < 0 || q >= (axis == 0 ? L_.nx : axis == 1 ? L_.ny : L_.nz)) continue;
-            const int32_t u = index_[size_t((long long)idx + off[a])];
+        internal::forEachFaceNeighbour(L_, s_.voxel[v], [&](size_t idx) {
+            const int32_t u = index_[idx];
             if (u >= 0) f(size_t(u));
-        }
+        });
     }
 
     double pairCost(int16_t a, int16_t b) const {
@@ -300,21 +290,16 @@ private:
         }
     }
 
-    // The energy (a) + (b) of part i's voxels `samples` moved by t instead of its transform.
+    // The energy (a), without the region cost, + (b) of part i's voxels `samples` moved by t
+    // instead of its transform.
     double placementCost(size_t i, const std::vector<uint32_t>& samples, const RigidTransform& t) const {
         const VoxelLattice& G = field_.grid;
-        const double far = o_.outsideCost + o_.outsideSlope * 2.0 * double(std::max({G.nx, G.ny, G.nz}));
         double e = 0.0;
         for (uint32_t v : samples) {
             const Vec3 y = t.apply(Vec3(s_.x[v], s_.y[v], s_.z[v]));
             const long long c = internal::voxelAt(G, y.x, y.y, y.z);
-            if (c < 0) {
-                e += far;
-                continue;
-            }
-            const float d = field_.outside[size_t(c)];
-            e += d <= 0.0f ? -o_.coverReward : o_.outsideCost + o_.outsideSlope * double(d);
-            e += o_.overlapWeight * double(int(total_[size_t(c)]) - int(counts_[size_t(c) * n_ + i]));
+            e += targetCost(c, i, false);
+            if (c >= 0) e += o_.overlapWeight * double(int(total_[size_t(c)]) - int(counts_[size_t(c) * n_ + i]));
         }
         return e;
     }

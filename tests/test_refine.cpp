@@ -147,6 +147,11 @@ Refined segmented(const std::string& name, long long resolution) {
     return r;
 }
 
+RefineResult refineOnThreads(const Refined& r, const RefineOptions& o, size_t threads) {
+    tbb::global_control c(tbb::global_control::max_allowed_parallelism, threads);
+    return refineScene(r.scene, r.segmentation, o);
+}
+
 DesignQuality quality(const Refined& r, const Solid& kept, const Labeling& lab) {
     QualityInput q;
     q.source = &r.scene.source.solid;
@@ -169,15 +174,7 @@ TEST_P(RefineScenes, DeterministicConnectedAndOverlapNoWorse) {
     const Refined r = segmented(GetParam(), 40);
     RefineOptions o;
     o.hollowVoxels = 2.0;
-    RefineResult one, two;
-    {
-        tbb::global_control c(tbb::global_control::max_allowed_parallelism, 1);
-        one = refineScene(r.scene, r.segmentation, o);
-    }
-    {
-        tbb::global_control c(tbb::global_control::max_allowed_parallelism, 2);
-        two = refineScene(r.scene, r.segmentation, o);
-    }
+    const RefineResult one = refineOnThreads(r, o, 1), two = refineOnThreads(r, o, 2);
     EXPECT_EQ(one.labeling.label, two.labeling.label);
     EXPECT_EQ(one.kept.voxel, two.kept.voxel);
     for (size_t i = 0; i < one.labeling.labels(); ++i) {
@@ -236,15 +233,7 @@ TEST(Refine, FittedTransformsStayMirroredAndFitBetter) {
     RefineOptions o;
     const RefineResult icm = refineScene(r.scene, r.segmentation, o);
     o.fitTransforms = true;
-    RefineResult one, two;
-    {
-        tbb::global_control c(tbb::global_control::max_allowed_parallelism, 1);
-        one = refineScene(r.scene, r.segmentation, o);
-    }
-    {
-        tbb::global_control c(tbb::global_control::max_allowed_parallelism, 2);
-        two = refineScene(r.scene, r.segmentation, o);
-    }
+    const RefineResult one = refineOnThreads(r, o, 1), two = refineOnThreads(r, o, 2);
     EXPECT_EQ(one.labeling.label, two.labeling.label);
     ASSERT_EQ(one.transforms.size(), r.segmentation.transforms.size());
     const Vec3 n = glm::normalize(r.scene.prepared.plane.normal);

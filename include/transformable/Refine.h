@@ -41,7 +41,6 @@
 namespace transformable {
 
 enum class RefineMethod { None, Icm };
-const char* toString(RefineMethod m);
 
 struct RefineOptions {
     RefineMethod method = RefineMethod::Icm;  // None keeps the annealer's labels (and solid parts)

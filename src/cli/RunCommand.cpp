@@ -215,7 +215,9 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
     const auto t3 = clock::now();
     // Voronoi labels keep their exact bisector cuts; refined labels and the naive method's
     // blocks are cut along their label masks.
-    tf::Objective sitesOf(source.solid, si.target, prep.target, prep.plane, prep.ds, so.objective);
+    tf::ObjectiveOptions siteOptions = so.objective;
+    siteOptions.terms = 0;  // only the sites are wanted: no term's tables built
+    tf::Objective sitesOf(source.solid, si.target, prep.target, prep.plane, prep.ds, siteOptions);
     const std::vector<tf::Site> voronoiSites = sitesOf.sites(r.skeleton);
     const bool voronoi = ro.method == tf::RefineMethod::None && so.method == tf::SegmentMethod::Annealing;
     const tf::PartExtraction parts =
