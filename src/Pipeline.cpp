@@ -43,6 +43,7 @@ RefineResult refineScene(const PreparedScene& ps, const SegmentResult& seg, cons
     in.transforms = seg.transforms;
     in.start = &seg.labeling;
     in.plane = ps.prepared.plane;
+    in.up = ps.scene.up == "z" ? Vec3(0, 0, 1) : Vec3(0, 1, 0);
     // Mirror partners: the part whose bone joins the mirror joints of this one's.
     const Skeleton& S = seg.skeleton;
     auto mirrorOf = [&](int j) { return S.joints[size_t(j)].mirror >= 0 ? S.joints[size_t(j)].mirror : j; };

@@ -87,11 +87,18 @@ std::vector<float> depthBelowSurface(const Solid& s) {
 class Refiner {
 public:
     Refiner(const RefineInput& in, const RefineOptions& o) : in_(in), o_(o), s_(*in.source), L_(s_.lattice) {
+        overlapWeight_ = o.overlapWeight;
         n_ = in.transforms.size();
         if (n_ == 0 || n_ > 250) throw std::invalid_argument("refine: between 1 and 250 parts");
         if (in.bones.size() != n_ || in.sites.size() != n_) throw std::invalid_argument("refine: one bone and site per part");
         if (in.start->label.size() != s_.size()) throw std::invalid_argument("refine: the start labels are not of the source");
         field_ = internal::makeTargetField(s_.lattice.h, in.target, *in.targetSkeleton, in.bones, o.capsuleRadius);
+        if (o.hullCost >= 0.0) internal::addSilhouettes(field_, in.plane.normal, in.up);
+        for (size_t c = 0; c < field_.grid.count(); ++c)
+            if (field_.outside[c] == 0.0f) {
+                const auto ijk = field_.grid.ijk(c);
+                targetBox_.extend(field_.grid.centre(ijk[0], ijk[1], ijk[2]));
+            }
         transforms_ = in.transforms;
         const std::vector<float> depth = depthBelowSurface(s_);
         const size_t V = s_.size();
@@ -100,9 +107,11 @@ public:
             for (size_t v = 0; v < V; ++v) droppable_[v] = depth[v] > o.hollowVoxels;
         index_.assign(L_.count(), -1);
         for (size_t v = 0; v < V; ++v) index_[s_.voxel[v]] = int32_t(v);
-        unaries();
         label_.resize(V);
         for (size_t v = 0; v < V; ++v) label_[v] = int16_t(in.start->label[v]);
+        sitePoints_ = in.sites;
+        if (o.placeParts) placeParts();
+        unaries();
         fixSites();
         counts_.assign(field_.grid.count() * n_, 0);
         total_.assign(field_.grid.count(), 0);
@@ -120,8 +129,17 @@ public:
             }
             smoothLabels();
             r.reattached += connect();
+            globalRound_ = round == 0;
             if (o_.fitTransforms && round + 1 < rounds) fitTransforms();
         }
+        // Settling: the overlap made dear, so that no part ends inside another; every change
+        // keeps each part in one piece, so nothing needs reconnecting afterwards.
+        overlapWeight_ = o_.overlapWeight * o_.settleFactor;
+        for (int sweep = 0; sweep < o_.settleSweeps; ++sweep) {
+            ++r.sweeps;
+            if (settleSweep() == 0) break;
+        }
+        overlapWeight_ = o_.overlapWeight;
         r.transforms = transforms_;
         r.energyEnd = energy();
         for (size_t v = 0; v < s_.size(); ++v) {
@@ -159,7 +177,12 @@ private:
             return o_.outsideCost + o_.outsideSlope * 2.0 * double(std::max({G.nx, G.ny, G.nz}));
         }
         const float d = field_.outside[size_t(c)];
-        if (d > 0.0f) return o_.outsideCost + o_.outsideSlope * double(d);
+        if (d > 0.0f) {
+            if (field_.missed.empty()) return o_.outsideCost + o_.outsideSlope * double(d);
+            // Hidden behind the target in both principal views costs hullCost; each view it shows in, outsideCost.
+            const int missed = field_.missed[size_t(c)];
+            return (missed ? o_.outsideCost * missed : o_.hullCost) + o_.outsideSlope * double(d);
+        }
         return -o_.coverReward + (region && field_.region[size_t(c)] != i ? o_.regionCost : 0.0);
     }
 
@@ -170,7 +193,7 @@ private:
         fixed_.assign(s_.size(), 0);
         site_.assign(n_, -1);
         for (size_t i = 0; i < n_; ++i) {
-            const Vec3 p = in_.sites[i];
+            const Vec3 p = sitePoints_[i];
             long long v = -1;
             for (int pass = 0; pass < 2 && v < 0; ++pass) {
                 double best = std::numeric_limits<double>::infinity();
@@ -221,7 +244,7 @@ private:
 
     double local(size_t v, int16_t l) const {
         double e = 0.0;
-        if (l >= 0) e = double(unary_[v * n_ + size_t(l)]) + o_.overlapWeight * others(v, size_t(l));
+        if (l >= 0) e = double(unary_[v * n_ + size_t(l)]) + overlapWeight_ * others(v, size_t(l));
         neighbours(v, [&](size_t u) { e += pairCost(l, label_[u]); });
         return e;
     }
@@ -249,6 +272,83 @@ private:
                     best = int16_t(l);
                 }
             }
+            label_[v] = best;
+            add(v, best, +1);
+            if (best != now) ++changed;
+        }
+        return changed;
+    }
+
+    // Whether taking voxel v out of its part keeps the part in one piece: the part's voxels
+    // face-adjacent to v stay face-connected within v's 3x3x3 neighbourhood (sufficient).
+    bool removable(size_t v) const {
+        const int16_t l = label_[v];
+        if (l < 0) return true;
+        const auto c = L_.ijk(s_.voxel[v]);
+        char in[27] = {0};
+        auto at = [](int dx, int dy, int dz) { return (dz + 1) * 9 + (dy + 1) * 3 + (dx + 1); };
+        for (int dz = -1; dz <= 1; ++dz)
+            for (int dy = -1; dy <= 1; ++dy)
+                for (int dx = -1; dx <= 1; ++dx) {
+                    if (!dx && !dy && !dz) continue;
+                    const int i = c[0] + dx, j = c[1] + dy, k = c[2] + dz;
+                    if (i < 0 || j < 0 || k < 0 || i >= L_.nx || j >= L_.ny || k >= L_.nz) continue;
+                    const int32_t u = index_[L_.index(i, j, k)];
+                    in[at(dx, dy, dz)] = u >= 0 && label_[size_t(u)] == l;
+                }
+        static const int face[6][3] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
+        int start = -1, touching = 0;
+        for (const auto& f : face)
+            if (in[at(f[0], f[1], f[2])]) {
+                ++touching;
+                start = at(f[0], f[1], f[2]);
+            }
+        if (touching <= 1) return true;
+        char seen[27] = {0};
+        int stack[27], top = 0, reached = 0;
+        stack[top++] = start;
+        seen[start] = 1;
+        while (top) {
+            const int q = stack[--top];
+            const int qx = q % 3 - 1, qy = (q / 3) % 3 - 1, qz = q / 9 - 1;
+            if (std::abs(qx) + std::abs(qy) + std::abs(qz) == 1) ++reached;
+            for (const auto& f : face) {
+                const int x = qx + f[0], y = qy + f[1], z = qz + f[2];
+                if (std::abs(x) > 1 || std::abs(y) > 1 || std::abs(z) > 1 || (!x && !y && !z)) continue;
+                const int w = at(x, y, z);
+                if (in[w] && !seen[w]) {
+                    seen[w] = 1;
+                    stack[top++] = w;
+                }
+            }
+        }
+        return reached == touching;
+    }
+
+    // ICM that keeps every part in one piece: a voxel may only join a part it touches, or be
+    // left out where allowed, and only leave its part when that stays connected.
+    size_t settleSweep() {
+        size_t changed = 0;
+        for (size_t v = 0; v < s_.size(); ++v) {
+            if (fixed_[v]) continue;
+            const int16_t now = label_[v];
+            if (now >= 0 && others(v, size_t(now)) == 0) continue;  // only voxels in another part's way
+            if (!removable(v)) continue;
+            add(v, now, -1);
+            int16_t best = now;
+            double bestE = local(v, now);
+            auto consider = [&](int16_t l) {
+                if (l == now) return;
+                const double e = local(v, l);
+                if (e < bestE) {
+                    bestE = e;
+                    best = l;
+                }
+            };
+            if (droppable_[v]) consider(kNone);
+            neighbours(v, [&](size_t u) {
+                if (label_[u] >= 0) consider(label_[u]);
+            });
             label_[v] = best;
             add(v, best, +1);
             if (best != now) ++changed;
@@ -299,7 +399,7 @@ private:
             const Vec3 y = t.apply(Vec3(s_.x[v], s_.y[v], s_.z[v]));
             const long long c = internal::voxelAt(G, y.x, y.y, y.z);
             e += targetCost(c, i, false);
-            if (c >= 0) e += o_.overlapWeight * double(int(total_[size_t(c)]) - int(counts_[size_t(c) * n_ + i]));
+            if (c >= 0) e += overlapWeight_ * double(int(total_[size_t(c)]) - int(counts_[size_t(c) * n_ + i]));
         }
         return e;
     }
@@ -344,6 +444,57 @@ private:
             };
             RigidTransform d;  // the move so far, in target space
             double best = total(d);
+            if (o_.globalFit && globalRound_) {
+                // Global: every axis-aligned turn about the image's centre, to every position on
+                // a coarse grid over the target's lattice, scored on a few samples.
+                const size_t sub = std::max<size_t>(1, samples[i].size() / size_t(std::max(1, o_.globalSamples)));
+                std::vector<uint32_t> few, fewM;
+                for (size_t k = 0; k < samples[i].size(); k += sub) few.push_back(samples[i][k]);
+                if (paired) {
+                    const size_t subM = std::max<size_t>(1, samples[size_t(m)].size() / size_t(std::max(1, o_.globalSamples)));
+                    for (size_t k = 0; k < samples[size_t(m)].size(); k += subM) fewM.push_back(samples[size_t(m)][k]);
+                }
+                auto coarseTotal = [&](const RigidTransform& t) {
+                    double e = placementCost(i, few, tStart.then(t));
+                    if (paired) e += placementCost(size_t(m), fewM, partner(t));
+                    return e;
+                };
+                const double stepG = double(std::max(1, o_.globalStride)) * L_.h;
+                const Box3 gb = o_.globalWide ? field_.grid.bounds() : targetBox_;
+                std::vector<Vec3> spots;
+                for (double z = gb.min.z + 0.5 * stepG; z < gb.max.z; z += stepG)
+                    for (double y = gb.min.y + 0.5 * stepG; y < gb.max.y; y += stepG)
+                        for (double x = gb.min.x + 0.5 * stepG; x < gb.max.x; x += stepG) {
+                            Vec3 p(x, y, z);
+                            if (central) p = in_.plane.project(p);
+                            spots.push_back(p);
+                        }
+                std::vector<glm::dmat3> rotations;
+                for (const glm::dmat3& R : axisTurns())
+                    if (!central || std::abs(glm::dot(R * nrm, nrm)) > 0.999) rotations.push_back(R);
+                const size_t P = spots.size(), C = P * rotations.size();
+                std::vector<double> score(C);
+                auto moveOf = [&](size_t q) {
+                    RigidTransform t;
+                    t.rotation = rotations[q / P];
+                    t.translation = spots[q % P] - t.rotation * centre;
+                    return t;
+                };
+                tbb::parallel_for(size_t(0), C, [&](size_t q) { score[q] = coarseTotal(moveOf(q)); });
+                // The best few on all samples (ties to the lower index: deterministic).
+                std::vector<size_t> rank(C);
+                for (size_t q = 0; q < C; ++q) rank[q] = q;
+                const size_t K = std::min<size_t>(C, size_t(std::max(1, o_.globalKeep)));
+                std::partial_sort(rank.begin(), rank.begin() + long(K), rank.end(),
+                                  [&](size_t a, size_t b) { return score[a] < score[b] || (score[a] == score[b] && a < b); });
+                std::vector<double> full(K);
+                tbb::parallel_for(size_t(0), K, [&](size_t k) { full[k] = total(moveOf(rank[k])); });
+                for (size_t k = 0; k < K; ++k)
+                    if (full[k] < best) {
+                        best = full[k];
+                        d = moveOf(rank[k]);
+                    }
+            }
             double stepT = 4.0 * L_.h, stepR = 8.0 * std::acos(-1.0) / 180.0;
             const Vec3 axes[3] = {Vec3(1, 0, 0), Vec3(0, 1, 0), Vec3(0, 0, 1)};
             for (int evals = 0; evals < 600 && stepT > 0.5 * L_.h;) {
@@ -358,6 +509,7 @@ private:
                         if (glm::length(dir) < 1e-9) continue;
                         step.translation = sign * stepT * dir;
                     } else {
+                        if (o_.latticeAligned) continue;  // whole voxels only: no small turns
                         const Vec3 ax = central ? nrm : axis;
                         if (central && k >= 8) continue;  // one axis only: the normal
                         const glm::dmat3 R = glm::mat3_cast(glm::angleAxis(sign * stepR, ax));
@@ -381,6 +533,10 @@ private:
             }
             transforms_[i] = tStart.then(d);
             if (paired) transforms_[size_t(m)] = partner(d);
+            if (o_.latticeAligned) {
+                transforms_[i] = snapped(transforms_[i]);
+                if (paired) transforms_[size_t(m)] = snapped(transforms_[size_t(m)]);
+            }
         }
         // The images moved: new target voxels and unaries, and the counts again.
         for (size_t v = 0; v < s_.size(); ++v) add(v, label_[v], -1);
@@ -388,11 +544,206 @@ private:
         for (size_t v = 0; v < s_.size(); ++v) add(v, label_[v], +1);
     }
 
+    // With an axis-aligned turn, t moved by less than half a voxel so that the source lattice
+    // maps onto the target lattice voxel for voxel (images then never share a voxel partly).
+    RigidTransform snapped(const RigidTransform& t) const {
+        for (int c = 0; c < 3; ++c)
+            for (int r = 0; r < 3; ++r) {
+                const double a = std::abs(t.rotation[c][r]);
+                if (a > 1e-9 && std::abs(a - 1.0) > 1e-9) return t;
+            }
+        RigidTransform r = t;
+        for (int c = 0; c < 3; ++c)
+            for (int k = 0; k < 3; ++k) r.rotation[c][k] = std::round(t.rotation[c][k]);
+        const Vec3 u = (r.rotation * L_.origin + r.translation - field_.grid.origin) / L_.h;
+        r.translation += (Vec3(std::round(u.x), std::round(u.y), std::round(u.z)) - u) * L_.h;
+        return r;
+    }
+
+    // The 24 turns that map the axes onto the axes.
+    static std::vector<glm::dmat3> axisTurns() {
+        std::vector<glm::dmat3> turns;
+        for (int a = 0; a < 3; ++a)
+            for (int b = 0; b < 3; ++b) {
+                if (b == a) continue;
+                for (int sa = -1; sa <= 1; sa += 2)
+                    for (int sb = -1; sb <= 1; sb += 2) {
+                        Vec3 ca(0.0), cb(0.0);
+                        ca[a] = sa;
+                        cb[b] = sb;
+                        turns.push_back(glm::dmat3(ca, cb, glm::cross(ca, cb)));
+                    }
+            }
+        return turns;
+    }
+
+    // The reflection about the sagittal plane, as a rigid map.
+    RigidTransform mirrorMap() const {
+        const Vec3 nrm = glm::normalize(in_.plane.normal);
+        RigidTransform m;
+        m.rotation = glm::dmat3(1.0) - 2.0 * glm::outerProduct(nrm, nrm);
+        m.translation = 2.0 * glm::dot(in_.plane.point, nrm) * nrm;
+        return m;
+    }
+
+    // Global placement (docs/design.md decision 16): each part's target region, the target
+    // voxels nearest its bone, is pulled back into the source by a rigid map chosen among the
+    // 24 axis-aligned turns (and the part's own turn) and every position on a coarse grid,
+    // then refined to one voxel; the map claiming the most unclaimed source (the kept shell
+    // counting 1 + placeShellBonus, interior 1) wins. Parts go largest region first, a mirrored
+    // pair together (the partner's map mirrored, M T M), a central part kept on the plane. The
+    // claimed voxels take the part's label, the rest the label of the nearest claimed voxel;
+    // ICM then settles every voxel as usual.
+    void placeParts() {
+        const VoxelLattice& G = field_.grid;
+        const size_t V = s_.size();
+        const RigidTransform M = mirrorMap();
+        const Vec3 nrm = glm::normalize(in_.plane.normal);
+        std::vector<std::vector<Vec3>> region(n_);
+        for (size_t c = 0; c < G.count(); ++c)
+            if (field_.outside[c] == 0.0f && field_.region[c] < n_) {
+                const auto ijk = G.ijk(c);
+                region[field_.region[c]].push_back(G.centre(ijk[0], ijk[1], ijk[2]));
+            }
+        // Per source lattice voxel: what claiming it is worth (0: outside or claimed).
+        std::vector<float> worth(L_.count(), 0.0f);
+        for (size_t v = 0; v < V; ++v) worth[s_.voxel[v]] = droppable_[v] ? 1.0f : float(1.0 + o_.placeShellBonus);
+        std::vector<int16_t> claim(V, kNone);
+        const std::vector<glm::dmat3> turns = axisTurns();
+        std::vector<size_t> order(n_);
+        for (size_t i = 0; i < n_; ++i) order[i] = i;
+        std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) { return region[a].size() > region[b].size(); });
+        const Box3 box = L_.bounds();
+        for (int pass = 0; pass < std::max(1, o_.placePasses); ++pass) {
+        std::vector<char> done(n_, 0);
+        for (size_t i : order) {
+            if (done[i] || region[i].empty()) continue;
+            const int m = i < in_.mirror.size() ? in_.mirror[i] : -1;
+            const bool central = m == int(i), paired = m >= 0 && !central && !region[size_t(m)].empty();
+            done[i] = 1;
+            if (paired) done[size_t(m)] = 1;
+            if (pass > 0)  // placed again: its voxels (and its partner's) are free meanwhile
+                for (size_t v = 0; v < V; ++v)
+                    if (claim[v] == int16_t(i) || (paired && claim[v] == int16_t(m))) {
+                        claim[v] = kNone;
+                        worth[s_.voxel[v]] = droppable_[v] ? 1.0f : float(1.0 + o_.placeShellBonus);
+                    }
+            Vec3 c(0.0);
+            for (const Vec3& y : region[i]) c += y;
+            c /= double(region[i].size());
+            if (central) c = in_.plane.project(c);
+            std::vector<glm::dmat3> rotations;
+            for (const glm::dmat3& R : turns)
+                if (!central || std::abs(glm::dot(R * nrm, nrm)) > 0.999) rotations.push_back(R);
+            rotations.push_back(transforms_[i].rotation);
+            // T(x) = R (x - p) + c, so x = R^T (y - c) + p; the partner's x' = M (R^T (M y' - c) + p).
+            auto mapOf = [&](const glm::dmat3& R, const Vec3& p) {
+                RigidTransform t;
+                t.rotation = R;
+                t.translation = c - R * p;
+                return t;
+            };
+            auto score = [&](const RigidTransform& t, size_t stride) {
+                double e = 0.0;
+                for (int side = 0; side < (paired ? 2 : 1); ++side) {
+                    const size_t k = side ? size_t(m) : i;
+                    const RigidTransform inv = (side ? M.then(t).then(M) : t).inverse();
+                    const std::vector<Vec3>& ys = region[k];
+                    for (size_t s = 0; s < ys.size(); s += stride) {
+                        const Vec3 x = inv.apply(ys[s]);
+                        const long long v = internal::voxelAt(L_, x.x, x.y, x.z);
+                        if (v >= 0) e += worth[size_t(v)];
+                    }
+                }
+                return e;
+            };
+            const size_t coarse = std::max<size_t>(1, region[i].size() / size_t(std::max(1, o_.placeSamples)));
+            const double step = double(std::max(1, o_.placeStride)) * L_.h;
+            std::vector<Vec3> positions;
+            for (double z = box.min.z + 0.5 * step; z < box.max.z; z += step)
+                for (double y = box.min.y + 0.5 * step; y < box.max.y; y += step)
+                    for (double x = box.min.x + 0.5 * step; x < box.max.x; x += step) {
+                        Vec3 p(x, y, z);
+                        if (central) p = in_.plane.project(p);
+                        positions.push_back(p);
+                    }
+            const size_t P = positions.size(), C = P * rotations.size();
+            std::vector<double> scores(C);
+            tbb::parallel_for(size_t(0), C, [&](size_t q) {
+                scores[q] = score(mapOf(rotations[q / P], positions[q % P]), coarse);
+            });
+            const size_t bestQ = size_t(std::max_element(scores.begin(), scores.end()) - scores.begin());
+            const glm::dmat3 R = rotations[bestQ / P];
+            Vec3 p = positions[bestQ % P];
+            double best = score(mapOf(R, p), 1);
+            for (double s = 0.5 * step; s >= 0.99 * L_.h; s *= 0.5) {
+                for (bool improved = true; improved;) {
+                    improved = false;
+                    for (int k = 0; k < 6; ++k) {
+                        Vec3 d(0.0);
+                        d[k / 2] = k % 2 ? -s : s;
+                        if (central) d -= glm::dot(d, nrm) * nrm;
+                        if (glm::length(d) < 1e-9) continue;
+                        const double e = score(mapOf(R, p + d), 1);
+                        if (e > best + 1e-9) {
+                            best = e;
+                            p += d;
+                            improved = true;
+                        }
+                    }
+                }
+            }
+            transforms_[i] = mapOf(R, p);
+            if (paired) transforms_[size_t(m)] = M.then(transforms_[i]).then(M);
+            if (o_.latticeAligned) {
+                transforms_[i] = snapped(transforms_[i]);
+                if (paired) transforms_[size_t(m)] = snapped(transforms_[size_t(m)]);
+            }
+            // Claim: the unclaimed source voxels whose images land in the part's own region.
+            for (int side = 0; side < (paired ? 2 : 1); ++side) {
+                const size_t k = side ? size_t(m) : i;
+                for (size_t v = 0; v < V; ++v) {
+                    if (claim[v] != kNone) continue;
+                    const Vec3 y = transforms_[k].apply(Vec3(s_.x[v], s_.y[v], s_.z[v]));
+                    const long long cell = internal::voxelAt(G, y.x, y.y, y.z);
+                    if (cell < 0 || field_.outside[size_t(cell)] > 0.0f || field_.region[size_t(cell)] != k) continue;
+                    claim[v] = int16_t(k);
+                    worth[s_.voxel[v]] = 0.0f;
+                }
+            }
+        }
+        }
+        // The labels: claimed voxels their part's; the rest the nearest claimed voxel's (breadth first).
+        std::deque<size_t> queue;
+        std::vector<Vec3> centre(n_, Vec3(0.0));
+        std::vector<size_t> count(n_, 0);
+        for (size_t v = 0; v < V; ++v)
+            if (claim[v] >= 0) {
+                queue.push_back(v);
+                centre[size_t(claim[v])] += Vec3(s_.x[v], s_.y[v], s_.z[v]);
+                ++count[size_t(claim[v])];
+            }
+        if (queue.empty()) return;  // nothing placed: keep the start labels
+        while (!queue.empty()) {
+            const size_t v = queue.front();
+            queue.pop_front();
+            neighbours(v, [&](size_t u) {
+                if (claim[u] != kNone) return;
+                claim[u] = claim[v];
+                queue.push_back(u);
+            });
+        }
+        for (size_t v = 0; v < V; ++v)
+            if (claim[v] >= 0) label_[v] = claim[v];
+        for (size_t i = 0; i < n_; ++i)
+            if (count[i]) sitePoints_[i] = centre[i] / double(count[i]);
+    }
+
     double energy() const {
         double e = 0.0;
         for (size_t v = 0; v < s_.size(); ++v) {
             const int16_t l = label_[v];
-            if (l >= 0) e += double(unary_[v * n_ + size_t(l)]) + 0.5 * o_.overlapWeight * others(v, size_t(l));
+            if (l >= 0) e += double(unary_[v * n_ + size_t(l)]) + 0.5 * overlapWeight_ * others(v, size_t(l));
             neighbours(v, [&](size_t u) { e += 0.5 * pairCost(l, label_[u]); });
         }
         return e;
@@ -500,9 +851,37 @@ private:
     std::vector<uint8_t> counts_;    // [target voxel][part]
     std::vector<uint16_t> total_;    // [target voxel]
     std::vector<RigidTransform> transforms_;  // the parts' transforms (moved by fitTransforms)
+    std::vector<Vec3> sitePoints_;   // per part, the point its site voxel is nearest to
+    double overlapWeight_ = 0.0;     // (b) now (dearer while settling)
+    Box3 targetBox_;                 // around the target's voxel centres
+    bool globalRound_ = false;       // fitTransforms also searches globally (the first round)
 };
 
 }  // namespace
+
+RefineOptions refineOptionsFor(RefinePreset preset, double hollowVoxels) {
+    RefineOptions o;
+    o.hollowVoxels = hollowVoxels;
+    o.method = preset == RefinePreset::None ? RefineMethod::None : RefineMethod::Icm;
+    o.fitTransforms = preset == RefinePreset::Fit || preset == RefinePreset::Place;
+    if (preset == RefinePreset::Place) {
+        o.placeParts = true;
+        o.placeShellBonus = 3.0;
+        o.globalFit = true;
+        o.latticeAligned = true;
+        o.hullCost = 0.2;
+        o.settleSweeps = 10;
+    }
+    return o;
+}
+
+RefinePreset parseRefinePreset(const std::string& name) {
+    if (name == "none") return RefinePreset::None;
+    if (name == "icm") return RefinePreset::Icm;
+    if (name == "fit") return RefinePreset::Fit;
+    if (name == "place") return RefinePreset::Place;
+    throw std::invalid_argument("refine: \"" + name + "\" is not none, icm, fit or place");
+}
 
 RefineResult refine(const RefineInput& in, const RefineOptions& o) {
     if (!in.source || !in.start || !in.targetSkeleton) throw std::invalid_argument("refine: source, start labels and target skeleton are required");

@@ -76,4 +76,50 @@ TargetField makeTargetField(double h, const Solid* target, const Skeleton& T, co
     return f;
 }
 
+void addSilhouettes(TargetField& f, const Vec3& leftRight, const Vec3& up) {
+    const VoxelLattice& G = f.grid;
+    const Vec3 ex = glm::normalize(leftRight);
+    Vec3 ey = up - glm::dot(up, ex) * ex;
+    if (glm::length(ey) < 1e-9) ey = std::abs(ex.x) < 0.9 ? Vec3(1, 0, 0) : Vec3(0, 1, 0);
+    ey = glm::normalize(ey - glm::dot(ey, ex) * ex);
+    const Vec3 ez = glm::cross(ex, ey);
+    // Figure-frame coordinates in voxels, offset so that every voxel of the lattice projects
+    // into [0, extent) on each axis.
+    const Vec3 corner = G.centre(0, 0, 0), far = G.centre(G.nx - 1, G.ny - 1, G.nz - 1);
+    double lo[3] = {1e300, 1e300, 1e300}, hi[3] = {-1e300, -1e300, -1e300};
+    for (int c = 0; c < 8; ++c) {
+        const Vec3 p(c & 1 ? far.x : corner.x, c & 2 ? far.y : corner.y, c & 4 ? far.z : corner.z);
+        const double q[3] = {glm::dot(p, ex), glm::dot(p, ey), glm::dot(p, ez)};
+        for (int a = 0; a < 3; ++a) {
+            lo[a] = std::min(lo[a], q[a]);
+            hi[a] = std::max(hi[a], q[a]);
+        }
+    }
+    int extent[3];
+    for (int a = 0; a < 3; ++a) extent[a] = int((hi[a] - lo[a]) / G.h) + 2;
+    auto pixel = [&](const Vec3& p, int a, int b) {
+        const double q[3] = {glm::dot(p, ex), glm::dot(p, ey), glm::dot(p, ez)};
+        const int u = int((q[a] - lo[a]) / G.h + 0.5), v = int((q[b] - lo[b]) / G.h + 0.5);
+        return size_t(v) * size_t(extent[a]) + size_t(u);
+    };
+    std::vector<char> front(size_t(extent[0]) * size_t(extent[1]), 0), side(size_t(extent[2]) * size_t(extent[1]), 0);
+    for (int k = 0; k < G.nz; ++k)
+        for (int j = 0; j < G.ny; ++j)
+            for (int i = 0; i < G.nx; ++i) {
+                const size_t c = G.index(i, j, k);
+                if (f.outside[c] > 0.0f) continue;
+                const Vec3 p = G.centre(i, j, k);
+                front[pixel(p, 0, 1)] = 1;
+                side[pixel(p, 2, 1)] = 1;
+            }
+    f.missed.assign(G.count(), 0);
+    tbb::parallel_for(0, G.nz, [&](int k) {
+        for (int j = 0; j < G.ny; ++j)
+            for (int i = 0; i < G.nx; ++i) {
+                const Vec3 p = G.centre(i, j, k);
+                f.missed[G.index(i, j, k)] = uint8_t(!front[pixel(p, 0, 1)] + !side[pixel(p, 2, 1)]);
+            }
+    });
+}
+
 }  // namespace transformable::internal

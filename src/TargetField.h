@@ -17,6 +17,7 @@ struct TargetField {
     VoxelLattice grid;
     std::vector<float> outside;    // distance to the target, voxels (0 inside)
     std::vector<uint8_t> region;   // inside: the part whose target bone is nearest
+    std::vector<uint8_t> missed;   // after addSilhouettes: of the front and side silhouettes, how many miss the voxel (0..2)
 
     // Distance to the target of a point (voxels); `far` off the lattice.
     float distance(const Vec3& p, float far) const;
@@ -25,5 +26,10 @@ struct TargetField {
 // `bones`: the real bone of T of each part (at most 255 parts).
 TargetField makeTargetField(double voxelSize, const Solid* target, const Skeleton& targetSkeleton,
                             const std::vector<int>& bones, double capsuleRadius);
+
+// Fills `missed`: each voxel is projected along the figure's front axis (leftRight x up) and
+// along its left-right axis, and counted once for each of the target's two silhouettes that
+// its projection falls outside of.
+void addSilhouettes(TargetField& field, const Vec3& leftRight, const Vec3& up);
 
 }  // namespace transformable::internal

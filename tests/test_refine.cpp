@@ -272,3 +272,85 @@ TEST(Refine, FittedTransformsStayMirroredAndFitBetter) {
     EXPECT_EQ(after.sourceSurfaceKept, 1.0);
     EXPECT_EQ(after.maxComponents, 1);
 }
+
+// The placed design (--refine place) on each paper scene: the same labels and transforms on
+// 1 and 2 threads; every part one piece; the outer surface kept; every transform an
+// axis-aligned turn that takes the source lattice onto one common lattice (so that two
+// parts' images share whole voxels or none); mirrored parts mirrored to within half a voxel;
+// less of the part volume inside another part at the end than the local fit leaves (measured
+// by Quality.h on its own lattice); and the chair's silhouettes better than the fit's.
+class PlaceScenes : public ::testing::TestWithParam<const char*> {};
+
+TEST_P(PlaceScenes, AlignedConnectedAndNotInsideEachOther) {
+    const Refined r = segmented(GetParam(), 48);
+    const RefineOptions o = refineOptionsFor(RefinePreset::Place, 1.0);
+    const RefineResult one = refineOnThreads(r, o, 1), two = refineOnThreads(r, o, 2);
+    EXPECT_EQ(one.labeling.label, two.labeling.label);
+    EXPECT_EQ(one.kept.voxel, two.kept.voxel);
+    ASSERT_EQ(one.transforms.size(), two.transforms.size());
+    for (size_t i = 0; i < one.transforms.size(); ++i)
+        EXPECT_EQ(glm::length(one.transforms[i].translation - two.transforms[i].translation), 0.0) << "part " << i;
+    const VoxelLattice& l = r.scene.source.solid.lattice;
+    const Vec3 image0 = one.transforms[0].apply(l.origin);
+    for (size_t i = 0; i < one.transforms.size(); ++i) {
+        const glm::dmat3& R = one.transforms[i].rotation;
+        for (int c = 0; c < 3; ++c)
+            for (int k = 0; k < 3; ++k) EXPECT_TRUE(R[c][k] == 0.0 || std::abs(R[c][k]) == 1.0) << "part " << i;
+        const Vec3 d = (one.transforms[i].apply(l.origin) - image0) / l.h;
+        for (int a = 0; a < 3; ++a) EXPECT_NEAR(d[a], std::round(d[a]), 1e-6) << "part " << i << " axis " << a;
+    }
+    const Vec3 n = glm::normalize(r.scene.prepared.plane.normal);
+    RigidTransform m;
+    m.rotation = glm::dmat3(1.0) - 2.0 * glm::outerProduct(n, n);
+    m.translation = 2.0 * glm::dot(r.scene.prepared.plane.point, n) * n;
+    const Skeleton& S = r.segmentation.skeleton;
+    for (size_t i = 0; i < one.transforms.size(); ++i)
+        for (size_t k = 0; k < one.transforms.size(); ++k) {
+            const Bone& a = S.bones[size_t(r.segmentation.bones[i])];
+            const Bone& b = S.bones[size_t(r.segmentation.bones[k])];
+            auto mirrorOf = [&](int j) { return S.joints[size_t(j)].mirror >= 0 ? S.joints[size_t(j)].mirror : j; };
+            if (i == k || mirrorOf(a.from) != b.from || mirrorOf(a.to) != b.to) continue;
+            const Vec3 p = r.scene.prepared.sourceBounds.centre();
+            const Vec3 mirrored = m.apply(one.transforms[i].apply(m.apply(p)));
+            EXPECT_LT(glm::length(mirrored - one.transforms[k].apply(p)), 0.87 * l.h * 2.0) << "parts " << i << ", " << k;
+        }
+    QualityInput qi;
+    qi.source = &r.scene.source.solid;
+    qi.target = r.scene.hasTarget() ? &r.scene.target.solid : nullptr;
+    qi.leftRight = n;
+    qi.kept = &one.kept;
+    qi.labeling = &one.labeling;
+    qi.transforms = one.transforms;
+    const DesignQuality q = measureDesign(qi);
+    EXPECT_EQ(q.sourceSurfaceKept, 1.0);
+    EXPECT_EQ(q.maxComponents, 1);
+    EXPECT_LE(q.endPoseOverlapFraction, 0.01);  // at resolution 48; the tables at 128 show at most 0.5 %
+    const RefineResult fit = refineScene(r.scene, r.segmentation, refineOptionsFor(RefinePreset::Fit, 1.0));
+    qi.kept = &fit.kept;
+    qi.labeling = &fit.labeling;
+    qi.transforms = fit.transforms;
+    const DesignQuality f = measureDesign(qi);
+    EXPECT_LT(q.endPoseOverlapFraction, f.endPoseOverlapFraction);
+    // The chair reads better placed; the car and the cylinder stay about where the fit is.
+    if (std::string(GetParam()) == "board-chair") {
+        EXPECT_GT(q.silhouette.front + q.silhouette.side, f.silhouette.front + f.silhouette.side);
+    }
+}
+
+INSTANTIATE_TEST_SUITE_P(Paper, PlaceScenes, ::testing::Values("car-robot", "cylinder-toy", "board-chair"),
+                         [](const ::testing::TestParamInfo<const char*>& i) {
+                             std::string n = i.param;
+                             for (char& ch : n)
+                                 if (ch == '-') ch = '_';
+                             return n;
+                         });
+
+TEST(Refine, PresetsParse) {
+    EXPECT_EQ(parseRefinePreset("place"), RefinePreset::Place);
+    EXPECT_EQ(parseRefinePreset("none"), RefinePreset::None);
+    EXPECT_THROW(parseRefinePreset("anneal"), std::invalid_argument);
+    const RefineOptions o = refineOptionsFor(RefinePreset::Place, 2.0);
+    EXPECT_TRUE(o.placeParts && o.latticeAligned && o.fitTransforms);
+    EXPECT_EQ(o.hollowVoxels, 2.0);
+    EXPECT_EQ(refineOptionsFor(RefinePreset::None, 3.0).method, RefineMethod::None);
+}

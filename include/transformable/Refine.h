@@ -36,6 +36,7 @@
 #include "transformable/Voxelize.h"
 
 #include <cstdint>
+#include <string>
 #include <vector>
 
 namespace transformable {
@@ -49,14 +50,28 @@ struct RefineOptions {
     double regionCost = 0.5;     // (a) ... but nearer another target bone
     double outsideCost = 1.0;    // (a) a voxel whose image lies outside the target
     double outsideSlope = 0.25;  // (a) ... per voxel of distance to the target
+    double hullCost = -1.0;      // (a) >= 0: outside the target costs this where the front and side silhouettes hide it, outsideCost per silhouette it shows in
     double overlapWeight = 4.0;  // (b) per voxel of another part in the same target voxel
     double smoothness = 0.3;     // (c) per pair of neighbours in different parts
     double capsuleRadius = 0.25; // without a target model: bone capsules of this radius over bone length
     int maxSweeps = 12;          // ICM sweeps (it stops earlier when no label changes)
     int rounds = 2;              // ICM, majority filter and connectivity, this many times
     int majorityPasses = 2;      // 3x3x3 majority filter passes after each ICM
+    int settleSweeps = 0;        // sweeps at the end with the overlap weight times settleFactor, each part kept in one piece
+    double settleFactor = 10.0;  // ... so that no part ends inside another
+    bool latticeAligned = false; // transforms keep axis-aligned turns and whole-voxel moves (snapped), so images share no voxel partly
     bool fitTransforms = false;  // after each round, move each part's transform to fit its voxels into the target
     int fitRounds = 4;           // rounds when fitting transforms
+    bool placeParts = false;     // first place each part globally: its target region pulled back where it claims most source
+    int placeStride = 4;         // placement: voxels between the positions tried on the coarse grid
+    int placeSamples = 400;      // placement: target voxels per region scored on the coarse grid
+    double placeShellBonus = 1.0;  // placement: extra worth of a kept-shell voxel over an interior one
+    bool globalFit = false;      // the first transform fit also tries every axis-aligned turn at every coarse position
+    bool globalWide = true;      // global fit: positions over the whole target lattice (margin included), else the target's box
+    int globalKeep = 16;         // global fit: coarse candidates scored again on all samples
+    int globalStride = 8;        // global fit: voxels between the positions tried
+    int globalSamples = 200;     // global fit: voxels per part scored on the coarse grid
+    int placePasses = 2;         // placement: passes over the parts (later passes place each again among the others)
 };
 
 struct RefineInput {
@@ -68,6 +83,7 @@ struct RefineInput {
     std::vector<Vec3> sites;                 // a point of each part in source coordinates
     std::vector<int> mirror;                 // per part, its mirror partner (itself when central; -1: none)
     Plane plane;                             // the sagittal plane (mirrored parts move mirrored about it)
+    Vec3 up{0.0, 1.0, 0.0};                  // the target figure's up axis (for its silhouettes)
     const Labeling* start = nullptr;         // the annealer's labels on Ms
 };
 
@@ -85,6 +101,18 @@ struct RefineResult {
 };
 
 RefineResult refine(const RefineInput& input, const RefineOptions& options = {});
+
+// The named second levels of `--refine` and the scene key `refine`:
+//  none:  the annealer's labels, solid parts;
+//  icm:   per-voxel labels for the annealer's transforms;
+//  fit:   icm, and each part's transform fitted to the target by local descent;
+//  place: each part first placed globally (placeParts), then fitted globally and locally
+//         with whole-voxel, axis-aligned transforms (latticeAligned), the target's silhouettes
+//         in the energy (hullCost), and a last settling that leaves no part inside another.
+enum class RefinePreset { None, Icm, Fit, Place };
+RefineOptions refineOptionsFor(RefinePreset preset, double hollowVoxels);
+// "none", "icm", "fit" or "place"; std::invalid_argument otherwise.
+RefinePreset parseRefinePreset(const std::string& name);
 
 // The same solid and labels with nothing refined (RefineMethod::None): a copy.
 RefineResult keepLabels(const Solid& source, const Labeling& labeling);

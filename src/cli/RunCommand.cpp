@@ -160,10 +160,7 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
     };
     // The second level: per-voxel labels, hollow parts (Refine.h). Everything below takes
     // part shape from its result.
-    tf::RefineOptions ro;
-    ro.method = scene.refine == "none" ? tf::RefineMethod::None : tf::RefineMethod::Icm;
-    ro.fitTransforms = scene.refine == "fit";
-    ro.hollowVoxels = scene.hollowVoxels;
+    const tf::RefineOptions ro = tf::refineOptionsFor(tf::parseRefinePreset(scene.refine), scene.hollowVoxels);
     tf::QualityInput qi;
     qi.source = &source.solid;
     qi.target = si.target;

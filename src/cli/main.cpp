@@ -85,8 +85,8 @@ int main(int argc, char** argv) {
             ->check(CLI::IsMember({"paper", "design"}));
         c->add_option("--refine", sargs.refine,
                       "second level: icm (per-voxel labels), fit (icm, and each part's transform fitted to the target) "
-                      "or none (default: the scene's)")
-            ->check(CLI::IsMember({"icm", "fit", "none"}));
+                      "place (each part first placed globally, then fit) or none (default: the scene's)")
+            ->check(CLI::IsMember({"icm", "fit", "place", "none"}));
         c->add_option("--restarts", sargs.restarts,
                       "try this many seeds (the scene's seed and the next ones) and keep the design whose silhouettes "
                       "match the target best (report.json restarts)")

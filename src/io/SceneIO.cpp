@@ -85,8 +85,8 @@ Scene readScene(std::istream& in, const std::string& file, const std::string& ba
     s.kerfVoxels = top.number("kerf", 1.0);
     if (s.kerfVoxels < 0.0 || s.kerfVoxels > 8.0) top.fail("kerf", "must be between 0 and 8 voxels");
     s.refine = top.string("refine", "none");
-    if (s.refine != "icm" && s.refine != "fit" && s.refine != "none")
-        top.fail("refine", "must be \"icm\", \"fit\" or \"none\", got \"" + s.refine + "\"");
+    if (s.refine != "icm" && s.refine != "fit" && s.refine != "place" && s.refine != "none")
+        top.fail("refine", "must be \"icm\", \"fit\", \"place\" or \"none\", got \"" + s.refine + "\"");
     s.hollowVoxels = top.number("hollow", 3.0);
     if (s.hollowVoxels < -1.0 || s.hollowVoxels > 1000.0) top.fail("hollow", "must be between -1 (solid parts) and 1000 voxels");
 
