@@ -29,9 +29,14 @@ find_package(Boost REQUIRED COMPONENTS iostreams)
 list(APPEND CMAKE_MODULE_PATH /usr/lib/x86_64-linux-gnu/cmake/OpenVDB)
 find_package(OpenVDB REQUIRED)
 
-execute_process(COMMAND git rev-parse --short HEAD WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
-                OUTPUT_VARIABLE TRANSFORMABLE_GIT_COMMIT OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
 configure_file(src/Version.h.in ${CMAKE_BINARY_DIR}/generated/transformable/Version.h @ONLY)
+# The commit, read at every build (a configure-time read goes stale after incremental builds).
+set(TRANSFORMABLE_GIT_COMMIT_CPP ${CMAKE_BINARY_DIR}/generated/GitCommit.cpp)
+add_custom_target(transformable_git_commit
+  COMMAND ${CMAKE_COMMAND} -DSRC=${CMAKE_SOURCE_DIR} -DOUT=${TRANSFORMABLE_GIT_COMMIT_CPP} -P ${CMAKE_SOURCE_DIR}/cmake/GitCommit.cmake
+  BYPRODUCTS ${TRANSFORMABLE_GIT_COMMIT_CPP}
+  COMMENT "Reading the git commit")
+set_source_files_properties(${TRANSFORMABLE_GIT_COMMIT_CPP} PROPERTIES GENERATED TRUE)
 
 set(TRANSFORMABLE_WARNINGS -Wall -Wextra)
 if(TRANSFORMABLE_SANITIZE)
@@ -44,6 +49,7 @@ if(TRANSFORMABLE_NATIVE)
 endif()
 
 add_library(transformable_lib STATIC
+  ${TRANSFORMABLE_GIT_COMMIT_CPP}
   src/JsonUtil.cpp
   src/Scene.cpp
   src/Mesh.cpp
@@ -97,6 +103,7 @@ endif()
 # into fused multiply-adds either, so a native build and the AVX2 and baseline clones
 # (src/Simd.h) all give the portable build's results.
 set_source_files_properties(src/Volume.cpp src/Objective.cpp PROPERTIES COMPILE_OPTIONS "-fno-trapping-math;-ffp-contract=off")
+add_dependencies(transformable_lib transformable_git_commit)
 target_include_directories(transformable_lib PUBLIC
   $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/include>
   $<BUILD_INTERFACE:${CMAKE_BINARY_DIR}/generated>)

@@ -9,6 +9,7 @@ endfunction()
 
 transformable_benchmark(bench_volume OpenVDB::openvdb)
 transformable_benchmark(bench_segment)
+transformable_benchmark(bench_refine)
 
 # The peers FCL (collision queries) and OMPL (planning), for these benchmarks only.
 find_package(fcl CONFIG REQUIRED)

@@ -454,33 +454,84 @@ private:
                     const size_t subM = std::max<size_t>(1, samples[size_t(m)].size() / size_t(std::max(1, o_.globalSamples)));
                     for (size_t k = 0; k < samples[size_t(m)].size(); k += subM) fewM.push_back(samples[size_t(m)][k]);
                 }
-                auto coarseTotal = [&](const RigidTransform& t) {
-                    double e = placementCost(i, few, tStart.then(t));
-                    if (paired) e += placementCost(size_t(m), fewM, partner(t));
-                    return e;
-                };
-                const double stepG = double(std::max(1, o_.globalStride)) * L_.h;
+                const int S = std::max(1, o_.globalStride);
+                const double stepG = double(S) * L_.h;
                 const Box3 gb = o_.globalWide ? field_.grid.bounds() : targetBox_;
-                std::vector<Vec3> spots;
-                for (double z = gb.min.z + 0.5 * stepG; z < gb.max.z; z += stepG)
-                    for (double y = gb.min.y + 0.5 * stepG; y < gb.max.y; y += stepG)
-                        for (double x = gb.min.x + 0.5 * stepG; x < gb.max.x; x += stepG) {
-                            Vec3 p(x, y, z);
-                            if (central) p = in_.plane.project(p);
-                            spots.push_back(p);
-                        }
+                int normalAxis = -1;
+                for (int a = 0; a < 3; ++a)
+                    if (std::abs(std::abs(nrm[a]) - 1.0) < 1e-12) normalAxis = a;
+                if (normalAxis < 0 && (central || paired))
+                    throw std::invalid_argument("refine: a global fit needs a sagittal plane normal to an axis");
+                // Spots s0 + h m, m whole voxels: a sample's target voxel is its voxel at s0
+                // shifted by m (by m mirrored for the partner), so the search adds integers.
+                Vec3 s0 = gb.min + Vec3(0.5 * stepG);
+                int count[3];
+                for (int a = 0; a < 3; ++a) count[a] = std::max(1, int(std::ceil((gb.max[a] - s0[a]) / stepG)));
+                if (central) {
+                    s0 = in_.plane.project(s0);
+                    count[normalAxis] = 1;
+                }
                 std::vector<glm::dmat3> rotations;
                 for (const glm::dmat3& R : axisTurns())
                     if (!central || std::abs(glm::dot(R * nrm, nrm)) > 0.999) rotations.push_back(R);
-                const size_t P = spots.size(), C = P * rotations.size();
-                std::vector<double> score(C);
+                const size_t P = size_t(count[0]) * size_t(count[1]) * size_t(count[2]), C = P * rotations.size();
+                auto spotOf = [&](size_t g) {
+                    return s0 + L_.h * double(S) *
+                                    Vec3(double(g % size_t(count[0])), double((g / size_t(count[0])) % size_t(count[1])),
+                                         double(g / (size_t(count[0]) * size_t(count[1]))));
+                };
                 auto moveOf = [&](size_t q) {
                     RigidTransform t;
                     t.rotation = rotations[q / P];
-                    t.translation = spots[q % P] - t.rotation * centre;
+                    t.translation = spotOf(q % P) - t.rotation * centre;
                     return t;
                 };
-                tbb::parallel_for(size_t(0), C, [&](size_t q) { score[q] = coarseTotal(moveOf(q)); });
+                // Per target voxel, what a voxel of the part (or of its partner) costs there now.
+                const VoxelLattice& G = field_.grid;
+                auto costsOf = [&](size_t k) {
+                    std::vector<float> c(G.count());
+                    tbb::parallel_for(size_t(0), G.count(), [&](size_t x) {
+                        c[x] = float(targetCost((long long)x, k, false) +
+                                     overlapWeight_ * double(int(total_[x]) - int(counts_[x * n_ + k])));
+                    });
+                    return c;
+                };
+                const std::vector<float> cost0 = costsOf(i), cost1 = paired ? costsOf(size_t(m)) : std::vector<float>();
+                const double offGrid = targetCost(-1, i, false);
+                struct Cell { int i, j, k; };
+                std::vector<std::vector<Cell>> base[2];  // [side][rotation][sample]: the voxel at s0
+                for (int side = 0; side < (paired ? 2 : 1); ++side) {
+                    const std::vector<uint32_t>& vs = side ? fewM : few;
+                    base[side].resize(rotations.size());
+                    for (size_t r = 0; r < rotations.size(); ++r) {
+                        RigidTransform t;
+                        t.rotation = rotations[r];
+                        t.translation = s0 - t.rotation * centre;
+                        const RigidTransform T = side ? partner(t) : tStart.then(t);
+                        for (uint32_t v : vs) {
+                            const Vec3 u = (T.apply(Vec3(s_.x[v], s_.y[v], s_.z[v])) - G.origin) / G.h + Vec3(0.5);
+                            base[side][r].push_back({int(std::floor(u.x)), int(std::floor(u.y)), int(std::floor(u.z))});
+                        }
+                    }
+                }
+                std::vector<double> score(C);
+                tbb::parallel_for(size_t(0), C, [&](size_t q) {
+                    const size_t r = q / P, g = q % P;
+                    const int mv[3] = {int(g % size_t(count[0])) * S, int((g / size_t(count[0])) % size_t(count[1])) * S,
+                                       int(g / (size_t(count[0]) * size_t(count[1]))) * S};
+                    double e = 0.0;
+                    for (int side = 0; side < (paired ? 2 : 1); ++side) {
+                        int dv[3] = {mv[0], mv[1], mv[2]};
+                        if (side) dv[normalAxis] = -dv[normalAxis];
+                        const std::vector<float>& cost = side ? cost1 : cost0;
+                        for (const Cell& c : base[side][r]) {
+                            const int x = c.i + dv[0], y = c.j + dv[1], z = c.k + dv[2];
+                            if (x < 0 || y < 0 || z < 0 || x >= G.nx || y >= G.ny || z >= G.nz) e += offGrid;
+                            else e += double(cost[G.index(x, y, z)]);
+                        }
+                    }
+                    score[q] = e;
+                });
                 // The best few on all samples (ties to the lower index: deterministic).
                 std::vector<size_t> rank(C);
                 for (size_t q = 0; q < C; ++q) rank[q] = q;
@@ -588,7 +639,7 @@ private:
 
     // Global placement (docs/design.md decision 16): each part's target region, the target
     // voxels nearest its bone, is pulled back into the source by a rigid map chosen among the
-    // 24 axis-aligned turns (and the part's own turn) and every position on a coarse grid,
+    // 24 axis-aligned turns (and, unless latticeAligned, the part's own) and every position on a coarse grid,
     // then refined to one voxel; the map claiming the most unclaimed source (the kept shell
     // counting 1 + placeShellBonus, interior 1) wins. Parts go largest region first, a mirrored
     // pair together (the partner's map mirrored, M T M), a central part kept on the plane. The
@@ -635,7 +686,7 @@ private:
             std::vector<glm::dmat3> rotations;
             for (const glm::dmat3& R : turns)
                 if (!central || std::abs(glm::dot(R * nrm, nrm)) > 0.999) rotations.push_back(R);
-            rotations.push_back(transforms_[i].rotation);
+            if (!o_.latticeAligned) rotations.push_back(transforms_[i].rotation);
             // T(x) = R (x - p) + c, so x = R^T (y - c) + p; the partner's x' = M (R^T (M y' - c) + p).
             auto mapOf = [&](const glm::dmat3& R, const Vec3& p) {
                 RigidTransform t;
@@ -658,23 +709,60 @@ private:
                 return e;
             };
             const size_t coarse = std::max<size_t>(1, region[i].size() / size_t(std::max(1, o_.placeSamples)));
-            const double step = double(std::max(1, o_.placeStride)) * L_.h;
-            std::vector<Vec3> positions;
-            for (double z = box.min.z + 0.5 * step; z < box.max.z; z += step)
-                for (double y = box.min.y + 0.5 * step; y < box.max.y; y += step)
-                    for (double x = box.min.x + 0.5 * step; x < box.max.x; x += step) {
-                        Vec3 p(x, y, z);
-                        if (central) p = in_.plane.project(p);
-                        positions.push_back(p);
+            const int S = std::max(1, o_.placeStride);
+            const double step = double(S) * L_.h;
+            // Positions p = p0 + h m on a grid of S voxels over the source (on the plane for a
+            // central part). Because m is whole voxels, a sample's voxel is its voxel at p0
+            // shifted by m (by m mirrored for the partner): the search adds integers.
+            int normalAxis = -1;
+            for (int a = 0; a < 3; ++a)
+                if (std::abs(std::abs(nrm[a]) - 1.0) < 1e-12) normalAxis = a;
+            if (normalAxis < 0 && (central || paired))
+                throw std::invalid_argument("refine: placing parts needs a sagittal plane normal to an axis");
+            Vec3 p0 = box.min + Vec3(0.5 * step);
+            int count[3];
+            for (int a = 0; a < 3; ++a) count[a] = std::max(1, int(std::ceil((box.max[a] - p0[a]) / step)));
+            if (central) {
+                p0 = in_.plane.project(p0);
+                count[normalAxis] = 1;
+            }
+            const size_t P = size_t(count[0]) * size_t(count[1]) * size_t(count[2]), C = P * rotations.size();
+            struct Cell { int i, j, k; };
+            std::vector<std::vector<Cell>> base[2];  // [side][rotation][sample]: the voxel at m = 0
+            for (int side = 0; side < (paired ? 2 : 1); ++side) {
+                const std::vector<Vec3>& ys = region[side ? size_t(m) : i];
+                base[side].resize(rotations.size());
+                for (size_t r = 0; r < rotations.size(); ++r) {
+                    const RigidTransform inv = (side ? M.then(mapOf(rotations[r], p0)).then(M) : mapOf(rotations[r], p0)).inverse();
+                    for (size_t k = 0; k < ys.size(); k += coarse) {
+                        const Vec3 u = (inv.apply(ys[k]) - L_.origin) / L_.h + Vec3(0.5);
+                        base[side][r].push_back({int(std::floor(u.x)), int(std::floor(u.y)), int(std::floor(u.z))});
                     }
-            const size_t P = positions.size(), C = P * rotations.size();
+                }
+            }
             std::vector<double> scores(C);
             tbb::parallel_for(size_t(0), C, [&](size_t q) {
-                scores[q] = score(mapOf(rotations[q / P], positions[q % P]), coarse);
+                const size_t r = q / P, g = q % P;
+                int mv[3] = {int(g % size_t(count[0])) * S, int((g / size_t(count[0])) % size_t(count[1])) * S,
+                             int(g / (size_t(count[0]) * size_t(count[1]))) * S};
+                double e = 0.0;
+                for (int side = 0; side < (paired ? 2 : 1); ++side) {
+                    int d[3] = {mv[0], mv[1], mv[2]};
+                    if (side) d[normalAxis] = -d[normalAxis];
+                    for (const Cell& c : base[side][r]) {
+                        const int x = c.i + d[0], y = c.j + d[1], z = c.k + d[2];
+                        if (x < 0 || y < 0 || z < 0 || x >= L_.nx || y >= L_.ny || z >= L_.nz) continue;
+                        e += worth[L_.index(x, y, z)];
+                    }
+                }
+                scores[q] = e;
             });
             const size_t bestQ = size_t(std::max_element(scores.begin(), scores.end()) - scores.begin());
             const glm::dmat3 R = rotations[bestQ / P];
-            Vec3 p = positions[bestQ % P];
+            const size_t g = bestQ % P;
+            Vec3 p = p0 + L_.h * double(S) *
+                              Vec3(double(g % size_t(count[0])), double((g / size_t(count[0])) % size_t(count[1])),
+                                   double(g / (size_t(count[0]) * size_t(count[1]))));
             double best = score(mapOf(R, p), 1);
             for (double s = 0.5 * step; s >= 0.99 * L_.h; s *= 0.5) {
                 for (bool improved = true; improved;) {
@@ -871,6 +959,7 @@ RefineOptions refineOptionsFor(RefinePreset preset, double hollowVoxels) {
         o.latticeAligned = true;
         o.hullCost = 0.2;
         o.settleSweeps = 10;
+        o.maxSweeps = 4;  // measured: fewer sweeps between the fits design as well or better (docs/results.md)
     }
     return o;
 }

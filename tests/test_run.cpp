@@ -54,6 +54,13 @@ TEST(Run, WritesTheAnimatedGlbAndThePlanningAndCheckFigures) {
                                           " --out " + out + " --resolution 40 --iterations 600 --quiet");
     ASSERT_TRUE(r.status == 0 || r.status == 1) << r.err;  // 1: written, but the check found collisions
     const json report = json::parse(testutil::readFile(fs::path(out) / "report.json"));
+    // Provenance: the commit the build was made from, read at build time.
+    const testutil::Run head = testutil::run("git -C " + std::string(TRANSFORMABLE_SOURCE_DIR) + " rev-parse --short HEAD");
+    if (head.status == 0 && !head.out.empty()) {
+        const std::string commit = head.out.substr(0, head.out.find_first_of(" \n"));
+        EXPECT_EQ(report["transformable"]["git_commit"].get<std::string>().rfind(commit, 0), 0u)
+            << report["transformable"]["git_commit"] << " vs " << commit;
+    }
     const json& p = report["planning"];
     const size_t groups = p["groups"].get<size_t>();
     EXPECT_EQ(p["tree_nodes"].get<size_t>(), size_t(1) << groups);

@@ -54,7 +54,7 @@ struct RefineOptions {
     double overlapWeight = 4.0;  // (b) per voxel of another part in the same target voxel
     double smoothness = 0.3;     // (c) per pair of neighbours in different parts
     double capsuleRadius = 0.25; // without a target model: bone capsules of this radius over bone length
-    int maxSweeps = 12;          // ICM sweeps (it stops earlier when no label changes)
+    int maxSweeps = 12;          // ICM sweeps per round (it stops earlier when no label changes)
     int rounds = 2;              // ICM, majority filter and connectivity, this many times
     int majorityPasses = 2;      // 3x3x3 majority filter passes after each ICM
     int settleSweeps = 0;        // sweeps at the end with the overlap weight times settleFactor, each part kept in one piece

@@ -1,0 +1,95 @@
+// Seconds the second level (Refine.h) adds, beside the annealer's, on the paper scenes at
+// resolution 128: each scene annealed once (its own options, seed 1, to its own stop), then
+// BM_Refine/<scene>/<preset> times refineScene for the presets icm, fit and place (hollow 1
+// voxel). Counters: the annealer's seconds for the same scene (anneal_s), and the design's
+// mean front/side silhouette IoU and end-pose overlap (Quality.h), so that a faster variant
+// that designs worse shows.
+//
+// Run: build/benchmarks/bench_refine
+#include "Scenes.h"
+
+#include "transformable/Quality.h"
+#include "transformable/Refine.h"
+#include "transformable/Scene.h"
+#include "transformable/Segment.h"
+
+#include <benchmark/benchmark.h>
+
+#include <chrono>
+#include <map>
+#include <memory>
+#include <string>
+
+using namespace transformable;
+
+namespace {
+
+struct Annealed {
+    PreparedScene scene;
+    SegmentResult segmentation;
+    double annealSeconds = 0.0;
+};
+
+const Annealed& annealed(const std::string& name) {
+    static std::map<std::string, std::unique_ptr<Annealed>> cache;
+    auto& a = cache[name];
+    if (a) return *a;
+    a = std::make_unique<Annealed>();
+    a->scene = bench::loadScene(name, 128);
+    const Scene& s = a->scene.scene;
+    SegmentOptions so;
+    so.objective.weights = effectiveWeights(s);
+    so.objective.up = s.up == "z" ? Vec3(0, 0, 1) : Vec3(0, 1, 0);
+    so.maxIterations = s.annealing.maxIterations;
+    so.energyThreshold = s.annealing.energyThreshold;
+    so.seed = 1;
+    const auto t0 = std::chrono::steady_clock::now();
+    a->segmentation = segment(a->scene.segmentInput(), so);
+    a->annealSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return *a;
+}
+
+void refineBench(benchmark::State& state, const std::string& name, RefinePreset preset) {
+    const Annealed& a = annealed(name);
+    const RefineOptions o = refineOptionsFor(preset, 1.0);
+    RefineResult r;
+    for (auto _ : state) {
+        r = refineScene(a.scene, a.segmentation, o);
+        benchmark::DoNotOptimize(r.labeling.label.data());
+    }
+    QualityInput qi;
+    qi.source = &a.scene.source.solid;
+    qi.target = a.scene.hasTarget() ? &a.scene.target.solid : nullptr;
+    qi.leftRight = a.scene.prepared.plane.normal;
+    qi.up = a.scene.scene.up == "z" ? Vec3(0, 0, 1) : Vec3(0, 1, 0);
+    qi.kept = &r.kept;
+    qi.labeling = &r.labeling;
+    qi.transforms = r.transforms;
+    const DesignQuality q = measureDesign(qi);
+    state.counters["anneal_s"] = a.annealSeconds;
+    state.counters["silhouette"] = 0.5 * (q.silhouette.front + q.silhouette.side);
+    state.counters["overlap"] = q.endPoseOverlapFraction;
+}
+
+void registerAll() {
+    for (const char* scene : {"car-robot", "cylinder-toy", "board-chair"})
+        for (auto [label, preset] : {std::pair{"icm", RefinePreset::Icm}, std::pair{"fit", RefinePreset::Fit},
+                                     std::pair{"place", RefinePreset::Place}})
+            benchmark::RegisterBenchmark((std::string("BM_Refine/") + scene + "/" + label).c_str(),
+                                         [scene = std::string(scene), preset = preset](benchmark::State& s) {
+                                             refineBench(s, scene, preset);
+                                         })
+                ->Unit(benchmark::kSecond)
+                ->Iterations(2)
+                ->UseRealTime();
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    benchmark::Initialize(&argc, argv);
+    registerAll();
+    benchmark::RunSpecifiedBenchmarks();
+    benchmark::Shutdown();
+    return 0;
+}
