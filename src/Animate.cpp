@@ -49,7 +49,8 @@ Animation animate(const KinematicTree& tree, const CollisionChecker& checker, co
     // is tried again after them, once (the parts in its way may have moved off by then).
     // A group whose last plan still fails is split: its parts move one after the other, each
     // planned on its own (mirrored partners that meet at the sagittal plane cannot always
-    // pass each other moving together).
+    // pass each other moving together); a split part that fails while other moves wait is
+    // tried again after them, once.
     struct Move {
         int group;
         std::vector<int> members;  // the parts that move; the first leads
@@ -58,6 +59,7 @@ Animation animate(const KinematicTree& tree, const CollisionChecker& checker, co
     std::deque<Move> queue;
     for (int g : anim.level1.order) queue.push_back({g, tree.groups[size_t(g)].parts, false});
     std::vector<int> attempts(size_t(nGroups), 0);
+    std::vector<char> partDeferred(nParts, 0);
     while (!queue.empty()) {
         const Move move = queue.front();
         queue.pop_front();
@@ -118,17 +120,35 @@ Animation animate(const KinematicTree& tree, const CollisionChecker& checker, co
         gm.endContacts.assign(ends.begin(), ends.end());
         // The pairs to test along the move: one moving part at least, not touching at an end
         // (those cannot be avoided there); tested in parallel, stopping at the first hit.
+        // Pairs let off by the planner's checker but not by the check's touching test are
+        // tested along the move by the check's own test (AnimateOptions::peeled).
+        std::set<std::pair<int, int>> checkEnds;
+        if (o.peeled && o.touching) {
+            for (const auto& pr : collidingPairs(*o.touching, tree.forward(statesAt(problem.start)), &moving)) checkEnds.insert(pr);
+            for (const auto& pr : collidingPairs(*o.touching, tree.forward(statesAt(problem.goal)), &moving)) checkEnds.insert(pr);
+        }
         std::vector<std::pair<int, int>> tested;
+        std::vector<char> byPeeled;
         for (size_t a = 0; a < nParts; ++a)
-            for (size_t b = a + 1; b < nParts; ++b)
-                if ((moving[a] || moving[b]) && !ends.count({int(a), int(b)})) tested.emplace_back(int(a), int(b));
+            for (size_t b = a + 1; b < nParts; ++b) {
+                if (!moving[a] && !moving[b]) continue;
+                const std::pair<int, int> pr{int(a), int(b)};
+                if (!ends.count(pr)) {
+                    tested.push_back(pr);
+                    byPeeled.push_back(0);
+                } else if (o.peeled && o.touching && !checkEnds.count(pr)) {
+                    tested.push_back(pr);
+                    byPeeled.push_back(1);
+                }
+            }
         problem.valid = [&](const JointState& x) {
             const std::vector<RigidTransform> pose = tree.forward(statesAt(x));
             std::atomic<bool> hit{false};
             tbb::parallel_for(size_t(0), tested.size(), [&](size_t k) {
                 if (hit.load(std::memory_order_relaxed)) return;
                 const auto [a, b] = tested[k];
-                if (checker.collide(a, pose[size_t(a)], b, pose[size_t(b)])) hit = true;
+                const CollisionChecker& c = byPeeled[k] ? *o.peeled : checker;
+                if (c.collide(a, pose[size_t(a)], b, pose[size_t(b)])) hit = true;
             });
             return !hit.load();
         };
@@ -152,6 +172,12 @@ Animation animate(const KinematicTree& tree, const CollisionChecker& checker, co
         if (unsolved && !move.split && !queue.empty() && attempts[size_t(g)] == 1) {
             queue.push_back(move);  // later, from wherever the other groups leave their parts
             anim.deferred.push_back(g);
+            continue;
+        }
+        // A part of a split group that fails while moves still wait is tried again after them, once.
+        if (unsolved && move.split && !queue.empty() && !partDeferred[size_t(leader)]) {
+            partDeferred[size_t(leader)] = 1;
+            queue.push_back(move);
             continue;
         }
         if (unsolved && !move.split && members.size() > 1) {

@@ -78,7 +78,7 @@ TEST(Collision, EmbreeAndVoxelCheckersAgreeOnRandomPoses) {
     std::uniform_real_distribution<double> u(-1, 1);
     const int n = int(parts.meshes.size());
     const double h = source.lattice.h;
-    int collisions = 0, checked = 0;
+    int collisions = 0, decided = 0;
     for (int trial = 0; trial < 1000; ++trial) {
         int a = int((u(rng) + 1) * 0.5 * n) % n, b = int((u(rng) + 1) * 0.5 * n) % n;
         if (a == b) b = (a + 1) % n;
@@ -100,9 +100,9 @@ TEST(Collision, EmbreeAndVoxelCheckersAgreeOnRandomPoses) {
             EXPECT_FALSE(e) << "trial " << trial << ": Embree reports a collision the voxels do not see";
         }
         collisions += e;
-        ++checked;
+        decided += d || !nr;  // a trial where one of the two expectations above applied
     }
-    EXPECT_EQ(checked, 1000);
+    EXPECT_GT(decided, 500);  // most trials test Embree against the voxels
     EXPECT_GT(collisions, 50);  // the poses do test both answers
     EXPECT_LT(collisions, 950);
 }

@@ -161,7 +161,7 @@ TEST(Run, WritesTheAnimatedGlbAndThePlanningAndCheckFigures) {
     }
     // `check` re-examines the folder from its files and agrees on whether it is collision-free.
     const testutil::Run again = testutil::run(std::string(TRANSFORMABLE_CLI) + " check " + out + " --quiet");
-    EXPECT_TRUE(again.status == 0 || again.status == 1) << again.err;
+    EXPECT_EQ(again.status, r.status) << again.err;
     checkMasksAndPictures(out, report);
     fs::remove_all(dir);
 }

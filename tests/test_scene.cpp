@@ -148,7 +148,7 @@ TEST(Scene, MissingAndFolderScenes) {
 TEST(Scene, RefineHollowAndWeightProfiles) {
     const Scene d = parse(minimal());
     EXPECT_EQ(d.refine, "none");
-    EXPECT_EQ(d.hollowVoxels, 3.0);
+    EXPECT_EQ(d.hollowVoxels, 1.0);
     EXPECT_EQ(d.weightProfile, "paper");
     const ObjectiveWeights paper = effectiveWeights(d);
     EXPECT_EQ(paper.w2, 1.0);

@@ -4,14 +4,17 @@
 // source solid and labeling (for level 1's self-collision costs), and the planning options.
 // Out: the level-1 order of the joint groups; per group, in that order (a group whose first
 // plan is not solved while others wait is planned again after them, once, and one whose
-// plan still fails moves its parts one after the other, each planned alone) and with the other
+// plan still fails moves its parts one after the other, each planned alone, and such a part
+// that fails while other moves wait is planned again after them, once) and with the other
 // groups frozen (earlier ones at their targets, later ones at rest), a level-2 RRT-Blossom
 // path of the group's leading part (its mirror partner follows mirrored, other parts of the
 // group follow at the same fraction of their way); keyframes of every part's world transform
 // at `fps`, and per group its status and its start and end time. Pairs that overlap both at
 // the start and at the end of a group's move are unavoidable contacts and are not checked
 // along that move; nor are pairs that overlap at either end (the transformed pose itself may
-// overlap), as `check` counts only collisions at neither end of a move.
+// overlap), as `check` counts only collisions at neither end of a move; but with the check's
+// tests given (AnimateOptions::peeled, touching), a pair that `checker` finds touching at an
+// end and `touching` does not is tested along the move by `peeled`.
 #pragma once
 
 #include "transformable/Collision.h"
@@ -41,7 +44,12 @@ struct AnimateOptions {
     PlannerOptions planner{1, 1000, 0.0, 0.1, 200, {}};
     // The level-2 planner of one joint problem; empty: planJoint (RRT-Blossom). Benchmarks put
     // another planner here to compare them on the same problems with the same checker.
-    std::function<JointPlan(const JointProblem&, const PlannerOptions&)> planJointWith;  // seed, iterations and seconds per group, ...
+    std::function<JointPlan(const JointProblem&, const PlannerOptions&)> planJointWith;
+    // The check's tests (optional, both or neither): a pair that the planner's checker finds
+    // touching at an end of a move but `touching` does not is tested along the move by
+    // `peeled` instead of being let off, so the planner tests every pair that `check` tests.
+    const CollisionChecker* peeled = nullptr;    // e.g. makeVoxelChecker(..., 1)
+    const CollisionChecker* touching = nullptr;  // e.g. makeVoxelChecker(..., 0)  // seed, iterations and seconds per group, ...
 };
 
 struct GroupMotion {

@@ -45,7 +45,7 @@ enum class RefineMethod { None, Icm };
 
 struct RefineOptions {
     RefineMethod method = RefineMethod::Icm;  // None keeps the annealer's labels (and solid parts)
-    double hollowVoxels = 3.0;   // interior voxels deeper than this below the surface may be left out (< 0: never)
+    double hollowVoxels = 1.0;   // interior voxels deeper than this below the surface may be left out (< 0: never)
     double coverReward = 1.0;    // (a) a voxel whose image lies inside the target
     double regionCost = 0.5;     // (a) ... but nearer another target bone
     double outsideCost = 1.0;    // (a) a voxel whose image lies outside the target

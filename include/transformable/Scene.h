@@ -65,7 +65,7 @@ struct Scene {
     std::string sites = "point";      // Voronoi sites: "point" (bone centres) or "segment"
     double kerfVoxels = 1.0;          // gap between parts, in voxels
     std::string refine = "none";      // second level (Refine.h): "icm" or "none"
-    double hollowVoxels = 3.0;        // parts may be hollow below this depth, voxels (< 0: solid)
+    double hollowVoxels = 1.0;        // parts may be hollow below this depth, voxels (< 0: solid); measured in docs/results.md
     std::string up = "y";             // the source's up axis, "y" or "z"; glTF outputs are converted to Y up
     std::string weightProfile = "paper";  // "paper" (the paper's numbers) or "design" (docs/design.md 6b)
     ObjectiveWeights weights;          // overrides of the profile's numbers (see weightOverrides)

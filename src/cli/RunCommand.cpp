@@ -258,7 +258,13 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
         const auto t4 = clock::now();
         const tf::KinematicTree tree = tf::buildKinematics(r.skeleton, r.bones, refined.transforms);
         const auto embree = tf::makeEmbreeChecker(parts.meshes);
+        // The check's voxel probes (decision 13), which the planner also uses for the pairs
+        // that its Embree test finds touching at a move's end but the check does not.
+        const auto voxels = tf::makeVoxelChecker(kept, labeling, 1);
+        const auto touching = tf::makeVoxelChecker(kept, labeling, 0);
         tf::AnimateOptions ao;
+        ao.peeled = voxels.get();
+        ao.touching = touching.get();
         ao.epsRotationDeg = scene.planning.epsRotationDeg;
         ao.epsLength = scene.planning.epsLength;
         ao.fps = scene.planning.fps;
@@ -416,9 +422,7 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
                     {"segments", segments},
                     {"seconds", since(t4)},
                     {"paper_level2_seconds_car_robot", 92.13}};
-        // Checked by voxel probes, not by the planner's Embree test (decision 13).
-        const auto voxels = tf::makeVoxelChecker(kept, labeling, 1);
-        const auto touching = tf::makeVoxelChecker(kept, labeling, 0);
+        // Checked by voxel probes on the animation as a glTF player samples it (decision 13).
         const tf::CheckResult c = tf::checkAnimation(anim.times, anim.poses, pivots, windows, *voxels, 4, touching.get());
         json first = json::array();
         for (const auto& f : c.first) first.push_back({{"time", f.first}, {"parts", {names[size_t(f.second.first)], names[size_t(f.second.second)]}}});

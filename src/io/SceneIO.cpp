@@ -87,7 +87,7 @@ Scene readScene(std::istream& in, const std::string& file, const std::string& ba
     s.refine = top.string("refine", "none");
     if (s.refine != "icm" && s.refine != "fit" && s.refine != "place" && s.refine != "none")
         top.fail("refine", "must be \"icm\", \"fit\", \"place\" or \"none\", got \"" + s.refine + "\"");
-    s.hollowVoxels = top.number("hollow", 3.0);
+    s.hollowVoxels = top.number("hollow", 1.0);
     if (s.hollowVoxels < -1.0 || s.hollowVoxels > 1000.0) top.fail("hollow", "must be between -1 (solid parts) and 1000 voxels");
 
     if (top.has("weights") && top.at("weights").is_string()) {
