@@ -84,6 +84,58 @@ std::vector<float> depthBelowSurface(const Solid& s) {
     return depth;
 }
 
+// Positions origin + h m over a box, m a whole number of voxels on a grid of `stride` voxels
+// (for a central part, only on the sagittal plane). Because m is whole voxels, a point's
+// voxel at origin + h m is its voxel at the origin shifted by m (by m mirrored about the
+// plane for a mirror partner), so searches over the grid add integers.
+struct ShiftGrid {
+    Vec3 origin{0.0};
+    double h = 1.0;
+    int stride = 1;
+    int count[3] = {1, 1, 1};
+    int normalAxis = -1;  // the axis the sagittal normal lies along
+
+    ShiftGrid(const Box3& box, double voxel, int strideVoxels, const Plane& plane, bool central, bool mirrored,
+              const char* what)
+        : h(voxel), stride(std::max(1, strideVoxels)) {
+        const Vec3 n = glm::normalize(plane.normal);
+        for (int a = 0; a < 3; ++a)
+            if (std::abs(std::abs(n[a]) - 1.0) < 1e-12) normalAxis = a;
+        if (normalAxis < 0 && (central || mirrored))
+            throw std::invalid_argument(std::string("refine: ") + what + " needs a sagittal plane normal to an axis");
+        const double step = double(stride) * h;
+        origin = box.min + Vec3(0.5 * step);
+        for (int a = 0; a < 3; ++a) count[a] = std::max(1, int(std::ceil((box.max[a] - origin[a]) / step)));
+        if (central) {
+            origin = plane.project(origin);
+            count[normalAxis] = 1;
+        }
+    }
+    size_t size() const { return size_t(count[0]) * size_t(count[1]) * size_t(count[2]); }
+    // The shift of position g in voxels, mirrored about the plane for a partner.
+    void shift(size_t g, bool mirrored, int d[3]) const {
+        d[0] = int(g % size_t(count[0])) * stride;
+        d[1] = int((g / size_t(count[0])) % size_t(count[1])) * stride;
+        d[2] = int(g / (size_t(count[0]) * size_t(count[1]))) * stride;
+        if (mirrored) d[normalAxis] = -d[normalAxis];
+    }
+    Vec3 at(size_t g) const {
+        int d[3];
+        shift(g, false, d);
+        return origin + h * Vec3(d[0], d[1], d[2]);
+    }
+};
+
+struct LatticeCell {
+    int i, j, k;
+};
+
+// The voxel of lattice `l` that point p falls in, unclamped.
+inline LatticeCell cellOf(const VoxelLattice& l, const Vec3& p) {
+    const Vec3 u = (p - l.origin) / l.h + Vec3(0.5);
+    return {int(std::floor(u.x)), int(std::floor(u.y)), int(std::floor(u.z))};
+}
+
 class Refiner {
 public:
     Refiner(const RefineInput& in, const RefineOptions& o) : in_(in), o_(o), s_(*in.source), L_(s_.lattice) {
@@ -454,36 +506,16 @@ private:
                     const size_t subM = std::max<size_t>(1, samples[size_t(m)].size() / size_t(std::max(1, o_.globalSamples)));
                     for (size_t k = 0; k < samples[size_t(m)].size(); k += subM) fewM.push_back(samples[size_t(m)][k]);
                 }
-                const int S = std::max(1, o_.globalStride);
-                const double stepG = double(S) * L_.h;
-                const Box3 gb = o_.globalWide ? field_.grid.bounds() : targetBox_;
-                int normalAxis = -1;
-                for (int a = 0; a < 3; ++a)
-                    if (std::abs(std::abs(nrm[a]) - 1.0) < 1e-12) normalAxis = a;
-                if (normalAxis < 0 && (central || paired))
-                    throw std::invalid_argument("refine: a global fit needs a sagittal plane normal to an axis");
-                // Spots s0 + h m, m whole voxels: a sample's target voxel is its voxel at s0
-                // shifted by m (by m mirrored for the partner), so the search adds integers.
-                Vec3 s0 = gb.min + Vec3(0.5 * stepG);
-                int count[3];
-                for (int a = 0; a < 3; ++a) count[a] = std::max(1, int(std::ceil((gb.max[a] - s0[a]) / stepG)));
-                if (central) {
-                    s0 = in_.plane.project(s0);
-                    count[normalAxis] = 1;
-                }
+                const ShiftGrid grid(o_.globalWide ? field_.grid.bounds() : targetBox_, L_.h, o_.globalStride, in_.plane,
+                                     central, paired, "a global fit");
                 std::vector<glm::dmat3> rotations;
                 for (const glm::dmat3& R : axisTurns())
                     if (!central || std::abs(glm::dot(R * nrm, nrm)) > 0.999) rotations.push_back(R);
-                const size_t P = size_t(count[0]) * size_t(count[1]) * size_t(count[2]), C = P * rotations.size();
-                auto spotOf = [&](size_t g) {
-                    return s0 + L_.h * double(S) *
-                                    Vec3(double(g % size_t(count[0])), double((g / size_t(count[0])) % size_t(count[1])),
-                                         double(g / (size_t(count[0]) * size_t(count[1]))));
-                };
+                const size_t P = grid.size(), C = P * rotations.size();
                 auto moveOf = [&](size_t q) {
                     RigidTransform t;
                     t.rotation = rotations[q / P];
-                    t.translation = spotOf(q % P) - t.rotation * centre;
+                    t.translation = grid.at(q % P) - t.rotation * centre;
                     return t;
                 };
                 // Per target voxel, what a voxel of the part (or of its partner) costs there now.
@@ -498,33 +530,27 @@ private:
                 };
                 const std::vector<float> cost0 = costsOf(i), cost1 = paired ? costsOf(size_t(m)) : std::vector<float>();
                 const double offGrid = targetCost(-1, i, false);
-                struct Cell { int i, j, k; };
-                std::vector<std::vector<Cell>> base[2];  // [side][rotation][sample]: the voxel at s0
+                std::vector<std::vector<LatticeCell>> base[2];  // [side][rotation][sample]: the voxel at the grid's origin
                 for (int side = 0; side < (paired ? 2 : 1); ++side) {
                     const std::vector<uint32_t>& vs = side ? fewM : few;
                     base[side].resize(rotations.size());
                     for (size_t r = 0; r < rotations.size(); ++r) {
                         RigidTransform t;
                         t.rotation = rotations[r];
-                        t.translation = s0 - t.rotation * centre;
+                        t.translation = grid.origin - t.rotation * centre;
                         const RigidTransform T = side ? partner(t) : tStart.then(t);
-                        for (uint32_t v : vs) {
-                            const Vec3 u = (T.apply(Vec3(s_.x[v], s_.y[v], s_.z[v])) - G.origin) / G.h + Vec3(0.5);
-                            base[side][r].push_back({int(std::floor(u.x)), int(std::floor(u.y)), int(std::floor(u.z))});
-                        }
+                        for (uint32_t v : vs) base[side][r].push_back(cellOf(G, T.apply(Vec3(s_.x[v], s_.y[v], s_.z[v]))));
                     }
                 }
                 std::vector<double> score(C);
                 tbb::parallel_for(size_t(0), C, [&](size_t q) {
                     const size_t r = q / P, g = q % P;
-                    const int mv[3] = {int(g % size_t(count[0])) * S, int((g / size_t(count[0])) % size_t(count[1])) * S,
-                                       int(g / (size_t(count[0]) * size_t(count[1]))) * S};
                     double e = 0.0;
                     for (int side = 0; side < (paired ? 2 : 1); ++side) {
-                        int dv[3] = {mv[0], mv[1], mv[2]};
-                        if (side) dv[normalAxis] = -dv[normalAxis];
+                        int dv[3];
+                        grid.shift(g, side == 1, dv);
                         const std::vector<float>& cost = side ? cost1 : cost0;
-                        for (const Cell& c : base[side][r]) {
+                        for (const LatticeCell& c : base[side][r]) {
                             const int x = c.i + dv[0], y = c.j + dv[1], z = c.k + dv[2];
                             if (x < 0 || y < 0 || z < 0 || x >= G.nx || y >= G.ny || z >= G.nz) e += offGrid;
                             else e += double(cost[G.index(x, y, z)]);
@@ -709,47 +735,27 @@ private:
                 return e;
             };
             const size_t coarse = std::max<size_t>(1, region[i].size() / size_t(std::max(1, o_.placeSamples)));
-            const int S = std::max(1, o_.placeStride);
-            const double step = double(S) * L_.h;
-            // Positions p = p0 + h m on a grid of S voxels over the source (on the plane for a
-            // central part). Because m is whole voxels, a sample's voxel is its voxel at p0
-            // shifted by m (by m mirrored for the partner): the search adds integers.
-            int normalAxis = -1;
-            for (int a = 0; a < 3; ++a)
-                if (std::abs(std::abs(nrm[a]) - 1.0) < 1e-12) normalAxis = a;
-            if (normalAxis < 0 && (central || paired))
-                throw std::invalid_argument("refine: placing parts needs a sagittal plane normal to an axis");
-            Vec3 p0 = box.min + Vec3(0.5 * step);
-            int count[3];
-            for (int a = 0; a < 3; ++a) count[a] = std::max(1, int(std::ceil((box.max[a] - p0[a]) / step)));
-            if (central) {
-                p0 = in_.plane.project(p0);
-                count[normalAxis] = 1;
-            }
-            const size_t P = size_t(count[0]) * size_t(count[1]) * size_t(count[2]), C = P * rotations.size();
-            struct Cell { int i, j, k; };
-            std::vector<std::vector<Cell>> base[2];  // [side][rotation][sample]: the voxel at m = 0
+            const ShiftGrid grid(box, L_.h, o_.placeStride, in_.plane, central, paired, "placing parts");
+            const size_t P = grid.size(), C = P * rotations.size();
+            // Positions p on the grid over the source (on the plane for a central part).
+            std::vector<std::vector<LatticeCell>> base[2];  // [side][rotation][sample]: the voxel at the grid's origin
             for (int side = 0; side < (paired ? 2 : 1); ++side) {
                 const std::vector<Vec3>& ys = region[side ? size_t(m) : i];
                 base[side].resize(rotations.size());
                 for (size_t r = 0; r < rotations.size(); ++r) {
-                    const RigidTransform inv = (side ? M.then(mapOf(rotations[r], p0)).then(M) : mapOf(rotations[r], p0)).inverse();
-                    for (size_t k = 0; k < ys.size(); k += coarse) {
-                        const Vec3 u = (inv.apply(ys[k]) - L_.origin) / L_.h + Vec3(0.5);
-                        base[side][r].push_back({int(std::floor(u.x)), int(std::floor(u.y)), int(std::floor(u.z))});
-                    }
+                    const RigidTransform t = mapOf(rotations[r], grid.origin);
+                    const RigidTransform inv = (side ? M.then(t).then(M) : t).inverse();
+                    for (size_t k = 0; k < ys.size(); k += coarse) base[side][r].push_back(cellOf(L_, inv.apply(ys[k])));
                 }
             }
             std::vector<double> scores(C);
             tbb::parallel_for(size_t(0), C, [&](size_t q) {
                 const size_t r = q / P, g = q % P;
-                int mv[3] = {int(g % size_t(count[0])) * S, int((g / size_t(count[0])) % size_t(count[1])) * S,
-                             int(g / (size_t(count[0]) * size_t(count[1]))) * S};
                 double e = 0.0;
                 for (int side = 0; side < (paired ? 2 : 1); ++side) {
-                    int d[3] = {mv[0], mv[1], mv[2]};
-                    if (side) d[normalAxis] = -d[normalAxis];
-                    for (const Cell& c : base[side][r]) {
+                    int d[3];
+                    grid.shift(g, side == 1, d);
+                    for (const LatticeCell& c : base[side][r]) {
                         const int x = c.i + d[0], y = c.j + d[1], z = c.k + d[2];
                         if (x < 0 || y < 0 || z < 0 || x >= L_.nx || y >= L_.ny || z >= L_.nz) continue;
                         e += worth[L_.index(x, y, z)];
@@ -759,12 +765,9 @@ private:
             });
             const size_t bestQ = size_t(std::max_element(scores.begin(), scores.end()) - scores.begin());
             const glm::dmat3 R = rotations[bestQ / P];
-            const size_t g = bestQ % P;
-            Vec3 p = p0 + L_.h * double(S) *
-                              Vec3(double(g % size_t(count[0])), double((g / size_t(count[0])) % size_t(count[1])),
-                                   double(g / (size_t(count[0]) * size_t(count[1]))));
+            Vec3 p = grid.at(bestQ % P);
             double best = score(mapOf(R, p), 1);
-            for (double s = 0.5 * step; s >= 0.99 * L_.h; s *= 0.5) {
+            for (double s = 0.5 * double(grid.stride) * L_.h; s >= 0.99 * L_.h; s *= 0.5) {
                 for (bool improved = true; improved;) {
                     improved = false;
                     for (int k = 0; k < 6; ++k) {
