@@ -165,6 +165,14 @@ DesignQuality quality(const Refined& r, const Solid& kept, const Labeling& lab) 
 
 }  // namespace
 
+// A scene name as a test name ("car-robot" -> "car_robot").
+static std::string sceneParamName(const ::testing::TestParamInfo<const char*>& i) {
+    std::string n = i.param;
+    for (char& ch : n)
+        if (ch == '-') ch = '_';
+    return n;
+}
+
 class RefineScenes : public ::testing::TestWithParam<const char*> {};
 
 // On each paper scene: the same labels on 1 and 2 threads; every part one piece holding
@@ -211,12 +219,7 @@ TEST_P(RefineScenes, DeterministicConnectedAndOverlapNoWorse) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Paper, RefineScenes, ::testing::Values("car-robot", "cylinder-toy", "board-chair"),
-                         [](const ::testing::TestParamInfo<const char*>& i) {
-                             std::string n = i.param;
-                             for (char& ch : n)
-                                 if (ch == '-') ch = '_';
-                             return n;
-                         });
+                         sceneParamName);
 
 TEST(Refine, NoneKeepsTheLabels) {
     const Halves h = halves();
@@ -339,12 +342,7 @@ TEST_P(PlaceScenes, AlignedConnectedAndNotInsideEachOther) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Paper, PlaceScenes, ::testing::Values("car-robot", "cylinder-toy", "board-chair"),
-                         [](const ::testing::TestParamInfo<const char*>& i) {
-                             std::string n = i.param;
-                             for (char& ch : n)
-                                 if (ch == '-') ch = '_';
-                             return n;
-                         });
+                         sceneParamName);
 
 TEST(Refine, PresetsParse) {
     EXPECT_EQ(parseRefinePreset("place"), RefinePreset::Place);
