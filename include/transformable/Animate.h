@@ -1,4 +1,4 @@
-// Animate.h: the whole transformation animation (paper 3.3, DESIGN.md decisions 10-12).
+// Animate.h: the whole transformation animation (paper 3.3, docs/design.md decisions 10-12).
 //
 // In: the kinematic tree of a segmentation, a collision checker for its part meshes, the
 // source solid and labeling (for level 1's self-collision costs), and the planning options.

@@ -1,5 +1,5 @@
 // BoneTransform.h: the rigid motion of a part from its bone in S to its bone in T
-// (DESIGN.md decision 4).
+// (docs/design.md decision 4).
 //
 // In: a bone of the optimized skeleton S and the same bone of the target T, and the
 // sagittal normal. Out: the rotation mapping the frame (d, u, d x u) of the S-bone onto

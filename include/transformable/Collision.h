@@ -1,4 +1,4 @@
-// Collision.h: collision queries between rigidly moved parts (DESIGN.md decisions 12, 13).
+// Collision.h: collision queries between rigidly moved parts (docs/design.md decisions 12, 13).
 //
 // One small, const, thread-safe interface, so that the planner can be tested with a
 // trivial checker and checked by an independent one:

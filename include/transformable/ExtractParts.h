@@ -5,7 +5,7 @@
 // the solid's distance (rebuilt by OpenVDB from the voxel occupancies) intersected with the
 // part's Voronoi cell (exact bisector planes for point sites) pulled back by kerf/2 from
 // each cut; and a closed triangle mesh of each part at its zero level. Neighbouring parts
-// are a kerf apart and do not touch in the source pose (DESIGN.md decision 8); the outer
+// are a kerf apart and do not touch in the source pose (docs/design.md decision 8); the outer
 // surface stays where the source's is.
 #pragma once
 

@@ -1,5 +1,5 @@
 // Kinematics.h: the kinematic tree of a segmentation and its forward kinematics
-// (DESIGN.md decision 9).
+// (docs/design.md decision 9).
 //
 // In: the optimized skeleton S (source pose), the target skeleton T and each part's final
 // transform Ti (Segment.h). Out: for every part its parent part and joint, grouped into

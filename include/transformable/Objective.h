@@ -1,5 +1,5 @@
 // Objective.h: the segmentation objective Q = Q1 + Q2 + Q3 + Q4 + Q5 (paper 4.1 as read
-// in DESIGN.md decision 5) and the quality metrics of a segmentation.
+// in docs/design.md decision 5) and the quality metrics of a segmentation.
 //
 // In: the voxelized source Ms (and target Mt), the target skeleton T, the sagittal plane and
 // Ds; per evaluation, a skeleton S with T's bones. Out: the five terms. Part i is the

@@ -1,5 +1,5 @@
 // PlanMotion.h: level 2 of the motion planning, bidirectional RRT-Blossom for one joint
-// (Kalisiak and van de Panne, ICRA 2006; DESIGN.md decision 11).
+// (Kalisiak and van de Panne, ICRA 2006; docs/design.md decision 11).
 //
 // In: a joint's start and goal states (unit quaternion, telescopic length l in [0, lMax]),
 // a thread-safe validity test of a state, and the step sizes. Out: a path of states from

@@ -1,4 +1,4 @@
-// PlanOrder.h: level 1 of the motion planning (paper 3.3, DESIGN.md decision 10).
+// PlanOrder.h: level 1 of the motion planning (paper 3.3, docs/design.md decision 10).
 //
 // In: the number n of joint groups and a cost for every pose, a node of the hypercube of
 // the 2^n group states (bit g set: group g at its target). Out: the cheapest path from the

@@ -1,4 +1,4 @@
-// Prepare.h: preprocessing of the target skeleton (paper 3.2, DESIGN.md decisions 1-3).
+// Prepare.h: preprocessing of the target skeleton (paper 3.2, docs/design.md decisions 1-3).
 //
 // In: the source mesh, the target skeleton T (in the target's coordinates) and optionally
 // the target model. Out: T scaled by Ds/Dt about the target's bounding-box centre, rotated

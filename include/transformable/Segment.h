@@ -1,4 +1,4 @@
-// Segment.h: optimal segmentation by simulated annealing (paper 4.2, DESIGN.md decision 7)
+// Segment.h: optimal segmentation by simulated annealing (paper 4.2, docs/design.md decision 7)
 // and the paper's naive baseline (paper 5.2).
 //
 // In: the voxelized source (and target), the target skeleton T and its embedded copy S0

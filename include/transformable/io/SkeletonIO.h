@@ -1,6 +1,6 @@
 // io/SkeletonIO.h: reading skeletons from skeleton JSON, BVH and rigged models.
 //
-// JSON: the format of DESIGN.md; "symmetry" may be given for every joint or for none (then
+// JSON: the format of docs/scene-format.md; "symmetry" may be given for every joint or for none (then
 // joints are classified by name and mirror position, like imported ones). BVH: the rest
 // pose from the OFFSETs; End Sites become end joints named "<joint>_end"; the MOTION
 // section is checked for shape and otherwise ignored. Rigged models (glTF/GLB, FBX, DAE,
@@ -31,7 +31,7 @@ SkeletonReadResult readRiggedSkeleton(const std::string& path);
 // Chooses the reader by extension: .json, .bvh, anything else through Assimp.
 SkeletonReadResult readSkeleton(const std::string& path);
 
-// The skeleton in the JSON format of DESIGN.md.
+// The skeleton in the JSON format of docs/scene-format.md.
 nlohmann::json skeletonToJson(const Skeleton& skeleton);
 
 }  // namespace transformable::io
