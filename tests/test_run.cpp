@@ -413,3 +413,29 @@ TEST(Run, RestartsKeepTheBestSeed) {
                 best, 1e-9);
     fs::remove_all(dir);
 }
+
+// Issue 13's goals on one scene, end to end: the placed chair (--refine place, resolution 48)
+// reads as its target (mean front/side silhouette IoU at least 0.6), no part ends inside
+// another (end-pose overlap at most 0.5 % and no pair deeper than the kerf), every group's
+// move is solved, and the check finds the animation collision-free.
+TEST(Run, PlacedChairReadsAsAChairAndAnimatesCleanly) {
+    const fs::path dir = testutil::tempDir("place");
+    const std::string out = (dir / "out").string();
+    const testutil::Run r = testutil::run(std::string(TRANSFORMABLE_CLI) + " run " +
+                                          (fs::path(TRANSFORMABLE_SOURCE_DIR) / "scenes/board-chair/scene.json").string() +
+                                          " --out " + out + " --resolution 48 --refine place --quiet");
+    EXPECT_EQ(r.status, 0) << r.err;
+    const json report = json::parse(testutil::readFile(fs::path(out) / "report.json"));
+    const json& q = report["quality"];
+    EXPECT_GE(0.5 * (q["silhouette_iou"]["front"].get<double>() + q["silhouette_iou"]["side"].get<double>()), 0.6);
+    EXPECT_LE(q["end_pose_overlap_fraction"].get<double>(), 0.005);
+    EXPECT_EQ(q["components_per_part"].get<int>(), 1);
+    EXPECT_GE(q["source_surface_kept"].get<double>(), 0.995);
+    const json& c = report["check"];
+    EXPECT_TRUE(c["collision_free"].get<bool>());
+    EXPECT_TRUE(c["end_pose_collision_free"].get<bool>());
+    EXPECT_LE(c["end_pose_overlap_fraction"].get<double>(), 0.005);
+    for (const auto& s : report["planning"]["segments"]) EXPECT_EQ(s["status"].get<std::string>(), "solved") << s["group"];
+    EXPECT_TRUE(fs::exists(fs::path(out) / "viewer.html"));
+    fs::remove_all(dir);
+}
