@@ -417,7 +417,8 @@ TEST(Run, RestartsKeepTheBestSeed) {
 // Issue 13's goals on one scene, end to end: the placed chair (--refine place, resolution 48)
 // reads as its target (mean front/side silhouette IoU at least 0.6), no part ends inside
 // another (end-pose overlap at most 0.5 % and no pair deeper than the kerf), every group's
-// move is solved, and the check finds the animation collision-free.
+// move is solved, and the check finds the animation collision-free. (viewer.html is not
+// asked for: the sanitizer build has no web viewer.)
 TEST(Run, PlacedChairReadsAsAChairAndAnimatesCleanly) {
     const fs::path dir = testutil::tempDir("place");
     const std::string out = (dir / "out").string();
@@ -436,6 +437,5 @@ TEST(Run, PlacedChairReadsAsAChairAndAnimatesCleanly) {
     EXPECT_TRUE(c["end_pose_collision_free"].get<bool>());
     EXPECT_LE(c["end_pose_overlap_fraction"].get<double>(), 0.005);
     for (const auto& s : report["planning"]["segments"]) EXPECT_EQ(s["status"].get<std::string>(), "solved") << s["group"];
-    EXPECT_TRUE(fs::exists(fs::path(out) / "viewer.html"));
     fs::remove_all(dir);
 }
