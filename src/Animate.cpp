@@ -122,8 +122,9 @@ Animation animate(const KinematicTree& tree, const CollisionChecker& checker, co
         // (those cannot be avoided there); tested in parallel, stopping at the first hit.
         // Pairs let off by the planner's checker but not by the check's touching test are
         // tested along the move by the check's own test (AnimateOptions::peeled).
+        const bool checkTests = o.peeled && o.touching;
         std::set<std::pair<int, int>> checkEnds;
-        if (o.peeled && o.touching) {
+        if (checkTests) {
             for (const auto& pr : collidingPairs(*o.touching, tree.forward(statesAt(problem.start)), &moving)) checkEnds.insert(pr);
             for (const auto& pr : collidingPairs(*o.touching, tree.forward(statesAt(problem.goal)), &moving)) checkEnds.insert(pr);
         }
@@ -136,7 +137,7 @@ Animation animate(const KinematicTree& tree, const CollisionChecker& checker, co
                 if (!ends.count(pr)) {
                     tested.push_back(pr);
                     byPeeled.push_back(0);
-                } else if (o.peeled && o.touching && !checkEnds.count(pr)) {
+                } else if (checkTests && !checkEnds.count(pr)) {
                     tested.push_back(pr);
                     byPeeled.push_back(1);
                 }

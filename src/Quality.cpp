@@ -2,6 +2,7 @@
 
 #include "transformable/Refine.h"
 
+#include "FigureFrame.h"
 #include "LatticeSampling.h"
 
 #include <tbb/parallel_for.h>
@@ -58,11 +59,8 @@ DesignQuality measureDesign(const QualityInput& in) {
     q.sourceSurfaceKept = surfaceKept(*in.source, kept);
 
     // The figure's frame: left-right, up, front.
-    const Vec3 ex = glm::normalize(in.leftRight);
-    Vec3 ey = in.up - glm::dot(in.up, ex) * ex;
-    if (glm::length(ey) < 1e-9) ey = std::abs(ex.x) < 0.9 ? Vec3(1, 0, 0) : Vec3(0, 1, 0);
-    ey = glm::normalize(ey - glm::dot(ey, ex) * ex);
-    const Vec3 ez = glm::cross(ex, ey);
+    const internal::FigureFrame frame = internal::figureFrame(in.leftRight, in.up);
+    const Vec3 &ex = frame.x, &ey = frame.y, &ez = frame.z;
     auto toFrame = [&](const Vec3& p) { return Vec3(glm::dot(p, ex), glm::dot(p, ey), glm::dot(p, ez)); };
     std::vector<Box3> moved(n);
     Box3 all;

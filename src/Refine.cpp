@@ -136,6 +136,39 @@ inline LatticeCell cellOf(const VoxelLattice& l, const Vec3& p) {
     return {int(std::floor(u.x)), int(std::floor(u.y)), int(std::floor(u.z))};
 }
 
+// The sum of `value` over `cells` shifted by d, with `outside` for each one off lattice `l`
+// (`value` is per voxel of `l`): the score of one position of a ShiftGrid search.
+inline double shiftedSum(const std::vector<LatticeCell>& cells, const int d[3], const VoxelLattice& l,
+                         const std::vector<float>& value, double outside) {
+    double e = 0.0;
+    for (const LatticeCell& c : cells) {
+        const int x = c.i + d[0], y = c.j + d[1], z = c.k + d[2];
+        if (x < 0 || y < 0 || z < 0 || x >= l.nx || y >= l.ny || z >= l.nz) e += outside;
+        else e += double(value[l.index(x, y, z)]);
+    }
+    return e;
+}
+
+// Every candidate of a ShiftGrid search at once: for q = r * grid.size() + g, the sum over
+// the sides (the part, and its partner mirrored) of shiftedSum of the side's cells under
+// rotation r at position g. Deterministic: one score per candidate, whatever the threads.
+inline std::vector<double> scoreShifts(const ShiftGrid& grid, const std::vector<std::vector<LatticeCell>> base[2], int sides,
+                                       const VoxelLattice& l, const std::vector<float>* value[2], double outside) {
+    const size_t P = grid.size(), C = P * base[0].size();
+    std::vector<double> score(C);
+    tbb::parallel_for(size_t(0), C, [&](size_t q) {
+        const size_t r = q / P, g = q % P;
+        double e = 0.0;
+        for (int side = 0; side < sides; ++side) {
+            int d[3];
+            grid.shift(g, side == 1, d);
+            e += shiftedSum(base[side][r], d, l, *value[side], outside);
+        }
+        score[q] = e;
+    });
+    return score;
+}
+
 class Refiner {
 public:
     Refiner(const RefineInput& in, const RefineOptions& o) : in_(in), o_(o), s_(*in.source), L_(s_.lattice) {
@@ -146,11 +179,12 @@ public:
         if (in.start->label.size() != s_.size()) throw std::invalid_argument("refine: the start labels are not of the source");
         field_ = internal::makeTargetField(s_.lattice.h, in.target, *in.targetSkeleton, in.bones, o.capsuleRadius);
         if (o.hullCost >= 0.0) internal::addSilhouettes(field_, in.plane.normal, in.up);
-        for (size_t c = 0; c < field_.grid.count(); ++c)
-            if (field_.outside[c] == 0.0f) {
-                const auto ijk = field_.grid.ijk(c);
-                targetBox_.extend(field_.grid.centre(ijk[0], ijk[1], ijk[2]));
-            }
+        if (o.globalFit && !o.globalWide)
+            for (size_t c = 0; c < field_.grid.count(); ++c)
+                if (field_.outside[c] == 0.0f) {
+                    const auto ijk = field_.grid.ijk(c);
+                    targetBox_.extend(field_.grid.centre(ijk[0], ijk[1], ijk[2]));
+                }
         transforms_ = in.transforms;
         const std::vector<float> depth = depthBelowSurface(s_);
         const size_t V = s_.size();
@@ -181,8 +215,7 @@ public:
             }
             smoothLabels();
             r.reattached += connect();
-            globalRound_ = round == 0;
-            if (o_.fitTransforms && round + 1 < rounds) fitTransforms();
+            if (o_.fitTransforms && round + 1 < rounds) fitTransforms(round == 0);
         }
         // Settling: the overlap made dear, so that no part ends inside another; every change
         // keeps each part in one piece, so nothing needs reconnecting afterwards.
@@ -384,7 +417,7 @@ private:
         for (size_t v = 0; v < s_.size(); ++v) {
             if (fixed_[v]) continue;
             const int16_t now = label_[v];
-            if (now >= 0 && others(v, size_t(now)) == 0) continue;  // only voxels in another part's way
+            if (now >= 0 && others(v, size_t(now)) == 0) continue;  // only voxels in another part's way, or left out
             if (!removable(v)) continue;
             add(v, now, -1);
             int16_t best = now;
@@ -458,11 +491,10 @@ private:
 
     // Coordinate descent on each part's transform (a mirrored pair together, mirrored; a
     // central part within the sagittal plane), steps halving from 4 voxels and 8 degrees.
-    void fitTransforms() {
+    // `global`: the first round, which also searches globally when options ask (globalFit).
+    void fitTransforms(bool global) {
         const Vec3 nrm = glm::normalize(in_.plane.normal);
-        RigidTransform mirror;  // the reflection about the sagittal plane
-        mirror.rotation = glm::dmat3(1.0) - 2.0 * glm::outerProduct(nrm, nrm);
-        mirror.translation = 2.0 * glm::dot(in_.plane.point, nrm) * nrm;
+        const RigidTransform mirror = mirrorMap();
         std::vector<std::vector<uint32_t>> samples(n_);
         std::vector<size_t> count(n_, 0);
         for (size_t v = 0; v < s_.size(); ++v)
@@ -496,16 +528,16 @@ private:
             };
             RigidTransform d;  // the move so far, in target space
             double best = total(d);
-            if (o_.globalFit && globalRound_) {
+            if (o_.globalFit && global) {
                 // Global: every axis-aligned turn about the image's centre, to every position on
                 // a coarse grid over the target's lattice, scored on a few samples.
-                const size_t sub = std::max<size_t>(1, samples[i].size() / size_t(std::max(1, o_.globalSamples)));
-                std::vector<uint32_t> few, fewM;
-                for (size_t k = 0; k < samples[i].size(); k += sub) few.push_back(samples[i][k]);
-                if (paired) {
-                    const size_t subM = std::max<size_t>(1, samples[size_t(m)].size() / size_t(std::max(1, o_.globalSamples)));
-                    for (size_t k = 0; k < samples[size_t(m)].size(); k += subM) fewM.push_back(samples[size_t(m)][k]);
-                }
+                auto fewOf = [&](const std::vector<uint32_t>& all) {
+                    const size_t sub = std::max<size_t>(1, all.size() / size_t(std::max(1, o_.globalSamples)));
+                    std::vector<uint32_t> few;
+                    for (size_t k = 0; k < all.size(); k += sub) few.push_back(all[k]);
+                    return few;
+                };
+                const std::vector<uint32_t> few = fewOf(samples[i]), fewM = paired ? fewOf(samples[size_t(m)]) : std::vector<uint32_t>();
                 const ShiftGrid grid(o_.globalWide ? field_.grid.bounds() : targetBox_, L_.h, o_.globalStride, in_.plane,
                                      central, paired, "a global fit");
                 std::vector<glm::dmat3> rotations;
@@ -542,22 +574,8 @@ private:
                         for (uint32_t v : vs) base[side][r].push_back(cellOf(G, T.apply(Vec3(s_.x[v], s_.y[v], s_.z[v]))));
                     }
                 }
-                std::vector<double> score(C);
-                tbb::parallel_for(size_t(0), C, [&](size_t q) {
-                    const size_t r = q / P, g = q % P;
-                    double e = 0.0;
-                    for (int side = 0; side < (paired ? 2 : 1); ++side) {
-                        int dv[3];
-                        grid.shift(g, side == 1, dv);
-                        const std::vector<float>& cost = side ? cost1 : cost0;
-                        for (const LatticeCell& c : base[side][r]) {
-                            const int x = c.i + dv[0], y = c.j + dv[1], z = c.k + dv[2];
-                            if (x < 0 || y < 0 || z < 0 || x >= G.nx || y >= G.ny || z >= G.nz) e += offGrid;
-                            else e += double(cost[G.index(x, y, z)]);
-                        }
-                    }
-                    score[q] = e;
-                });
+                const std::vector<float>* costs[2] = {&cost0, &cost1};
+                const std::vector<double> score = scoreShifts(grid, base, paired ? 2 : 1, G, costs, offGrid);
                 // The best few on all samples (ties to the lower index: deterministic).
                 std::vector<size_t> rank(C);
                 for (size_t q = 0; q < C; ++q) rank[q] = q;
@@ -663,6 +681,82 @@ private:
         return m;
     }
 
+    // The map T(x) = R (x - p) + c (c the centre of part i's target region) that pulls the
+    // region back onto the most worth in the source: R among the axis-aligned turns (a central
+    // part's keep the sagittal normal; unless latticeAligned, the part's own turn too), p on a
+    // ShiftGrid over the source scored on a sample of the region, then refined by halving
+    // steps down to one voxel on all of it. With a partner m (>= 0), its region pulled back by
+    // M T M counts as well.
+    RigidTransform bestPlacement(size_t i, int m, bool central, const std::vector<std::vector<Vec3>>& region,
+                                 const std::vector<float>& worth, const RigidTransform& M) const {
+        const bool paired = m >= 0;
+        const Vec3 nrm = glm::normalize(in_.plane.normal);
+        Vec3 c(0.0);
+        for (const Vec3& y : region[i]) c += y;
+        c /= double(region[i].size());
+        if (central) c = in_.plane.project(c);
+        std::vector<glm::dmat3> rotations;
+        for (const glm::dmat3& R : axisTurns())
+            if (!central || std::abs(glm::dot(R * nrm, nrm)) > 0.999) rotations.push_back(R);
+        if (!o_.latticeAligned) rotations.push_back(transforms_[i].rotation);
+        // x = R^T (y - c) + p; the partner's x' = M (R^T (M y' - c) + p).
+        auto mapOf = [&](const glm::dmat3& R, const Vec3& p) {
+            RigidTransform t;
+            t.rotation = R;
+            t.translation = c - R * p;
+            return t;
+        };
+        auto score = [&](const RigidTransform& t) {
+            double e = 0.0;
+            for (int side = 0; side < (paired ? 2 : 1); ++side) {
+                const RigidTransform inv = (side ? M.then(t).then(M) : t).inverse();
+                for (const Vec3& y : region[side ? size_t(m) : i]) {
+                    const Vec3 x = inv.apply(y);
+                    const long long v = internal::voxelAt(L_, x.x, x.y, x.z);
+                    if (v >= 0) e += worth[size_t(v)];
+                }
+            }
+            return e;
+        };
+        const size_t coarse = std::max<size_t>(1, region[i].size() / size_t(std::max(1, o_.placeSamples)));
+        const ShiftGrid grid(L_.bounds(), L_.h, o_.placeStride, in_.plane, central, paired, "placing parts");
+        const size_t P = grid.size();
+        std::vector<std::vector<LatticeCell>> base[2];  // [side][rotation][sample]: the voxel at the grid's origin
+        for (int side = 0; side < (paired ? 2 : 1); ++side) {
+            const std::vector<Vec3>& ys = region[side ? size_t(m) : i];
+            base[side].resize(rotations.size());
+            for (size_t r = 0; r < rotations.size(); ++r) {
+                const RigidTransform t = mapOf(rotations[r], grid.origin);
+                const RigidTransform inv = (side ? M.then(t).then(M) : t).inverse();
+                for (size_t k = 0; k < ys.size(); k += coarse) base[side][r].push_back(cellOf(L_, inv.apply(ys[k])));
+            }
+        }
+        const std::vector<float>* worths[2] = {&worth, &worth};
+        const std::vector<double> scores = scoreShifts(grid, base, paired ? 2 : 1, L_, worths, 0.0);
+        const size_t bestQ = size_t(std::max_element(scores.begin(), scores.end()) - scores.begin());
+        const glm::dmat3 R = rotations[bestQ / P];
+        Vec3 p = grid.at(bestQ % P);
+        double best = score(mapOf(R, p));
+        for (double step = 0.5 * double(grid.stride) * L_.h; step >= 0.99 * L_.h; step *= 0.5) {
+            for (bool improved = true; improved;) {
+                improved = false;
+                for (int k = 0; k < 6; ++k) {
+                    Vec3 d(0.0);
+                    d[k / 2] = k % 2 ? -step : step;
+                    if (central) d -= glm::dot(d, nrm) * nrm;
+                    if (glm::length(d) < 1e-9) continue;
+                    const double e = score(mapOf(R, p + d));
+                    if (e > best + 1e-9) {
+                        best = e;
+                        p += d;
+                        improved = true;
+                    }
+                }
+            }
+        }
+        return mapOf(R, p);
+    }
+
     // Global placement (docs/design.md decision 16): each part's target region, the target
     // voxels nearest its bone, is pulled back into the source by a rigid map chosen among the
     // 24 axis-aligned turns (and, unless latticeAligned, the part's own) and every position on a coarse grid,
@@ -675,7 +769,6 @@ private:
         const VoxelLattice& G = field_.grid;
         const size_t V = s_.size();
         const RigidTransform M = mirrorMap();
-        const Vec3 nrm = glm::normalize(in_.plane.normal);
         std::vector<std::vector<Vec3>> region(n_);
         for (size_t c = 0; c < G.count(); ++c)
             if (field_.outside[c] == 0.0f && field_.region[c] < n_) {
@@ -684,125 +777,45 @@ private:
             }
         // Per source lattice voxel: what claiming it is worth (0: outside or claimed).
         std::vector<float> worth(L_.count(), 0.0f);
-        for (size_t v = 0; v < V; ++v) worth[s_.voxel[v]] = droppable_[v] ? 1.0f : float(1.0 + o_.placeShellBonus);
+        auto worthOf = [&](size_t v) { return droppable_[v] ? 1.0f : float(1.0 + o_.placeShellBonus); };
+        for (size_t v = 0; v < V; ++v) worth[s_.voxel[v]] = worthOf(v);
         std::vector<int16_t> claim(V, kNone);
-        const std::vector<glm::dmat3> turns = axisTurns();
         std::vector<size_t> order(n_);
         for (size_t i = 0; i < n_; ++i) order[i] = i;
         std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) { return region[a].size() > region[b].size(); });
-        const Box3 box = L_.bounds();
         for (int pass = 0; pass < std::max(1, o_.placePasses); ++pass) {
-        std::vector<char> done(n_, 0);
-        for (size_t i : order) {
-            if (done[i] || region[i].empty()) continue;
-            const int m = i < in_.mirror.size() ? in_.mirror[i] : -1;
-            const bool central = m == int(i), paired = m >= 0 && !central && !region[size_t(m)].empty();
-            done[i] = 1;
-            if (paired) done[size_t(m)] = 1;
-            if (pass > 0)  // placed again: its voxels (and its partner's) are free meanwhile
-                for (size_t v = 0; v < V; ++v)
-                    if (claim[v] == int16_t(i) || (paired && claim[v] == int16_t(m))) {
-                        claim[v] = kNone;
-                        worth[s_.voxel[v]] = droppable_[v] ? 1.0f : float(1.0 + o_.placeShellBonus);
-                    }
-            Vec3 c(0.0);
-            for (const Vec3& y : region[i]) c += y;
-            c /= double(region[i].size());
-            if (central) c = in_.plane.project(c);
-            std::vector<glm::dmat3> rotations;
-            for (const glm::dmat3& R : turns)
-                if (!central || std::abs(glm::dot(R * nrm, nrm)) > 0.999) rotations.push_back(R);
-            if (!o_.latticeAligned) rotations.push_back(transforms_[i].rotation);
-            // T(x) = R (x - p) + c, so x = R^T (y - c) + p; the partner's x' = M (R^T (M y' - c) + p).
-            auto mapOf = [&](const glm::dmat3& R, const Vec3& p) {
-                RigidTransform t;
-                t.rotation = R;
-                t.translation = c - R * p;
-                return t;
-            };
-            auto score = [&](const RigidTransform& t, size_t stride) {
-                double e = 0.0;
+            std::vector<char> done(n_, 0);
+            for (size_t i : order) {
+                if (done[i] || region[i].empty()) continue;
+                const int m = i < in_.mirror.size() ? in_.mirror[i] : -1;
+                const bool central = m == int(i), paired = m >= 0 && !central && !region[size_t(m)].empty();
+                done[i] = 1;
+                if (paired) done[size_t(m)] = 1;
+                if (pass > 0)  // placed again: its voxels (and its partner's) are free meanwhile
+                    for (size_t v = 0; v < V; ++v)
+                        if (claim[v] == int16_t(i) || (paired && claim[v] == int16_t(m))) {
+                            claim[v] = kNone;
+                            worth[s_.voxel[v]] = worthOf(v);
+                        }
+                transforms_[i] = bestPlacement(i, paired ? m : -1, central, region, worth, M);
+                if (paired) transforms_[size_t(m)] = M.then(transforms_[i]).then(M);
+                if (o_.latticeAligned) {
+                    transforms_[i] = snapped(transforms_[i]);
+                    if (paired) transforms_[size_t(m)] = snapped(transforms_[size_t(m)]);
+                }
+                // Claim: the unclaimed source voxels whose images land in the part's own region.
                 for (int side = 0; side < (paired ? 2 : 1); ++side) {
                     const size_t k = side ? size_t(m) : i;
-                    const RigidTransform inv = (side ? M.then(t).then(M) : t).inverse();
-                    const std::vector<Vec3>& ys = region[k];
-                    for (size_t s = 0; s < ys.size(); s += stride) {
-                        const Vec3 x = inv.apply(ys[s]);
-                        const long long v = internal::voxelAt(L_, x.x, x.y, x.z);
-                        if (v >= 0) e += worth[size_t(v)];
-                    }
-                }
-                return e;
-            };
-            const size_t coarse = std::max<size_t>(1, region[i].size() / size_t(std::max(1, o_.placeSamples)));
-            const ShiftGrid grid(box, L_.h, o_.placeStride, in_.plane, central, paired, "placing parts");
-            const size_t P = grid.size(), C = P * rotations.size();
-            // Positions p on the grid over the source (on the plane for a central part).
-            std::vector<std::vector<LatticeCell>> base[2];  // [side][rotation][sample]: the voxel at the grid's origin
-            for (int side = 0; side < (paired ? 2 : 1); ++side) {
-                const std::vector<Vec3>& ys = region[side ? size_t(m) : i];
-                base[side].resize(rotations.size());
-                for (size_t r = 0; r < rotations.size(); ++r) {
-                    const RigidTransform t = mapOf(rotations[r], grid.origin);
-                    const RigidTransform inv = (side ? M.then(t).then(M) : t).inverse();
-                    for (size_t k = 0; k < ys.size(); k += coarse) base[side][r].push_back(cellOf(L_, inv.apply(ys[k])));
-                }
-            }
-            std::vector<double> scores(C);
-            tbb::parallel_for(size_t(0), C, [&](size_t q) {
-                const size_t r = q / P, g = q % P;
-                double e = 0.0;
-                for (int side = 0; side < (paired ? 2 : 1); ++side) {
-                    int d[3];
-                    grid.shift(g, side == 1, d);
-                    for (const LatticeCell& c : base[side][r]) {
-                        const int x = c.i + d[0], y = c.j + d[1], z = c.k + d[2];
-                        if (x < 0 || y < 0 || z < 0 || x >= L_.nx || y >= L_.ny || z >= L_.nz) continue;
-                        e += worth[L_.index(x, y, z)];
-                    }
-                }
-                scores[q] = e;
-            });
-            const size_t bestQ = size_t(std::max_element(scores.begin(), scores.end()) - scores.begin());
-            const glm::dmat3 R = rotations[bestQ / P];
-            Vec3 p = grid.at(bestQ % P);
-            double best = score(mapOf(R, p), 1);
-            for (double s = 0.5 * double(grid.stride) * L_.h; s >= 0.99 * L_.h; s *= 0.5) {
-                for (bool improved = true; improved;) {
-                    improved = false;
-                    for (int k = 0; k < 6; ++k) {
-                        Vec3 d(0.0);
-                        d[k / 2] = k % 2 ? -s : s;
-                        if (central) d -= glm::dot(d, nrm) * nrm;
-                        if (glm::length(d) < 1e-9) continue;
-                        const double e = score(mapOf(R, p + d), 1);
-                        if (e > best + 1e-9) {
-                            best = e;
-                            p += d;
-                            improved = true;
-                        }
+                    for (size_t v = 0; v < V; ++v) {
+                        if (claim[v] != kNone) continue;
+                        const Vec3 y = transforms_[k].apply(Vec3(s_.x[v], s_.y[v], s_.z[v]));
+                        const long long cell = internal::voxelAt(G, y.x, y.y, y.z);
+                        if (cell < 0 || field_.outside[size_t(cell)] > 0.0f || field_.region[size_t(cell)] != k) continue;
+                        claim[v] = int16_t(k);
+                        worth[s_.voxel[v]] = 0.0f;
                     }
                 }
             }
-            transforms_[i] = mapOf(R, p);
-            if (paired) transforms_[size_t(m)] = M.then(transforms_[i]).then(M);
-            if (o_.latticeAligned) {
-                transforms_[i] = snapped(transforms_[i]);
-                if (paired) transforms_[size_t(m)] = snapped(transforms_[size_t(m)]);
-            }
-            // Claim: the unclaimed source voxels whose images land in the part's own region.
-            for (int side = 0; side < (paired ? 2 : 1); ++side) {
-                const size_t k = side ? size_t(m) : i;
-                for (size_t v = 0; v < V; ++v) {
-                    if (claim[v] != kNone) continue;
-                    const Vec3 y = transforms_[k].apply(Vec3(s_.x[v], s_.y[v], s_.z[v]));
-                    const long long cell = internal::voxelAt(G, y.x, y.y, y.z);
-                    if (cell < 0 || field_.outside[size_t(cell)] > 0.0f || field_.region[size_t(cell)] != k) continue;
-                    claim[v] = int16_t(k);
-                    worth[s_.voxel[v]] = 0.0f;
-                }
-            }
-        }
         }
         // The labels: claimed voxels their part's; the rest the nearest claimed voxel's (breadth first).
         std::deque<size_t> queue;
@@ -944,8 +957,7 @@ private:
     std::vector<RigidTransform> transforms_;  // the parts' transforms (moved by fitTransforms)
     std::vector<Vec3> sitePoints_;   // per part, the point its site voxel is nearest to
     double overlapWeight_ = 0.0;     // (b) now (dearer while settling)
-    Box3 targetBox_;                 // around the target's voxel centres
-    bool globalRound_ = false;       // fitTransforms also searches globally (the first round)
+    Box3 targetBox_;                 // around the target's voxel centres (for a global fit within it)
 };
 
 }  // namespace

@@ -1,6 +1,7 @@
 #include "TargetField.h"
 
 #include "DistanceTransform.h"
+#include "FigureFrame.h"
 #include "LatticeSampling.h"
 
 #include <tbb/parallel_for.h>
@@ -78,11 +79,8 @@ TargetField makeTargetField(double h, const Solid* target, const Skeleton& T, co
 
 void addSilhouettes(TargetField& f, const Vec3& leftRight, const Vec3& up) {
     const VoxelLattice& G = f.grid;
-    const Vec3 ex = glm::normalize(leftRight);
-    Vec3 ey = up - glm::dot(up, ex) * ex;
-    if (glm::length(ey) < 1e-9) ey = std::abs(ex.x) < 0.9 ? Vec3(1, 0, 0) : Vec3(0, 1, 0);
-    ey = glm::normalize(ey - glm::dot(ey, ex) * ex);
-    const Vec3 ez = glm::cross(ex, ey);
+    const FigureFrame frame = figureFrame(leftRight, up);
+    const Vec3 &ex = frame.x, &ey = frame.y, &ez = frame.z;
     // Figure-frame coordinates in voxels, offset so that every voxel of the lattice projects
     // into [0, extent) on each axis.
     const Vec3 corner = G.centre(0, 0, 0), far = G.centre(G.nx - 1, G.ny - 1, G.nz - 1);

@@ -152,6 +152,15 @@ RefineResult refineOnThreads(const Refined& r, const RefineOptions& o, size_t th
     return refineScene(r.scene, r.segmentation, o);
 }
 
+// The reflection about a plane, as a rigid map (computed here, independently of Refine.cpp).
+RigidTransform reflectionAbout(const Plane& plane) {
+    const Vec3 n = glm::normalize(plane.normal);
+    RigidTransform m;
+    m.rotation = glm::dmat3(1.0) - 2.0 * glm::outerProduct(n, n);
+    m.translation = 2.0 * glm::dot(plane.point, n) * n;
+    return m;
+}
+
 DesignQuality quality(const Refined& r, const Solid& kept, const Labeling& lab) {
     QualityInput q;
     q.source = &r.scene.source.solid;
@@ -240,9 +249,7 @@ TEST(Refine, FittedTransformsStayMirroredAndFitBetter) {
     EXPECT_EQ(one.labeling.label, two.labeling.label);
     ASSERT_EQ(one.transforms.size(), r.segmentation.transforms.size());
     const Vec3 n = glm::normalize(r.scene.prepared.plane.normal);
-    RigidTransform m;
-    m.rotation = glm::dmat3(1.0) - 2.0 * glm::outerProduct(n, n);
-    m.translation = 2.0 * glm::dot(r.scene.prepared.plane.point, n) * n;
+    const RigidTransform m = reflectionAbout(r.scene.prepared.plane);
     const Skeleton& S = r.segmentation.skeleton;
     size_t pairs = 0;
     for (size_t i = 0; i < one.transforms.size(); ++i)
@@ -304,9 +311,7 @@ TEST_P(PlaceScenes, AlignedConnectedAndNotInsideEachOther) {
         for (int a = 0; a < 3; ++a) EXPECT_NEAR(d[a], std::round(d[a]), 1e-6) << "part " << i << " axis " << a;
     }
     const Vec3 n = glm::normalize(r.scene.prepared.plane.normal);
-    RigidTransform m;
-    m.rotation = glm::dmat3(1.0) - 2.0 * glm::outerProduct(n, n);
-    m.translation = 2.0 * glm::dot(r.scene.prepared.plane.point, n) * n;
+    const RigidTransform m = reflectionAbout(r.scene.prepared.plane);
     const Skeleton& S = r.segmentation.skeleton;
     for (size_t i = 0; i < one.transforms.size(); ++i)
         for (size_t k = 0; k < one.transforms.size(); ++k) {
