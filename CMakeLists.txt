@@ -56,6 +56,7 @@ add_library(transformable_lib STATIC
   src/Skeleton.cpp
   src/Prepare.cpp
   src/Voxelize.cpp
+  src/Fidelity.cpp
   src/Volume.cpp
   src/BoneTransform.cpp
   src/Objective.cpp

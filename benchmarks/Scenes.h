@@ -13,7 +13,9 @@ inline transformable::PreparedScene loadScene(const std::string& name, long long
     transformable::Scene scene =
         transformable::io::readScene(std::string(TRANSFORMABLE_SOURCE_DIR) + "/scenes/" + name + "/scene.json");
     scene.resolution = resolution;
-    return transformable::prepareScene(scene);
+    transformable::PrepareSceneOptions o;
+    o.fidelity = false;  // measured by bench_volume BM_Fidelity, not in every setup
+    return transformable::prepareScene(scene, o);
 }
 
 }  // namespace bench

@@ -7,6 +7,7 @@
 #include "Scenes.h"
 
 #include "transformable/BoneTransform.h"
+#include "transformable/Fidelity.h"
 #include "transformable/Volume.h"
 #include "transformable/Voxelize.h"
 
@@ -62,6 +63,19 @@ void BM_Voxelize(benchmark::State& state) {
     o.resolution = state.range(0);
     for (auto _ : state) benchmark::DoNotOptimize(voxelize(f.inputs.source, o).solid.weightSum);
     state.counters["voxels"] = double(f.source.size());
+}
+
+// Fidelity.h on the car (source) and the robot (target model on the car's lattice).
+void BM_Fidelity(benchmark::State& state) {
+    const Fixture& f = fixture(int(state.range(0)));
+    FidelityResult r;
+    for (auto _ : state) {
+        r = measureFidelity(f.inputs.source, f.source);
+        benchmark::DoNotOptimize(r.meanDistanceVoxels);
+        benchmark::DoNotOptimize(measureFidelity(f.prepared.targetModel, f.target).meanDistanceVoxels);
+    }
+    state.counters["samples"] = double(r.samples);
+    state.counters["area_lost"] = r.areaLostFraction;
 }
 
 void BM_Label(benchmark::State& state) {
@@ -211,6 +225,7 @@ void BM_Q123_OpenVdbCsg(benchmark::State& state) {
 }  // namespace
 
 BENCHMARK(BM_Voxelize)->Arg(64)->Arg(128)->Arg(256)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Fidelity)->Arg(64)->Arg(128)->Arg(256)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Label)->Arg(64)->Arg(128)->Arg(256)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Q123_Exact)->Arg(64)->Arg(128)->Arg(256)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_LabelAndQ123_Exact)->Arg(64)->Arg(128)->Arg(256)->Unit(benchmark::kMillisecond);

@@ -42,6 +42,25 @@ openvdb::FloatGrid::Ptr solidDistance(const Solid& s, int band) {
     return openvdb::tools::levelSetRebuild(*field, 0.0f, float(band), float(band));
 }
 
+// The zero level of a distance grid as one of our meshes (outward, counter-clockwise).
+TriangleMesh zeroLevel(const openvdb::FloatGrid& grid) {
+    std::vector<openvdb::Vec3s> points;
+    std::vector<openvdb::Vec3I> tris;
+    std::vector<openvdb::Vec4I> quads;
+    openvdb::tools::volumeToMesh(grid, points, tris, quads, 0.0, 0.0, true);
+    TriangleMesh m;
+    for (const auto& v : points) m.vertices.emplace_back(v.x(), v.y(), v.z());
+    // OpenVDB winds its polygons the other way round from ours (outward, counter-clockwise).
+    for (const auto& t : tris) m.triangles.push_back({t[0], t[2], t[1]});
+    for (const auto& q : quads) {
+        m.triangles.push_back({q[0], q[2], q[1]});
+        m.triangles.push_back({q[0], q[3], q[2]});
+    }
+    if (diagnose(m).signedVolume < 0)
+        for (auto& t : m.triangles) std::swap(t[1], t[2]);
+    return m;
+}
+
 openvdb::BoolGrid::Ptr interiorMask(const Solid& s) {
     const VoxelLattice& l = s.lattice;
     auto mask = openvdb::BoolGrid::create(false);
@@ -68,6 +87,12 @@ SolidGridStats solidGridStats(const Solid& s) {
     r.interiorLeafVoxels = size_t(mask->tree().activeLeafVoxelCount());
     r.interiorTiles = size_t(mask->tree().activeTileCount());
     return r;
+}
+
+TriangleMesh solidSurface(const Solid& s) {
+    openvdb::initialize();
+    if (s.size() == 0) return {};
+    return zeroLevel(*solidDistance(s, 3));
 }
 
 PartExtraction extractParts(const Solid& s, const Labeling& lab, const ExtractOptions& o) {
@@ -173,20 +198,7 @@ PartExtraction extractParts(const Solid& s, const Labeling& lab, const std::vect
                     if (d < background) acc.setValue(openvdb::Coord(i, j, k), std::max(d, -background));
                 }
         }
-        std::vector<openvdb::Vec3s> points;
-        std::vector<openvdb::Vec3I> tris;
-        std::vector<openvdb::Vec4I> quads;
-        openvdb::tools::volumeToMesh(*grid, points, tris, quads, 0.0, 0.0, true);
-        TriangleMesh& m = out.meshes[p];
-        for (const auto& v : points) m.vertices.emplace_back(v.x(), v.y(), v.z());
-        // OpenVDB winds its polygons the other way round from ours (outward, counter-clockwise).
-        for (const auto& t : tris) m.triangles.push_back({t[0], t[2], t[1]});
-        for (const auto& q : quads) {
-            m.triangles.push_back({q[0], q[2], q[1]});
-            m.triangles.push_back({q[0], q[3], q[2]});
-        }
-        if (diagnose(m).signedVolume < 0)
-            for (auto& t : m.triangles) std::swap(t[1], t[2]);
+        out.meshes[p] = zeroLevel(*grid);
     });
     out.fields = fields;
     return out;

@@ -6,6 +6,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <algorithm>
 #include <cstdio>
 
 namespace transformable {
@@ -120,6 +121,71 @@ double defaultMemoryBudget() {
     return 0.5 * double(pages) * double(size);
 }
 
+namespace {
+
+long long roundUp8(double r) { return 8 * (long long)std::ceil(r / 8.0 - 1e-9); }
+
+ResolutionProbe probe(const TriangleMesh& source, const TriangleMesh* target, long long resolution,
+                      const ResolutionSearchOptions& o) {
+    ResolutionProbe p;
+    p.resolution = resolution;
+    VoxelizeOptions vo;
+    vo.resolution = resolution;
+    try {
+        const VoxelizeResult s = voxelize(source, vo);
+        p.sourceThinLost = measureFidelity(source, s.solid, o.fidelity).thinLostFraction;
+        if (target) {
+            p.targetThinLost = 1.0;  // until measured: a grid that keeps no voxel of the target
+            p.targetThinLost = measureFidelity(*target, voxelizeLike(*target, s.solid).solid, o.fidelity).thinLostFraction;
+        }
+    } catch (const InputError&) {  // the mesh encloses no voxel at this resolution: all of it lost
+        if (p.sourceThinLost == 0.0) p.sourceThinLost = 1.0;
+    }
+    p.keeps = p.sourceThinLost <= o.threshold && p.targetThinLost <= o.threshold;
+    return p;
+}
+
+std::string percent(double f) {
+    char b[32];
+    std::snprintf(b, sizeof b, "%.1f %%", 100.0 * f);
+    return b;
+}
+
+std::string gib(double bytes) {
+    char b[32];
+    std::snprintf(b, sizeof b, "%.1f GiB", bytes / 1073741824.0);
+    return b;
+}
+
+}  // namespace
+
+ResolutionSearch keepingResolution(const TriangleMesh& source, const TriangleMesh* target,
+                                   const ResolutionSearchOptions& o) {
+    ResolutionSearch r;
+    const double budget = o.budget > 0.0 ? o.budget : defaultMemoryBudget();
+    r.largestFitting = fittingResolution(source, target, budget, o.upTo);
+    long long fails = o.failsAt, keeps = 0;
+    for (long long res = std::max<long long>(o.from, 8); res <= r.largestFitting;) {
+        r.probes.push_back(probe(source, target, res, o));
+        if (r.probes.back().keeps) {
+            keeps = res;
+            break;
+        }
+        fails = res;
+        if (res == r.largestFitting) break;
+        res = std::min(r.largestFitting, roundUp8(1.5 * double(res)));
+    }
+    while (keeps > 0 && fails > 0 && keeps - fails > 8) {
+        const long long mid = roundUp8(0.5 * double(fails + keeps));
+        if (mid >= keeps) break;
+        r.probes.push_back(probe(source, target, mid, o));
+        (r.probes.back().keeps ? keeps : fails) = mid;
+    }
+    r.resolution = keeps;
+    if (keeps > 0) r.bytes = estimateMemory(source, target, keeps).bytes;
+    return r;
+}
+
 PreparedScene prepareScene(const Scene& scene, const PrepareSceneOptions& options) {
     using clock = std::chrono::steady_clock;
     auto since = [](clock::time_point t) { return std::chrono::duration<double>(clock::now() - t).count(); };
@@ -133,28 +199,77 @@ PreparedScene prepareScene(const Scene& scene, const PrepareSceneOptions& option
                          prepareOptionsFor(scene));
     p.prepareSeconds = since(t);
     const double budget = options.maxMemoryBytes > 0.0 ? options.maxMemoryBytes : defaultMemoryBudget();
+    const TriangleMesh* targetModel = p.hasTarget() ? &p.prepared.targetModel : nullptr;
+    if (scene.resolutionAuto) {
+        if (scene.voxelSize > 0.0) throw InputError(scene.file, "resolution \"auto\" and voxel_size exclude each other");
+        ResolutionSearchOptions so;
+        so.budget = budget;
+        t = clock::now();
+        p.search = keepingResolution(p.inputs.source, targetModel, so);
+        p.fidelitySeconds += since(t);
+        if (p.search.largestFitting == 0)
+            throw InputError(scene.file, "resolution auto: not even resolution 8 fits the memory budget of " + gib(budget) +
+                                             " (--max-memory)");
+        p.scene.resolution = p.search.resolution > 0 ? p.search.resolution : p.search.largestFitting;
+        if (p.search.resolution == 0)
+            p.warnings.push_back(scene.source + ": resolution auto: no resolution up to " +
+                                 std::to_string(p.search.largestFitting) +
+                                 " (the largest within the memory budget and 512) keeps the thin features; using it");
+    }
+    const Scene& used = p.scene;
     const MemoryEstimate est = estimateMemory(p.inputs.source, p.hasTarget() ? &p.prepared.targetModel : nullptr,
-                                              scene.resolution, scene.voxelSize);
+                                              used.resolution, used.voxelSize);
     if (est.bytes > budget) {
         char msg[400];
         const TriangleMesh* target = p.hasTarget() ? &p.prepared.targetModel : nullptr;
-        const long long fits = scene.voxelSize > 0.0 ? 0 : fittingResolution(p.inputs.source, target, budget, scene.resolution);
+        const long long fits = used.voxelSize > 0.0 ? 0 : fittingResolution(p.inputs.source, target, budget, used.resolution);
         std::snprintf(msg, sizeof msg,
                       "resolution %lld needs about %.1f GiB (%.3g voxels, %.3g occupied), over the memory budget of "
                       "%.1f GiB (--max-memory); %s",
-                      scene.resolution, est.bytes / 1073741824.0, est.latticeVoxels, est.occupiedVoxels,
+                      used.resolution, est.bytes / 1073741824.0, est.latticeVoxels, est.occupiedVoxels,
                       budget / 1073741824.0,
                       fits ? ("resolution " + std::to_string(fits) + " would fit").c_str()
-                           : scene.voxelSize > 0.0 ? "a larger voxel_size would fit" : "no resolution would fit");
+                           : used.voxelSize > 0.0 ? "a larger voxel_size would fit" : "no resolution would fit");
         throw InputError(scene.file, msg);
     }
     t = clock::now();
     VoxelizeOptions vo;
-    vo.resolution = scene.resolution;
-    vo.voxelSize = scene.voxelSize;
+    vo.resolution = used.resolution;
+    vo.voxelSize = used.voxelSize;
     p.source = voxelize(p.inputs.source, vo, scene.source);
     if (p.hasTarget()) p.target = voxelizeLike(p.prepared.targetModel, p.source.solid, scene.target.model);
     p.voxelizeSeconds = since(t);
+    if (!options.fidelity) return p;
+    t = clock::now();
+    p.sourceFidelity = measureFidelity(p.inputs.source, p.source.solid);
+    if (p.hasTarget()) p.targetFidelity = measureFidelity(p.prepared.targetModel, p.target.solid);
+    const double lost = std::max(p.sourceFidelity.thinLostFraction, p.targetFidelity.thinLostFraction);
+    if (!scene.resolutionAuto && lost > kThinLostThreshold) {
+        ResolutionSearchOptions so;
+        so.budget = budget;
+        so.from = roundUp8(double(used.resolution) + 1.0);
+        so.upTo = std::max(std::min<long long>(512, 4 * used.resolution), so.from);  // a few probes at most
+        so.failsAt = used.resolution;
+        p.search = keepingResolution(p.inputs.source, targetModel, so);
+    }
+    p.fidelitySeconds += since(t);
+    if (!scene.resolutionAuto) {
+        auto warn = [&](const std::string& file, const FidelityResult& f) {
+            if (f.thinLostFraction <= kThinLostThreshold) return;
+            std::string w = file + ": " + percent(f.thinLostFraction) +
+                            " of the surface is on features thinner than two voxels that resolution " +
+                            std::to_string(used.resolution) + " loses; ";
+            if (p.search.resolution > 0)
+                w += "resolution " + std::to_string(p.search.resolution) + " keeps them (estimated " + gib(p.search.bytes) +
+                     ", or --resolution auto)";
+            else
+                w += "no resolution up to " + std::to_string(p.search.largestFitting) +
+                     " keeps them";
+            p.warnings.push_back(w);
+        };
+        warn(scene.source, p.sourceFidelity);
+        if (p.hasTarget()) warn(scene.target.model, p.targetFidelity);
+    }
     return p;
 }
 

@@ -154,7 +154,7 @@ TEST(BadInput, BadScenes) {
         const char* what;
     } scenes[] = {
         {"unknown.json", {{"colour", "red"}}, "colour: unknown key"},
-        {"type.json", {{"resolution", "high"}}, "resolution: expected an integer"},
+        {"type.json", {{"resolution", "high"}}, "resolution: must be a whole number or \"auto\""},
         {"negative.json", {{"resolution", -64}}, "resolution: must be between"},
         {"absurd.json", {{"resolution", 1000000}}, "resolution: must be between"},
         {"weight.json", {{"weights", {{"w2", -1}}}}, "weights.w2"},

@@ -175,3 +175,23 @@ TEST(Scene, RefineHollowAndWeightProfiles) {
     EXPECT_NE(error(R"({"source": "a.obj", "target": {"skeleton": "b.json"}, "hollow": -3})").find("hollow"), std::string::npos);
     EXPECT_NE(error(R"({"source": "a.obj", "target": {"skeleton": "b.json"}, "weights": "fancy"})").find("weights"), std::string::npos);
 }
+
+TEST(Scene, ResolutionAuto) {
+    const std::string base = "{\"source\": \"a.obj\", \"target\": {\"skeleton\": \"t.json\"}, ";
+    std::istringstream a(base + "\"resolution\": \"auto\"}");
+    const transformable::Scene s = transformable::io::readScene(a, "a.json", "/tmp");
+    EXPECT_TRUE(s.resolutionAuto);
+    EXPECT_EQ(transformable::io::sceneToJson(s)["resolution"], "auto");
+    std::istringstream n(base + "\"resolution\": 96}");
+    const transformable::Scene t = transformable::io::readScene(n, "n.json", "/tmp");
+    EXPECT_FALSE(t.resolutionAuto);
+    EXPECT_EQ(transformable::io::sceneToJson(t)["resolution"], 96);
+    std::istringstream bad(base + "\"resolution\": \"fine\"}");
+    try {
+        transformable::io::readScene(bad, "bad.json", "/tmp");
+        FAIL() << "expected an InputError";
+    } catch (const transformable::InputError& e) {
+        EXPECT_EQ(e.file(), "bad.json");
+        EXPECT_NE(std::string(e.what()).find("resolution: must be a whole number or \"auto\""), std::string::npos) << e.what();
+    }
+}

@@ -48,6 +48,10 @@ struct SolidGridStats {
 };
 SolidGridStats solidGridStats(const Solid& solid);
 
+// The surface every part is cut from: the zero level of the solid's distance (as above),
+// a closed mesh, outward and counter-clockwise; empty for an empty solid.
+TriangleMesh solidSurface(const Solid& solid);
+
 namespace io {
 // Writes a solid's level set ("<name>_level_set") and interior mask ("<name>_interior").
 void writeSolidVdb(const std::string& path, const Solid& solid, const std::string& name,

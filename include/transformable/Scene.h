@@ -60,6 +60,7 @@ struct Scene {
     bool planePointGiven = false;
     Vec3 planePoint{0.0};             // default: source bounding-box centre
     long long resolution = 128;       // voxels along the longest source bbox side
+    bool resolutionAuto = false;      // "auto": the smallest from 64 that keeps thin features (Pipeline.h)
     double voxelSize = 0.0;           // explicit voxel size (0: from resolution)
     std::string volume = "exact";     // "exact" or "bbox"
     std::string sites = "point";      // Voronoi sites: "point" (bone centres) or "segment"

@@ -103,7 +103,11 @@ int runBatch(const std::string& manifestPath, const std::string& outDir, const s
                 };
                 if (key == "seed") job.args.seed = integer();
                 else if (key == "iterations") job.args.iterations = integer();
-                else if (key == "resolution") job.args.resolution = integer();
+                else if (key == "resolution") {
+                    if (v.is_string() && v.get<std::string>() == "auto") job.args.resolutionAuto = true;
+                    else if (v.is_string()) throw tf::InputError(manifestPath, at + ": expected an integer or \"auto\"");
+                    else job.args.resolution = integer();
+                }
                 else if (key == "threads") job.args.threads = int(integer());
                 else if (key == "volume") job.args.volume = text();
                 else if (key == "method") job.args.method = text();
@@ -208,6 +212,9 @@ int runSummarize(const std::vector<std::string>& dirs, const std::string& format
         {"source_surface_kept", {"quality", "source_surface_kept"}},
         {"largest_part_fraction", {"quality", "largest_part_fraction"}},
         {"components_per_part", {"quality", "components_per_part"}},
+        {"source_area_lost", {"inputs", "source", "fidelity", "area_lost_fraction"}},
+        {"source_thin_lost", {"inputs", "source", "fidelity", "thin_lost_fraction"}},
+        {"target_thin_lost", {"inputs", "target", "fidelity", "thin_lost_fraction"}},
         {"seconds_per_iteration", {"segmentation", "seconds_per_iteration"}},
         {"groups", {"planning", "groups"}},
         {"level2_seconds", {"planning", "level2_seconds"}},

@@ -8,6 +8,7 @@
 #include "transformable/Prepare.h"
 #include "transformable/Animate.h"
 #include "transformable/ExtractParts.h"
+#include "transformable/Fidelity.h"
 #include "transformable/io/GltfIO.h"
 #include "transformable/Segment.h"
 #include "transformable/Version.h"
@@ -99,12 +100,45 @@ void printSkeleton(const tf::Skeleton& s) {
             std::cout << "    pair    " << j.name << " / " << s.joints[size_t(j.mirror)].name << "\n";
 }
 
+json fidelityJson(const tf::FidelityResult& f) {
+    return {{"max_distance_voxels", f.maxDistanceVoxels},
+            {"mean_distance_voxels", f.meanDistanceVoxels},
+            {"area_lost_fraction", f.areaLostFraction},
+            {"thin_features", f.thinFeatureFraction},
+            {"thin_lost_fraction", f.thinLostFraction},
+            {"hidden_fraction", f.hiddenFraction},
+            {"samples", f.samples},
+            {"seconds", f.seconds}};
+}
+
+json searchJson(const tf::ResolutionSearch& s, bool automatic) {
+    json probes = json::array();
+    for (const auto& p : s.probes)
+        probes.push_back({{"resolution", p.resolution},
+                          {"source_thin_lost_fraction", p.sourceThinLost},
+                          {"target_thin_lost_fraction", p.targetThinLost},
+                          {"keeps", p.keeps}});
+    return {{"automatic", automatic},
+            {"threshold", tf::kThinLostThreshold},
+            {"keeping_resolution", s.resolution},
+            {"largest_fitting", s.largestFitting},
+            {"probes", probes}};
+}
+
+void printPrepared(const tf::PreparedScene& ps, bool quiet) {
+    for (const auto& w : ps.warnings) std::cerr << "transformable: warning: " << w << "\n";
+    if (!quiet && ps.scene.resolutionAuto)
+        std::cerr << "resolution auto: " << ps.scene.resolution << " (" << ps.search.probes.size() << " probed; source loses "
+                  << fmt(100.0 * ps.sourceFidelity.thinLostFraction) << " % of its area on thin features)" << std::endl;
+}
+
 int runPrepare(const std::string& scenePath, bool asJson) {
     const tf::Scene scene = tf::io::readScene(scenePath);
-    const tf::io::SceneInputs in = tf::io::loadSceneInputs(scene);
-    const tf::PrepareResult r =
-        tf::prepare(in.source, in.target, in.hasTargetModel ? &in.targetModel : nullptr, tf::prepareOptionsFor(scene));
+    const tf::PreparedScene ps = tf::prepareScene(scene);  // voxelized too, for the fidelity
+    const tf::io::SceneInputs& in = ps.inputs;
+    const tf::PrepareResult& r = ps.prepared;
     for (const auto& w : in.warnings) std::cerr << "transformable: warning: " << scene.target.skeleton << ": " << w << "\n";
+    printPrepared(ps, asJson);
     if (asJson) {
         json j;
         j["scene"] = scene.name;
@@ -116,6 +150,11 @@ int runPrepare(const std::string& scenePath, bool asJson) {
         j["source_bbox"] = json::array({vec(r.sourceBounds.min), vec(r.sourceBounds.max)});
         j["symmetry_plane"] = {{"normal", vec(r.plane.normal)}, {"point", vec(r.plane.point)}};
         j["embedded_joints_moved"] = r.embeddedJoints;
+        j["resolution"] = ps.scene.resolution;
+        j["voxel_size"] = ps.source.solid.lattice.h;
+        j["fidelity"] = {{"source", fidelityJson(ps.sourceFidelity)}};
+        if (ps.hasTarget()) j["fidelity"]["target"] = fidelityJson(ps.targetFidelity);
+        if (ps.search.ran()) j["resolution_search"] = searchJson(ps.search, scene.resolutionAuto);
         std::cout << j.dump(2) << std::endl;
         return 0;
     }
@@ -130,6 +169,14 @@ int runPrepare(const std::string& scenePath, bool asJson) {
               << "symmetry plane: normal " << fmt(r.plane.normal) << " through " << fmt(r.plane.point) << "\n"
               << "embedding moved " << r.embeddedJoints << " of " << r.embedded.joints.size()
               << " joints into the source bounding box\n";
+    auto fidelity = [](const char* label, const tf::FidelityResult& f) {
+        std::cout << label << fmt(100.0 * f.areaLostFraction) << " % of the area lost (" << fmt(100.0 * f.thinLostFraction)
+                  << " % on thin features), " << fmt(100.0 * f.thinFeatureFraction) << " % thinner than two voxels, distance "
+                  << fmt(f.meanDistanceVoxels) << " voxels mean, " << fmt(f.maxDistanceVoxels) << " max\n";
+    };
+    std::cout << "resolution " << ps.scene.resolution << " (voxel size " << fmt(ps.source.solid.lattice.h) << ")\n";
+    fidelity("source fidelity: ", ps.sourceFidelity);
+    if (ps.hasTarget()) fidelity("target fidelity: ", ps.targetFidelity);
     return 0;
 }
 
@@ -155,8 +202,10 @@ int runMeasure(const MeasureArgs& m) {
     oa.voxelSize = m.voxelSize;
     const tf::VoxelizeResult va = tf::voxelize(meshA, oa, m.a);
     tf::VoxelizeResult vb;
+    tf::TriangleMesh meshB;
     if (!m.b.empty()) {
-        vb = tf::voxelizeLike(tf::io::readMesh(m.b).mesh, va.solid, m.b);
+        meshB = tf::io::readMesh(m.b).mesh;
+        vb = tf::voxelizeLike(meshB, va.solid, m.b);
     }
     auto solidVolume = [&](const tf::Solid& s) {
         return mode == tf::VolumeMode::Exact ? s.volume() : tf::overlap(s, s, {}, mode).intersection;
@@ -170,7 +219,8 @@ int runMeasure(const MeasureArgs& m) {
                     {"shells", v.diagnostics.shells},
                     {"overlapping_shells", v.overlappingShells},
                     {"reoriented_triangles", v.reorientedTriangles},
-                    {"inside_test", tf::toString(v.solid.insideTest)}};
+                    {"inside_test", tf::toString(v.solid.insideTest)},
+                    {"fidelity", fidelityJson(tf::measureFidelity(file == m.a ? meshA : meshB, v.solid))}};
     };
     j["a"] = describe(m.a, va);
     size_t active = va.solid.size();
@@ -201,11 +251,17 @@ int runMeasure(const MeasureArgs& m) {
     row("  volume", fmt(j["a"]["volume"].get<double>()) + " (" + m.volume + ")");
     row("  closed", va.diagnostics.closed ? "yes" : "no");
     row("  inside test", std::string(tf::toString(va.solid.insideTest)) + (va.overlappingShells ? " (overlapping shells, union counted once)" : ""));
+    auto lost = [&](const json& f) {
+        row("  area lost", fmt(100.0 * f["area_lost_fraction"].get<double>()) + " % (" +
+                               fmt(100.0 * f["thin_lost_fraction"].get<double>()) + " % on features thinner than two voxels)");
+    };
+    lost(j["a"]["fidelity"]);
     if (!m.b.empty()) {
         row("B", m.b);
         row("  volume", fmt(j["b"]["volume"].get<double>()) + " (" + m.volume + ")");
         row("  closed", vb.diagnostics.closed ? "yes" : "no");
         row("  inside test", std::string(tf::toString(vb.solid.insideTest)) + (vb.overlappingShells ? " (overlapping shells, union counted once)" : ""));
+        lost(j["b"]["fidelity"]);
         row("intersection", fmt(j["intersection"].get<double>()));
         row("difference", fmt(j["difference"].get<double>()));
     }

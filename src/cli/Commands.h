@@ -12,9 +12,21 @@
 #include <string>
 #include <vector>
 
+namespace transformable {
+struct FidelityResult;
+struct ResolutionSearch;
+struct PreparedScene;
+}  // namespace transformable
+
 namespace transformable::cli {
 
 using nlohmann::json;
+
+// report.json / --json figures of a mesh's fidelity (Fidelity.h) and of a resolution search.
+json fidelityJson(const FidelityResult& f);
+json searchJson(const ResolutionSearch& s, bool automatic);
+// The prepared scene's warnings on stderr, and (unless quiet) the resolution auto chose.
+void printPrepared(const PreparedScene& ps, bool quiet);
 
 extern std::atomic<bool> gInterrupted;  // set by SIGINT / SIGTERM
 extern "C" void onSignal(int);
@@ -30,6 +42,7 @@ struct MeasureArgs {
 struct SegmentArgs {
     std::string scene, out, volume, method = "sa", without, sites, maxMemory, refine, weights;
     long long seed = -1, iterations = -1, resolution = -1;
+    bool resolutionAuto = false;  // --resolution auto
     double hollow = -2.0;  // below -1: the scene's
     int threads = 0;
     int restarts = 1;  // seeds to try, keeping the best design

@@ -109,8 +109,9 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
     tf::Scene scene = tf::io::readScene(a.scene);
     if (a.seed >= 0) scene.annealing.seed = uint64_t(a.seed);
     if (a.iterations > 0) scene.annealing.maxIterations = a.iterations;
-    if (a.resolution > 0) {
-        scene.resolution = a.resolution;
+    if (a.resolution > 0 || a.resolutionAuto) {
+        scene.resolution = a.resolution > 0 ? a.resolution : scene.resolution;
+        scene.resolutionAuto = a.resolutionAuto;
         scene.voxelSize = 0.0;
     }
     if (!a.volume.empty()) scene.volume = a.volume;
@@ -127,6 +128,8 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
     tf::PrepareSceneOptions pso;
     if (!a.maxMemory.empty()) pso.maxMemoryBytes = parseBytes(a.maxMemory, "--max-memory");
     const tf::PreparedScene ps = tf::prepareScene(scene, pso);  // bad input fails here, before any output
+    scene.resolution = ps.scene.resolution;                      // the one chosen, with --resolution auto
+    printPrepared(ps, a.quiet);
     out.open();
     const tf::io::SceneInputs& in = ps.inputs;
     const tf::PrepareResult& prep = ps.prepared;
@@ -468,11 +471,15 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
                                     {"model", scene.target.model}}},
                         {"scale", prep.scale},
                         {"ds", prep.ds},
+                        {"resolution", scene.resolution},
                         {"voxel_size", source.solid.lattice.h},
                         {"voxels", source.solid.size()}};
+    report["inputs"]["source"]["fidelity"] = fidelityJson(ps.sourceFidelity);
+    if (ps.search.ran()) report["inputs"]["resolution_search"] = searchJson(ps.search, scene.resolutionAuto);
     if (in.hasTargetModel) {
         report["inputs"]["target"]["model_vertices"] = target.diagnostics.vertices;
         report["inputs"]["target"]["model_inside_test"] = tf::toString(target.solid.insideTest);
+        report["inputs"]["target"]["fidelity"] = fidelityJson(ps.targetFidelity);
     }
     report["options"] = {{"method", a.method},
                          {"seed", scene.annealing.seed},
@@ -525,7 +532,7 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
         report["check"] = check;
         report["poses"] = poses;
     }
-    report["timings"] = {{"load", ps.loadSeconds},    {"prepare", ps.prepareSeconds}, {"voxelize", ps.voxelizeSeconds},
+    report["timings"] = {{"load", ps.loadSeconds},    {"prepare", ps.prepareSeconds}, {"voxelize", ps.voxelizeSeconds}, {"fidelity", ps.fidelitySeconds},
                          {"segment", r.seconds},      {"export", extractSeconds},  {"pictures", picturesSeconds},
                          {"total", since(t0)}};
     files.push_back("report.json");

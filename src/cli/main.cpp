@@ -72,8 +72,26 @@ int main(int argc, char** argv) {
         c->add_option("--seed", sargs.seed, "random seed (default: the scene's)")->check(CLI::NonNegativeNumber);
         c->add_option("--threads", sargs.threads, "worker threads (default: all cores)")->check(CLI::Range(1, 256));
         c->add_option("--iterations", sargs.iterations, "Imax (default: the scene's)")->check(CLI::Range(1LL, 100000000LL));
-        c->add_option("--resolution", sargs.resolution, "voxels along the longest source side (default: the scene's)")
-            ->check(CLI::Range(8LL, 2048LL));
+        c->add_option_function<std::string>(
+             "--resolution",
+             [&sargs](const std::string& v) {
+                 if (v == "auto") {
+                     sargs.resolutionAuto = true;
+                     return;
+                 }
+                 size_t used = 0;
+                 long long r = -1;
+                 try {
+                     r = std::stoll(v, &used);
+                 } catch (const std::exception&) {
+                 }
+                 if (used != v.size() || r < 8 || r > 2048)
+                     throw CLI::ValidationError("--resolution", "must be a whole number from 8 to 2048 or \"auto\", got " + v);
+                 sargs.resolution = r;
+             },
+             "voxels along the longest source side, or auto: the smallest from 64 that keeps thin features "
+             "(default: the scene's)")
+            ->type_name("N|auto");
         c->add_option("--volume", sargs.volume, "exact or bbox (default: the scene's)")->check(CLI::IsMember({"exact", "bbox"}));
         c->add_option("--method", sargs.method, "sa (simulated annealing) or naive (paper 5.2)")
             ->check(CLI::IsMember({"sa", "naive"}));

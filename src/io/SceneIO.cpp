@@ -71,7 +71,13 @@ Scene readScene(std::istream& in, const std::string& file, const std::string& ba
             s.planePointGiven = true;
         }
     }
-    s.resolution = top.integer("resolution", 128, 8, 2048);
+    if (top.has("resolution") && top.value().at("resolution").is_string()) {
+        if (top.string("resolution") != "auto")
+            top.fail("resolution", "must be a whole number or \"auto\", got \"" + top.string("resolution") + "\"");
+        s.resolutionAuto = true;
+    } else {
+        s.resolution = top.integer("resolution", 128, 8, 2048);
+    }
     if (top.has("voxel_size")) {
         s.voxelSize = top.number("voxel_size");
         positive(top, "voxel_size", s.voxelSize, 1e12);
@@ -156,7 +162,8 @@ json sceneToJson(const Scene& s) {
     json plane = {{"normal", {s.planeNormal.x, s.planeNormal.y, s.planeNormal.z}}};
     if (s.planePointGiven) plane["point"] = {s.planePoint.x, s.planePoint.y, s.planePoint.z};
     j["symmetry_plane"] = plane;
-    j["resolution"] = s.resolution;
+    if (s.resolutionAuto) j["resolution"] = "auto";
+    else j["resolution"] = s.resolution;
     if (s.voxelSize > 0) j["voxel_size"] = s.voxelSize;
     j["volume"] = s.volume;
     j["sites"] = s.sites;
