@@ -5,6 +5,7 @@
 #include "transformable/Voxelize.h"
 
 #include <gtest/gtest.h>
+#include <tbb/global_control.h>
 
 #include <vector>
 
@@ -158,4 +159,29 @@ TEST(Fidelity, KeepingResolutionFindsWhereTheSlabIsKept) {
     bool probedBelow = false;
     for (const auto& p : s.probes) probedBelow |= p.resolution == s.resolution - 8;
     EXPECT_TRUE(probedBelow);  // the bisection stops within 8
+}
+
+// No seed and per-triangle sums added in order: the same figures on 1 and 2 threads.
+TEST(Fidelity, SameOnOneAndTwoThreads) {
+    const TriangleMesh m = twoShells(shapes::sphere(Vec3(0.0), 1.0, 64, 32),
+                                     shapes::box(Vec3(1.2, -0.5, 0.0), Vec3(2.0, 0.5, 0.005)));
+    VoxelizeOptions o;
+    o.resolution = 64;
+    const Solid s = voxelize(m, o).solid;
+    FidelityResult one, two;
+    {
+        tbb::global_control c(tbb::global_control::max_allowed_parallelism, 1);
+        one = measureFidelity(m, s);
+    }
+    {
+        tbb::global_control c(tbb::global_control::max_allowed_parallelism, 2);
+        two = measureFidelity(m, s);
+    }
+    EXPECT_GT(one.areaLostFraction, 0.0);
+    EXPECT_EQ(one.maxDistanceVoxels, two.maxDistanceVoxels);
+    EXPECT_EQ(one.meanDistanceVoxels, two.meanDistanceVoxels);
+    EXPECT_EQ(one.areaLostFraction, two.areaLostFraction);
+    EXPECT_EQ(one.thinFeatureFraction, two.thinFeatureFraction);
+    EXPECT_EQ(one.thinLostFraction, two.thinLostFraction);
+    EXPECT_EQ(one.samples, two.samples);
 }
