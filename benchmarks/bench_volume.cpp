@@ -17,8 +17,10 @@
 #include <openvdb/tools/GridTransformer.h>
 #include <openvdb/tools/LevelSetUtil.h>
 #include <openvdb/tools/MeshToVolume.h>
+#include <openvdb/tools/Prune.h>
 #include <openvdb/tools/TopologyToLevelSet.h>
 
+#include <algorithm>
 #include <map>
 #include <memory>
 
@@ -222,6 +224,103 @@ void BM_Q123_OpenVdbCsg(benchmark::State& state) {
     state.counters["pairs"] = double(pairs.size());
 }
 
+// The idiomatic OpenVDB route for the same counts: interior masks (BoolGrid) of the parts,
+// the cylinders and the target built once; per evaluation each part's mask is moved by
+// resampleToMatch (nearest voxel) onto the lattice and intersected by topology
+// (topologyIntersection / topologyDifference), counted with activeVoxelCount (tiles too).
+// Our engine counts fractional occupancy, the masks whole voxels: the diff_* counters are the
+// relative differences of the summed figures, a check that both compute the same thing.
+openvdb::BoolGrid::Ptr mask(const openvdb::FloatGrid& ls) {
+    openvdb::BoolGrid::Ptr m = openvdb::tools::sdfInteriorMask(ls);
+    m->setTransform(ls.transform().copy());
+    return m;
+}
+
+double count(const openvdb::BoolGrid& g, double voxel) { return double(g.activeVoxelCount()) * voxel; }
+
+void BM_Q123_OpenVdbMask(benchmark::State& state) {
+    openvdb::initialize();
+    const Fixture& f = fixture(int(state.range(0)));
+    const VoxelLattice& l = f.source.lattice;
+    const size_t n = f.sites.size();
+    const double voxel = l.voxelVolume();
+    std::vector<openvdb::BoolGrid::Ptr> parts, cylinders;
+    for (size_t i = 0; i < n; ++i) {
+        openvdb::BoolGrid::Ptr m = openvdb::BoolGrid::create(false);
+        m->setTransform(latticeTransform(l));
+        auto acc = m->getAccessor();
+        for (size_t v = 0; v < f.source.size(); ++v) {
+            if (f.labeling.label[v] != i || f.source.weight[v] < (kFullOccupancy + 1) / 2) continue;
+            const auto c = l.ijk(f.source.voxel[v]);
+            acc.setValueOn(openvdb::Coord(c[0], c[1], c[2]), true);
+        }
+        openvdb::tools::prune(m->tree());
+        parts.push_back(m);
+        cylinders.push_back(mask(*meshLevelSet(cylinderMesh(f.cylinders[i]), l)));
+    }
+    const openvdb::BoolGrid::Ptr target = mask(*meshLevelSet(f.prepared.targetModel, l));
+    PartQuery q;
+    q.source = &f.source;
+    q.labeling = &f.labeling;
+    q.transforms = f.transforms;
+    q.target = &f.target;
+    for (const Cylinder& c : f.cylinders) q.cylinders.push_back(c);
+    const PartFigures ours = measureParts(q);
+    std::vector<std::pair<size_t, size_t>> pairs;
+    for (size_t i = 0; i < n; ++i)
+        for (size_t j = i + 1; j < n; ++j)
+            if (ours.overlap[i * n + j] > 0 || ours.overlap[j * n + i] > 0) pairs.emplace_back(i, j);
+    double in = 0, out = 0, tgt = 0, ovl = 0;
+    for (auto _ : state) {
+        in = out = tgt = ovl = 0;
+        std::vector<openvdb::BoolGrid::Ptr> moved(n);
+        for (size_t i = 0; i < n; ++i) {
+            openvdb::BoolGrid::Ptr a = parts[i]->deepCopy(), b = parts[i]->deepCopy();
+            a->topologyIntersection(*cylinders[i]);
+            b->topologyDifference(*cylinders[i]);
+            in += count(*a, voxel);
+            out += count(*b, voxel);
+            openvdb::BoolGrid::Ptr src = parts[i]->copy();  // shares the tree; only the transform differs
+            auto xf = latticeTransform(l);
+            openvdb::math::Mat4d m = openvdb::math::Mat4d::identity();
+            const RigidTransform& T = f.transforms[i];
+            for (int r = 0; r < 3; ++r) {
+                for (int c = 0; c < 3; ++c) m(r, c) = T.rotation[r][c];
+                m(3, r) = T.translation[r];
+            }
+            xf->postMult(m);
+            src->setTransform(xf);
+            moved[i] = openvdb::BoolGrid::create(false);
+            moved[i]->setTransform(latticeTransform(l));
+            openvdb::tools::resampleToMatch<openvdb::tools::PointSampler>(*src, *moved[i]);
+            openvdb::BoolGrid::Ptr t = moved[i]->deepCopy();
+            t->topologyIntersection(*target);
+            tgt += count(*t, voxel);
+        }
+        for (const auto& p : pairs) {
+            openvdb::BoolGrid::Ptr o = moved[p.first]->deepCopy();
+            o->topologyIntersection(*moved[p.second]);
+            ovl += 2.0 * count(*o, voxel);  // ours counts both orders
+        }
+        benchmark::DoNotOptimize(ovl);
+    }
+    double oin = 0, oout = 0, otgt = 0, oovl = 0;
+    for (size_t i = 0; i < n; ++i) {
+        oin += ours.inCylinder[i];
+        oout += ours.outCylinder[i];
+        otgt += ours.inTarget[i];
+        for (size_t j = 0; j < n; ++j) oovl += ours.overlap[i * n + j];
+    }
+    auto rel = [](double a, double b) { return std::abs(a - b) / std::max(std::abs(b), 1e-30); };
+    state.counters["parts"] = double(n);
+    state.counters["pairs"] = double(pairs.size());
+    state.counters["diff_q1_in"] = rel(in, oin);
+    state.counters["diff_q1_out"] = rel(out, oout);
+    state.counters["diff_q3"] = rel(tgt, otgt);
+    state.counters["diff_q2"] = rel(ovl, oovl);
+    state.counters["q2_share"] = oovl / std::max(oin + oout, 1e-30);
+}
+
 }  // namespace
 
 BENCHMARK(BM_Voxelize)->Arg(64)->Arg(128)->Arg(256)->Unit(benchmark::kMillisecond);
@@ -231,5 +330,6 @@ BENCHMARK(BM_Q123_Exact)->Arg(64)->Arg(128)->Arg(256)->Unit(benchmark::kMillisec
 BENCHMARK(BM_LabelAndQ123_Exact)->Arg(64)->Arg(128)->Arg(256)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Q123_BBox)->Arg(64)->Arg(128)->Arg(256)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Q123_OpenVdbCsg)->Arg(64)->Arg(128)->Arg(256)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Q123_OpenVdbMask)->Arg(64)->Arg(128)->Arg(256)->Unit(benchmark::kMillisecond);
 
 BENCHMARK_MAIN();

@@ -103,9 +103,7 @@ Outcome runOnce(const PreparedScene& ps, SegmentOptions so, bool plan) {
     for (const auto& p : tree.parts) pivots.push_back(p.pivot);
     std::vector<std::pair<double, double>> windows;
     for (const auto& g : o.anim.groups) windows.push_back({g.start, g.end});
-    const auto deep = makeVoxelChecker(ps.source.solid, o.seg.labeling, 1);
-    const auto touching = makeVoxelChecker(ps.source.solid, o.seg.labeling, 0);
-    o.check = checkAnimation(o.anim.times, o.anim.poses, pivots, windows, *deep, 4, touching.get());
+    o.check = checkAnimation(o.anim.times, o.anim.poses, pivots, windows, makeCheckCheckers(ps.source.solid, o.seg.labeling));
     o.planned = true;
     return o;
 }

@@ -255,6 +255,21 @@ std::vector<RigidTransform> sampleAnimation(const std::vector<double>& times,
     return p;
 }
 
+CheckCheckers makeCheckCheckers(const Solid& source, const Labeling& labeling) {
+    return {makeVoxelChecker(source, labeling, kCheckSettings.peeledLayers),
+            makeVoxelChecker(source, labeling, kCheckSettings.endLayers)};
+}
+
+CheckCheckers makeCheckCheckers(const std::vector<Solid>& parts) {
+    return {makeVoxelChecker(parts, kCheckSettings.peeledLayers), makeVoxelChecker(parts, kCheckSettings.endLayers)};
+}
+
+CheckResult checkAnimation(const std::vector<double>& times, const std::vector<std::vector<RigidTransform>>& poses,
+                           const std::vector<Vec3>& pivots, const std::vector<std::pair<double, double>>& segments,
+                           const CheckCheckers& c) {
+    return checkAnimation(times, poses, pivots, segments, *c.peeled, kCheckSettings.resampleFactor, c.whole.get());
+}
+
 CheckResult checkAnimation(const std::vector<double>& times, const std::vector<std::vector<RigidTransform>>& poses,
                            const std::vector<Vec3>& pivots, const std::vector<std::pair<double, double>>& segments,
                            const CollisionChecker& checker, int factor, const CollisionChecker* endChecker) {

@@ -23,6 +23,7 @@
 #include "transformable/PlanOrder.h"
 
 #include <functional>
+#include <memory>
 #include <string>
 #include <utility>
 #include <vector>
@@ -48,8 +49,8 @@ struct AnimateOptions {
     // The check's tests (optional, both or neither): a pair that the planner's checker finds
     // touching at an end of a move but `touching` does not is tested along the move by
     // `peeled` instead of being let off, so the planner tests every pair that `check` tests.
-    const CollisionChecker* peeled = nullptr;    // e.g. makeVoxelChecker(..., 1)
-    const CollisionChecker* touching = nullptr;  // e.g. makeVoxelChecker(..., 0)  // seed, iterations and seconds per group, ...
+    const CollisionChecker* peeled = nullptr;    // e.g. CheckCheckers::peeled
+    const CollisionChecker* touching = nullptr;  // e.g. CheckCheckers::whole
 };
 
 struct GroupMotion {
@@ -100,6 +101,28 @@ std::vector<RigidTransform> sampleAnimation(const std::vector<double>& times,
 CheckResult checkAnimation(const std::vector<double>& times, const std::vector<std::vector<RigidTransform>>& poses,
                            const std::vector<Vec3>& pivots, const std::vector<std::pair<double, double>>& segments,
                            const CollisionChecker& checker, int factor = 4, const CollisionChecker* endChecker = nullptr);
+
+// The check's settings, in one place (docs/design.md decision 13): along a move each part is
+// probed with one voxel layer peeled off (a contact within the kerf is not a collision), at
+// a move's ends whole; the animation is sampled 4 times finer than its keyframes.
+struct CheckSettings {
+    int peeledLayers = 1;    // voxel layers peeled off each part along a move
+    int endLayers = 0;       // at a move's ends
+    int resampleFactor = 4;  // samples per keyframe interval
+};
+inline constexpr CheckSettings kCheckSettings{};
+
+// The check's two voxel checkers, built with kCheckSettings: `peeled` along a move, `whole`
+// at its ends (AnimateOptions::peeled and ::touching take the same).
+struct CheckCheckers {
+    std::unique_ptr<CollisionChecker> peeled, whole;
+};
+CheckCheckers makeCheckCheckers(const Solid& source, const Labeling& labeling);
+CheckCheckers makeCheckCheckers(const std::vector<Solid>& parts);  // one solid per part
+// checkAnimation with those checkers and kCheckSettings.resampleFactor.
+CheckResult checkAnimation(const std::vector<double>& times, const std::vector<std::vector<RigidTransform>>& poses,
+                           const std::vector<Vec3>& pivots, const std::vector<std::pair<double, double>>& segments,
+                           const CheckCheckers& checkers);
 
 Animation animate(const KinematicTree& tree, const CollisionChecker& checker, const Solid& source,
                   const Labeling& labeling, const AnimateOptions& options);

@@ -263,11 +263,10 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
         const auto embree = tf::makeEmbreeChecker(parts.meshes);
         // The check's voxel probes (decision 13), which the planner also uses for the pairs
         // that its Embree test finds touching at a move's end but the check does not.
-        const auto voxels = tf::makeVoxelChecker(kept, labeling, 1);
-        const auto touching = tf::makeVoxelChecker(kept, labeling, 0);
+        const tf::CheckCheckers checkers = tf::makeCheckCheckers(kept, labeling);
         tf::AnimateOptions ao;
-        ao.peeled = voxels.get();
-        ao.touching = touching.get();
+        ao.peeled = checkers.peeled.get();
+        ao.touching = checkers.whole.get();
         ao.epsRotationDeg = scene.planning.epsRotationDeg;
         ao.epsLength = scene.planning.epsLength;
         ao.fps = scene.planning.fps;
@@ -426,13 +425,13 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
                     {"seconds", since(t4)},
                     {"paper_level2_seconds_car_robot", 92.13}};
         // Checked by voxel probes on the animation as a glTF player samples it (decision 13).
-        const tf::CheckResult c = tf::checkAnimation(anim.times, anim.poses, pivots, windows, *voxels, 4, touching.get());
+        const tf::CheckResult c = tf::checkAnimation(anim.times, anim.poses, pivots, windows, checkers);
         json first = json::array();
         for (const auto& f : c.first) first.push_back({{"time", f.first}, {"parts", {names[size_t(f.second.first)], names[size_t(f.second.second)]}}});
         check = {{"collision_free", c.collisionFree},
                  {"in_path_collisions", c.inPathCollisions},
                  {"frames_checked", c.framesChecked},
-                 {"resample_factor", 4},
+                 {"resample_factor", tf::kCheckSettings.resampleFactor},
                  {"method", "voxel probes: along a move, one voxel layer peeled off each part; at its ends, the whole parts"},
                  {"first_collisions", first}};
         // The end pose measured honestly, with no pair excused (docs/design.md decision 12).
@@ -582,18 +581,17 @@ int runCheck(const std::string& dir, bool quiet) {
             if (!quiet) std::cerr << "check: note: " << obj << " is thinner than a voxel; it is not probed" << std::endl;
         }
     }
-    const auto checker = tf::makeVoxelChecker(solids, 1);
-    const auto touching = tf::makeVoxelChecker(solids, 0);
+    const tf::CheckCheckers checkers = tf::makeCheckCheckers(solids);
     std::vector<std::pair<double, double>> windows;
     for (const auto& s : report["planning"]["segments"]) windows.push_back({s["start"].get<double>(), s["end"].get<double>()});
-    const tf::CheckResult c = tf::checkAnimation(anim.times, anim.poses, anim.pivots, windows, *checker, 4, touching.get());
+    const tf::CheckResult c = tf::checkAnimation(anim.times, anim.poses, anim.pivots, windows, checkers);
     json first = json::array();
     for (const auto& f : c.first)
         first.push_back({{"time", f.first}, {"parts", {anim.names[size_t(f.second.first)], anim.names[size_t(f.second.second)]}}});
     report["check"] = {{"collision_free", c.collisionFree},
                        {"in_path_collisions", c.inPathCollisions},
                        {"frames_checked", c.framesChecked},
-                       {"resample_factor", 4},
+                       {"resample_factor", tf::kCheckSettings.resampleFactor},
                        {"method", "voxel probes of the part meshes re-voxelized from parts/*.obj (one voxel layer peeled "
                                   "off along a move, whole at its ends); poses from transformation.glb"},
                        {"first_collisions", first}};
