@@ -1,4 +1,4 @@
-// Fidelity.cpp: surface samples against the voxel solid's boundary faces (Fidelity.h).
+// Fidelity.cpp: surface samples against the surface the parts are cut from (Fidelity.h).
 #include "transformable/Fidelity.h"
 
 #include "transformable/ExtractParts.h"
@@ -160,11 +160,11 @@ FidelityResult measureFidelity(const TriangleMesh& input, const Solid& solid, co
     const std::vector<int> m = subdivisions(mesh, areas, h, o);
 
     const TriangleMesh kept = solidSurface(solid);
-    EmbreeScene voxels, surface;
-    if (!kept.triangles.empty()) addTriangles(voxels, kept);
-    rtcCommitScene(voxels.scene);
-    addTriangles(surface, mesh);
-    rtcCommitScene(surface.scene);
+    EmbreeScene keptScene, meshScene;  // the solid's surface; the mesh itself
+    if (!kept.triangles.empty()) addTriangles(keptScene, kept);
+    rtcCommitScene(keptScene.scene);
+    addTriangles(meshScene, mesh);
+    rtcCommitScene(meshScene.scene);
 
     // Per triangle: the area-weighted sums, combined in triangle order afterwards.
     struct Sums {
@@ -195,7 +195,7 @@ FidelityResult measureFidelity(const TriangleMesh& input, const Solid& solid, co
                     QueryData data{&kept, p, std::numeric_limits<double>::infinity()};
                     RTCPointQueryContext ctx;
                     rtcInitPointQueryContext(&ctx);
-                    rtcPointQuery(voxels.scene, &q, &ctx, closestTriangle, &data);
+                    rtcPointQuery(keptScene.scene, &q, &ctx, closestTriangle, &data);
                     d = float(std::sqrt(data.best2) / h);
                 }
                 bool isLost = false;
@@ -210,8 +210,8 @@ FidelityResult measureFidelity(const TriangleMesh& input, const Solid& solid, co
                 }
                 const Vec3& nn = normals[t];
                 if (nn == Vec3(0.0)) return;
-                float thickness = rayHit(surface.scene, p, -nn, tnear, thinT);
-                if (!diag.closed) thickness = std::min(thickness, rayHit(surface.scene, p, nn, tnear, thinT));
+                float thickness = rayHit(meshScene.scene, p, -nn, tnear, thinT);
+                if (!diag.closed) thickness = std::min(thickness, rayHit(meshScene.scene, p, nn, tnear, thinT));
                 if (thickness < thinT) {
                     s.thin += w;
                     if (isLost) s.thinLost += w;
