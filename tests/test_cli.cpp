@@ -50,11 +50,22 @@ TEST(Cli, PrepareJsonHasTheDocumentedKeys) {
         }
     EXPECT_EQ(j["target"]["bones"].size(), 13u);
     EXPECT_EQ(j["target"]["root"], "pelvis");
+    // Both meshes' fidelity at the scene's resolution; the car and the robot are kept whole.
+    EXPECT_EQ(j["resolution"], 128);
+    for (const char* m : {"source", "target"}) {
+        const json& f = j["fidelity"][m];
+        for (const char* key : {"max_distance_voxels", "mean_distance_voxels", "area_lost_fraction", "thin_features",
+                                "thin_lost_fraction", "hidden_fraction", "samples"})
+            EXPECT_TRUE(f.contains(key)) << m << " " << key;
+        EXPECT_LE(f["thin_lost_fraction"].get<double>(), 0.01) << m;
+    }
+    EXPECT_FALSE(j.contains("resolution_search"));  // nothing lost: no search
     // The readable summary names the diagnostics.
     const testutil::Run s = testutil::run(kCli + " prepare " + scene);
     EXPECT_EQ(s.status, 0);
     EXPECT_NE(s.out.find("boundary edges"), std::string::npos);
     EXPECT_NE(s.out.find("10 real, 3 virtual"), std::string::npos);
+    EXPECT_NE(s.out.find("source fidelity: "), std::string::npos);
 }
 
 TEST(Cli, BadInputIsOneLineNamingTheFileAndExitsTwo) {
@@ -113,6 +124,14 @@ TEST(Cli, MeasureTwoBoxesAsJson) {
     EXPECT_EQ(j["a"]["inside_test"], "winding");
     EXPECT_TRUE(j["a"]["closed"].get<bool>());
     for (const char* key : {"voxel_size", "active_voxels", "seconds"}) EXPECT_TRUE(j.contains(key)) << key;
+    // Boxes whose faces lie on the lattice: kept whole, to within the rounded edges.
+    for (const char* m : {"a", "b"}) {
+        const json& f = j[m]["fidelity"];
+        EXPECT_EQ(f["area_lost_fraction"].get<double>(), 0.0) << m;
+        EXPECT_EQ(f["thin_lost_fraction"].get<double>(), 0.0) << m;
+        EXPECT_LT(f["max_distance_voxels"].get<double>(), 1.0) << m;
+        EXPECT_GT(f["samples"].get<size_t>(), 1000u) << m;
+    }
     // The paper's bounding boxes: the same boxes, by hand.
     const testutil::Run b = testutil::run(kCli + " measure " + (dir / "a.obj").string() + " " + (dir / "b.obj").string() +
                                           " --transform-b '1.5 0 0 1 0 0 0' --volume bbox --json");
