@@ -57,6 +57,7 @@ add_library(transformable_lib STATIC
   src/Prepare.cpp
   src/Voxelize.cpp
   src/Fidelity.cpp
+  src/Choices.cpp
   src/Volume.cpp
   src/BoneTransform.cpp
   src/Objective.cpp

@@ -979,14 +979,6 @@ RefineOptions refineOptionsFor(RefinePreset preset, double hollowVoxels) {
     return o;
 }
 
-RefinePreset parseRefinePreset(const std::string& name) {
-    if (name == "none") return RefinePreset::None;
-    if (name == "icm") return RefinePreset::Icm;
-    if (name == "fit") return RefinePreset::Fit;
-    if (name == "place") return RefinePreset::Place;
-    throw std::invalid_argument("refine: \"" + name + "\" is not none, icm, fit or place");
-}
-
 RefineResult refine(const RefineInput& in, const RefineOptions& o) {
     if (!in.source || !in.start || !in.targetSkeleton) throw std::invalid_argument("refine: source, start labels and target skeleton are required");
     const auto t0 = std::chrono::steady_clock::now();

@@ -17,7 +17,7 @@ ObjectiveWeights weightsFor(WeightProfile profile) {
 }
 
 ObjectiveWeights effectiveWeights(const Scene& scene) {
-    ObjectiveWeights w = weightsFor(scene.weightProfile == "design" ? WeightProfile::Design : WeightProfile::Paper);
+    ObjectiveWeights w = weightsFor(scene.weightProfile);
     const ObjectiveWeights& o = scene.weights;
     for (const std::string& k : scene.weightOverrides) {
         if (k == "w1") w.w1 = o.w1;

@@ -44,7 +44,6 @@ size_t internal::LatticeMap::voxelsIn(const float* x, const float* y, const floa
     return size_t(hits);
 }
 
-const char* toString(VolumeMode m) { return m == VolumeMode::BoundingBox ? "bbox" : "exact"; }
 
 namespace {
 

@@ -40,8 +40,8 @@ TEST(Scene, DefaultsAndRelativePaths) {
     EXPECT_EQ(s.target.skeleton, "/scenes/demo/chair.skeleton.json");
     EXPECT_EQ(s.target.model, "");
     EXPECT_EQ(s.resolution, 128);
-    EXPECT_EQ(s.volume, "exact");
-    EXPECT_EQ(s.sites, "point");
+    EXPECT_EQ(s.volume, VolumeMode::Exact);
+    EXPECT_EQ(s.sites, SiteKind::Point);
     EXPECT_DOUBLE_EQ(s.weights.w1, 1.6);
     EXPECT_DOUBLE_EQ(s.weights.w1p, 2.0);
     EXPECT_DOUBLE_EQ(s.weights.w4, 3.2);
@@ -73,7 +73,7 @@ TEST(Scene, FullDesignExample) {
     EXPECT_EQ(s.planeNormal, Vec3(1, 0, 0));
     EXPECT_EQ(s.planePoint, Vec3(0.5, 0, 0));
     EXPECT_EQ(s.resolution, 96);
-    EXPECT_EQ(s.volume, "bbox");
+    EXPECT_EQ(s.volume, VolumeMode::BoundingBox);
     EXPECT_DOUBLE_EQ(s.weights.w5, 0.5);
     EXPECT_EQ(s.annealing.seed, 7u);
     EXPECT_DOUBLE_EQ(s.planning.fps, 24.0);
@@ -147,9 +147,9 @@ TEST(Scene, MissingAndFolderScenes) {
 
 TEST(Scene, RefineHollowAndWeightProfiles) {
     const Scene d = parse(minimal());
-    EXPECT_EQ(d.refine, "none");
+    EXPECT_EQ(d.refine, RefinePreset::None);
     EXPECT_EQ(d.hollowVoxels, 1.0);
-    EXPECT_EQ(d.weightProfile, "paper");
+    EXPECT_EQ(d.weightProfile, WeightProfile::Paper);
     const ObjectiveWeights paper = effectiveWeights(d);
     EXPECT_EQ(paper.w2, 1.0);
     EXPECT_EQ(paper.w3, 1.7);
@@ -160,7 +160,7 @@ TEST(Scene, RefineHollowAndWeightProfiles) {
     j["hollow"] = 2.5;
     j["weights"] = {{"profile", "design"}, {"w5", 0.5}};
     const Scene s = parse(j);
-    EXPECT_EQ(s.refine, "icm");
+    EXPECT_EQ(s.refine, RefinePreset::Icm);
     EXPECT_EQ(s.hollowVoxels, 2.5);
     const ObjectiveWeights w = effectiveWeights(s);
     EXPECT_EQ(w.w5, 0.5);                             // the scene's number over the profile's

@@ -28,7 +28,6 @@ enum Term : unsigned { TermQ1 = 1, TermQ2 = 2, TermQ3 = 4, TermQ4 = 8, TermQ5 = 
 unsigned parseTerms(const std::string& list, const std::string& what);
 std::string termsToString(unsigned terms);
 
-enum class SiteKind { Point, Segment };
 
 struct ObjectiveTerms {
     double q1 = 0, q2 = 0, q3 = 0, q4 = 0, q5 = 0;

@@ -30,6 +30,7 @@
 // measurements behind the choice.
 #pragma once
 
+#include "transformable/Choices.h"
 #include "transformable/Geometry.h"
 #include "transformable/Skeleton.h"
 #include "transformable/Volume.h"
@@ -109,10 +110,7 @@ RefineResult refine(const RefineInput& input, const RefineOptions& options = {})
 //  place: each part first placed globally (placeParts), then fitted globally and locally
 //         with whole-voxel, axis-aligned transforms (latticeAligned), the target's silhouettes
 //         in the energy (hullCost), and a last settling that leaves no part inside another.
-enum class RefinePreset { None, Icm, Fit, Place };
-RefineOptions refineOptionsFor(RefinePreset preset, double hollowVoxels);
-// "none", "icm", "fit" or "place"; std::invalid_argument otherwise.
-RefinePreset parseRefinePreset(const std::string& name);
+RefineOptions refineOptionsFor(RefinePreset preset, double hollowVoxels);  // RefinePreset: Choices.h
 
 // The same solid and labels with nothing refined (RefineMethod::None): a copy.
 RefineResult keepLabels(const Solid& source, const Labeling& labeling);

@@ -4,6 +4,7 @@
 // io/SceneIO.h). docs/scene-format.md documents every key.
 #pragma once
 
+#include "transformable/Choices.h"
 #include "transformable/Geometry.h"
 
 #include <cstdint>
@@ -25,7 +26,6 @@ struct ObjectiveWeights {
 };
 
 // The weight profiles: the paper's numbers, and ours for exact volumes (docs/design.md 6b).
-enum class WeightProfile { Paper, Design };
 ObjectiveWeights weightsFor(WeightProfile profile);
 
 struct AnnealingSettings {
@@ -62,13 +62,13 @@ struct Scene {
     long long resolution = 128;       // voxels along the longest source bbox side
     bool resolutionAuto = false;      // "auto": the smallest from 64 that keeps thin features (Pipeline.h)
     double voxelSize = 0.0;           // explicit voxel size (0: from resolution)
-    std::string volume = "exact";     // "exact" or "bbox"
-    std::string sites = "point";      // Voronoi sites: "point" (bone centres) or "segment"
+    VolumeMode volume = VolumeMode::Exact;  // "exact" or "bbox"
+    SiteKind sites = SiteKind::Point;       // Voronoi sites: "point" (bone centres) or "segment"
     double kerfVoxels = 1.0;          // gap between parts, in voxels
-    std::string refine = "none";      // second level (Refine.h): "icm" or "none"
+    RefinePreset refine = RefinePreset::None;  // second level (Refine.h): "none", "icm", "fit" or "place"
     double hollowVoxels = 1.0;        // parts may be hollow below this depth, voxels (< 0: solid); measured in docs/results.md
     std::string up = "y";             // the source's up axis, "y" or "z"; glTF outputs are converted to Y up
-    std::string weightProfile = "paper";  // "paper" (the paper's numbers) or "design" (docs/design.md 6b)
+    WeightProfile weightProfile = WeightProfile::Paper;  // "paper" (the paper's numbers) or "design" (docs/design.md 6b)
     ObjectiveWeights weights;          // overrides of the profile's numbers (see weightOverrides)
     std::vector<std::string> weightOverrides;  // the keys the scene's "weights" object set
     AnnealingSettings annealing;

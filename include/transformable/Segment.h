@@ -17,7 +17,6 @@
 
 namespace transformable {
 
-enum class SegmentMethod { Annealing, Naive };
 enum class SegmentStatus { MaxIterations, EnergyThreshold, Stale, TimeLimit, Cancelled };
 const char* toString(SegmentStatus s);
 

@@ -8,6 +8,7 @@
 // part by the box around its transformed bounding box); V(Ms) stays exact.
 #pragma once
 
+#include "transformable/Choices.h"
 #include "transformable/Geometry.h"
 #include "transformable/Voxelize.h"
 
@@ -16,8 +17,6 @@
 
 namespace transformable {
 
-enum class VolumeMode { Exact, BoundingBox };
-const char* toString(VolumeMode m);
 
 // Occupancy of `solid` at p, trilinear between voxel centres (0 outside the lattice).
 float sampleOccupancy(const Solid& solid, const Vec3& p);

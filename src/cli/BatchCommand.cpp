@@ -1,6 +1,8 @@
 // The batch and summarize verbs.
 #include "Commands.h"
 
+#include "transformable/Choices.h"
+
 #include "transformable/Error.h"
 #include "transformable/Pipeline.h"
 #include "transformable/Prepare.h"
@@ -20,6 +22,7 @@
 #include <nlohmann/json.hpp>
 
 #include <atomic>
+#include <stdexcept>
 #include <chrono>
 #include <csignal>
 #include <filesystem>
@@ -101,6 +104,16 @@ int runBatch(const std::string& manifestPath, const std::string& outDir, const s
                     if (!v.is_string()) throw tf::InputError(manifestPath, at + ": expected a string");
                     return v.get<std::string>();
                 };
+                // A named choice (Choices.h), checked here so that a bad name fails the manifest.
+                auto named = [&](auto parse) {
+                    const std::string name = text();
+                    try {
+                        parse(name);
+                    } catch (const std::invalid_argument& e) {
+                        throw tf::InputError(manifestPath, at + ": " + e.what());
+                    }
+                    return name;
+                };
                 if (key == "seed") job.args.seed = integer();
                 else if (key == "iterations") job.args.iterations = integer();
                 else if (key == "resolution") {
@@ -109,10 +122,10 @@ int runBatch(const std::string& manifestPath, const std::string& outDir, const s
                     else job.args.resolution = integer();
                 }
                 else if (key == "threads") job.args.threads = int(integer());
-                else if (key == "volume") job.args.volume = text();
-                else if (key == "method") job.args.method = text();
+                else if (key == "volume") job.args.volume = named(tf::parseVolumeMode);
+                else if (key == "method") job.args.method = named(tf::parseSegmentMethod);
                 else if (key == "without") job.args.without = text();
-                else if (key == "sites") job.args.sites = text();
+                else if (key == "sites") job.args.sites = named(tf::parseSiteKind);
                 else if (key == "max_memory") job.args.maxMemory = text();
                 else if (key == "time_limit") {
                     if (!v.is_number()) throw tf::InputError(manifestPath, at + ": expected a number");

@@ -195,7 +195,7 @@ int runMeasure(const MeasureArgs& m) {
         if (!(qn > 1e-12) || !std::isfinite(qn)) throw tf::InputError("", "--transform-b: the quaternion is zero or not finite");
         tb = tf::RigidTransform::fromQuaternion(v[3], v[4], v[5], v[6], tf::Vec3(v[0], v[1], v[2]));
     }
-    const tf::VolumeMode mode = m.volume == "bbox" ? tf::VolumeMode::BoundingBox : tf::VolumeMode::Exact;
+    const tf::VolumeMode mode = tf::parseVolumeMode(m.volume);  // checked by CLI11
     const tf::TriangleMesh meshA = tf::io::readMesh(m.a).mesh;
     tf::VoxelizeOptions oa;
     oa.resolution = m.resolution;

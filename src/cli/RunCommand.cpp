@@ -114,10 +114,12 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
         scene.resolutionAuto = a.resolutionAuto;
         scene.voxelSize = 0.0;
     }
-    if (!a.volume.empty()) scene.volume = a.volume;
-    if (!a.sites.empty()) scene.sites = a.sites;
-    if (!a.refine.empty()) scene.refine = a.refine;
-    if (!a.weights.empty()) scene.weightProfile = a.weights;
+    // The flags' names were checked by CLI11 (or the manifest reader); parsed once here.
+    if (!a.volume.empty()) scene.volume = tf::parseVolumeMode(a.volume);
+    if (!a.sites.empty()) scene.sites = tf::parseSiteKind(a.sites);
+    if (!a.refine.empty()) scene.refine = tf::parseRefinePreset(a.refine);
+    if (!a.weights.empty()) scene.weightProfile = tf::parseWeightProfile(a.weights);
+    const tf::SegmentMethod method = tf::parseSegmentMethod(a.method);
     if (a.hollow >= -1.0) scene.hollowVoxels = a.hollow;
     const unsigned without = tf::parseTerms(a.without, "--without");
     std::unique_ptr<tbb::global_control> threads;
@@ -139,10 +141,10 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
     tf::SegmentOptions so;
     so.objective.weights = tf::effectiveWeights(scene);
     so.objective.up = scene.up == "z" ? tf::Vec3(0, 0, 1) : tf::Vec3(0, 1, 0);
-    so.objective.volume = scene.volume == "bbox" ? tf::VolumeMode::BoundingBox : tf::VolumeMode::Exact;
+    so.objective.volume = scene.volume;
     so.objective.terms = tf::AllTerms & ~without;
-    so.objective.sites = scene.sites == "segment" ? tf::SiteKind::Segment : tf::SiteKind::Point;
-    so.method = a.method == "naive" ? tf::SegmentMethod::Naive : tf::SegmentMethod::Annealing;
+    so.objective.sites = scene.sites;
+    so.method = method;
     so.maxIterations = scene.annealing.maxIterations;
     so.energyThreshold = scene.annealing.energyThreshold;
     so.seed = scene.annealing.seed;
@@ -163,7 +165,7 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
     };
     // The second level: per-voxel labels, hollow parts (Refine.h). Everything below takes
     // part shape from its result.
-    const tf::RefineOptions ro = tf::refineOptionsFor(tf::parseRefinePreset(scene.refine), scene.hollowVoxels);
+    const tf::RefineOptions ro = tf::refineOptionsFor(scene.refine, scene.hollowVoxels);
     tf::QualityInput qi;
     qi.source = &source.solid;
     qi.target = si.target;
@@ -298,8 +300,8 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
                              {"scene", scene.name},
                              {"seed", scene.annealing.seed},
                              {"resolution", scene.resolution},
-                             {"volume", scene.volume},
-                             {"method", a.method}};
+                             {"volume", tf::toString(scene.volume)},
+                             {"method", tf::toString(method)}};
         json extras = provenance;
         if (scene.up != "y") extras["source_to_gltf"] = tf::io::sourceToGltf(scene.up);
         tf::io::writeGlb(out.path("transformation.glb"), gparts, anim.times, anim.poses, extras);
@@ -480,19 +482,19 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
         report["inputs"]["target"]["model_inside_test"] = tf::toString(target.solid.insideTest);
         report["inputs"]["target"]["fidelity"] = fidelityJson(ps.targetFidelity);
     }
-    report["options"] = {{"method", a.method},
+    report["options"] = {{"method", tf::toString(method)},
                          {"seed", scene.annealing.seed},
                          {"iterations", scene.annealing.maxIterations},
                          {"resolution", scene.resolution},
-                         {"volume", scene.volume},
-                         {"sites", scene.sites},
+                         {"volume", tf::toString(scene.volume)},
+                         {"sites", tf::toString(scene.sites)},
                          {"without", tf::termsToString(without)},
                          {"threads", a.threads},
                          {"kerf", scene.kerfVoxels}};
     report["objective"] = {{"Q1", r.terms.q1}, {"Q2", r.terms.q2}, {"Q3", r.terms.q3},
                            {"Q4", r.terms.q4}, {"Q5", r.terms.q5}, {"Q6", r.terms.q6}, {"Q7", r.terms.q7}, {"total", r.terms.total()}};
-    report["segmentation"] = {{"method", a.method == "naive" ? "naive" : "sa"},
-                              {"volume", scene.volume},
+    report["segmentation"] = {{"method", tf::toString(method)},
+                              {"volume", tf::toString(scene.volume)},
                               {"parts", r.bones.size()},
                               {"iterations", r.iterations},
                               {"status", tf::toString(r.status)},
@@ -516,7 +518,7 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
     if (restarts > 1)
         report["restarts"] = {{"count", restarts}, {"first_seed", firstSeed}, {"chosen_seed", scene.annealing.seed},
                               {"scores", restartScores}};
-    report["refinement"] = {{"method", scene.refine},
+    report["refinement"] = {{"method", tf::toString(scene.refine)},
                             {"hollow_voxels", ro.hollowVoxels},
                             {"energy_start", refined.energyStart},
                             {"energy_end", refined.energyEnd},

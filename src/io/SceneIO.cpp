@@ -26,6 +26,17 @@ void positive(const JsonObject& o, const char* key, double v, double hi) {
     if (!(v > 0.0) || v > hi) o.fail(o.keyPath(key), "must be greater than 0 and at most " + json(hi).dump());
 }
 
+// A named choice (Choices.h) at `key`, or `fallback`; a bad name fails naming the key.
+template <class Parse>
+auto choice(const JsonObject& o, const char* key, const char* fallback, Parse parse) {
+    const std::string name = o.string(key, fallback);
+    try {
+        return parse(name);
+    } catch (const std::invalid_argument& e) {
+        o.fail(o.keyPath(key), e.what());
+    }
+}
+
 }  // namespace
 
 Scene readScene(std::istream& in, const std::string& file, const std::string& baseDir) {
@@ -82,32 +93,25 @@ Scene readScene(std::istream& in, const std::string& file, const std::string& ba
         s.voxelSize = top.number("voxel_size");
         positive(top, "voxel_size", s.voxelSize, 1e12);
     }
-    s.volume = top.string("volume", "exact");
-    if (s.volume != "exact" && s.volume != "bbox") top.fail("volume", "must be \"exact\" or \"bbox\", got \"" + s.volume + "\"");
-    s.sites = top.string("sites", "point");
-    if (s.sites != "point" && s.sites != "segment") top.fail("sites", "must be \"point\" or \"segment\", got \"" + s.sites + "\"");
+    s.volume = choice(top, "volume", "exact", parseVolumeMode);
+    s.sites = choice(top, "sites", "point", parseSiteKind);
     s.up = top.string("up", "y");
     if (s.up != "y" && s.up != "z") top.fail("up", "must be \"y\" or \"z\", got \"" + s.up + "\"");
     s.kerfVoxels = top.number("kerf", 1.0);
     if (s.kerfVoxels < 0.0 || s.kerfVoxels > 8.0) top.fail("kerf", "must be between 0 and 8 voxels");
-    s.refine = top.string("refine", "none");
-    if (s.refine != "icm" && s.refine != "fit" && s.refine != "place" && s.refine != "none")
-        top.fail("refine", "must be \"icm\", \"fit\", \"place\" or \"none\", got \"" + s.refine + "\"");
+    s.refine = choice(top, "refine", "none", parseRefinePreset);
     s.hollowVoxels = top.number("hollow", 1.0);
     if (s.hollowVoxels < -1.0 || s.hollowVoxels > 1000.0) top.fail("hollow", "must be between -1 (solid parts) and 1000 voxels");
 
     if (top.has("weights") && top.at("weights").is_string()) {
-        s.weightProfile = top.string("weights");
-        if (s.weightProfile != "paper" && s.weightProfile != "design")
-            top.fail("weights", "must be \"paper\", \"design\" or an object of weights, got \"" + s.weightProfile + "\"");
+        const std::string name = top.string("weights");
+        if (name != "paper" && name != "design")
+            top.fail("weights", "must be \"paper\", \"design\" or an object of weights, got \"" + name + "\"");
+        s.weightProfile = parseWeightProfile(name);
     } else if (top.has("weights")) {
         const JsonObject w = top.object("weights");
         w.allowOnly({"profile", "w1", "w1p", "w2", "w3", "w4", "w4p", "w5", "w6", "w7"});
-        if (w.has("profile")) {
-            s.weightProfile = w.string("profile");
-            if (s.weightProfile != "paper" && s.weightProfile != "design")
-                w.fail(w.keyPath("profile"), "must be \"paper\" or \"design\", got \"" + s.weightProfile + "\"");
-        }
+        if (w.has("profile")) s.weightProfile = choice(w, "profile", "paper", parseWeightProfile);
         ObjectiveWeights& d = s.weights;
         for (auto [key, value] : {std::pair<const char*, double*>{"w1", &d.w1}, {"w1p", &d.w1p}, {"w2", &d.w2},
                                   {"w3", &d.w3}, {"w4", &d.w4}, {"w4p", &d.w4p}, {"w5", &d.w5}, {"w6", &d.w6}, {"w7", &d.w7}}) {
@@ -165,14 +169,14 @@ json sceneToJson(const Scene& s) {
     if (s.resolutionAuto) j["resolution"] = "auto";
     else j["resolution"] = s.resolution;
     if (s.voxelSize > 0) j["voxel_size"] = s.voxelSize;
-    j["volume"] = s.volume;
-    j["sites"] = s.sites;
+    j["volume"] = toString(s.volume);
+    j["sites"] = toString(s.sites);
     j["kerf"] = s.kerfVoxels;
-    j["refine"] = s.refine;
+    j["refine"] = toString(s.refine);
     j["hollow"] = s.hollowVoxels;
     j["up"] = s.up;
     const ObjectiveWeights w = effectiveWeights(s);
-    j["weights"] = {{"profile", s.weightProfile}, {"w1", w.w1}, {"w1p", w.w1p}, {"w2", w.w2}, {"w3", w.w3},
+    j["weights"] = {{"profile", toString(s.weightProfile)}, {"w1", w.w1}, {"w1p", w.w1p}, {"w2", w.w2}, {"w3", w.w3},
                     {"w4", w.w4}, {"w4p", w.w4p}, {"w5", w.w5}, {"w6", w.w6}, {"w7", w.w7}};
     j["annealing"] = {{"max_iterations", s.annealing.maxIterations},
                       {"energy_threshold", s.annealing.energyThreshold},
