@@ -4,6 +4,10 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include <string>
+#include <utility>
+#include <vector>
+
 namespace fs = std::filesystem;
 using nlohmann::json;
 
@@ -67,5 +71,24 @@ TEST(Batch, ShardsPartitionTheJobs) {
     const testutil::Run bad = testutil::run(kCli + " batch " + manifest + " --out " + a + " --shard 2/2");
     EXPECT_EQ(bad.status, 2);
     EXPECT_NE(bad.err.find("--shard"), std::string::npos);
+    fs::remove_all(dir);
+}
+
+// A named choice the manifest misspells fails the manifest, naming the job's option; it
+// does not run as the default.
+TEST(Batch, ManifestChoicesAreChecked) {
+    const fs::path dir = testutil::tempDir("choices");
+    const std::string scene = (fs::path(TRANSFORMABLE_SOURCE_DIR) / "scenes" / "board-chair" / "scene.json").string();
+    for (const auto& [key, value] : std::vector<std::pair<std::string, std::string>>{
+             {"volume", "box"}, {"method", "annealing"}, {"sites", "points"}}) {
+        const json m = {{"jobs", json::array({{{"scene", scene}, {"out", "j"}, {"verb", "segment"},
+                                               {"options", {{key, value}}}}})}};
+        testutil::writeFile(dir / "manifest.json", m.dump());
+        const testutil::Run r = testutil::run(kCli + " batch " + (dir / "manifest.json").string() + " --out " +
+                                              (dir / "out").string() + " --quiet");
+        EXPECT_EQ(r.status, 2) << key;
+        EXPECT_NE(r.err.find("got \"" + value + "\""), std::string::npos) << r.err;
+        EXPECT_FALSE(fs::exists(dir / "out" / "j" / "report.json")) << key;
+    }
     fs::remove_all(dir);
 }
