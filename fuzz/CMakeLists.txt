@@ -12,7 +12,7 @@ find_package(glm CONFIG REQUIRED)
 set(root ${CMAKE_CURRENT_SOURCE_DIR}/..)
 set(sanitizers -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
 add_library(fuzz_readers STATIC
-  ${root}/src/JsonUtil.cpp ${root}/src/Scene.cpp ${root}/src/Mesh.cpp ${root}/src/Skeleton.cpp
+  ${root}/src/JsonUtil.cpp ${root}/src/Scene.cpp ${root}/src/Choices.cpp ${root}/src/Mesh.cpp ${root}/src/Skeleton.cpp
   ${root}/src/io/MeshIO.cpp ${root}/src/io/SkeletonIO.cpp ${root}/src/io/SceneIO.cpp)
 target_include_directories(fuzz_readers PUBLIC ${root}/include ${root}/src)
 target_compile_options(fuzz_readers PUBLIC -O1 -g ${sanitizers} -fsanitize=fuzzer-no-link -Wall -Wextra)
