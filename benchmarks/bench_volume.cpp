@@ -156,6 +156,42 @@ TriangleMesh cylinderMesh(const Cylinder& c, int n = 32) {
     return m;
 }
 
+// Part i's voxels at least half inside, as a pruned interior mask on the source lattice.
+openvdb::BoolGrid::Ptr partMask(const Fixture& f, size_t i) {
+    const VoxelLattice& l = f.source.lattice;
+    openvdb::BoolGrid::Ptr m = openvdb::BoolGrid::create(false);
+    m->setTransform(latticeTransform(l));
+    auto acc = m->getAccessor();
+    for (size_t v = 0; v < f.source.size(); ++v) {
+        if (f.labeling.label[v] != i || f.source.weight[v] < (kFullOccupancy + 1) / 2) continue;
+        const auto c = l.ijk(f.source.voxel[v]);
+        acc.setValueOn(openvdb::Coord(c[0], c[1], c[2]), true);
+    }
+    openvdb::tools::prune(m->tree());
+    return m;
+}
+
+// The lattice's index-to-world transform followed by T: a part's grid under it is Ti(Pi).
+openvdb::math::Transform::Ptr movedLattice(const VoxelLattice& l, const RigidTransform& T) {
+    auto xf = latticeTransform(l);
+    openvdb::math::Mat4d m = openvdb::math::Mat4d::identity();
+    for (int r = 0; r < 3; ++r) {
+        for (int c = 0; c < 3; ++c) m(r, c) = T.rotation[r][c];
+        m(3, r) = T.translation[r];
+    }
+    xf->postMult(m);
+    return xf;
+}
+
+// The ordered pairs our engine probes (their transformed bounding boxes overlap), as i < j.
+std::vector<std::pair<size_t, size_t>> touchingPairs(const PartFigures& ours, size_t n) {
+    std::vector<std::pair<size_t, size_t>> pairs;
+    for (size_t i = 0; i < n; ++i)
+        for (size_t j = i + 1; j < n; ++j)
+            if (ours.overlap[i * n + j] > 0 || ours.overlap[j * n + i] > 0) pairs.emplace_back(i, j);
+    return pairs;
+}
+
 double interiorVolume(const openvdb::FloatGrid& g) {
     return double(openvdb::tools::sdfInteriorMask(g)->activeVoxelCount()) * std::pow(g.voxelSize()[0], 3);
 }
@@ -168,15 +204,7 @@ void BM_Q123_OpenVdbCsg(benchmark::State& state) {
     // Part level sets from the labeling, cylinders and target: built once, outside the timing.
     std::vector<openvdb::FloatGrid::Ptr> parts, cylinders;
     for (size_t i = 0; i < n; ++i) {
-        openvdb::BoolGrid::Ptr mask = openvdb::BoolGrid::create(false);
-        mask->setTransform(latticeTransform(l));
-        auto acc = mask->getAccessor();
-        for (size_t v = 0; v < f.source.size(); ++v) {
-            if (f.labeling.label[v] != i || f.source.weight[v] < kFullOccupancy / 2) continue;
-            const auto c = l.ijk(f.source.voxel[v]);
-            acc.setValueOn(openvdb::Coord(c[0], c[1], c[2]), true);
-        }
-        parts.push_back(openvdb::tools::topologyToLevelSet(*mask, 3, 0));
+        parts.push_back(openvdb::tools::topologyToLevelSet(*partMask(f, i), 3, 0));
         cylinders.push_back(meshLevelSet(cylinderMesh(f.cylinders[i]), l));
     }
     const openvdb::FloatGrid::Ptr target = meshLevelSet(f.prepared.targetModel, l);
@@ -186,10 +214,7 @@ void BM_Q123_OpenVdbCsg(benchmark::State& state) {
     q.labeling = &f.labeling;
     q.transforms = f.transforms;
     const PartFigures ours = measureParts(q);
-    std::vector<std::pair<size_t, size_t>> pairs;
-    for (size_t i = 0; i < n; ++i)
-        for (size_t j = i + 1; j < n; ++j)
-            if (ours.overlap[i * n + j] > 0 || ours.overlap[j * n + i] > 0) pairs.emplace_back(i, j);
+    const std::vector<std::pair<size_t, size_t>> pairs = touchingPairs(ours, n);
     double sink = 0.0;
     for (auto _ : state) {
         std::vector<openvdb::FloatGrid::Ptr> moved(n);
@@ -199,15 +224,7 @@ void BM_Q123_OpenVdbCsg(benchmark::State& state) {
             sink += interiorVolume(*openvdb::tools::csgDifferenceCopy(*parts[i], *cylinders[i]));
             // Ti(Pi), resampled onto the lattice.
             openvdb::FloatGrid::Ptr src = parts[i]->copy();
-            auto xf = latticeTransform(l);
-            openvdb::math::Mat4d m = openvdb::math::Mat4d::identity();
-            const RigidTransform& T = f.transforms[i];
-            for (int r = 0; r < 3; ++r) {
-                for (int c = 0; c < 3; ++c) m(r, c) = T.rotation[r][c];
-                m(3, r) = T.translation[r];
-            }
-            xf->postMult(m);
-            src->setTransform(xf);
+            src->setTransform(movedLattice(l, f.transforms[i]));
             moved[i] = openvdb::FloatGrid::create(parts[i]->background());
             moved[i]->setTransform(latticeTransform(l));
             moved[i]->setGridClass(openvdb::GRID_LEVEL_SET);
@@ -246,16 +263,7 @@ void BM_Q123_OpenVdbMask(benchmark::State& state) {
     const double voxel = l.voxelVolume();
     std::vector<openvdb::BoolGrid::Ptr> parts, cylinders;
     for (size_t i = 0; i < n; ++i) {
-        openvdb::BoolGrid::Ptr m = openvdb::BoolGrid::create(false);
-        m->setTransform(latticeTransform(l));
-        auto acc = m->getAccessor();
-        for (size_t v = 0; v < f.source.size(); ++v) {
-            if (f.labeling.label[v] != i || f.source.weight[v] < (kFullOccupancy + 1) / 2) continue;
-            const auto c = l.ijk(f.source.voxel[v]);
-            acc.setValueOn(openvdb::Coord(c[0], c[1], c[2]), true);
-        }
-        openvdb::tools::prune(m->tree());
-        parts.push_back(m);
+        parts.push_back(partMask(f, i));
         cylinders.push_back(mask(*meshLevelSet(cylinderMesh(f.cylinders[i]), l)));
     }
     const openvdb::BoolGrid::Ptr target = mask(*meshLevelSet(f.prepared.targetModel, l));
@@ -266,10 +274,7 @@ void BM_Q123_OpenVdbMask(benchmark::State& state) {
     q.target = &f.target;
     for (const Cylinder& c : f.cylinders) q.cylinders.push_back(c);
     const PartFigures ours = measureParts(q);
-    std::vector<std::pair<size_t, size_t>> pairs;
-    for (size_t i = 0; i < n; ++i)
-        for (size_t j = i + 1; j < n; ++j)
-            if (ours.overlap[i * n + j] > 0 || ours.overlap[j * n + i] > 0) pairs.emplace_back(i, j);
+    const std::vector<std::pair<size_t, size_t>> pairs = touchingPairs(ours, n);
     double in = 0, out = 0, tgt = 0, ovl = 0;
     for (auto _ : state) {
         in = out = tgt = ovl = 0;
@@ -281,15 +286,7 @@ void BM_Q123_OpenVdbMask(benchmark::State& state) {
             in += count(*a, voxel);
             out += count(*b, voxel);
             openvdb::BoolGrid::Ptr src = parts[i]->copy();  // shares the tree; only the transform differs
-            auto xf = latticeTransform(l);
-            openvdb::math::Mat4d m = openvdb::math::Mat4d::identity();
-            const RigidTransform& T = f.transforms[i];
-            for (int r = 0; r < 3; ++r) {
-                for (int c = 0; c < 3; ++c) m(r, c) = T.rotation[r][c];
-                m(3, r) = T.translation[r];
-            }
-            xf->postMult(m);
-            src->setTransform(xf);
+            src->setTransform(movedLattice(l, f.transforms[i]));
             moved[i] = openvdb::BoolGrid::create(false);
             moved[i]->setTransform(latticeTransform(l));
             openvdb::tools::resampleToMatch<openvdb::tools::PointSampler>(*src, *moved[i]);

@@ -3,7 +3,8 @@
 
 #include "transformable/ExtractParts.h"
 
-#include <embree3/rtcore.h>
+#include "EmbreeScene.h"
+
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
@@ -11,7 +12,6 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
-#include <stdexcept>
 #include <vector>
 
 namespace transformable {
@@ -58,38 +58,6 @@ bool closestTriangle(RTCPointQueryFunctionArguments* args) {
         return true;
     }
     return false;
-}
-
-// An Embree device and one scene, released together.
-struct EmbreeScene {
-    RTCDevice device = nullptr;
-    RTCScene scene = nullptr;
-    EmbreeScene() {
-        device = rtcNewDevice(nullptr);
-        if (!device) throw std::runtime_error("Embree: cannot create a device");
-        scene = rtcNewScene(device);
-    }
-    ~EmbreeScene() {
-        if (scene) rtcReleaseScene(scene);
-        if (device) rtcReleaseDevice(device);
-    }
-    EmbreeScene(const EmbreeScene&) = delete;
-    EmbreeScene& operator=(const EmbreeScene&) = delete;
-};
-
-void addTriangles(EmbreeScene& e, const TriangleMesh& m) {
-    RTCGeometry g = rtcNewGeometry(e.device, RTC_GEOMETRY_TYPE_TRIANGLE);
-    auto* v = static_cast<float*>(
-        rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), m.vertices.size()));
-    for (size_t i = 0; i < m.vertices.size(); ++i)
-        for (int k = 0; k < 3; ++k) v[3 * i + size_t(k)] = float(m.vertices[i][k]);
-    auto* idx = static_cast<unsigned*>(
-        rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned), m.triangles.size()));
-    for (size_t t = 0; t < m.triangles.size(); ++t)
-        for (int k = 0; k < 3; ++k) idx[3 * t + size_t(k)] = m.triangles[t][size_t(k)];
-    rtcCommitGeometry(g);
-    rtcAttachGeometry(e.scene, g);
-    rtcReleaseGeometry(g);
 }
 
 // The distance to the first hit along `dir` from `org`, beyond `tnear` and up to `tfar`
@@ -160,10 +128,10 @@ FidelityResult measureFidelity(const TriangleMesh& input, const Solid& solid, co
     const std::vector<int> m = subdivisions(mesh, areas, h, o);
 
     const TriangleMesh kept = solidSurface(solid);
-    EmbreeScene keptScene, meshScene;  // the solid's surface; the mesh itself
-    if (!kept.triangles.empty()) addTriangles(keptScene, kept);
+    internal::EmbreeScene keptScene, meshScene;  // the solid's surface; the mesh itself
+    if (!kept.triangles.empty()) internal::addTriangles(keptScene, kept);
     rtcCommitScene(keptScene.scene);
-    addTriangles(meshScene, mesh);
+    internal::addTriangles(meshScene, mesh);
     rtcCommitScene(meshScene.scene);
 
     // Per triangle: the area-weighted sums, combined in triangle order afterwards.

@@ -2,6 +2,8 @@
 
 #include "transformable/Error.h"
 
+#include "EmbreeScene.h"
+
 #include <embree3/rtcore.h>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -87,47 +89,14 @@ Box3 itemBounds(const std::vector<RenderItem>& items) {
     return b;
 }
 
-namespace {
-
-struct Device {
-    RTCDevice device = nullptr;
-    RTCScene scene = nullptr;
-    Device() {
-        device = rtcNewDevice(nullptr);
-        if (!device) throw RuntimeFailure("embree", "cannot create a device");
-        scene = rtcNewScene(device);
-    }
-    ~Device() {
-        if (scene) rtcReleaseScene(scene);
-        if (device) rtcReleaseDevice(device);
-    }
-    Device(const Device&) = delete;
-    Device& operator=(const Device&) = delete;
-};
-
-}  // namespace
-
 RenderResult render(const std::vector<RenderItem>& items, const Camera& camera, const RenderOptions& options) {
     if (camera.width <= 0 || camera.height <= 0 || options.samplesPerAxis <= 0 || options.maxRanks <= 0)
         throw std::invalid_argument("render: width, height, samples and ranks must be positive");
-    Device dev;
+    internal::EmbreeScene dev;
     std::vector<const RenderItem*> byGeom;
     for (const RenderItem& it : items) {
         if (!it.mesh || it.mesh->triangles.empty()) continue;
-        RTCGeometry g = rtcNewGeometry(dev.device, RTC_GEOMETRY_TYPE_TRIANGLE);
-        auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3,
-                                                              3 * sizeof(float), it.mesh->vertices.size()));
-        for (size_t i = 0; i < it.mesh->vertices.size(); ++i) {
-            const Vec3 p = it.pose.apply(it.mesh->vertices[i]);
-            v[3 * i] = float(p.x), v[3 * i + 1] = float(p.y), v[3 * i + 2] = float(p.z);
-        }
-        auto* idx = static_cast<unsigned*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
-                                                                   3 * sizeof(unsigned), it.mesh->triangles.size()));
-        for (size_t t = 0; t < it.mesh->triangles.size(); ++t)
-            for (int k = 0; k < 3; ++k) idx[3 * t + size_t(k)] = it.mesh->triangles[t][size_t(k)];
-        rtcCommitGeometry(g);
-        const unsigned geomId = rtcAttachGeometry(dev.scene, g);
-        rtcReleaseGeometry(g);
+        const unsigned geomId = internal::addTriangles(dev, *it.mesh, it.pose);
         if (geomId != byGeom.size()) throw RuntimeFailure("embree", "unexpected geometry id");
         byGeom.push_back(&it);
     }
