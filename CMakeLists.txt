@@ -72,6 +72,7 @@ add_library(transformable_lib STATIC
   src/Collision.cpp
   src/PlanMotion.cpp
   src/Animate.cpp
+  src/CheckAnimation.cpp
   src/Pipeline.cpp
   src/Render.cpp
   src/Pictures.cpp

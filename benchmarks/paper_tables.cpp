@@ -14,6 +14,7 @@
 #include "Scenes.h"
 
 #include "transformable/Animate.h"
+#include "transformable/CheckAnimation.h"
 #include "transformable/ExtractParts.h"
 #include "transformable/Kinematics.h"
 #include "transformable/Pictures.h"
@@ -84,11 +85,8 @@ Outcome runOnce(const PreparedScene& ps, SegmentOptions so, bool plan) {
     so.objective.weights = ps.scene.weights;
     o.seg = segment(ps.segmentInput(), so);
     if (!plan) return o;
-    Objective sites(ps.source.solid, nullptr, ps.prepared.target, ps.prepared.plane, ps.prepared.ds, so.objective);
-    const std::vector<Site> st = sites.sites(o.seg.skeleton);
-    const PartExtraction parts = extractParts(ps.source.solid, o.seg.labeling, &st);
     const KinematicTree tree = buildKinematics(o.seg.skeleton, o.seg.bones, o.seg.transforms);
-    const auto embree = makeEmbreeChecker(parts.meshes);
+    const auto checker = makeCheckChecker(ps.source.solid, o.seg.labeling);  
     AnimateOptions ao;
     ao.epsRotationDeg = ps.scene.planning.epsRotationDeg;
     ao.epsLength = ps.scene.planning.epsLength;
@@ -98,12 +96,12 @@ Outcome runOnce(const PreparedScene& ps, SegmentOptions so, bool plan) {
     ao.voxelSize = ps.source.solid.lattice.h;
     ao.sagittalNormal = ps.prepared.plane.normal;
     ao.planner.seed = so.seed;
-    o.anim = animate(tree, *embree, ps.source.solid, o.seg.labeling, ao);
+    o.anim = animate(tree, *checker, ps.source.solid, o.seg.labeling, ao);
     std::vector<Vec3> pivots;
     for (const auto& p : tree.parts) pivots.push_back(p.pivot);
     std::vector<std::pair<double, double>> windows;
     for (const auto& g : o.anim.groups) windows.push_back({g.start, g.end});
-    o.check = checkAnimation(o.anim.times, o.anim.poses, pivots, windows, makeCheckCheckers(ps.source.solid, o.seg.labeling));
+    o.check = checkAnimation(o.anim.times, o.anim.poses, pivots, windows, *checker);
     o.planned = true;
     return o;
 }
@@ -358,7 +356,7 @@ int main(int argc, char** argv) {
             vs << "| " << paper.scene << " | " << (isOurs ? "ours (sa)" : "naive") << " | " << num(o->seg.quality.targetIou) << " | "
                << num(o->seg.quality.selfCollisionFraction) << " | " << num(o->seg.terms.q5) << " | " << num(lo) << " / " << num(hi)
                << " | " << num(o->anim.times.empty() ? 0.0 : o->anim.times.back()) << " | "
-               << (o->check.collisionFree ? "yes" : "no (" + std::to_string(o->check.inPathCollisions) + ")") << " |\n";
+               << (o->check.collisionFree ? "yes" : "no (" + std::to_string(o->check.collisions) + ")") << " |\n";
             js[isOurs ? "ours" : "naive"] = {{"target_iou", o->seg.quality.targetIou},
                                               {"self_collision_fraction", o->seg.quality.selfCollisionFraction},
                                               {"Q5", o->seg.terms.q5},

@@ -1,23 +1,94 @@
 #include "transformable/Animate.h"
 
+#include "transformable/CheckAnimation.h"
+
 #include <tbb/parallel_for.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <deque>
+#include <functional>
 #include <cmath>
-#include <set>
+#include <map>
 #include <stdexcept>
 
 namespace transformable {
 
 namespace {
 
+constexpr int kReplans = 3;  // plans again of a solved move that collides between checked states
+
 double angleBetween(const glm::dquat& a, const glm::dquat& b) {
     return 2.0 * std::acos(std::min(1.0, std::abs(glm::dot(a, b))));
 }
 
+// A planned move baked into keyframes at `fps`: each edge of the path takes as long as its
+// turn or its slide needs; `poseOf` gives every part's world transform for a leader state.
+struct Baked {
+    std::vector<double> times;  // from the move's start
+    std::vector<std::vector<RigidTransform>> poses;
+    double total = 0.0;
+};
+
+Baked bake(const std::vector<JointState>& path, const JointState& goal, const AnimateOptions& o, double fps,
+           const std::function<std::vector<RigidTransform>(const JointState&)>& poseOf) {
+    Baked b;
+    std::vector<double> edgeTime;
+    for (size_t i = 0; i + 1 < path.size(); ++i) {
+        const double turn = angleBetween(path[i].rotation, path[i + 1].rotation) / o.angularSpeed;
+        const double slide = std::abs(path[i + 1].length - path[i].length) / (o.linearSpeed * o.ds);
+        edgeTime.push_back(std::max({turn, slide, 1e-6}));
+        b.total += edgeTime.back();
+    }
+    b.total = std::max(b.total, 0.2);
+    const int frames = std::max(1, int(std::ceil(b.total * fps)));
+    for (int f = 1; f <= frames; ++f) {
+        const double t = b.total * f / frames;
+        double acc = 0.0;
+        size_t e = 0;
+        while (e + 1 < edgeTime.size() && acc + edgeTime[e] < t) acc += edgeTime[e++];
+        const JointState x =
+            edgeTime.empty() ? goal : interpolate(path[e], path[e + 1], std::clamp((t - acc) / edgeTime[e], 0.0, 1.0));
+        b.times.push_back(t);
+        b.poses.push_back(poseOf(f == frames ? goal : x));
+    }
+    return b;
+}
+
+// Does a tested pair collide where the check will look: the baked move sampled as a glTF
+// player interpolates it, kCheckSettings.resampleFactor times per keyframe interval, from
+// the pose it starts in?
+bool bakedMoveCollides(const Baked& b, const std::vector<RigidTransform>& startPose, const KinematicTree& tree,
+                       const std::vector<std::pair<int, int>>& tested, const CollisionChecker& checker) {
+    std::vector<double> times{0.0};
+    std::vector<std::vector<RigidTransform>> poses{startPose};
+    times.insert(times.end(), b.times.begin(), b.times.end());
+    poses.insert(poses.end(), b.poses.begin(), b.poses.end());
+    std::vector<Vec3> pivots;
+    for (const auto& p : tree.parts) pivots.push_back(p.pivot);
+    const int factor = kCheckSettings.resampleFactor;
+    std::atomic<bool> hit{false};
+    tbb::parallel_for(size_t(0), (times.size() - 1) * size_t(factor), [&](size_t k) {
+        if (hit.load(std::memory_order_relaxed)) return;
+        const size_t i = k / size_t(factor);
+        const double t = times[i] + (times[i + 1] - times[i]) * double(k % size_t(factor) + 1) / factor;
+        const std::vector<RigidTransform> pose = sampleAnimation(times, poses, pivots, t);
+        for (const auto& [a, c] : tested)
+            if (checker.collide(a, pose[size_t(a)], c, pose[size_t(c)])) {
+                hit = true;
+                return;
+            }
+    });
+    return hit.load();
+}
+
 }  // namespace
+
+const char* AllowedContact::reason() const {
+    if (atStart && atEnd) return "colliding at both ends of the move";
+    return atStart ? "colliding where the move starts" : "colliding where the move ends";
+}
 
 Animation animate(const KinematicTree& tree, const CollisionChecker& checker, const Solid& source,
                   const Labeling& labeling, const AnimateOptions& o) {
@@ -55,9 +126,11 @@ Animation animate(const KinematicTree& tree, const CollisionChecker& checker, co
         int group;
         std::vector<int> members;  // the parts that move; the first leads
         bool split;                // one part of a split group
+        bool waited = false;       // it waited once for a later move whose part its goal overlaps
+        std::vector<int> merged;   // later groups whose moves joined this one
     };
     std::deque<Move> queue;
-    for (int g : anim.level1.order) queue.push_back({g, tree.groups[size_t(g)].parts, false});
+    for (int g : anim.level1.order) queue.push_back({g, tree.groups[size_t(g)].parts, false, false, {}});
     std::vector<int> attempts(size_t(nGroups), 0);
     std::vector<char> partDeferred(nParts, 0);
     while (!queue.empty()) {
@@ -72,6 +145,7 @@ Animation animate(const KinematicTree& tree, const CollisionChecker& checker, co
         GroupMotion gm;
         gm.group = g;
         gm.name = tree.groups[size_t(g)].name;
+        for (int m : move.merged) gm.name += "&" + tree.groups[size_t(m)].name;
         if (move.split) gm.part = move.members.front();
         gm.start = now;
         const std::vector<int>& members = move.members;
@@ -108,66 +182,102 @@ Animation animate(const KinematicTree& tree, const CollisionChecker& checker, co
         std::vector<char> moving(nParts, 0);
         for (int p : members)
             for (size_t q = 0; q < nParts; ++q) moving[q] = moving[q] || carried[size_t(p)][q];
-        // Unavoidable contacts: touching at both ends of this move.
+        // The allowed contacts: pairs colliding at the move's start or end.
         const auto atStart = collidingPairs(checker, tree.forward(statesAt(problem.start)), &moving);
         const auto atEnd = collidingPairs(checker, tree.forward(statesAt(problem.goal)), &moving);
-        std::set<std::pair<int, int>> both, ends(atStart.begin(), atStart.end());
+        std::map<std::pair<int, int>, AllowedContact> allowed;
+        for (const auto& pr : atStart) allowed[pr] = {pr.first, pr.second, true, false};
         for (const auto& pr : atEnd) {
-            if (ends.count(pr)) both.insert(pr);
-            ends.insert(pr);
+            auto it = allowed.emplace(pr, AllowedContact{pr.first, pr.second, false, false}).first;
+            it->second.atEnd = true;
         }
-        gm.unavoidable.assign(both.begin(), both.end());
-        gm.endContacts.assign(ends.begin(), ends.end());
-        // The pairs to test along the move: one moving part at least, not touching at an end
-        // (those cannot be avoided there); tested in parallel, stopping at the first hit.
-        // Pairs let off by the planner's checker but not by the check's touching test are
-        // tested along the move by the check's own test (AnimateOptions::peeled).
-        const bool checkTests = o.peeled && o.touching;
-        std::set<std::pair<int, int>> checkEnds;
-        if (checkTests) {
-            for (const auto& pr : collidingPairs(*o.touching, tree.forward(statesAt(problem.start)), &moving)) checkEnds.insert(pr);
-            for (const auto& pr : collidingPairs(*o.touching, tree.forward(statesAt(problem.goal)), &moving)) checkEnds.insert(pr);
-        }
-        std::vector<std::pair<int, int>> tested;
-        std::vector<char> byPeeled;
-        for (size_t a = 0; a < nParts; ++a)
-            for (size_t b = a + 1; b < nParts; ++b) {
-                if (!moving[a] && !moving[b]) continue;
-                const std::pair<int, int> pr{int(a), int(b)};
-                if (!ends.count(pr)) {
-                    tested.push_back(pr);
-                    byPeeled.push_back(0);
-                } else if (checkTests && !checkEnds.count(pr)) {
-                    tested.push_back(pr);
-                    byPeeled.push_back(1);
-                }
+        // A move whose goal makes a pair overlap that a later move will part (it moves one of
+        // them) waits for that move, once; if it is still so blocked, the two moves become one,
+        // the later move's parts following at the same fraction of their way (a leg unfolds at
+        // hip and knee together). The check allows no overlap between moves either.
+        auto blocker = [&]() -> std::deque<Move>::iterator {
+            for (auto it = queue.begin(); it != queue.end(); ++it)
+                for (const auto& pr : atEnd)
+                    for (int p : it->members)
+                        if (carried[size_t(p)][size_t(pr.first)] || carried[size_t(p)][size_t(pr.second)]) return it;
+            return queue.end();
+        };
+        if (const auto it = blocker(); it != queue.end()) {
+            Move next = move;
+            if (!move.waited) {
+                next.waited = true;
+                queue.push_back(next);
+            } else {
+                for (int p : it->members)
+                    if (std::find(next.members.begin(), next.members.end(), p) == next.members.end()) next.members.push_back(p);
+                next.merged.push_back(it->group);
+                queue.erase(it);
+                queue.push_front(next);
             }
+            if (!move.split) --attempts[size_t(g)];
+            continue;
+        }
+        for (const auto& [pr, c] : allowed) gm.allowedContacts.push_back(c);
+        // The pairs to test along the move: one moving part at least, not allowed to touch;
+        // tested in parallel, stopping at the first hit.
+        std::vector<std::pair<int, int>> tested;
+        for (size_t a = 0; a < nParts; ++a)
+            for (size_t b = a + 1; b < nParts; ++b)
+                if ((moving[a] || moving[b]) && !allowed.count({int(a), int(b)})) tested.emplace_back(int(a), int(b));
         problem.valid = [&](const JointState& x) {
             const std::vector<RigidTransform> pose = tree.forward(statesAt(x));
             std::atomic<bool> hit{false};
             tbb::parallel_for(size_t(0), tested.size(), [&](size_t k) {
                 if (hit.load(std::memory_order_relaxed)) return;
                 const auto [a, b] = tested[k];
-                const CollisionChecker& c = byPeeled[k] ? *o.peeled : checker;
-                if (c.collide(a, pose[size_t(a)], b, pose[size_t(b)])) hit = true;
+                if (checker.collide(a, pose[size_t(a)], b, pose[size_t(b)])) hit = true;
             });
             return !hit.load();
         };
-        PlannerOptions po = o.planner;
-        po.seed = (o.planner.seed * 1000003ull + uint64_t(g)) * 7919ull + uint64_t(attempts[size_t(g)] - 1);
-        const double left = o.timeLimitSeconds - std::chrono::duration<double>(clock::now() - t2).count();
+        const std::vector<RigidTransform> startPose = tree.forward(statesAt(problem.start));
+        auto poseOf = [&](const JointState& x) { return tree.forward(statesAt(x)); };
         JointPlan plan;
-        if (o.timeLimitSeconds > 0.0 && left <= 0.0) {
-            plan.status = PlanStatus::Timeout;  // the straight move, unchecked
-            plan.path = {problem.start, problem.goal};
-            anim.timeLimitReached = true;
-        } else {
-            const bool cut = o.timeLimitSeconds > 0.0 && (po.timeLimitSeconds <= 0.0 || left < po.timeLimitSeconds);
-            if (cut) po.timeLimitSeconds = left;
-            plan = o.planJointWith ? o.planJointWith(problem, po) : planJoint(problem, po);
-            // The clock stopped it, not the expansion budget.
-            if (cut && plan.status != PlanStatus::Solved && plan.iterations < po.maxIterations && plan.seconds >= 0.99 * left)
+        Baked baked;
+        // A solved path whose baked keyframes collide where the check samples them is baked
+        // denser, then planned again with the next seed (kReplans times at most).
+        for (int replan = 0; replan <= kReplans; ++replan) {
+            PlannerOptions po = o.planner;
+            po.seed = (o.planner.seed * 1000003ull + uint64_t(g)) * 7919ull + uint64_t(attempts[size_t(g)] - 1) +
+                      104729ull * uint64_t(replan);
+            const double left = o.timeLimitSeconds - std::chrono::duration<double>(clock::now() - t2).count();
+            if (o.timeLimitSeconds > 0.0 && left <= 0.0) {
+                plan.status = PlanStatus::Timeout;  // the straight move, unchecked
+                plan.path = {problem.start, problem.goal};
                 anim.timeLimitReached = true;
+            } else {
+                const bool cut = o.timeLimitSeconds > 0.0 && (po.timeLimitSeconds <= 0.0 || left < po.timeLimitSeconds);
+                if (cut) po.timeLimitSeconds = left;
+                const JointPlan again = o.planJointWith ? o.planJointWith(problem, po) : planJoint(problem, po);
+                const long long spent = plan.iterations;
+                const size_t checks = plan.checks;
+                const double seconds = plan.seconds;
+                plan = again;
+                plan.iterations += spent;
+                plan.checks += checks;
+                plan.seconds += seconds;
+                // The clock stopped it, not the expansion budget.
+                if (cut && plan.status != PlanStatus::Solved && again.iterations < po.maxIterations &&
+                    again.seconds >= 0.99 * left)
+                    anim.timeLimitReached = true;
+            }
+            gm.replans = replan;
+            if (plan.status != PlanStatus::Solved) break;
+            // A player's interpolation between keyframes strays from the path (a carried part
+            // turns about its own pivot): keyframes twice and four times as dense stray less.
+            bool clear = false;
+            for (double dense : {1.0, 2.0, 4.0}) {
+                baked = bake(plan.path, problem.goal, o, o.fps * dense, poseOf);
+                if ((clear = !bakedMoveCollides(baked, startPose, tree, tested, checker))) break;
+            }
+            if (clear) break;
+            // Then finer checks along the next plan's edges.
+            problem.checkRotation *= 0.5;
+            problem.checkLength *= 0.5;
         }
         const bool unsolved = plan.status != PlanStatus::Solved && plan.status != PlanStatus::Timeout;
         if (unsolved && !move.split && !queue.empty() && attempts[size_t(g)] == 1) {
@@ -182,7 +292,7 @@ Animation animate(const KinematicTree& tree, const CollisionChecker& checker, co
             continue;
         }
         if (unsolved && !move.split && members.size() > 1) {
-            for (auto it = members.rbegin(); it != members.rend(); ++it) queue.push_front({g, {*it}, true});
+            for (auto it = members.rbegin(); it != members.rend(); ++it) queue.push_front({g, {*it}, true, false, {}});
             anim.split.push_back(g);
             continue;
         }
@@ -193,27 +303,12 @@ Animation animate(const KinematicTree& tree, const CollisionChecker& checker, co
         gm.nodes = plan.nodes;
         gm.seconds = plan.seconds;
         gm.waypoints = plan.path.size();
-        // Bake: each edge takes as long as its turn or its slide needs.
-        std::vector<double> edgeTime;
-        double total = 0.0;
-        for (size_t i = 0; i + 1 < plan.path.size(); ++i) {
-            const double turn = angleBetween(plan.path[i].rotation, plan.path[i + 1].rotation) / o.angularSpeed;
-            const double slide = std::abs(plan.path[i + 1].length - plan.path[i].length) / (o.linearSpeed * o.ds);
-            edgeTime.push_back(std::max({turn, slide, 1e-6}));
-            total += edgeTime.back();
+        if (plan.status != PlanStatus::Solved) baked = bake(plan.path, problem.goal, o, o.fps, poseOf);
+        for (size_t f = 0; f < baked.times.size(); ++f) {
+            anim.times.push_back(now + baked.times[f]);
+            anim.poses.push_back(baked.poses[f]);
         }
-        total = std::max(total, 0.2);
-        const int frames = std::max(1, int(std::ceil(total * o.fps)));
-        for (int f = 1; f <= frames; ++f) {
-            const double t = total * f / frames;
-            double acc = 0.0;
-            size_t e = 0;
-            while (e + 1 < edgeTime.size() && acc + edgeTime[e] < t) acc += edgeTime[e++];
-            const JointState x = edgeTime.empty() ? problem.goal
-                                                  : interpolate(plan.path[e], plan.path[e + 1], std::clamp((t - acc) / edgeTime[e], 0.0, 1.0));
-            anim.times.push_back(now + t);
-            anim.poses.push_back(tree.forward(statesAt(f == frames ? problem.goal : x)));
-        }
+        const double total = baked.total;
         now += total;
         gm.end = now;
         current = statesAt(problem.goal);
@@ -221,88 +316,6 @@ Animation animate(const KinematicTree& tree, const CollisionChecker& checker, co
     }
     anim.level2Seconds = std::chrono::duration<double>(clock::now() - t2).count();
     return anim;
-}
-
-}  // namespace transformable
-
-namespace transformable {
-
-namespace {
-
-RigidTransform blend(const RigidTransform& a, const RigidTransform& b, const Vec3& pivot, double u) {
-    glm::dquat qa = glm::normalize(glm::quat_cast(a.rotation)), qb = glm::normalize(glm::quat_cast(b.rotation));
-    if (glm::dot(qa, qb) < 0) qb = -qb;
-    const glm::dquat q = glm::normalize(glm::slerp(qa, qb, u));
-    const Vec3 o = (1 - u) * a.apply(pivot) + u * b.apply(pivot);
-    RigidTransform r;
-    r.rotation = glm::mat3_cast(q);
-    r.translation = o - r.rotation * pivot;
-    return r;
-}
-
-}  // namespace
-
-std::vector<RigidTransform> sampleAnimation(const std::vector<double>& times,
-                                            const std::vector<std::vector<RigidTransform>>& poses,
-                                            const std::vector<Vec3>& pivots, double t) {
-    if (times.empty()) throw std::invalid_argument("sampleAnimation: no keyframes");
-    size_t k = 0;
-    while (k + 1 < times.size() && times[k + 1] < t) ++k;
-    if (k + 1 >= times.size() || t <= times.front()) return t <= times.front() ? poses.front() : poses.back();
-    const double u = std::clamp((t - times[k]) / std::max(1e-12, times[k + 1] - times[k]), 0.0, 1.0);
-    std::vector<RigidTransform> p(pivots.size());
-    for (size_t i = 0; i < pivots.size(); ++i) p[i] = blend(poses[k][i], poses[k + 1][i], pivots[i], u);
-    return p;
-}
-
-CheckCheckers makeCheckCheckers(const Solid& source, const Labeling& labeling) {
-    return {makeVoxelChecker(source, labeling, kCheckSettings.peeledLayers),
-            makeVoxelChecker(source, labeling, kCheckSettings.endLayers)};
-}
-
-CheckCheckers makeCheckCheckers(const std::vector<Solid>& parts) {
-    return {makeVoxelChecker(parts, kCheckSettings.peeledLayers), makeVoxelChecker(parts, kCheckSettings.endLayers)};
-}
-
-CheckResult checkAnimation(const std::vector<double>& times, const std::vector<std::vector<RigidTransform>>& poses,
-                           const std::vector<Vec3>& pivots, const std::vector<std::pair<double, double>>& segments,
-                           const CheckCheckers& c) {
-    return checkAnimation(times, poses, pivots, segments, *c.peeled, kCheckSettings.resampleFactor, c.whole.get());
-}
-
-CheckResult checkAnimation(const std::vector<double>& times, const std::vector<std::vector<RigidTransform>>& poses,
-                           const std::vector<Vec3>& pivots, const std::vector<std::pair<double, double>>& segments,
-                           const CollisionChecker& checker, int factor, const CollisionChecker* endChecker) {
-    CheckResult r;
-    if (times.empty()) return r;
-    auto poseAt = [&](double t) { return sampleAnimation(times, poses, pivots, t); };
-    auto pairsAt = [&](double t, const CollisionChecker& c) {
-        const auto v = collidingPairs(c, poseAt(t));
-        return std::set<std::pair<int, int>>(v.begin(), v.end());
-    };
-    const CollisionChecker& ends = endChecker ? *endChecker : checker;
-    for (const auto& seg : segments) {
-        const auto atStart = pairsAt(seg.first, ends), atEnd = pairsAt(seg.second, ends);
-        std::vector<double> samples;
-        for (size_t k = 0; k + 1 < times.size(); ++k) {
-            if (times[k + 1] <= seg.first || times[k] >= seg.second) continue;
-            for (int f = 0; f < factor; ++f) {
-                const double t = times[k] + (times[k + 1] - times[k]) * f / factor;
-                if (t > seg.first && t < seg.second) samples.push_back(t);
-            }
-        }
-        for (double t : samples) {
-            ++r.framesChecked;
-            for (const auto& pr : pairsAt(t, checker)) {
-                if (atStart.count(pr) || atEnd.count(pr)) continue;
-                ++r.inPathCollisions;
-                if (r.first.size() < 10) r.first.push_back({t, pr});
-            }
-        }
-        r.framesChecked += 2;
-    }
-    r.collisionFree = r.inPathCollisions == 0;
-    return r;
 }
 
 }  // namespace transformable

@@ -192,9 +192,10 @@ PartExtraction extractParts(const Solid& s, const Labeling& lab, const std::vect
                     const size_t at = (size_t(k - k0) * size_t(by) + size_t(j - j0)) * size_t(bx) + size_t(i - i0);
                     const float sq = other[at];
                     if (sq < internal::kFarSquared) d = std::max(d, float(cutAt - std::sqrt(double(sq)) * h));
-                    // Never farther than a voxel from the part's own voxels (where the solid's
-                    // distance, rebuilt from open or nested shells, may claim empty space).
-                    d = std::max(d, float((std::sqrt(double(std::min(own[at], 1e6f))) - 1.0) * h));
+                    // Never past the faces of the part's own voxels (where the solid's distance,
+                    // rebuilt from thin, open or nested shells, may claim empty space: a hollow
+                    // part's shell would otherwise grow half a voxel into its hollow).
+                    d = std::max(d, float((std::sqrt(double(std::min(own[at], 1e6f))) - 0.5) * h));
                     if (d < background) acc.setValue(openvdb::Coord(i, j, k), std::max(d, -background));
                 }
         }

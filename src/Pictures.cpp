@@ -1,6 +1,6 @@
 #include "transformable/Pictures.h"
 
-#include "transformable/Animate.h"
+#include "transformable/CheckAnimation.h"
 #include "transformable/Render.h"
 
 #include <algorithm>

@@ -16,6 +16,7 @@ function(transformable_test name)
 endfunction()
 
 transformable_test(test_mesh)
+transformable_test(test_check_animation)
 transformable_test(test_skeleton)
 transformable_test(test_io)
 transformable_test(test_scene)

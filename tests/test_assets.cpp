@@ -29,7 +29,8 @@ TEST_P(Assets, RunEndToEndCollisionFree) {
     EXPECT_EQ(r.status, 0) << r.err;
     const json report = json::parse(testutil::readFile(fs::path(out) / "report.json"));
     EXPECT_TRUE(report["check"]["collision_free"].get<bool>());
-    EXPECT_NEAR(report["quality"]["parts_volume_fraction"].get<double>(), 1.0, 0.01);
+    EXPECT_EQ(report["check"]["collisions"].get<size_t>(), 0u);
+    EXPECT_EQ(report["quality"]["components_per_part"].get<int>(), 1);
     EXPECT_GE(report["parts"].size(), 5u);
     const testutil::Run c = testutil::run(std::string(TRANSFORMABLE_CLI) + " check " + out + " --quiet");
     EXPECT_EQ(c.status, 0) << c.err;

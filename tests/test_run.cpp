@@ -247,9 +247,9 @@ TEST(Run, SameSeedSameReportAcrossRunsAndThreadCounts) {
     EXPECT_EQ(testutil::readFile(dir / "a" / "energy.csv"), testutil::readFile(dir / "c" / "energy.csv"));
     // The board-chair's front legs fail as a pair, are planned again and then split: the
     // searches that spend their whole expansion budget plan alike on 1 and 2 threads too.
-    const std::string chair2 = report("chair2", 2, "board-chair", "--resolution 64");
+    const std::string chair2 = report("chair2", 2, "board-chair", "--resolution 64 --refine none");
     EXPECT_NE(chair2.find("hip_front.L+hip_front.R:leg_front.L"), std::string::npos) << "no split to exercise";
-    EXPECT_EQ(chair2, report("chair1", 1, "board-chair", "--resolution 64"));
+    EXPECT_EQ(chair2, report("chair1", 1, "board-chair", "--resolution 64 --refine none"));
     fs::remove_all(dir);
 }
 
@@ -304,7 +304,7 @@ TEST(Run, ZUpSourcesAreWrittenYUpAndReadBack) {
     testutil::writeFile(dir / "z.json", scene.dump());
     for (const char* s : {"y", "z"}) {
         const testutil::Run r = testutil::run(std::string(TRANSFORMABLE_CLI) + " run " + (dir / (std::string(s) + ".json")).string() +
-                                              " --out " + (dir / s).string() + " --resolution 28 --iterations 200 --quiet");
+                                              " --out " + (dir / s).string() + " --resolution 28 --iterations 200 --refine none --quiet");
         ASSERT_TRUE(r.status == 0 || r.status == 1) << r.err;
     }
     // The same design: read back, the two files give the same source coordinates.
@@ -333,8 +333,9 @@ TEST(Run, ZUpSourcesAreWrittenYUpAndReadBack) {
     fs::remove_all(dir);
 }
 
-// The three paper scenes end collision-free by `check` (resolution 64), and no part meshes
-// intersect in the source pose.
+// The three paper scenes, with the defaults (placed parts) at resolution 64, animate
+// collision-free by the check, every sampled frame and both ends of every move included, no
+// move lets off a pair, and `check` from the files alone finds what `run` found.
 TEST(Run, PaperScenesEndCollisionFreeByCheck) {
     namespace tf = transformable;
     const fs::path dir = testutil::tempDir("paper-scenes");
@@ -348,13 +349,16 @@ TEST(Run, PaperScenesEndCollisionFreeByCheck) {
         const json report = json::parse(testutil::readFile(fs::path(out) / "report.json"));
         EXPECT_TRUE(report["check"]["collision_free"].get<bool>());
         EXPECT_EQ(report["check"]["in_path_collisions"].get<size_t>(), 0u);
+        EXPECT_EQ(report["check"]["collisions"].get<size_t>(), 0u);
+        // `check`, from the files alone, finds exactly what `run` found: the same part meshes
+        // voxelized again on the same lattice, the same poses from transformation.glb.
         const testutil::Run c = testutil::run(std::string(TRANSFORMABLE_CLI) + " check " + out + " --quiet");
         EXPECT_EQ(c.status, 0) << c.err;
-        const tf::io::GltfAnimation anim = tf::io::readGlbAnimation((fs::path(out) / "transformation.glb").string());
-        std::vector<tf::TriangleMesh> meshes;
-        for (const auto& n : anim.names) meshes.push_back(tf::io::readMesh((fs::path(out) / "parts" / (n + ".obj")).string()).mesh);
-        const auto embree = tf::makeEmbreeChecker(meshes);
-        EXPECT_TRUE(tf::collidingPairs(*embree, anim.poses.front()).empty());
+        const json checked = json::parse(testutil::readFile(fs::path(out) / "report.json"));
+        EXPECT_EQ(checked["check"]["frames_checked"], report["check"]["frames_checked"]);
+        EXPECT_EQ(checked["check"]["end_pose_overlap_fraction"], report["check"]["end_pose_overlap_fraction"]);
+        // And no move was let off a pair.
+        for (const auto& s : report["planning"]["segments"]) EXPECT_TRUE(s["allowed_contacts"].empty()) << s["group"];
     }
     fs::remove_all(dir);
 }

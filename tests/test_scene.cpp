@@ -147,7 +147,7 @@ TEST(Scene, MissingAndFolderScenes) {
 
 TEST(Scene, RefineHollowAndWeightProfiles) {
     const Scene d = parse(minimal());
-    EXPECT_EQ(d.refine, RefinePreset::None);
+    EXPECT_EQ(d.refine, RefinePreset::Place);
     EXPECT_EQ(d.hollowVoxels, 1.0);
     EXPECT_EQ(d.weightProfile, WeightProfile::Paper);
     const ObjectiveWeights paper = effectiveWeights(d);

@@ -1,7 +1,9 @@
-// Animate.h: the whole transformation animation (paper 3.3, docs/design.md decisions 10-12).
+// Animate.h: the whole transformation animation (paper 3.3, docs/design.md decisions 10-13).
 //
-// In: the kinematic tree of a segmentation, a collision checker for its part meshes, the
-// source solid and labeling (for level 1's self-collision costs), and the planning options.
+// In: the kinematic tree of a segmentation, a collision checker for its parts (the pipeline
+// passes the check's own voxel test, CheckAnimation.h, so that the planner and the check test
+// the same thing), the source solid and labeling (for level 1's self-collision costs), and
+// the planning options.
 // Out: the level-1 order of the joint groups; per group, in that order (a group whose first
 // plan is not solved while others wait is planned again after them, once, and one whose
 // plan still fails moves its parts one after the other, each planned alone, and such a part
@@ -9,12 +11,11 @@
 // groups frozen (earlier ones at their targets, later ones at rest), a level-2 RRT-Blossom
 // path of the group's leading part (its mirror partner follows mirrored, other parts of the
 // group follow at the same fraction of their way); keyframes of every part's world transform
-// at `fps`, and per group its status and its start and end time. Pairs that overlap both at
-// the start and at the end of a group's move are unavoidable contacts and are not checked
-// along that move; nor are pairs that overlap at either end (the transformed pose itself may
-// overlap), as `check` counts only collisions at neither end of a move; but with the check's
-// tests given (AnimateOptions::peeled, touching), a pair that `checker` finds touching at an
-// end and `touching` does not is tested along the move by `peeled`.
+// at `fps`, and per group its status and its start and end time.
+// The allowed contacts: a pair that `checker` finds colliding at the start or the end of a
+// move cannot be kept apart by planning that move, so it is not tested along it; each move
+// lists such pairs with the reason (GroupMotion::allowedContacts). The check excuses none of
+// them: a design whose poses overlap is not collision-free.
 #pragma once
 
 #include "transformable/Collision.h"
@@ -46,11 +47,15 @@ struct AnimateOptions {
     // The level-2 planner of one joint problem; empty: planJoint (RRT-Blossom). Benchmarks put
     // another planner here to compare them on the same problems with the same checker.
     std::function<JointPlan(const JointProblem&, const PlannerOptions&)> planJointWith;
-    // The check's tests (optional, both or neither): a pair that the planner's checker finds
-    // touching at an end of a move but `touching` does not is tested along the move by
-    // `peeled` instead of being let off, so the planner tests every pair that `check` tests.
-    const CollisionChecker* peeled = nullptr;    // e.g. CheckCheckers::peeled
-    const CollisionChecker* touching = nullptr;  // e.g. CheckCheckers::whole
+};
+
+// A pair of parts the planner does not test along one move: `checker` finds it colliding at
+// the move's start, its end, or both, so no path of that move can keep it apart there.
+struct AllowedContact {
+    int a = -1, b = -1;         // parts, a < b
+    bool atStart = false;       // colliding in the pose the move starts from
+    bool atEnd = false;         // colliding in the pose the move ends in
+    const char* reason() const;  // in words, for report.json
 };
 
 struct GroupMotion {
@@ -62,10 +67,10 @@ struct GroupMotion {
     size_t checks = 0, nodes = 0;
     double seconds = 0.0;
     size_t waypoints = 0;
-    std::vector<std::pair<int, int>> unavoidable;  // part pairs touching at both ends
-    std::vector<std::pair<int, int>> endContacts;  // pairs touching at either end: not checked along the move
+    std::vector<AllowedContact> allowedContacts;  // pairs not tested along this move, and why
     int attempts = 1;                  // 2 when it was deferred once (see Animation::deferred)
     int part = -1;                     // the one part that moves, when its group was split
+    int replans = 0;                   // solved paths planned again: their keyframes collided between checked states
 };
 
 struct Animation {
@@ -79,50 +84,6 @@ struct Animation {
     bool cancelled = false;            // planner.cancelled() stopped it; the animation is incomplete
     bool timeLimitReached = false;     // timeLimitSeconds cut level 2 short (see the groups' statuses)
 };
-
-struct CheckResult {
-    bool collisionFree = true;
-    size_t inPathCollisions = 0;   // (time, pair) samples colliding inside a move but at neither end
-    size_t framesChecked = 0;
-    std::vector<std::pair<double, std::pair<int, int>>> first;  // the first few: time and pair
-};
-
-// The parts' world transforms at time `t`, interpolated as glTF players do (each pivot's
-// position linearly, the rotation by slerp); clamped to the first and last keyframes.
-std::vector<RigidTransform> sampleAnimation(const std::vector<double>& times,
-                                            const std::vector<std::vector<RigidTransform>>& poses,
-                                            const std::vector<Vec3>& pivots, double t);
-
-// Re-samples the animation `factor` times finer than its keyframes, interpolating each
-// part's node as glTF players do (its pivot's position linearly, its rotation by slerp), and
-// tests every pair with `checker`. A pair colliding at a sample inside a segment (a group's
-// move, from `segments`) but at neither end of it, by `endChecker` (a test at least as
-// sensitive; default: `checker`), is an in-path collision.
-CheckResult checkAnimation(const std::vector<double>& times, const std::vector<std::vector<RigidTransform>>& poses,
-                           const std::vector<Vec3>& pivots, const std::vector<std::pair<double, double>>& segments,
-                           const CollisionChecker& checker, int factor = 4, const CollisionChecker* endChecker = nullptr);
-
-// The check's settings, in one place (docs/design.md decision 13): along a move each part is
-// probed with one voxel layer peeled off (a contact within the kerf is not a collision), at
-// a move's ends whole; the animation is sampled 4 times finer than its keyframes.
-struct CheckSettings {
-    int peeledLayers = 1;    // voxel layers peeled off each part along a move
-    int endLayers = 0;       // at a move's ends
-    int resampleFactor = 4;  // samples per keyframe interval
-};
-inline constexpr CheckSettings kCheckSettings{};
-
-// The check's two voxel checkers, built with kCheckSettings: `peeled` along a move, `whole`
-// at its ends (AnimateOptions::peeled and ::touching take the same).
-struct CheckCheckers {
-    std::unique_ptr<CollisionChecker> peeled, whole;
-};
-CheckCheckers makeCheckCheckers(const Solid& source, const Labeling& labeling);
-CheckCheckers makeCheckCheckers(const std::vector<Solid>& parts);  // one solid per part
-// checkAnimation with those checkers and kCheckSettings.resampleFactor.
-CheckResult checkAnimation(const std::vector<double>& times, const std::vector<std::vector<RigidTransform>>& poses,
-                           const std::vector<Vec3>& pivots, const std::vector<std::pair<double, double>>& segments,
-                           const CheckCheckers& checkers);
 
 Animation animate(const KinematicTree& tree, const CollisionChecker& checker, const Solid& source,
                   const Labeling& labeling, const AnimateOptions& options);

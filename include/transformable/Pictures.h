@@ -52,7 +52,7 @@ Box3 animationBounds(const PictureParts& parts, const std::vector<std::vector<Ri
 Image previewPicture(const PictureParts& parts, const std::vector<RigidTransform>& transformed,
                      const TriangleMesh* target, const PicturesOptions& options = {});
 
-// `times`, `poses` and `pivots` as in Animate.h's sampleAnimation.
+// `times`, `poses` and `pivots` as in CheckAnimation.h's sampleAnimation.
 Image framesPicture(const PictureParts& parts, const std::vector<double>& times,
                     const std::vector<std::vector<RigidTransform>>& poses, const std::vector<Vec3>& pivots,
                     const PicturesOptions& options = {});

@@ -65,7 +65,7 @@ struct Scene {
     VolumeMode volume = VolumeMode::Exact;  // "exact" or "bbox"
     SiteKind sites = SiteKind::Point;       // Voronoi sites: "point" (bone centres) or "segment"
     double kerfVoxels = 1.0;          // gap between parts, in voxels
-    RefinePreset refine = RefinePreset::None;  // second level (Refine.h): "none", "icm", "fit" or "place"
+    RefinePreset refine = RefinePreset::Place;  // second level (Refine.h): "place" (docs/design.md 16), "none", "icm" or "fit"
     double hollowVoxels = 1.0;        // parts may be hollow below this depth, voxels (< 0: solid); measured in docs/results.md
     std::string up = "y";             // the source's up axis, "y" or "z"; glTF outputs are converted to Y up
     WeightProfile weightProfile = WeightProfile::Paper;  // "paper" (the paper's numbers) or "design" (docs/design.md 6b)

@@ -1,7 +1,7 @@
 // The render verb, and the part masks and pictures that `run` writes.
 #include "Commands.h"
 
-#include "transformable/Animate.h"
+#include "transformable/CheckAnimation.h"
 #include "transformable/Error.h"
 #include "transformable/Render.h"
 #include "transformable/io/GltfIO.h"

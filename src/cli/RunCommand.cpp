@@ -5,6 +5,7 @@
 #include "transformable/Pipeline.h"
 #include "transformable/Prepare.h"
 #include "transformable/Animate.h"
+#include "transformable/CheckAnimation.h"
 #include "transformable/ExtractParts.h"
 #include "transformable/io/GltfIO.h"
 #include "transformable/io/ImageIO.h"
@@ -91,6 +92,28 @@ private:
     bool force_;
     bool committed_ = false;
 };
+
+// report.json `check`: every sampled frame, both ends of every move included (decision 13).
+json checkJson(const tf::CheckResult& c, const std::vector<std::string>& names, const std::string& method) {
+    json first = json::array();
+    for (const auto& f : c.first)
+        first.push_back({{"time", f.first}, {"parts", {names[size_t(f.second.first)], names[size_t(f.second.second)]}}});
+    return {{"collision_free", c.collisionFree},
+            {"collisions", c.collisions},
+            {"in_path_collisions", c.inPathCollisions},
+            {"end_collisions", c.endCollisions},
+            {"frames_checked", c.framesChecked},
+            {"resample_factor", tf::kCheckSettings.resampleFactor},
+            {"peeled_layers", tf::kCheckSettings.peeledLayers},
+            {"method", method},
+            {"first_collisions", first}};
+}
+
+std::string checkSummary(const tf::CheckResult& c) {
+    if (c.collisionFree) return "collision-free";
+    return std::to_string(c.collisions) + " colliding samples (" + std::to_string(c.inPathCollisions) + " inside moves, " +
+           std::to_string(c.endCollisions) + " at their ends)";
+}
 
 // The end pose's figures in report.json `check` (docs/design.md decision 12).
 void addEndPose(json& check, const tf::PoseOverlap& p) {
@@ -262,13 +285,12 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
     if (plan) {
         const auto t4 = clock::now();
         const tf::KinematicTree tree = tf::buildKinematics(r.skeleton, r.bones, refined.transforms);
-        const auto embree = tf::makeEmbreeChecker(parts.meshes);
-        // The check's voxel probes (decision 13), which the planner also uses for the pairs
-        // that its Embree test finds touching at a move's end but the check does not.
-        const tf::CheckCheckers checkers = tf::makeCheckCheckers(kept, labeling);
+        // The planner plans with the check's own test on the exported part meshes (decision 12).
+        const tf::CheckSolids checkParts = tf::voxelizeParts(parts.meshes, source.solid.lattice, refined.leftOut > 0, names);
+        if (!a.quiet)
+            for (int i : checkParts.thin) std::cerr << "check: note: part " << names[size_t(i)] << " is thinner than a voxel; it is not probed" << std::endl;
+        const auto checker = tf::makeCheckChecker(checkParts.solids);
         tf::AnimateOptions ao;
-        ao.peeled = checkers.peeled.get();
-        ao.touching = checkers.whole.get();
         ao.epsRotationDeg = scene.planning.epsRotationDeg;
         ao.epsLength = scene.planning.epsLength;
         ao.fps = scene.planning.fps;
@@ -280,7 +302,7 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
         ao.planner.cancelled = [] { return gInterrupted.load(); };
         if (a.timeLimit > 0.0) ao.timeLimitSeconds = remaining();
         if (!a.quiet) std::cerr << "plan: " << tree.groups.size() << " joint groups" << std::endl;
-        const tf::Animation anim = tf::animate(tree, *embree, kept, labeling, ao);
+        const tf::Animation anim = tf::animate(tree, *checker, kept, labeling, ao);
         if (anim.cancelled || gInterrupted) {
             std::cerr << "transformable: interrupted; nothing written" << std::endl;
             return 130;
@@ -389,10 +411,9 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
         std::vector<std::pair<double, double>> windows;
         for (int g : anim.level1.order) order.push_back(tree.groups[size_t(g)].name);
         for (const auto& gm : anim.groups) {
-            json unavoidable = json::array();
-            for (const auto& pr : gm.unavoidable) unavoidable.push_back({names[size_t(pr.first)], names[size_t(pr.second)]});
-            json endContacts = json::array();
-            for (const auto& pr : gm.endContacts) endContacts.push_back({names[size_t(pr.first)], names[size_t(pr.second)]});
+            json allowed = json::array();
+            for (const auto& c : gm.allowedContacts)
+                allowed.push_back({{"parts", {names[size_t(c.a)], names[size_t(c.b)]}}, {"reason", c.reason()}});
             segments.push_back({{"group", gm.part >= 0 ? gm.name + ":" + names[size_t(gm.part)] : gm.name},
                                 {"status", tf::toString(gm.status)},
                                 {"start", gm.start},
@@ -403,8 +424,8 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
                                 {"waypoints", gm.waypoints},
                                 {"seconds", gm.seconds},
                                 {"attempts", gm.attempts},
-                                {"unavoidable_contacts", unavoidable},
-                                {"contacts_at_ends", endContacts}});
+                                {"replans", gm.replans},
+                                {"allowed_contacts", allowed}});
             windows.push_back({gm.start, gm.end});
         }
         json deferred = json::array();
@@ -427,27 +448,20 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
                     {"seconds", since(t4)},
                     {"paper_level2_seconds_car_robot", 92.13}};
         // Checked by voxel probes on the animation as a glTF player samples it (decision 13).
-        const tf::CheckResult c = tf::checkAnimation(anim.times, anim.poses, pivots, windows, checkers);
-        json first = json::array();
-        for (const auto& f : c.first) first.push_back({{"time", f.first}, {"parts", {names[size_t(f.second.first)], names[size_t(f.second.second)]}}});
-        check = {{"collision_free", c.collisionFree},
-                 {"in_path_collisions", c.inPathCollisions},
-                 {"frames_checked", c.framesChecked},
-                 {"resample_factor", tf::kCheckSettings.resampleFactor},
-                 {"method", "voxel probes: along a move, one voxel layer peeled off each part; at its ends, the whole parts"},
-                 {"first_collisions", first}};
+        const tf::CheckResult c = tf::checkAnimation(anim.times, anim.poses, pivots, windows, *checker);
+        check = checkJson(c, names, "voxel probes of the part meshes voxelized again, one voxel layer peeled off each part");
         // The end pose measured honestly, with no pair excused (docs/design.md decision 12).
-        const tf::PoseOverlap endPose = tf::measurePoseOverlap(tf::partSolids(kept, labeling), anim.poses.back());
+        const tf::PoseOverlap endPose = tf::measurePoseOverlap(checkParts.solids, anim.poses.back());
         addEndPose(check, endPose);
         if (!a.quiet && endPose.maxPenetrationVoxels > 1.0)
             std::cerr << "transformable: warning: " << a.out << ": the transformed pose overlaps: "
                       << 100.0 * endPose.overlapFraction << " % of the part volume lies inside another part, up to "
-                      << endPose.maxPenetrationVoxels << " voxels deep (collision_free covers the moves only; see check)"
+                      << endPose.maxPenetrationVoxels << " voxels deep (see check)"
                       << std::endl;
         collisionFree = c.collisionFree;
         if (!a.quiet)
             std::cerr << "plan: order " << order.dump() << ", level 2 " << anim.level2Seconds << " s; check: "
-                      << (c.collisionFree ? "collision-free" : std::to_string(c.inPathCollisions) + " in-path collisions")
+                      << checkSummary(c)
                       << " over " << c.framesChecked << " frames" << std::endl;
     }
 
@@ -474,6 +488,7 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
                         {"ds", prep.ds},
                         {"resolution", scene.resolution},
                         {"voxel_size", source.solid.lattice.h},
+                        {"lattice_origin", {source.solid.lattice.origin.x, source.solid.lattice.origin.y, source.solid.lattice.origin.z}},
                         {"voxels", source.solid.size()}};
     report["inputs"]["source"]["fidelity"] = fidelityJson(ps.sourceFidelity);
     if (ps.search.ran()) report["inputs"]["resolution_search"] = searchJson(ps.search, scene.resolutionAuto);
@@ -561,42 +576,32 @@ int runCheck(const std::string& dir, bool quiet) {
         throw tf::InputError(reportPath, "has no planning section (written by `transformable run`, not `segment`?)");
     const tf::io::GltfAnimation anim = tf::io::readGlbAnimation((fs::path(dir) / "transformation.glb").string());
     const double h = report["inputs"]["voxel_size"].get<double>();
-    std::vector<tf::Solid> solids;
-    // Hollow parts have inner walls facing their hollows: the winding test would turn those
-    // shells outward and fill the hollows, so such parts are voxelized by crossing parity.
+    // Hollow parts are voxelized by crossing parity (CheckAnimation.h), as `run` did.
     const bool hollow = report.contains("refinement") && report["refinement"].value("left_out_voxels", 0) > 0;
+    std::vector<tf::TriangleMesh> meshes;
+    std::vector<std::string> objs;
     for (const std::string& name : anim.names) {
-        const std::string obj = (fs::path(dir) / "parts" / (name + ".obj")).string();
-        tf::VoxelizeOptions o;
-        o.voxelSize = h;
-        if (hollow) o.insideTest = tf::InsideTest::ParityVote;
-        const tf::TriangleMesh mesh = tf::io::readMesh(obj).mesh;
-        try {
-            solids.push_back(tf::voxelize(mesh, o, obj).solid);
-        } catch (const tf::InputError& e) {
-            // A sliver thinner than a voxel: below what the probes resolve, so it collides with
-            // nothing. Any other problem with the part is bad input.
-            if (std::string(e.what()).find("encloses no volume") == std::string::npos) throw;
-            tf::Solid empty;
-            empty.lattice.h = h;
-            solids.push_back(empty);
-            if (!quiet) std::cerr << "check: note: " << obj << " is thinner than a voxel; it is not probed" << std::endl;
-        }
+        objs.push_back((fs::path(dir) / "parts" / (name + ".obj")).string());
+        meshes.push_back(tf::io::readMesh(objs.back()).mesh);
     }
-    const tf::CheckCheckers checkers = tf::makeCheckCheckers(solids);
+    tf::VoxelLattice lattice;
+    lattice.h = h;
+    // Folders from before lattice_origin: the lattice through the origin (the phase differs).
+    if (report["inputs"].contains("lattice_origin")) {
+        const json& o = report["inputs"]["lattice_origin"];
+        lattice.origin = tf::Vec3(o[0].get<double>(), o[1].get<double>(), o[2].get<double>());
+    }
+    const tf::CheckSolids parts = tf::voxelizeParts(meshes, lattice, hollow, objs);
+    if (!quiet)
+        for (int i : parts.thin) std::cerr << "check: note: " << objs[size_t(i)] << " is thinner than a voxel; it is not probed" << std::endl;
+    const std::vector<tf::Solid>& solids = parts.solids;
+    const auto checker = tf::makeCheckChecker(solids);
     std::vector<std::pair<double, double>> windows;
     for (const auto& s : report["planning"]["segments"]) windows.push_back({s["start"].get<double>(), s["end"].get<double>()});
-    const tf::CheckResult c = tf::checkAnimation(anim.times, anim.poses, anim.pivots, windows, checkers);
-    json first = json::array();
-    for (const auto& f : c.first)
-        first.push_back({{"time", f.first}, {"parts", {anim.names[size_t(f.second.first)], anim.names[size_t(f.second.second)]}}});
-    report["check"] = {{"collision_free", c.collisionFree},
-                       {"in_path_collisions", c.inPathCollisions},
-                       {"frames_checked", c.framesChecked},
-                       {"resample_factor", tf::kCheckSettings.resampleFactor},
-                       {"method", "voxel probes of the part meshes re-voxelized from parts/*.obj (one voxel layer peeled "
-                                  "off along a move, whole at its ends); poses from transformation.glb"},
-                       {"first_collisions", first}};
+    const tf::CheckResult c = tf::checkAnimation(anim.times, anim.poses, anim.pivots, windows, *checker);
+    report["check"] = checkJson(c, anim.names,
+                                "voxel probes of the part meshes re-voxelized from parts/*.obj, one voxel layer peeled off "
+                                "each part; poses from transformation.glb");
     const tf::PoseOverlap endPose = tf::measurePoseOverlap(solids, anim.poses.back());
     addEndPose(report["check"], endPose);
     const std::string tmp = reportPath + ".partial";
@@ -605,7 +610,7 @@ int runCheck(const std::string& dir, bool quiet) {
     fs::rename(tmp, reportPath, ec);
     if (ec) throw tf::RuntimeFailure(reportPath, "cannot update: " + ec.message());
     if (!quiet)
-        std::cerr << "check: " << (c.collisionFree ? "collision-free" : std::to_string(c.inPathCollisions) + " in-path collisions")
+        std::cerr << "check: " << checkSummary(c)
                   << " over " << c.framesChecked << " frames" << std::endl;
     return c.collisionFree ? 0 : 1;
 }

@@ -99,7 +99,7 @@ Scene readScene(std::istream& in, const std::string& file, const std::string& ba
     if (s.up != "y" && s.up != "z") top.fail("up", "must be \"y\" or \"z\", got \"" + s.up + "\"");
     s.kerfVoxels = top.number("kerf", 1.0);
     if (s.kerfVoxels < 0.0 || s.kerfVoxels > 8.0) top.fail("kerf", "must be between 0 and 8 voxels");
-    s.refine = choice(top, "refine", "none", parseRefinePreset);
+    s.refine = choice(top, "refine", "place", parseRefinePreset);
     s.hollowVoxels = top.number("hollow", 1.0);
     if (s.hollowVoxels < -1.0 || s.hollowVoxels > 1000.0) top.fail("hollow", "must be between -1 (solid parts) and 1000 voxels");
 
