@@ -18,6 +18,7 @@
 #include "transformable/ExtractParts.h"
 #include "transformable/Kinematics.h"
 #include "transformable/Pictures.h"
+#include "transformable/PaperFigures.h"
 #include "transformable/Pipeline.h"
 #include "transformable/Version.h"
 #include "transformable/io/ImageIO.h"
@@ -39,18 +40,8 @@ using nlohmann::json;
 
 namespace {
 
-struct PaperRow {
-    const char* scene;
-    int bones, virtualBones, sourceVertices, targetVertices, iterations;
-    double secondsPerIteration;
-    int treeNodes, treeEdges;
-    double level1, level2;
-};
-const PaperRow kPaper[] = {
-    {"car-robot", 10, 3, 842, 2226, 7438, 16.09, 128, 448, 1.01e-4, 92.13},
-    {"cylinder-toy", 5, 2, 42, 246, 26426, 0.59, 32, 80, 1.08e-5, 34.46},
-    {"board-chair", 6, 4, 8, 38, 3710, 0.61, 32, 80, 9.92e-6, 58.95},
-};
+using PaperRow = PaperTable1Row;
+const auto& kPaper = kPaperTable1;
 
 std::string num(double v, int digits = 3) {
     std::ostringstream s;
@@ -339,7 +330,7 @@ int main(int argc, char** argv) {
         const std::vector<std::string> theirs = {
             std::to_string(paper.bones), std::to_string(paper.virtualBones), std::to_string(paper.sourceVertices),
             std::to_string(paper.targetVertices), std::to_string(paper.iterations), num(paper.secondsPerIteration),
-            std::to_string(paper.treeNodes), std::to_string(paper.treeEdges), num(paper.level1), num(paper.level2)};
+            std::to_string(paper.treeNodes), std::to_string(paper.treeEdges), num(paper.level1Seconds), num(paper.level2Seconds)};
         for (size_t r = 0; r < rows.size(); ++r) {
             rows[r].push_back(mine[r]);
             rows[r].push_back(theirs[r]);

@@ -31,6 +31,7 @@ TEST_P(Assets, RunEndToEndCollisionFree) {
     EXPECT_TRUE(report["check"]["collision_free"].get<bool>());
     EXPECT_EQ(report["check"]["collisions"].get<size_t>(), 0u);
     EXPECT_EQ(report["quality"]["components_per_part"].get<int>(), 1);
+    EXPECT_FALSE(report["planning"].contains("paper_level2_seconds"));  // not a scene of the paper
     EXPECT_GE(report["parts"].size(), 5u);
     const testutil::Run c = testutil::run(std::string(TRANSFORMABLE_CLI) + " check " + out + " --quiet");
     EXPECT_EQ(c.status, 0) << c.err;

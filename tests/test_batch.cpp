@@ -57,6 +57,29 @@ TEST(Batch, RunsResumesAndSurvivesAFailedJob) {
     fs::remove_all(dir);
 }
 
+// A run whose check finds collisions writes its results, but it made no collision-free design:
+// the batch fails, and `summarize` shows why.
+TEST(Batch, ARunThatCollidesFailsTheBatch) {
+    const fs::path dir = testutil::tempDir("batch-collides");
+    const std::string scenes = std::string(TRANSFORMABLE_SOURCE_DIR) + "/scenes";
+    // The paper's one-level method: its transformed pose overlaps, which the check counts.
+    const json m = {{"jobs", json::array({{{"scene", scenes + "/cylinder-toy/scene.json"}, {"out", "toy"}, {"verb", "run"},
+                                           {"options", {{"iterations", 60}, {"resolution", 24}, {"refine", "none"}}}}})}};
+    testutil::writeFile(dir / "manifest.json", m.dump());
+    const std::string out = (dir / "out").string();
+    const testutil::Run r = testutil::run(kCli + " batch " + (dir / "manifest.json").string() + " --out " + out);
+    EXPECT_EQ(r.status, 1) << r.err;
+    EXPECT_NE(r.err.find("toy: failed: the check found collisions"), std::string::npos) << r.err;
+    const json report = json::parse(testutil::readFile(fs::path(out) / "toy" / "report.json"));
+    EXPECT_FALSE(report["check"]["collision_free"].get<bool>());
+    EXPECT_GT(report["check"]["collisions"].get<size_t>(), 0u);
+    const testutil::Run csv = testutil::run(kCli + " summarize " + out);
+    ASSERT_EQ(csv.status, 0) << csv.err;
+    EXPECT_NE(csv.out.find("collision_free"), std::string::npos) << csv.out;
+    EXPECT_NE(csv.out.find("false"), std::string::npos) << csv.out;
+    fs::remove_all(dir);
+}
+
 TEST(Batch, ShardsPartitionTheJobs) {
     const fs::path dir = testutil::tempDir("shards");
     const std::string manifest = writeManifest(dir).string();

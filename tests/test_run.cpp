@@ -4,6 +4,7 @@
 #include "TestUtil.h"
 #include "transformable/Collision.h"
 #include "transformable/Error.h"
+#include "transformable/PaperFigures.h"
 #include "transformable/io/GltfIO.h"
 #include "transformable/io/ImageIO.h"
 #include "transformable/io/MeshIO.h"
@@ -357,6 +358,9 @@ TEST(Run, PaperScenesEndCollisionFreeByCheck) {
         const json checked = json::parse(testutil::readFile(fs::path(out) / "report.json"));
         EXPECT_EQ(checked["check"]["frames_checked"], report["check"]["frames_checked"]);
         EXPECT_EQ(checked["check"]["end_pose_overlap_fraction"], report["check"]["end_pose_overlap_fraction"]);
+        // The paper's own Table 1 figures for this scene, not the car's.
+        EXPECT_EQ(report["planning"]["paper_level2_seconds"].get<double>(), tf::paperTable1(name)->level2Seconds);
+        EXPECT_EQ(report["segmentation"]["paper_seconds_per_iteration"].get<double>(), tf::paperTable1(name)->secondsPerIteration);
         // And no move was let off a pair.
         for (const auto& s : report["planning"]["segments"]) EXPECT_TRUE(s["allowed_contacts"].empty()) << s["group"];
     }

@@ -126,6 +126,8 @@ int runBatch(const std::string& manifestPath, const std::string& outDir, const s
                 else if (key == "method") job.args.method = named(tf::parseSegmentMethod);
                 else if (key == "without") job.args.without = text();
                 else if (key == "sites") job.args.sites = named(tf::parseSiteKind);
+                else if (key == "refine") job.args.refine = named(tf::parseRefinePreset);
+                else if (key == "weights") job.args.weights = named(tf::parseWeightProfile);
                 else if (key == "max_memory") job.args.maxMemory = text();
                 else if (key == "time_limit") {
                     if (!v.is_number()) throw tf::InputError(manifestPath, at + ": expected a number");
@@ -167,10 +169,14 @@ int runBatch(const std::string& manifestPath, const std::string& outDir, const s
         }
         if (status == 130) return 130;
         ++ran;
-        // A run whose check found collisions (1) has written its results: not a failure of the batch.
+        // A run whose check found collisions (1) has written its results, and `summarize` shows
+        // why; but it did not make a collision-free design, so the job failed.
         const bool written = fs::exists(report);
-        if (status != 0 && !written) ++failed;
-        if (!quiet) std::cerr << "batch: " << job.name << ": " << (status == 0 ? "done" : written ? "done, check found collisions" : "failed") << std::endl;
+        if (status != 0) ++failed;
+        if (!quiet)
+            std::cerr << "batch: " << job.name << ": "
+                      << (status == 0 ? "done" : written ? "failed: the check found collisions (its results are written)" : "failed")
+                      << std::endl;
     }
     if (!quiet) std::cerr << "batch: " << ran << " run, " << skipped << " skipped, " << failed << " failed" << std::endl;
     return failed ? 1 : 0;

@@ -13,6 +13,7 @@
 #include "transformable/Pictures.h"
 #include "transformable/Quality.h"
 #include "transformable/Segment.h"
+#include "transformable/PaperFigures.h"
 #include "transformable/Version.h"
 #include "transformable/Volume.h"
 #include "transformable/Voxelize.h"
@@ -445,8 +446,9 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
                     {"time_limit_reached", anim.timeLimitReached},
                     {"keyframes", anim.times.size()},
                     {"segments", segments},
-                    {"seconds", since(t4)},
-                    {"paper_level2_seconds_car_robot", 92.13}};
+                    {"seconds", since(t4)}};
+        // The paper's own figure for this scene, when it is one of the paper's (PaperFigures.h).
+        if (const tf::PaperTable1Row* paper = tf::paperTable1(scene.name)) planning["paper_level2_seconds"] = paper->level2Seconds;
         // Checked by voxel probes on the animation as a glTF player samples it (decision 13).
         const tf::CheckResult c = tf::checkAnimation(anim.times, anim.poses, pivots, windows, *checker);
         check = checkJson(c, names, "voxel probes of the part meshes voxelized again, one voxel layer peeled off each part");
@@ -515,8 +517,9 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
                               {"status", tf::toString(r.status)},
                               {"seconds", r.seconds},
                               {"seconds_per_iteration", r.secondsPerIteration},
-                              {"initial_energy", r.initialEnergy},
-                              {"paper_seconds_per_iteration_car_robot", 16.09}};
+                              {"initial_energy", r.initialEnergy}};
+    if (const tf::PaperTable1Row* paper = tf::paperTable1(scene.name))
+        report["segmentation"]["paper_seconds_per_iteration"] = paper->secondsPerIteration;
     report["quality"] = {{"end_pose_overlap_fraction", quality.endPoseOverlapFraction},
                          {"target_precision", quality.targetPrecision},
                          {"target_recall", quality.targetRecall},
