@@ -145,7 +145,12 @@ Animation animate(const KinematicTree& tree, const CollisionChecker& checker, co
         GroupMotion gm;
         gm.group = g;
         gm.name = tree.groups[size_t(g)].name;
-        for (int m : move.merged) gm.name += "&" + tree.groups[size_t(m)].name;
+        std::vector<int> named{g};
+        for (int m : move.merged)
+            if (std::find(named.begin(), named.end(), m) == named.end()) {
+                named.push_back(m);
+                gm.name += "&" + tree.groups[size_t(m)].name;
+            }
         if (move.split) gm.part = move.members.front();
         gm.start = now;
         const std::vector<int>& members = move.members;
@@ -197,9 +202,10 @@ Animation animate(const KinematicTree& tree, const CollisionChecker& checker, co
         // hip and knee together). The check allows no overlap between moves either.
         auto blocker = [&]() -> std::deque<Move>::iterator {
             for (auto it = queue.begin(); it != queue.end(); ++it)
-                for (const auto& pr : atEnd)
+                for (const auto& pr : atEnd) {
                     for (int p : it->members)
                         if (carried[size_t(p)][size_t(pr.first)] || carried[size_t(p)][size_t(pr.second)]) return it;
+                }
             return queue.end();
         };
         if (const auto it = blocker(); it != queue.end()) {
@@ -292,7 +298,7 @@ Animation animate(const KinematicTree& tree, const CollisionChecker& checker, co
             continue;
         }
         if (unsolved && !move.split && members.size() > 1) {
-            for (auto it = members.rbegin(); it != members.rend(); ++it) queue.push_front({g, {*it}, true, false, {}});
+            for (auto it = members.rbegin(); it != members.rend(); ++it) queue.push_front({g, {*it}, true, false, move.merged});
             anim.split.push_back(g);
             continue;
         }
