@@ -83,182 +83,204 @@ bool bakedMoveCollides(const Baked& b, const std::vector<RigidTransform>& startP
     return hit.load();
 }
 
-}  // namespace
+// One move of the queue: a group (or a part of one, or groups merged) and its parts.
+struct Move {
+    int group;
+    std::vector<int> members;  // the parts that move; the first leads
+    bool split;                // one part of a split group
+    bool waited = false;       // it waited once for a later move whose part its goal overlaps
+    std::vector<int> merged;   // later groups whose moves joined this one
+};
 
-const char* AllowedContact::reason() const {
-    if (atStart && atEnd) return "colliding at both ends of the move";
-    return atStart ? "colliding where the move starts" : "colliding where the move ends";
-}
+// A move set up for planning: the leader's joint problem, every part's state along it, the
+// parts it moves, and the pairs it tests and those it cannot keep apart.
+struct MoveSetup {
+    JointProblem problem;
+    std::function<std::vector<JointState>(const JointState&)> statesAt;
+    std::vector<char> moving;
+    std::vector<std::pair<int, int>> atEnd;              // colliding where the move ends
+    std::map<std::pair<int, int>, AllowedContact> allowed;
+    std::vector<std::pair<int, int>> tested;             // the rest, with a moving part
+};
 
-Animation animate(const KinematicTree& tree, const CollisionChecker& checker, const Solid& source,
-                  const Labeling& labeling, const AnimateOptions& o) {
+// The level-1 order, then each move planned in turn (the header says the rules), as steps.
+class Animator {
+public:
     using clock = std::chrono::steady_clock;
-    Animation anim;
-    const size_t nParts = tree.parts.size();
-    const int nGroups = int(tree.groups.size());
 
-    const auto t1 = clock::now();
-    anim.level1 = planOrder(nGroups, [&](unsigned long long bits) { return selfCollisionCost(source, labeling, tree, bits); });
-    anim.level1Seconds = std::chrono::duration<double>(clock::now() - t1).count();
+    Animator(const KinematicTree& tree, const CollisionChecker& checker, const AnimateOptions& o)
+        : tree_(tree), checker_(checker), o_(o), nParts_(tree.parts.size()) {
+        const Vec3 n = glm::normalize(o.sagittalNormal);
+        mirror_ = glm::dmat3(1.0) - 2.0 * glm::outerProduct(n, n);
+        // Parts that move when a part's joint moves: the part and its descendants.
+        carried_.assign(nParts_, std::vector<char>(nParts_, 0));
+        for (size_t p = 0; p < nParts_; ++p)
+            for (size_t q = 0; q < nParts_; ++q)
+                for (int a = int(q); a >= 0; a = tree.parts[size_t(a)].parent)
+                    if (a == int(p)) carried_[p][q] = 1;
+        current_.resize(nParts_);
+        for (size_t p = 0; p < nParts_; ++p) current_[p] = tree.stateFor(int(p), 0.0);
+    }
 
-    const Vec3 n = glm::normalize(o.sagittalNormal);
-    const glm::dmat3 M = glm::dmat3(1.0) - 2.0 * glm::outerProduct(n, n);
-    // Parts that move when a part's joint moves: the part and its descendants.
-    std::vector<std::vector<char>> carried(nParts, std::vector<char>(nParts, 0));
-    for (size_t p = 0; p < nParts; ++p)
-        for (size_t q = 0; q < nParts; ++q)
-            for (int a = int(q); a >= 0; a = tree.parts[size_t(a)].parent)
-                if (a == int(p)) carried[p][q] = 1;
-
-    std::vector<JointState> current(nParts);
-    for (size_t p = 0; p < nParts; ++p) current[p] = tree.stateFor(int(p), 0.0);
-    anim.times.push_back(0.0);
-    anim.poses.push_back(tree.forward(current));
-    double now = 0.0;
-    const auto t2 = clock::now();
-    // The level-1 order, except that a group whose plan is not solved while others still wait
-    // is tried again after them, once (the parts in its way may have moved off by then).
-    // A group whose last plan still fails is split: its parts move one after the other, each
-    // planned on its own (mirrored partners that meet at the sagittal plane cannot always
-    // pass each other moving together); a split part that fails while other moves wait is
-    // tried again after them, once.
-    struct Move {
-        int group;
-        std::vector<int> members;  // the parts that move; the first leads
-        bool split;                // one part of a split group
-        bool waited = false;       // it waited once for a later move whose part its goal overlaps
-        std::vector<int> merged;   // later groups whose moves joined this one
-    };
-    std::deque<Move> queue;
-    for (int g : anim.level1.order) queue.push_back({g, tree.groups[size_t(g)].parts, false, false, {}});
-    std::vector<int> attempts(size_t(nGroups), 0);
-    std::vector<char> partDeferred(nParts, 0);
-    while (!queue.empty()) {
-        const Move move = queue.front();
-        queue.pop_front();
-        const int g = move.group;
-        if (!move.split) ++attempts[size_t(g)];
-        if (o.planner.cancelled && o.planner.cancelled()) {
-            anim.cancelled = true;
-            break;
+    // Level 2 over the level-1 order in `anim.level1`.
+    void run(Animation& anim) {
+        anim.times.push_back(0.0);
+        anim.poses.push_back(tree_.forward(current_));
+        start_ = clock::now();
+        for (int g : anim.level1.order) queue_.push_back({g, tree_.groups[size_t(g)].parts, false, false, {}});
+        attempts_.assign(tree_.groups.size(), 0);
+        partDeferred_.assign(nParts_, 0);
+        while (!queue_.empty()) {
+            const Move move = queue_.front();
+            queue_.pop_front();
+            const int g = move.group;
+            if (!move.split) ++attempts_[size_t(g)];
+            if (o_.planner.cancelled && o_.planner.cancelled()) {
+                anim.cancelled = true;
+                break;
+            }
+            MoveSetup m = setUp(move);
+            if (waitsOrMerges(move, m)) continue;
+            GroupMotion gm = motionOf(move);
+            Baked baked;
+            const JointPlan plan = planMove(move, m, gm, baked, anim);
+            if (rescheduled(move, plan, anim)) continue;
+            record(gm, plan, m, baked, anim);
         }
+        anim.level2Seconds = std::chrono::duration<double>(clock::now() - start_).count();
+    }
+
+private:
+    // Every part's state when the move's leader is at x: its mirror partner mirrored, the
+    // other parts of the move at the same fraction of their way, the rest where they are.
+    std::vector<JointState> statesAt(const std::vector<int>& members, const JointProblem& problem, double whole,
+                                     const JointState& x) const {
+        std::vector<JointState> st = current_;
+        const double s = whole > 0 ? std::clamp(1.0 - stateDistance(x, problem.goal, problem) / whole, 0.0, 1.0) : 1.0;
+        const int leader = members.front();
+        for (int p : members) {
+            if (p == leader) {
+                st[size_t(p)] = x;
+            } else if (tree_.parts[size_t(p)].mirror == leader) {
+                JointState m;
+                m.rotation = glm::normalize(glm::quat_cast(mirror_ * glm::mat3_cast(x.rotation) * mirror_));
+                m.length = x.length;
+                st[size_t(p)] = m;
+            } else {
+                st[size_t(p)] = tree_.stateFor(p, s);
+            }
+        }
+        return st;
+    }
+
+    MoveSetup setUp(const Move& move) const {
+        MoveSetup m;
+        const int leader = move.members.front();
+        JointProblem& problem = m.problem;
+        problem.start = tree_.stateFor(leader, 0.0);
+        problem.goal = tree_.stateFor(leader, 1.0);
+        problem.maxLength = tree_.parts[size_t(leader)].targetLength;
+        problem.epsRotation = o_.epsRotationDeg * std::acos(-1.0) / 180.0;
+        problem.epsLength = std::max(o_.epsLength * o_.ds, 1e-9);
+        // Checked states at most two voxels apart for a part reaching Ds/2 from its joint.
+        problem.checkRotation = std::max(1e-4, 4.0 * o_.voxelSize / o_.ds);
+        problem.checkLength = std::max(1e-6, o_.voxelSize);
+        const double whole = stateDistance(problem.start, problem.goal, problem);
+        m.statesAt = [this, members = move.members, problem, whole](const JointState& x) {
+            return statesAt(members, problem, whole, x);
+        };
+        m.moving.assign(nParts_, 0);
+        for (int p : move.members)
+            for (size_t q = 0; q < nParts_; ++q) m.moving[q] = m.moving[q] || carried_[size_t(p)][q];
+        // The allowed contacts: pairs colliding at the move's start or end.
+        const auto atStart = collidingPairs(checker_, tree_.forward(m.statesAt(problem.start)), &m.moving);
+        m.atEnd = collidingPairs(checker_, tree_.forward(m.statesAt(problem.goal)), &m.moving);
+        for (const auto& pr : atStart) m.allowed[pr] = {pr.first, pr.second, true, false};
+        for (const auto& pr : m.atEnd) {
+            auto it = m.allowed.emplace(pr, AllowedContact{pr.first, pr.second, false, false}).first;
+            it->second.atEnd = true;
+        }
+        // The pairs to test along the move: one moving part at least, not allowed to touch.
+        for (size_t a = 0; a < nParts_; ++a)
+            for (size_t b = a + 1; b < nParts_; ++b)
+                if ((m.moving[a] || m.moving[b]) && !m.allowed.count({int(a), int(b)})) m.tested.emplace_back(int(a), int(b));
+        return m;
+    }
+
+    // A move whose goal makes a pair overlap that a later move will part (it moves one of
+    // them) waits for that move, once; if it is still so blocked, the two moves become one,
+    // the later move's parts following at the same fraction of their way (a leg unfolds at
+    // hip and knee together). The check allows no overlap between moves either.
+    bool waitsOrMerges(const Move& move, const MoveSetup& m) {
+        auto blocker = [&]() -> std::deque<Move>::iterator {
+            for (auto it = queue_.begin(); it != queue_.end(); ++it)
+                for (const auto& pr : m.atEnd)
+                    for (int p : it->members)
+                        if (carried_[size_t(p)][size_t(pr.first)] || carried_[size_t(p)][size_t(pr.second)]) return it;
+            return queue_.end();
+        };
+        const auto it = blocker();
+        if (it == queue_.end()) return false;
+        Move next = move;
+        if (!move.waited) {
+            next.waited = true;
+            queue_.push_back(next);
+        } else {
+            for (int p : it->members)
+                if (std::find(next.members.begin(), next.members.end(), p) == next.members.end()) next.members.push_back(p);
+            next.merged.push_back(it->group);
+            queue_.erase(it);
+            queue_.push_front(next);
+        }
+        if (!move.split) --attempts_[size_t(move.group)];
+        return true;
+    }
+
+    GroupMotion motionOf(const Move& move) const {
         GroupMotion gm;
-        gm.group = g;
-        gm.name = tree.groups[size_t(g)].name;
-        std::vector<int> named{g};
+        gm.group = move.group;
+        gm.name = tree_.groups[size_t(move.group)].name;
+        std::vector<int> named{move.group};
         for (int m : move.merged)
             if (std::find(named.begin(), named.end(), m) == named.end()) {
                 named.push_back(m);
-                gm.name += "&" + tree.groups[size_t(m)].name;
+                gm.name += "&" + tree_.groups[size_t(m)].name;
             }
         if (move.split) gm.part = move.members.front();
-        gm.start = now;
-        const std::vector<int>& members = move.members;
-        const int leader = members.front();
-        JointProblem problem;
-        problem.start = tree.stateFor(leader, 0.0);
-        problem.goal = tree.stateFor(leader, 1.0);
-        problem.maxLength = tree.parts[size_t(leader)].targetLength;
-        problem.epsRotation = o.epsRotationDeg * std::acos(-1.0) / 180.0;
-        problem.epsLength = std::max(o.epsLength * o.ds, 1e-9);
-        // Checked states at most two voxels apart for a part reaching Ds/2 from its joint: the
-        // deepest penetration missed between them is about a voxel, which `check` tolerates.
-        problem.checkRotation = std::max(1e-4, 4.0 * o.voxelSize / o.ds);
-        problem.checkLength = std::max(1e-6, o.voxelSize);
-        const double whole = stateDistance(problem.start, problem.goal, problem);
-        // Every part's state when the leader is at x.
-        auto statesAt = [&](const JointState& x) {
-            std::vector<JointState> st = current;
-            const double s = whole > 0 ? std::clamp(1.0 - stateDistance(x, problem.goal, problem) / whole, 0.0, 1.0) : 1.0;
-            for (int p : members) {
-                if (p == leader) {
-                    st[size_t(p)] = x;
-                } else if (tree.parts[size_t(p)].mirror == leader) {
-                    JointState m;
-                    m.rotation = glm::normalize(glm::quat_cast(M * glm::mat3_cast(x.rotation) * M));
-                    m.length = x.length;
-                    st[size_t(p)] = m;
-                } else {
-                    st[size_t(p)] = tree.stateFor(p, s);
-                }
-            }
-            return st;
-        };
-        std::vector<char> moving(nParts, 0);
-        for (int p : members)
-            for (size_t q = 0; q < nParts; ++q) moving[q] = moving[q] || carried[size_t(p)][q];
-        // The allowed contacts: pairs colliding at the move's start or end.
-        const auto atStart = collidingPairs(checker, tree.forward(statesAt(problem.start)), &moving);
-        const auto atEnd = collidingPairs(checker, tree.forward(statesAt(problem.goal)), &moving);
-        std::map<std::pair<int, int>, AllowedContact> allowed;
-        for (const auto& pr : atStart) allowed[pr] = {pr.first, pr.second, true, false};
-        for (const auto& pr : atEnd) {
-            auto it = allowed.emplace(pr, AllowedContact{pr.first, pr.second, false, false}).first;
-            it->second.atEnd = true;
-        }
-        // A move whose goal makes a pair overlap that a later move will part (it moves one of
-        // them) waits for that move, once; if it is still so blocked, the two moves become one,
-        // the later move's parts following at the same fraction of their way (a leg unfolds at
-        // hip and knee together). The check allows no overlap between moves either.
-        auto blocker = [&]() -> std::deque<Move>::iterator {
-            for (auto it = queue.begin(); it != queue.end(); ++it)
-                for (const auto& pr : atEnd) {
-                    for (int p : it->members)
-                        if (carried[size_t(p)][size_t(pr.first)] || carried[size_t(p)][size_t(pr.second)]) return it;
-                }
-            return queue.end();
-        };
-        if (const auto it = blocker(); it != queue.end()) {
-            Move next = move;
-            if (!move.waited) {
-                next.waited = true;
-                queue.push_back(next);
-            } else {
-                for (int p : it->members)
-                    if (std::find(next.members.begin(), next.members.end(), p) == next.members.end()) next.members.push_back(p);
-                next.merged.push_back(it->group);
-                queue.erase(it);
-                queue.push_front(next);
-            }
-            if (!move.split) --attempts[size_t(g)];
-            continue;
-        }
-        for (const auto& [pr, c] : allowed) gm.allowedContacts.push_back(c);
-        // The pairs to test along the move: one moving part at least, not allowed to touch;
-        // tested in parallel, stopping at the first hit.
-        std::vector<std::pair<int, int>> tested;
-        for (size_t a = 0; a < nParts; ++a)
-            for (size_t b = a + 1; b < nParts; ++b)
-                if ((moving[a] || moving[b]) && !allowed.count({int(a), int(b)})) tested.emplace_back(int(a), int(b));
+        gm.start = now_;
+        return gm;
+    }
+
+    // The leader's path: a solved path whose baked keyframes collide where the check samples
+    // them is baked denser, then planned again with the next seed (kReplans times at most).
+    JointPlan planMove(const Move& move, MoveSetup& m, GroupMotion& gm, Baked& baked, Animation& anim) const {
+        JointProblem& problem = m.problem;
         problem.valid = [&](const JointState& x) {
-            const std::vector<RigidTransform> pose = tree.forward(statesAt(x));
+            const std::vector<RigidTransform> pose = tree_.forward(m.statesAt(x));
             std::atomic<bool> hit{false};
-            tbb::parallel_for(size_t(0), tested.size(), [&](size_t k) {
+            tbb::parallel_for(size_t(0), m.tested.size(), [&](size_t k) {
                 if (hit.load(std::memory_order_relaxed)) return;
-                const auto [a, b] = tested[k];
-                if (checker.collide(a, pose[size_t(a)], b, pose[size_t(b)])) hit = true;
+                const auto [a, b] = m.tested[k];
+                if (checker_.collide(a, pose[size_t(a)], b, pose[size_t(b)])) hit = true;
             });
             return !hit.load();
         };
-        const std::vector<RigidTransform> startPose = tree.forward(statesAt(problem.start));
-        auto poseOf = [&](const JointState& x) { return tree.forward(statesAt(x)); };
+        const std::vector<RigidTransform> startPose = tree_.forward(m.statesAt(problem.start));
+        auto poseOf = [&](const JointState& x) { return tree_.forward(m.statesAt(x)); };
         JointPlan plan;
-        Baked baked;
-        // A solved path whose baked keyframes collide where the check samples them is baked
-        // denser, then planned again with the next seed (kReplans times at most).
         for (int replan = 0; replan <= kReplans; ++replan) {
-            PlannerOptions po = o.planner;
-            po.seed = (o.planner.seed * 1000003ull + uint64_t(g)) * 7919ull + uint64_t(attempts[size_t(g)] - 1) +
-                      104729ull * uint64_t(replan);
-            const double left = o.timeLimitSeconds - std::chrono::duration<double>(clock::now() - t2).count();
-            if (o.timeLimitSeconds > 0.0 && left <= 0.0) {
+            PlannerOptions po = o_.planner;
+            po.seed = (o_.planner.seed * 1000003ull + uint64_t(move.group)) * 7919ull +
+                      uint64_t(attempts_[size_t(move.group)] - 1) + 104729ull * uint64_t(replan);
+            const double left = o_.timeLimitSeconds - std::chrono::duration<double>(clock::now() - start_).count();
+            if (o_.timeLimitSeconds > 0.0 && left <= 0.0) {
                 plan.status = PlanStatus::Timeout;  // the straight move, unchecked
                 plan.path = {problem.start, problem.goal};
                 anim.timeLimitReached = true;
             } else {
-                const bool cut = o.timeLimitSeconds > 0.0 && (po.timeLimitSeconds <= 0.0 || left < po.timeLimitSeconds);
+                const bool cut = o_.timeLimitSeconds > 0.0 && (po.timeLimitSeconds <= 0.0 || left < po.timeLimitSeconds);
                 if (cut) po.timeLimitSeconds = left;
-                const JointPlan again = o.planJointWith ? o.planJointWith(problem, po) : planJoint(problem, po);
+                const JointPlan again = o_.planJointWith ? o_.planJointWith(problem, po) : planJoint(problem, po);
                 const long long spent = plan.iterations;
                 const size_t checks = plan.checks;
                 const double seconds = plan.seconds;
@@ -277,50 +299,92 @@ Animation animate(const KinematicTree& tree, const CollisionChecker& checker, co
             // turns about its own pivot): keyframes twice and four times as dense stray less.
             bool clear = false;
             for (double dense : {1.0, 2.0, 4.0}) {
-                baked = bake(plan.path, problem.goal, o, o.fps * dense, poseOf);
-                if ((clear = !bakedMoveCollides(baked, startPose, tree, tested, checker))) break;
+                baked = bake(plan.path, problem.goal, o_, o_.fps * dense, poseOf);
+                if ((clear = !bakedMoveCollides(baked, startPose, tree_, m.tested, checker_))) break;
             }
             if (clear) break;
             // Then finer checks along the next plan's edges.
             problem.checkRotation *= 0.5;
             problem.checkLength *= 0.5;
         }
+        if (plan.status != PlanStatus::Solved) baked = bake(plan.path, problem.goal, o_, o_.fps, poseOf);
+        return plan;
+    }
+
+    // An unsolved move while others wait goes after them, once; a group's that still fails
+    // is split into its parts; true when the move was put back in the queue.
+    bool rescheduled(const Move& move, const JointPlan& plan, Animation& anim) {
         const bool unsolved = plan.status != PlanStatus::Solved && plan.status != PlanStatus::Timeout;
-        if (unsolved && !move.split && !queue.empty() && attempts[size_t(g)] == 1) {
-            queue.push_back(move);  // later, from wherever the other groups leave their parts
+        if (!unsolved) return false;
+        const int g = move.group, leader = move.members.front();
+        if (!move.split && !queue_.empty() && attempts_[size_t(g)] == 1) {
+            queue_.push_back(move);  // later, from wherever the other groups leave their parts
             anim.deferred.push_back(g);
-            continue;
+            return true;
         }
-        // A part of a split group that fails while moves still wait is tried again after them, once.
-        if (unsolved && move.split && !queue.empty() && !partDeferred[size_t(leader)]) {
-            partDeferred[size_t(leader)] = 1;
-            queue.push_back(move);
-            continue;
+        if (move.split && !queue_.empty() && !partDeferred_[size_t(leader)]) {
+            partDeferred_[size_t(leader)] = 1;
+            queue_.push_back(move);
+            return true;
         }
-        if (unsolved && !move.split && members.size() > 1) {
-            for (auto it = members.rbegin(); it != members.rend(); ++it) queue.push_front({g, {*it}, true, false, move.merged});
+        if (!move.split && move.members.size() > 1) {
+            for (auto it = move.members.rbegin(); it != move.members.rend(); ++it)
+                queue_.push_front({g, {*it}, true, false, move.merged});
             anim.split.push_back(g);
-            continue;
+            return true;
         }
+        return false;
+    }
+
+    void record(GroupMotion& gm, const JointPlan& plan, const MoveSetup& m, const Baked& baked, Animation& anim) {
+        for (const auto& [pr, c] : m.allowed) gm.allowedContacts.push_back(c);
         gm.status = plan.status;
-        gm.attempts = attempts[size_t(g)];
+        gm.attempts = attempts_[size_t(gm.group)];
         gm.iterations = plan.iterations;
         gm.checks = plan.checks;
         gm.nodes = plan.nodes;
         gm.seconds = plan.seconds;
         gm.waypoints = plan.path.size();
-        if (plan.status != PlanStatus::Solved) baked = bake(plan.path, problem.goal, o, o.fps, poseOf);
         for (size_t f = 0; f < baked.times.size(); ++f) {
-            anim.times.push_back(now + baked.times[f]);
+            anim.times.push_back(now_ + baked.times[f]);
             anim.poses.push_back(baked.poses[f]);
         }
-        const double total = baked.total;
-        now += total;
-        gm.end = now;
-        current = statesAt(problem.goal);
+        now_ += baked.total;
+        gm.end = now_;
+        current_ = m.statesAt(m.problem.goal);
         anim.groups.push_back(gm);
     }
-    anim.level2Seconds = std::chrono::duration<double>(clock::now() - t2).count();
+
+    const KinematicTree& tree_;
+    const CollisionChecker& checker_;
+    const AnimateOptions& o_;
+    size_t nParts_;
+    glm::dmat3 mirror_{1.0};
+    std::vector<std::vector<char>> carried_;  // [p][q]: q moves when p's joint moves
+    std::vector<JointState> current_;         // every part's state between moves
+    std::deque<Move> queue_;
+    std::vector<int> attempts_;               // per group
+    std::vector<char> partDeferred_;          // per part of a split group
+    double now_ = 0.0;                        // animation time
+    clock::time_point start_;
+};
+
+}  // namespace
+
+const char* AllowedContact::reason() const {
+    if (atStart && atEnd) return "colliding at both ends of the move";
+    return atStart ? "colliding where the move starts" : "colliding where the move ends";
+}
+
+Animation animate(const KinematicTree& tree, const CollisionChecker& checker, const Solid& source,
+                  const Labeling& labeling, const AnimateOptions& o) {
+    using clock = std::chrono::steady_clock;
+    Animation anim;
+    const auto t1 = clock::now();
+    anim.level1 = planOrder(int(tree.groups.size()),
+                            [&](unsigned long long bits) { return selfCollisionCost(source, labeling, tree, bits); });
+    anim.level1Seconds = std::chrono::duration<double>(clock::now() - t1).count();
+    Animator(tree, checker, o).run(anim);
     return anim;
 }
 
