@@ -56,9 +56,8 @@ Baked bake(const std::vector<JointState>& path, const JointState& goal, const An
     return b;
 }
 
-// Does a tested pair collide where the check will look: the baked move sampled as a glTF
-// player interpolates it, kCheckSettings.resampleFactor times per keyframe interval, from
-// the pose it starts in?
+// Does a tested pair collide where the check will look: the baked move, from the pose it
+// starts in, sampled at checkSampleTimes as a glTF player interpolates it?
 bool bakedMoveCollides(const Baked& b, const std::vector<RigidTransform>& startPose, const KinematicTree& tree,
                        const std::vector<std::pair<int, int>>& tested, const CollisionChecker& checker) {
     std::vector<double> times{0.0};
@@ -67,13 +66,11 @@ bool bakedMoveCollides(const Baked& b, const std::vector<RigidTransform>& startP
     poses.insert(poses.end(), b.poses.begin(), b.poses.end());
     std::vector<Vec3> pivots;
     for (const auto& p : tree.parts) pivots.push_back(p.pivot);
-    const int factor = kCheckSettings.resampleFactor;
+    const std::vector<double> samples = checkSampleTimes(times);
     std::atomic<bool> hit{false};
-    tbb::parallel_for(size_t(0), (times.size() - 1) * size_t(factor), [&](size_t k) {
+    tbb::parallel_for(size_t(0), samples.size(), [&](size_t k) {
         if (hit.load(std::memory_order_relaxed)) return;
-        const size_t i = k / size_t(factor);
-        const double t = times[i] + (times[i + 1] - times[i]) * double(k % size_t(factor) + 1) / factor;
-        const std::vector<RigidTransform> pose = sampleAnimation(times, poses, pivots, t);
+        const std::vector<RigidTransform> pose = sampleAnimation(times, poses, pivots, samples[k]);
         for (const auto& [a, c] : tested)
             if (checker.collide(a, pose[size_t(a)], c, pose[size_t(c)])) {
                 hit = true;

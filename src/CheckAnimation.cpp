@@ -68,16 +68,21 @@ std::unique_ptr<CollisionChecker> makeCheckChecker(const std::vector<Solid>& par
     return makeVoxelChecker(parts, kCheckSettings.peeledLayers);
 }
 
-CheckResult checkAnimation(const std::vector<double>& times, const std::vector<std::vector<RigidTransform>>& poses,
-                           const std::vector<Vec3>& pivots, const std::vector<std::pair<double, double>>& segments,
-                           const CollisionChecker& checker, int factor) {
-    if (factor < 1) throw std::invalid_argument("checkAnimation: the resample factor must be at least 1");
-    CheckResult r;
-    if (times.empty()) return r;
+std::vector<double> checkSampleTimes(const std::vector<double>& times, int factor) {
+    if (factor < 1) throw std::invalid_argument("the check's resample factor must be at least 1");
     std::vector<double> samples;
+    if (times.empty()) return samples;
     for (size_t k = 0; k + 1 < times.size(); ++k)
         for (int f = 0; f < factor; ++f) samples.push_back(times[k] + (times[k + 1] - times[k]) * f / factor);
     samples.push_back(times.back());
+    return samples;
+}
+
+CheckResult checkAnimation(const std::vector<double>& times, const std::vector<std::vector<RigidTransform>>& poses,
+                           const std::vector<Vec3>& pivots, const std::vector<std::pair<double, double>>& segments,
+                           const CollisionChecker& checker, int factor) {
+    const std::vector<double> samples = checkSampleTimes(times, factor);
+    CheckResult r;
     // Keyframe times read back from glTF are floats: a move's end is matched within 1e-4 s.
     auto atMoveEnd = [&](double t) {
         for (const auto& seg : segments)

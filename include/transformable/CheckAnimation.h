@@ -60,6 +60,11 @@ CheckSolids voxelizeParts(const std::vector<TriangleMesh>& meshes, const VoxelLa
 std::unique_ptr<CollisionChecker> makeCheckChecker(const Solid& source, const Labeling& labeling);
 std::unique_ptr<CollisionChecker> makeCheckChecker(const std::vector<Solid>& parts);
 
+// The times the check samples: `factor` per keyframe interval (its start and evenly
+// between), from the first keyframe to the last, that one included. The planner checks
+// its baked moves at the same times.
+std::vector<double> checkSampleTimes(const std::vector<double>& times, int factor = kCheckSettings.resampleFactor);
+
 // Samples the animation `factor` times finer than its keyframes, from its first keyframe to
 // its last, and tests every pair with `checker` at every sample. `segments` (the moves'
 // [start, end] windows) only sort the colliding samples into those inside a move and those
