@@ -1,6 +1,7 @@
 #include "transformable/Collision.h"
 
 #include "DistanceTransform.h"
+#include "EmbreeScene.h"
 #include "LatticeSampling.h"
 
 #include <embree3/rtcore.h>
@@ -68,23 +69,7 @@ public:
             }
             buildEdgeTree(p);
             p.scene = rtcNewScene(device_);
-            if (!m.triangles.empty()) {
-                RTCGeometry g = rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_TRIANGLE);
-                auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3,
-                                                                      3 * sizeof(float), m.vertices.size()));
-                for (size_t i = 0; i < m.vertices.size(); ++i) {
-                    v[3 * i] = float(m.vertices[i].x);
-                    v[3 * i + 1] = float(m.vertices[i].y);
-                    v[3 * i + 2] = float(m.vertices[i].z);
-                }
-                auto* idx = static_cast<unsigned*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
-                                                                           3 * sizeof(unsigned), m.triangles.size()));
-                for (size_t i = 0; i < m.triangles.size(); ++i)
-                    for (int k = 0; k < 3; ++k) idx[3 * i + size_t(k)] = m.triangles[i][size_t(k)];
-                rtcCommitGeometry(g);
-                rtcAttachGeometry(p.scene, g);
-                rtcReleaseGeometry(g);
-            }
+            if (!m.triangles.empty()) internal::addTriangles(device_, p.scene, m);
             rtcCommitScene(p.scene);
             parts_.push_back(std::move(p));
         }
