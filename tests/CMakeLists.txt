@@ -70,3 +70,9 @@ if(TARGET viewer_template)
   gtest_discover_tests(test_outputs DISCOVERY_TIMEOUT 60
                        PROPERTIES LABELS "web" FIXTURES_REQUIRED web_outputs TIMEOUT 120)
 endif()
+
+# tools/slurm on a real Slurm, a throwaway one-node cluster on localhost: `ctest -L cluster`.
+# Needs root and Debian's slurm-wlm, munge and jq (tools/deps.sh); skipped (77) without them.
+add_test(NAME slurm_cluster
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cluster/test_slurm.sh $<TARGET_FILE:transformable> ${CMAKE_SOURCE_DIR})
+set_tests_properties(slurm_cluster PROPERTIES LABELS "cluster" TIMEOUT 600 SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)

@@ -10,6 +10,7 @@ pkgs=(cmake make g++ pkg-config
       libfcl-dev libompl-dev libboost-serialization-dev libboost-filesystem-dev libboost-system-dev
                                  # the peers of the collision and planning benchmarks (OMPL links Boost)
       clang libclang-rt-14-dev   # the sanitizer build and the libFuzzer targets
+      slurm-wlm munge jq         # ctest -L cluster: tools/slurm on a throwaway local Slurm cluster
       chromium)                  # the headless viewer test
 # Node.js and npm build the web viewer and run the glTF validator; the machine may carry its own.
 if ! command -v npm >/dev/null 2>&1; then pkgs+=(nodejs npm); fi

@@ -33,6 +33,7 @@
 #include <unistd.h>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <iomanip>
 #include <limits>
 #include <iostream>
@@ -124,6 +125,21 @@ void addEndPose(json& check, const tf::PoseOverlap& p) {
     check["end_pose_collision_free"] = p.maxPenetrationVoxels <= 1.0;
 }
 
+// The default of --threads: SLURM_CPUS_PER_TASK, when it is a positive whole number (the CPUs a
+// Slurm task was given; without a cgroup or an affinity mask TBB would start a worker per core
+// of the node), else 0: all cores. Any other value is ignored, with no error.
+int threadsFromEnvironment() {
+    const char* v = std::getenv("SLURM_CPUS_PER_TASK");
+    if (v == nullptr || *v == '\0') return 0;
+    long long n = 0;
+    for (const char* c = v; *c; ++c) {
+        if (*c < '0' || *c > '9') return 0;
+        n = n * 10 + (*c - '0');
+        if (n > 65536) return 0;
+    }
+    return int(n);
+}
+
 }  // namespace
 
 int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
@@ -146,9 +162,11 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
     const tf::SegmentMethod method = tf::parseSegmentMethod(a.method);
     if (a.hollow >= -1.0) scene.hollowVoxels = a.hollow;
     const unsigned without = tf::parseTerms(a.without, "--without");
+    // --threads (or a manifest's "threads"), else SLURM_CPUS_PER_TASK, else all cores (0).
+    const int threadCap = a.threads > 0 ? a.threads : threadsFromEnvironment();
     std::unique_ptr<tbb::global_control> threads;
-    if (a.threads > 0)
-        threads = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, size_t(a.threads));
+    if (threadCap > 0)
+        threads = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, size_t(threadCap));
     OutputFolder out(a.out, a.force, {a.scene, scene.source, scene.target.skeleton, scene.target.model});
 
     tf::PrepareSceneOptions pso;
@@ -506,7 +524,7 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
                          {"volume", tf::toString(scene.volume)},
                          {"sites", tf::toString(scene.sites)},
                          {"without", tf::termsToString(without)},
-                         {"threads", a.threads},
+                         {"threads", threadCap},  // the cap applied; 0: all cores
                          {"kerf", scene.kerfVoxels}};
     report["objective"] = {{"Q1", r.terms.q1}, {"Q2", r.terms.q2}, {"Q3", r.terms.q3},
                            {"Q4", r.terms.q4}, {"Q5", r.terms.q5}, {"Q6", r.terms.q6}, {"Q7", r.terms.q7}, {"total", r.terms.total()}};

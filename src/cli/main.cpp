@@ -70,7 +70,7 @@ int main(int argc, char** argv) {
         c->add_option("SCENE", sargs.scene, "scene.json")->required();
         c->add_option("--out", sargs.out, "output folder")->required();
         c->add_option("--seed", sargs.seed, "random seed (default: the scene's)")->check(CLI::NonNegativeNumber);
-        c->add_option("--threads", sargs.threads, "worker threads (default: all cores)")->check(CLI::Range(1, 256));
+        c->add_option("--threads", sargs.threads, "worker threads (default: $SLURM_CPUS_PER_TASK when it is set, else all cores)")->check(CLI::Range(1, 256));
         c->add_option("--iterations", sargs.iterations, "Imax (default: the scene's)")->check(CLI::Range(1LL, 100000000LL));
         c->add_option_function<std::string>(
              "--resolution",
