@@ -197,6 +197,8 @@ public:
         for (size_t v = 0; v < V; ++v) label_[v] = int16_t(in.start->label[v]);
         sitePoints_ = in.sites;
         if (o.placeParts) placeParts();
+        if (o.symmetric) setUpMirror();
+        mirrorHalf();
         unaries();
         fixSites();
         counts_.assign(field_.grid.count() * n_, 0);
@@ -215,6 +217,7 @@ public:
             }
             smoothLabels();
             r.reattached += connect();
+            if (mirrorHalf()) r.reattached += connect();  // the mirrored half, kept in one piece
             if (o_.fitTransforms && round + 1 < rounds) fitTransforms(round == 0);
         }
         // Settling: the overlap made dear, so that no part ends inside another; every change
@@ -223,6 +226,16 @@ public:
         for (int sweep = 0; sweep < o_.settleSweeps; ++sweep) {
             ++r.sweeps;
             if (settleSweep() == 0) break;
+        }
+        // What a voxel and its mirror image cannot settle together, each settles alone: no
+        // part inside another matters more than the last voxels of symmetry.
+        if (!mirrorOf_.empty()) {
+            alone_ = true;
+            for (int sweep = 0; sweep < o_.settleSweeps; ++sweep) {
+                ++r.sweeps;
+                if (settleSweep() == 0) break;
+            }
+            alone_ = false;
         }
         overlapWeight_ = o_.overlapWeight;
         r.transforms = transforms_;
@@ -293,8 +306,68 @@ private:
             }
             if (v < 0) continue;  // an empty part stays empty
             site_[i] = v;
-            fixed_[size_t(v)] = 1;
         }
+        // A mirror partner's site is the mirror image of its partner's, where that voxel is its.
+        for (size_t i = 0; i < n_ && !mirrorOf_.empty(); ++i) {
+            const size_t m = size_t(mirrorLabel(int16_t(i)));
+            if (m <= i || site_[i] < 0) continue;
+            const int32_t u = mirrorOf_[size_t(site_[i])];
+            if (u >= 0 && label_[size_t(u)] == int16_t(m)) site_[m] = u;
+        }
+        for (long long v : site_)
+            if (v >= 0) fixed_[size_t(v)] = 1;
+    }
+
+    // The mirror of part l: its partner, itself when central (left-out stays left out).
+    int16_t mirrorLabel(int16_t l) const {
+        if (l < 0 || size_t(l) >= in_.mirror.size() || in_.mirror[size_t(l)] < 0) return l;
+        return int16_t(in_.mirror[size_t(l)]);
+    }
+
+    // Each voxel's mirror image about the sagittal plane (mirrorOf_, -1 where the image is not
+    // a voxel of the source whose image is this one again) and its side (side_: +1 the
+    // figure's left, 0 on the plane, -1 the right).
+    void setUpMirror() {
+        const size_t V = s_.size();
+        mirrorOf_.assign(V, -1);
+        side_.assign(V, 0);
+        tbb::parallel_for(size_t(0), V, [&](size_t v) {
+            const Vec3 x(s_.x[v], s_.y[v], s_.z[v]);
+            const double d = in_.plane.signedDistance(x);
+            side_[v] = int8_t(d > 0.25 * L_.h ? 1 : d < -0.25 * L_.h ? -1 : 0);
+            const Vec3 y = in_.plane.mirror(x);
+            const long long c = internal::voxelAt(L_, y.x, y.y, y.z);
+            if (c >= 0 && glm::length(L_.centre(L_.ijk(size_t(c))[0], L_.ijk(size_t(c))[1], L_.ijk(size_t(c))[2]) - y) < 0.25 * L_.h)
+                mirrorOf_[v] = index_[size_t(c)];
+        });
+        for (size_t v = 0; v < V; ++v) {
+            const int32_t u = mirrorOf_[v];
+            if (u < 0 || mirrorOf_[size_t(u)] != int32_t(v) || (side_[v] == 0) != (u == int32_t(v))) mirrorOf_[v] = -1;
+        }
+        for (size_t l = 0; l < n_; ++l) hasCentral_ = hasCentral_ || mirrorLabel(int16_t(l)) == int16_t(l);
+    }
+
+    // The voxel whose decision v follows: its mirror image when v is on the right side.
+    bool follows(size_t v) const { return !alone_ && !mirrorOf_.empty() && mirrorOf_[v] >= 0 && side_[v] < 0; }
+    // A label a voxel on the plane may not take: a left or right part (when a central one exists).
+    bool offPlane(size_t v, int16_t l) const {
+        return !mirrorOf_.empty() && hasCentral_ && l >= 0 && mirrorOf_[v] == int32_t(v) && mirrorLabel(l) != l;
+    }
+    // The right side takes the mirror of the left's labels; true when a label changed.
+    bool mirrorHalf() {
+        if (mirrorOf_.empty()) return false;
+        bool any = false;
+        for (size_t v = 0; v < s_.size(); ++v) {
+            if (side_[v] <= 0 || mirrorOf_[v] < 0) continue;
+            const size_t u = size_t(mirrorOf_[v]);
+            const int16_t l = mirrorLabel(label_[v]);
+            if (label_[u] == l || (!fixed_.empty() && fixed_[u])) continue;
+            if (!counts_.empty()) add(u, label_[u], -1);
+            label_[u] = l;
+            if (!counts_.empty()) add(u, l, +1);
+            any = true;
+        }
+        return any;
     }
 
     void add(size_t v, int16_t l, int sign) {
@@ -334,31 +407,53 @@ private:
         return e;
     }
 
+    // The energy of v at l, with its mirror image u (when it follows v) at the mirror of l.
+    double localPair(size_t v, int32_t u, int16_t l) const {
+        const double e = local(v, l);
+        return u >= 0 && size_t(u) != v ? e + local(size_t(u), mirrorLabel(l)) : e;
+    }
+
+    // The voxel that follows v's decision (its mirror image), or -1.
+    int32_t partnerOf(size_t v) const {
+        if (alone_ || mirrorOf_.empty() || side_[v] <= 0) return -1;
+        const int32_t u = mirrorOf_[v];
+        return u >= 0 && !fixed_[size_t(u)] ? u : -1;
+    }
+
+    // Sets v to l (and its follower u to the mirror of l), keeping the overlap counts.
+    void assign(size_t v, int32_t u, int16_t l) {
+        label_[v] = l;
+        add(v, l, +1);
+        if (u >= 0 && size_t(u) != v) {
+            label_[size_t(u)] = mirrorLabel(l);
+            add(size_t(u), label_[size_t(u)], +1);
+        }
+    }
+    void release(size_t v, int32_t u) {
+        add(v, label_[v], -1);
+        if (u >= 0 && size_t(u) != v) add(size_t(u), label_[size_t(u)], -1);
+    }
+
     size_t icmSweep() {
         size_t changed = 0;
         for (size_t v = 0; v < s_.size(); ++v) {
-            if (fixed_[v]) continue;
+            if (fixed_[v] || follows(v)) continue;
+            const int32_t u = partnerOf(v);
             const int16_t now = label_[v];
-            add(v, now, -1);
+            release(v, u);
             int16_t best = now;
-            double bestE = local(v, now);
-            if (droppable_[v] && now != kNone) {
-                const double e = local(v, kNone);
+            double bestE = offPlane(v, now) ? std::numeric_limits<double>::infinity() : localPair(v, u, now);
+            auto consider = [&](int16_t l) {
+                if (l == now || offPlane(v, l)) return;
+                const double e = localPair(v, u, l);
                 if (e < bestE) {
                     bestE = e;
-                    best = kNone;
+                    best = l;
                 }
-            }
-            for (size_t l = 0; l < n_; ++l) {
-                if (int16_t(l) == now) continue;
-                const double e = local(v, int16_t(l));
-                if (e < bestE) {
-                    bestE = e;
-                    best = int16_t(l);
-                }
-            }
-            label_[v] = best;
-            add(v, best, +1);
+            };
+            if (droppable_[v] && (u < 0 || droppable_[size_t(u)])) consider(kNone);
+            for (size_t l = 0; l < n_; ++l) consider(int16_t(l));
+            assign(v, u, best);
             if (best != now) ++changed;
         }
         return changed;
@@ -415,30 +510,59 @@ private:
     size_t settleSweep() {
         size_t changed = 0;
         for (size_t v = 0; v < s_.size(); ++v) {
-            if (fixed_[v]) continue;
-            const int16_t now = label_[v];
-            if (now >= 0 && others(v, size_t(now)) == 0) continue;  // only voxels in another part's way, or left out
-            if (!removable(v)) continue;
-            add(v, now, -1);
-            int16_t best = now;
-            double bestE = local(v, now);
-            auto consider = [&](int16_t l) {
-                if (l == now) return;
-                const double e = local(v, l);
-                if (e < bestE) {
-                    bestE = e;
-                    best = l;
-                }
-            };
-            if (droppable_[v]) consider(kNone);
-            neighbours(v, [&](size_t u) {
-                if (label_[u] >= 0) consider(label_[u]);
-            });
-            label_[v] = best;
-            add(v, best, +1);
-            if (best != now) ++changed;
+            if (fixed_[v] || follows(v)) continue;
+            const int32_t u = partnerOf(v);
+            if (u >= 0 && label_[size_t(u)] != mirrorLabel(label_[v])) {  // not (or no longer) mirrored: each alone
+                changed += settleVoxel(v, -1);
+                changed += settleVoxel(size_t(u), -1);
+            } else {
+                changed += settleVoxel(v, u);
+            }
         }
         return changed;
+    }
+
+    // Whether voxels a and b lie in each other's 3x3x3 neighbourhood.
+    bool withinOne(size_t a, size_t b) const {
+        const auto p = L_.ijk(s_.voxel[a]), q = L_.ijk(s_.voxel[b]);
+        return std::abs(p[0] - q[0]) <= 1 && std::abs(p[1] - q[1]) <= 1 && std::abs(p[2] - q[2]) <= 1;
+    }
+
+    // One step of settleSweep for v, with its mirror image u following (u < 0: none).
+    size_t settleVoxel(size_t v, int32_t u) {
+        const int16_t now = label_[v];
+        const bool inTheWay = now < 0 || others(v, size_t(now)) > 0 ||
+                              (u >= 0 && label_[size_t(u)] >= 0 && others(size_t(u), size_t(label_[size_t(u)])) > 0);
+        if (!inTheWay && !offPlane(v, now)) return 0;  // only voxels in another part's way, or left out
+        if (!removable(v) || (u >= 0 && !removable(size_t(u)))) return 0;
+        // With the plane on voxel faces, v and u can be neighbours: then neither may keep the
+        // other's part in one piece, nor give the other the part it joins.
+        const bool near = u >= 0 && withinOne(v, size_t(u));
+        if (near && label_[v] >= 0 && label_[v] == label_[size_t(u)]) return 0;
+        auto touches = [&](size_t w, int16_t l, size_t except) {
+            bool t = false;
+            neighbours(w, [&](size_t x) { t = t || (x != except && label_[x] == l); });
+            return t;
+        };
+        release(v, u);
+        int16_t best = now;
+        double bestE = offPlane(v, now) ? std::numeric_limits<double>::infinity() : localPair(v, u, now);
+        auto consider = [&](int16_t l) {
+            if (l == now || offPlane(v, l)) return;
+            if (u >= 0 && l >= 0 && !touches(size_t(u), mirrorLabel(l), v)) return;  // u joins only a part it touches
+            if (near && l >= 0 && !touches(v, l, size_t(u))) return;                  // ... and so does v, not through u
+            const double e = localPair(v, u, l);
+            if (e < bestE) {
+                bestE = e;
+                best = l;
+            }
+        };
+        if (droppable_[v] && (u < 0 || droppable_[size_t(u)])) consider(kNone);
+        neighbours(v, [&](size_t w) {
+            if (label_[w] >= 0) consider(label_[w]);
+        });
+        assign(v, u, best);
+        return best != now ? 1 : 0;
     }
 
     // A majority filter over each kept voxel's 3x3x3 neighbourhood (kept voxels only),
@@ -466,6 +590,12 @@ private:
                     if (votes[l] > votes[size_t(best)]) best = int16_t(l);
                 next[v] = best;
             });
+            if (!mirrorOf_.empty())
+                for (size_t v = 0; v < V; ++v) {
+                    if (offPlane(v, next[v])) next[v] = label_[v];
+                    if (side_[v] > 0 && mirrorOf_[v] >= 0 && !fixed_[size_t(mirrorOf_[v])] && label_[v] >= 0)
+                        next[size_t(mirrorOf_[v])] = mirrorLabel(next[v]);
+                }
             for (size_t v = 0; v < V; ++v)
                 if (next[v] != label_[v]) {
                     add(v, label_[v], -1);
@@ -952,6 +1082,10 @@ private:
     std::vector<float> unary_;       // [voxel][part]
     std::vector<int16_t> label_;
     std::vector<long long> site_;
+    std::vector<int32_t> mirrorOf_;  // with `symmetric`: per voxel, its mirror image (-1: none); empty otherwise
+    std::vector<int8_t> side_;       // ... and its side of the plane (+1 left, 0 on it, -1 right)
+    bool hasCentral_ = false;        // ... some part is central (voxels on the plane take one)
+    bool alone_ = false;             // ... but the last settling sweeps decide each voxel alone
     std::vector<uint8_t> counts_;    // [target voxel][part]
     std::vector<uint16_t> total_;    // [target voxel]
     std::vector<RigidTransform> transforms_;  // the parts' transforms (moved by fitTransforms)
@@ -974,6 +1108,7 @@ RefineOptions refineOptionsFor(RefinePreset preset, double hollowVoxels) {
         o.latticeAligned = true;
         o.hullCost = 0.2;
         o.settleSweeps = 10;
+        o.symmetric = true;
         o.maxSweeps = 4;  // measured: fewer sweeps between the fits design as well or better (docs/results.md)
     }
     return o;

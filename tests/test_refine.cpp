@@ -287,7 +287,9 @@ TEST(Refine, FittedTransformsStayMirroredAndFitBetter) {
 // 1 and 2 threads; every part one piece; the outer surface kept; every transform an
 // axis-aligned turn that takes the source lattice onto one common lattice (so that two
 // parts' images share whole voxels or none); mirrored parts mirrored to within half a voxel;
-// at most 1 % of the part volume inside another part at the end at resolution 64 (measured
+// where the lattice maps onto itself under the mirror, mirror-symmetric labels (central parts
+// on the plane); at most 1 % (2 % with symmetric labels) of the part volume inside another
+// part at the end at resolution 64 (measured
 // by Quality.h on its own lattice), and no more than the local fit leaves unless under
 // 0.5 %; and the chair's silhouettes better than the fit's.
 class PlaceScenes : public ::testing::TestWithParam<const char*> {};
@@ -323,6 +325,53 @@ TEST_P(PlaceScenes, AlignedConnectedAndNotInsideEachOther) {
             const Vec3 mirrored = m.apply(one.transforms[i].apply(m.apply(p)));
             EXPECT_LT(glm::length(mirrored - one.transforms[k].apply(p)), 0.87 * l.h * 2.0) << "parts " << i << ", " << k;
         }
+    bool symmetricLattice = false;
+    // Mirror-symmetric labels: where a kept voxel's mirror image about the plane (the
+    // reflection computed here) is a voxel centre of the lattice, that voxel is kept too and
+    // belongs to the mirror partner of the voxel's part (itself for a central part); a voxel
+    // on the plane belongs to a central part. Checked on the labels' dense grid.
+    {
+        std::vector<int> partner(one.transforms.size());
+        for (size_t i = 0; i < partner.size(); ++i) {
+            partner[i] = int(i);
+            const Bone& a = S.bones[size_t(r.segmentation.bones[i])];
+            auto mirrorOf = [&](int j) { return S.joints[size_t(j)].mirror >= 0 ? S.joints[size_t(j)].mirror : j; };
+            for (size_t k = 0; k < partner.size(); ++k) {
+                const Bone& b = S.bones[size_t(r.segmentation.bones[k])];
+                if (k != i && mirrorOf(a.from) == b.from && mirrorOf(a.to) == b.to) partner[i] = int(k);
+            }
+        }
+        size_t paired = 0, mirrored = 0, onPlane = 0, central = 0;
+        for (size_t v = 0; v < one.kept.size(); ++v) {
+            const size_t c = one.kept.voxel[v];
+            const auto ijk = l.ijk(c);
+            const Vec3 x = l.centre(ijk[0], ijk[1], ijk[2]);
+            const Vec3 ym = (m.apply(x) - l.origin) / l.h;
+            const int mi = int(std::lround(ym.x)), mj = int(std::lround(ym.y)), mk = int(std::lround(ym.z));
+            if (glm::length(ym - Vec3(mi, mj, mk)) > 0.25 || mi < 0 || mj < 0 || mk < 0 || mi >= l.nx || mj >= l.ny ||
+                mk >= l.nz)
+                continue;
+            const size_t mc = l.index(mi, mj, mk);
+            const int part = int(one.labeling.dense[c]) - 1;
+            if (mc == c) {
+                ++onPlane;
+                central += partner[size_t(part)] == part;
+                continue;
+            }
+            if (r.scene.source.solid.occupancy[mc] == 0) continue;  // an asymmetric source voxel
+            ++paired;
+            mirrored += int(one.labeling.dense[mc]) - 1 == partner[size_t(part)];
+        }
+        // The cylinder's lattice maps onto itself under the mirror at 64 (the car's and the
+        // chair's do at 128, not at 64: then nothing pairs and the labels are not symmetric).
+        if (std::string(GetParam()) == "cylinder-toy") {
+            ASSERT_GT(paired, one.kept.size() / 2);
+        }
+        symmetricLattice = paired > one.kept.size() / 2;
+        // The last settling sweeps decide voxels alone (Refine.h), so a few percent may differ.
+        EXPECT_GE(double(mirrored), 0.95 * double(paired)) << mirrored << " of " << paired << " voxels mirrored";
+        EXPECT_EQ(central, onPlane);
+    }
     QualityInput qi;
     qi.source = &r.scene.source.solid;
     qi.target = r.scene.hasTarget() ? &r.scene.target.solid : nullptr;
@@ -333,7 +382,8 @@ TEST_P(PlaceScenes, AlignedConnectedAndNotInsideEachOther) {
     const DesignQuality q = measureDesign(qi);
     EXPECT_EQ(q.sourceSurfaceKept, 1.0);
     EXPECT_EQ(q.maxComponents, 1);
-    EXPECT_LE(q.endPoseOverlapFraction, 0.01) << "at resolution 64 (docs/results.md: at most 0.5 % at 128)";
+    // Symmetric labels leave more contact at 64: the toy's 1.8 % (docs/results.md: at most 0.5 % at 128).
+    EXPECT_LE(q.endPoseOverlapFraction, symmetricLattice ? 0.02 : 0.01) << "at resolution 64";
     const RefineResult fit = refineScene(r.scene, r.segmentation, refineOptionsFor(RefinePreset::Fit, 1.0));
     qi.kept = &fit.kept;
     qi.labeling = &fit.labeling;

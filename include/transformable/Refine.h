@@ -27,7 +27,11 @@
 // surface, so the source's outer surface is always kept. The minimizer is iterated
 // conditional modes in lattice order with the overlap counts kept live (every step lowers
 // the energy; deterministic, independent of the thread count); see docs/design.md for the
-// measurements behind the choice.
+// measurements behind the choice. With `symmetric`, the labels are mirror-symmetric about the
+// sagittal plane wherever the source lattice maps onto itself under the mirror: each step
+// decides a voxel of the figure's left side together with its mirror image (which takes the
+// mirror partner of its part), and a voxel on the plane takes a central part or none
+// (docs/design.md decision 16).
 #pragma once
 
 #include "transformable/Choices.h"
@@ -73,6 +77,7 @@ struct RefineOptions {
     int globalStride = 8;        // global fit: voxels between the positions tried
     int globalSamples = 200;     // global fit: voxels per part scored on the coarse grid
     int placePasses = 2;         // placement: passes over the parts (later passes place each again among the others)
+    bool symmetric = false;      // mirror-symmetric labels: a voxel and its mirror image about the sagittal plane take mirrored parts (voxels on the plane, central ones)
 };
 
 struct RefineInput {
