@@ -326,7 +326,8 @@ private:
 
     // Each voxel's mirror image about the sagittal plane (mirrorOf_, -1 where the image is not
     // a voxel of the source whose image is this one again) and its side (side_: +1 the
-    // figure's left, 0 on the plane, -1 the right).
+    // figure's left, -1 the right); both left empty unless the plane lies between two rows of
+    // voxel centres.
     void setUpMirror() {
         const size_t V = s_.size();
         mirrorOf_.assign(V, -1);
@@ -344,15 +345,19 @@ private:
             const int32_t u = mirrorOf_[v];
             if (u < 0 || mirrorOf_[size_t(u)] != int32_t(v) || (side_[v] == 0) != (u == int32_t(v))) mirrorOf_[v] = -1;
         }
-        for (size_t l = 0; l < n_; ++l) hasCentral_ = hasCentral_ || mirrorLabel(int16_t(l)) == int16_t(l);
+        // A plane through a row of voxel centres would give that row to the central parts
+        // only, which takes too much from the others (measured: the car's head took the
+        // whole roof, silhouette 0.555 -> 0.462): then the labels stay free.
+        for (size_t v = 0; v < V; ++v)
+            if (mirrorOf_[v] == int32_t(v)) {
+                mirrorOf_.clear();
+                side_.clear();
+                return;
+            }
     }
 
     // The voxel whose decision v follows: its mirror image when v is on the right side.
     bool follows(size_t v) const { return !alone_ && !mirrorOf_.empty() && mirrorOf_[v] >= 0 && side_[v] < 0; }
-    // A label a voxel on the plane may not take: a left or right part (when a central one exists).
-    bool offPlane(size_t v, int16_t l) const {
-        return !mirrorOf_.empty() && hasCentral_ && l >= 0 && mirrorOf_[v] == int32_t(v) && mirrorLabel(l) != l;
-    }
     // The right side takes the mirror of the left's labels; true when a label changed.
     bool mirrorHalf() {
         if (mirrorOf_.empty()) return false;
@@ -442,9 +447,9 @@ private:
             const int16_t now = label_[v];
             release(v, u);
             int16_t best = now;
-            double bestE = offPlane(v, now) ? std::numeric_limits<double>::infinity() : localPair(v, u, now);
+            double bestE = localPair(v, u, now);
             auto consider = [&](int16_t l) {
-                if (l == now || offPlane(v, l)) return;
+                if (l == now) return;
                 const double e = localPair(v, u, l);
                 if (e < bestE) {
                     bestE = e;
@@ -533,7 +538,7 @@ private:
         const int16_t now = label_[v];
         const bool inTheWay = now < 0 || others(v, size_t(now)) > 0 ||
                               (u >= 0 && label_[size_t(u)] >= 0 && others(size_t(u), size_t(label_[size_t(u)])) > 0);
-        if (!inTheWay && !offPlane(v, now)) return 0;  // only voxels in another part's way, or left out
+        if (!inTheWay) return 0;  // only voxels in another part's way, or left out
         if (!removable(v) || (u >= 0 && !removable(size_t(u)))) return 0;
         // With the plane on voxel faces, v and u can be neighbours: then neither may keep the
         // other's part in one piece, nor give the other the part it joins.
@@ -546,9 +551,9 @@ private:
         };
         release(v, u);
         int16_t best = now;
-        double bestE = offPlane(v, now) ? std::numeric_limits<double>::infinity() : localPair(v, u, now);
+        double bestE = localPair(v, u, now);
         auto consider = [&](int16_t l) {
-            if (l == now || offPlane(v, l)) return;
+            if (l == now) return;
             if (u >= 0 && l >= 0 && !touches(size_t(u), mirrorLabel(l), v)) return;  // u joins only a part it touches
             if (near && l >= 0 && !touches(v, l, size_t(u))) return;                  // ... and so does v, not through u
             const double e = localPair(v, u, l);
@@ -592,7 +597,6 @@ private:
             });
             if (!mirrorOf_.empty())
                 for (size_t v = 0; v < V; ++v) {
-                    if (offPlane(v, next[v])) next[v] = label_[v];
                     if (side_[v] > 0 && mirrorOf_[v] >= 0 && !fixed_[size_t(mirrorOf_[v])] && label_[v] >= 0)
                         next[size_t(mirrorOf_[v])] = mirrorLabel(next[v]);
                 }
@@ -1083,8 +1087,7 @@ private:
     std::vector<int16_t> label_;
     std::vector<long long> site_;
     std::vector<int32_t> mirrorOf_;  // with `symmetric`: per voxel, its mirror image (-1: none); empty otherwise
-    std::vector<int8_t> side_;       // ... and its side of the plane (+1 left, 0 on it, -1 right)
-    bool hasCentral_ = false;        // ... some part is central (voxels on the plane take one)
+    std::vector<int8_t> side_;       // ... and its side of the plane (+1 left, -1 right)
     bool alone_ = false;             // ... but the last settling sweeps decide each voxel alone
     std::vector<uint8_t> counts_;    // [target voxel][part]
     std::vector<uint16_t> total_;    // [target voxel]

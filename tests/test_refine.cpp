@@ -287,8 +287,8 @@ TEST(Refine, FittedTransformsStayMirroredAndFitBetter) {
 // 1 and 2 threads; every part one piece; the outer surface kept; every transform an
 // axis-aligned turn that takes the source lattice onto one common lattice (so that two
 // parts' images share whole voxels or none); mirrored parts mirrored to within half a voxel;
-// where the lattice maps onto itself under the mirror, mirror-symmetric labels (central parts
-// on the plane); at most 1 % (2 % with symmetric labels) of the part volume inside another
+// where the lattice maps onto itself under the mirror (the cylinder's), mirror-symmetric
+// labels; at most 1 % (2 % with symmetric labels) of the part volume inside another
 // part at the end at resolution 64 (measured
 // by Quality.h on its own lattice), and no more than the local fit leaves unless under
 // 0.5 %; and the chair's silhouettes better than the fit's.
@@ -341,36 +341,28 @@ TEST_P(PlaceScenes, AlignedConnectedAndNotInsideEachOther) {
                 if (k != i && mirrorOf(a.from) == b.from && mirrorOf(a.to) == b.to) partner[i] = int(k);
             }
         }
-        size_t paired = 0, mirrored = 0, onPlane = 0, central = 0;
+        size_t paired = 0, mirrored = 0;
         for (size_t v = 0; v < one.kept.size(); ++v) {
             const size_t c = one.kept.voxel[v];
             const auto ijk = l.ijk(c);
-            const Vec3 x = l.centre(ijk[0], ijk[1], ijk[2]);
-            const Vec3 ym = (m.apply(x) - l.origin) / l.h;
+            const Vec3 ym = (m.apply(l.centre(ijk[0], ijk[1], ijk[2])) - l.origin) / l.h;
             const int mi = int(std::lround(ym.x)), mj = int(std::lround(ym.y)), mk = int(std::lround(ym.z));
             if (glm::length(ym - Vec3(mi, mj, mk)) > 0.25 || mi < 0 || mj < 0 || mk < 0 || mi >= l.nx || mj >= l.ny ||
                 mk >= l.nz)
                 continue;
             const size_t mc = l.index(mi, mj, mk);
-            const int part = int(one.labeling.dense[c]) - 1;
-            if (mc == c) {
-                ++onPlane;
-                central += partner[size_t(part)] == part;
-                continue;
-            }
-            if (r.scene.source.solid.occupancy[mc] == 0) continue;  // an asymmetric source voxel
+            if (mc == c || r.scene.source.solid.occupancy[mc] == 0) continue;  // on the plane, or an asymmetric source voxel
             ++paired;
-            mirrored += int(one.labeling.dense[mc]) - 1 == partner[size_t(part)];
+            mirrored += int(one.labeling.dense[mc]) - 1 == partner[size_t(one.labeling.dense[c]) - 1];
         }
-        // The cylinder's lattice maps onto itself under the mirror at 64 (the car's and the
-        // chair's do at 128, not at 64: then nothing pairs and the labels are not symmetric).
+        // The cylinder's lattice maps onto itself under the mirror at 64, the plane between
+        // two rows of voxel centres (the car's and the chair's do not: their labels are free).
         if (std::string(GetParam()) == "cylinder-toy") {
             ASSERT_GT(paired, one.kept.size() / 2);
+            // The last settling sweeps decide voxels alone (Refine.h), so a few percent may differ.
+            EXPECT_GE(double(mirrored), 0.95 * double(paired)) << mirrored << " of " << paired << " voxels mirrored";
+            symmetricLattice = true;
         }
-        symmetricLattice = paired > one.kept.size() / 2;
-        // The last settling sweeps decide voxels alone (Refine.h), so a few percent may differ.
-        EXPECT_GE(double(mirrored), 0.95 * double(paired)) << mirrored << " of " << paired << " voxels mirrored";
-        EXPECT_EQ(central, onPlane);
     }
     QualityInput qi;
     qi.source = &r.scene.source.solid;

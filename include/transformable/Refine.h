@@ -28,10 +28,10 @@
 // conditional modes in lattice order with the overlap counts kept live (every step lowers
 // the energy; deterministic, independent of the thread count); see docs/design.md for the
 // measurements behind the choice. With `symmetric`, the labels are mirror-symmetric about the
-// sagittal plane wherever the source lattice maps onto itself under the mirror: each step
-// decides a voxel of the figure's left side together with its mirror image (which takes the
-// mirror partner of its part), and a voxel on the plane takes a central part or none
-// (docs/design.md decision 16).
+// sagittal plane when the source lattice maps onto itself under the mirror with the plane
+// between two rows of voxel centres: each step decides a voxel of the figure's left side
+// together with its mirror image, which takes the mirror partner of its part (docs/design.md
+// decision 16). Otherwise the labels are decided voxel by voxel.
 #pragma once
 
 #include "transformable/Choices.h"
@@ -77,7 +77,7 @@ struct RefineOptions {
     int globalStride = 8;        // global fit: voxels between the positions tried
     int globalSamples = 200;     // global fit: voxels per part scored on the coarse grid
     int placePasses = 2;         // placement: passes over the parts (later passes place each again among the others)
-    bool symmetric = false;      // mirror-symmetric labels: a voxel and its mirror image about the sagittal plane take mirrored parts (voxels on the plane, central ones)
+    bool symmetric = false;      // mirror-symmetric labels: a voxel and its mirror image about the sagittal plane take mirrored parts (when the plane lies between two rows of voxel centres)
 };
 
 struct RefineInput {
