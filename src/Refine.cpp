@@ -341,19 +341,24 @@ private:
             if (c >= 0 && glm::length(L_.centre(L_.ijk(size_t(c))[0], L_.ijk(size_t(c))[1], L_.ijk(size_t(c))[2]) - y) < 0.25 * L_.h)
                 mirrorOf_[v] = index_[size_t(c)];
         });
+        const std::vector<int32_t> image = mirrorOf_;
+        size_t pairs = 0;
         for (size_t v = 0; v < V; ++v) {
-            const int32_t u = mirrorOf_[v];
-            if (u < 0 || mirrorOf_[size_t(u)] != int32_t(v) || (side_[v] == 0) != (u == int32_t(v))) mirrorOf_[v] = -1;
+            const int32_t u = image[v];
+            if (u < 0 || image[size_t(u)] != int32_t(v) || side_[size_t(u)] != -side_[v]) mirrorOf_[v] = -1;
+            pairs += mirrorOf_[v] >= 0;
         }
         // A plane through a row of voxel centres would give that row to the central parts
         // only, which takes too much from the others (measured: the car's head took the
-        // whole roof, silhouette 0.555 -> 0.462): then the labels stay free.
-        for (size_t v = 0; v < V; ++v)
-            if (mirrorOf_[v] == int32_t(v)) {
-                mirrorOf_.clear();
-                side_.clear();
-                return;
-            }
+        // whole roof, silhouette 0.555 -> 0.462); a part without a partner part has no mirror
+        // image to take: then, and where nothing pairs, the labels stay free.
+        bool keepFree = pairs == 0;
+        for (size_t v = 0; v < V && !keepFree; ++v) keepFree = side_[v] == 0 && image[v] == int32_t(v);
+        for (size_t l = 0; l < n_ && !keepFree; ++l) keepFree = l >= in_.mirror.size() || in_.mirror[l] < 0;
+        if (keepFree) {
+            mirrorOf_.clear();
+            side_.clear();
+        }
     }
 
     // The voxel whose decision v follows: its mirror image when v is on the right side.
@@ -367,6 +372,7 @@ private:
             const size_t u = size_t(mirrorOf_[v]);
             const int16_t l = mirrorLabel(label_[v]);
             if (label_[u] == l || (!fixed_.empty() && fixed_[u])) continue;
+            if (l == kNone && !droppable_[u]) continue;  // the outer surface stays kept
             if (!counts_.empty()) add(u, label_[u], -1);
             label_[u] = l;
             if (!counts_.empty()) add(u, l, +1);
@@ -415,7 +421,20 @@ private:
     // The energy of v at l, with its mirror image u (when it follows v) at the mirror of l.
     double localPair(size_t v, int32_t u, int16_t l) const {
         const double e = local(v, l);
-        return u >= 0 && size_t(u) != v ? e + local(size_t(u), mirrorLabel(l)) : e;
+        if (u < 0 || size_t(u) == v) return e;
+        const int16_t m = mirrorLabel(l);
+        double pair = e + local(size_t(u), m);
+        bool faceNeighbours = false;
+        neighbours(v, [&](size_t w) { faceNeighbours = faceNeighbours || w == size_t(u); });
+        if (faceNeighbours) {
+            // local() priced the edge v-u twice, each time against the other's old label; it
+            // is one edge between l and its mirror, and their images may share a voxel.
+            pair += pairCost(l, m) - pairCost(l, label_[size_t(u)]) - pairCost(m, label_[v]);
+            if (l >= 0 && m >= 0 && l != m && cell_[v * n_ + size_t(l)] >= 0 &&
+                cell_[v * n_ + size_t(l)] == cell_[size_t(u) * n_ + size_t(m)])
+                pair += 2.0 * overlapWeight_;
+        }
+        return pair;
     }
 
     // The voxel that follows v's decision (its mirror image), or -1.

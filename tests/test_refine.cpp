@@ -328,8 +328,8 @@ TEST_P(PlaceScenes, AlignedConnectedAndNotInsideEachOther) {
     bool symmetricLattice = false;
     // Mirror-symmetric labels: where a kept voxel's mirror image about the plane (the
     // reflection computed here) is a voxel centre of the lattice, that voxel is kept too and
-    // belongs to the mirror partner of the voxel's part (itself for a central part); a voxel
-    // on the plane belongs to a central part. Checked on the labels' dense grid.
+    // belongs to the mirror partner of the voxel's part (itself for a central part). Checked
+    // on the labels' dense grid.
     {
         std::vector<int> partner(one.transforms.size());
         for (size_t i = 0; i < partner.size(); ++i) {
