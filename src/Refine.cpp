@@ -419,14 +419,13 @@ private:
     }
 
     // The energy of v at l, with its mirror image u (when it follows v) at the mirror of l.
-    double localPair(size_t v, int32_t u, int16_t l) const {
+    // `adjacent`: u is a face neighbour of v (faceNeighbours(v, u), computed once per voxel).
+    double localPair(size_t v, int32_t u, int16_t l, bool adjacent) const {
         const double e = local(v, l);
         if (u < 0 || size_t(u) == v) return e;
         const int16_t m = mirrorLabel(l);
         double pair = e + local(size_t(u), m);
-        bool faceNeighbours = false;
-        neighbours(v, [&](size_t w) { faceNeighbours = faceNeighbours || w == size_t(u); });
-        if (faceNeighbours) {
+        if (adjacent) {
             // local() priced the edge v-u twice, each time against the other's old label; it
             // is one edge between l and its mirror, and their images may share a voxel.
             pair += pairCost(l, m) - pairCost(l, label_[size_t(u)]) - pairCost(m, label_[v]);
@@ -435,6 +434,17 @@ private:
                 pair += 2.0 * overlapWeight_;
         }
         return pair;
+    }
+
+    // Whether voxels a and b lie in each other's 3x3x3 neighbourhood, and whether they share a face.
+    bool withinOne(size_t a, size_t b) const {
+        const auto p = L_.ijk(s_.voxel[a]), q = L_.ijk(s_.voxel[b]);
+        return std::abs(p[0] - q[0]) <= 1 && std::abs(p[1] - q[1]) <= 1 && std::abs(p[2] - q[2]) <= 1;
+    }
+    bool faceNeighbours(size_t a, int32_t b) const {
+        if (b < 0) return false;
+        const auto p = L_.ijk(s_.voxel[a]), q = L_.ijk(s_.voxel[size_t(b)]);
+        return std::abs(p[0] - q[0]) + std::abs(p[1] - q[1]) + std::abs(p[2] - q[2]) == 1;
     }
 
     // The voxel that follows v's decision (its mirror image), or -1.
@@ -463,13 +473,14 @@ private:
         for (size_t v = 0; v < s_.size(); ++v) {
             if (fixed_[v] || follows(v)) continue;
             const int32_t u = partnerOf(v);
+            const bool adjacent = faceNeighbours(v, u);
             const int16_t now = label_[v];
             release(v, u);
             int16_t best = now;
-            double bestE = localPair(v, u, now);
+            double bestE = localPair(v, u, now, adjacent);
             auto consider = [&](int16_t l) {
                 if (l == now) return;
-                const double e = localPair(v, u, l);
+                const double e = localPair(v, u, l, adjacent);
                 if (e < bestE) {
                     bestE = e;
                     best = l;
@@ -546,11 +557,6 @@ private:
         return changed;
     }
 
-    // Whether voxels a and b lie in each other's 3x3x3 neighbourhood.
-    bool withinOne(size_t a, size_t b) const {
-        const auto p = L_.ijk(s_.voxel[a]), q = L_.ijk(s_.voxel[b]);
-        return std::abs(p[0] - q[0]) <= 1 && std::abs(p[1] - q[1]) <= 1 && std::abs(p[2] - q[2]) <= 1;
-    }
 
     // One step of settleSweep for v, with its mirror image u following (u < 0: none).
     size_t settleVoxel(size_t v, int32_t u) {
@@ -568,14 +574,15 @@ private:
             neighbours(w, [&](size_t x) { t = t || (x != except && label_[x] == l); });
             return t;
         };
+        const bool adjacent = faceNeighbours(v, u);
         release(v, u);
         int16_t best = now;
-        double bestE = localPair(v, u, now);
+        double bestE = localPair(v, u, now, adjacent);
         auto consider = [&](int16_t l) {
             if (l == now) return;
             if (u >= 0 && l >= 0 && !touches(size_t(u), mirrorLabel(l), v)) return;  // u joins only a part it touches
             if (near && l >= 0 && !touches(v, l, size_t(u))) return;                  // ... and so does v, not through u
-            const double e = localPair(v, u, l);
+            const double e = localPair(v, u, l, adjacent);
             if (e < bestE) {
                 bestE = e;
                 best = l;

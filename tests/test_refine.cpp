@@ -315,32 +315,31 @@ TEST_P(PlaceScenes, AlignedConnectedAndNotInsideEachOther) {
     const Vec3 n = glm::normalize(r.scene.prepared.plane.normal);
     const RigidTransform m = reflectionAbout(r.scene.prepared.plane);
     const Skeleton& S = r.segmentation.skeleton;
-    for (size_t i = 0; i < one.transforms.size(); ++i)
-        for (size_t k = 0; k < one.transforms.size(); ++k) {
-            const Bone& a = S.bones[size_t(r.segmentation.bones[i])];
+    // Each part's mirror partner: the part whose bone joins the mirror joints of its bone's
+    // (itself for a central part).
+    std::vector<int> partner(one.transforms.size());
+    for (size_t i = 0; i < partner.size(); ++i) {
+        partner[i] = int(i);
+        const Bone& a = S.bones[size_t(r.segmentation.bones[i])];
+        auto mirrorOf = [&](int j) { return S.joints[size_t(j)].mirror >= 0 ? S.joints[size_t(j)].mirror : j; };
+        for (size_t k = 0; k < partner.size(); ++k) {
             const Bone& b = S.bones[size_t(r.segmentation.bones[k])];
-            auto mirrorOf = [&](int j) { return S.joints[size_t(j)].mirror >= 0 ? S.joints[size_t(j)].mirror : j; };
-            if (i == k || mirrorOf(a.from) != b.from || mirrorOf(a.to) != b.to) continue;
-            const Vec3 p = r.scene.prepared.sourceBounds.centre();
-            const Vec3 mirrored = m.apply(one.transforms[i].apply(m.apply(p)));
-            EXPECT_LT(glm::length(mirrored - one.transforms[k].apply(p)), 0.87 * l.h * 2.0) << "parts " << i << ", " << k;
+            if (k != i && mirrorOf(a.from) == b.from && mirrorOf(a.to) == b.to) partner[i] = int(k);
         }
+    }
+    for (size_t i = 0; i < one.transforms.size(); ++i) {
+        const size_t k = size_t(partner[i]);
+        if (k == i) continue;
+        const Vec3 p = r.scene.prepared.sourceBounds.centre();
+        const Vec3 mirrored = m.apply(one.transforms[i].apply(m.apply(p)));
+        EXPECT_LT(glm::length(mirrored - one.transforms[k].apply(p)), 0.87 * l.h * 2.0) << "parts " << i << ", " << k;
+    }
     bool symmetricLattice = false;
     // Mirror-symmetric labels: where a kept voxel's mirror image about the plane (the
     // reflection computed here) is a voxel centre of the lattice, that voxel is kept too and
     // belongs to the mirror partner of the voxel's part (itself for a central part). Checked
     // on the labels' dense grid.
     {
-        std::vector<int> partner(one.transforms.size());
-        for (size_t i = 0; i < partner.size(); ++i) {
-            partner[i] = int(i);
-            const Bone& a = S.bones[size_t(r.segmentation.bones[i])];
-            auto mirrorOf = [&](int j) { return S.joints[size_t(j)].mirror >= 0 ? S.joints[size_t(j)].mirror : j; };
-            for (size_t k = 0; k < partner.size(); ++k) {
-                const Bone& b = S.bones[size_t(r.segmentation.bones[k])];
-                if (k != i && mirrorOf(a.from) == b.from && mirrorOf(a.to) == b.to) partner[i] = int(k);
-            }
-        }
         size_t paired = 0, mirrored = 0;
         for (size_t v = 0; v < one.kept.size(); ++v) {
             const size_t c = one.kept.voxel[v];
