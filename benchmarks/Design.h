@@ -21,7 +21,7 @@ struct Design {
     transformable::SegmentResult seg;
     transformable::PartExtraction parts;
     transformable::KinematicTree tree;
-    transformable::AnimateOptions animate;  // the options `run` would use
+    transformable::AnimateOptions animate;  // the options `run` would use, with one attempt
 };
 
 inline const Design& carRobot(int resolution) {
@@ -40,15 +40,8 @@ inline const Design& carRobot(int resolution) {
     const std::vector<Site> st = sites.sites(d->seg.skeleton);
     d->parts = extractParts(d->ps.source.solid, d->seg.labeling, &st);
     d->tree = buildKinematics(d->seg.skeleton, d->seg.bones, d->seg.transforms);
-    AnimateOptions& ao = d->animate;
-    ao.epsRotationDeg = scene.planning.epsRotationDeg;
-    ao.epsLength = scene.planning.epsLength;
-    ao.fps = scene.planning.fps;
-    ao.planner.maxIterations = scene.planning.maxExpansions;
-    ao.ds = d->ps.prepared.ds;
-    ao.voxelSize = d->ps.source.solid.lattice.h;
-    ao.sagittalNormal = d->ps.prepared.plane.normal;
-    ao.planner.seed = 1;
+    d->animate = animateOptionsFor(d->ps, 1);
+    d->animate.attempts = 1;  // one whole plan: the benchmarks compare planners on the same problems
     return *d;
 }
 

@@ -78,21 +78,8 @@ Outcome runOnce(const PreparedScene& ps, SegmentOptions so, bool plan) {
     if (!plan) return o;
     const KinematicTree tree = buildKinematics(o.seg.skeleton, o.seg.bones, o.seg.transforms);
     const auto checker = makeCheckChecker(ps.source.solid, o.seg.labeling);  
-    AnimateOptions ao;
-    ao.epsRotationDeg = ps.scene.planning.epsRotationDeg;
-    ao.epsLength = ps.scene.planning.epsLength;
-    ao.fps = ps.scene.planning.fps;
-    ao.planner.maxIterations = ps.scene.planning.maxExpansions;
-    ao.ds = ps.prepared.ds;
-    ao.voxelSize = ps.source.solid.lattice.h;
-    ao.sagittalNormal = ps.prepared.plane.normal;
-    ao.planner.seed = so.seed;
-    o.anim = animate(tree, *checker, ps.source.solid, o.seg.labeling, ao);
-    std::vector<Vec3> pivots;
-    for (const auto& p : tree.parts) pivots.push_back(p.pivot);
-    std::vector<std::pair<double, double>> windows;
-    for (const auto& g : o.anim.groups) windows.push_back({g.start, g.end});
-    o.check = checkAnimation(o.anim.times, o.anim.poses, pivots, windows, *checker);
+    o.anim = animate(tree, *checker, ps.source.solid, o.seg.labeling, animateOptionsFor(ps, so.seed));
+    o.check = o.anim.check;
     o.planned = true;
     return o;
 }

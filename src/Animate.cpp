@@ -376,13 +376,48 @@ const char* AllowedContact::reason() const {
 Animation animate(const KinematicTree& tree, const CollisionChecker& checker, const Solid& source,
                   const Labeling& labeling, const AnimateOptions& o) {
     using clock = std::chrono::steady_clock;
-    Animation anim;
     const auto t1 = clock::now();
-    anim.level1 = planOrder(int(tree.groups.size()),
-                            [&](unsigned long long bits) { return selfCollisionCost(source, labeling, tree, bits); });
-    anim.level1Seconds = std::chrono::duration<double>(clock::now() - t1).count();
-    Animator(tree, checker, o).run(anim);
-    return anim;
+    const OrderResult level1 = planOrder(
+        int(tree.groups.size()), [&](unsigned long long bits) { return selfCollisionCost(source, labeling, tree, bits); });
+    const double level1Seconds = std::chrono::duration<double>(clock::now() - t1).count();
+    std::vector<Vec3> pivots;
+    for (const auto& p : tree.parts) pivots.push_back(p.pivot);
+    Animation best;
+    std::vector<AnimationAttempt> attempts;
+    double level2 = 0.0;
+    const auto t2 = clock::now();
+    for (int k = 0; k < std::max(1, o.attempts); ++k) {
+        AnimateOptions ok = o;
+        // Attempt 0 keeps the options' seed; each later one a seed of its own.
+        ok.planner.seed = o.planner.seed + 0x9E3779B97F4A7C15ull * uint64_t(k);
+        if (o.timeLimitSeconds > 0.0) ok.timeLimitSeconds = o.timeLimitSeconds - std::chrono::duration<double>(clock::now() - t2).count();
+        Animation anim;
+        anim.level1 = level1;
+        anim.level1Seconds = level1Seconds;
+        Animator(tree, checker, ok).run(anim);
+        level2 += anim.level2Seconds;
+        AnimationAttempt at;
+        at.seed = ok.planner.seed;
+        at.seconds = anim.level2Seconds;
+        for (const auto& gm : anim.groups) at.unsolvedMoves += gm.status != PlanStatus::Solved;
+        if (!anim.cancelled) {
+            std::vector<std::pair<double, double>> windows;
+            for (const auto& gm : anim.groups) windows.push_back({gm.start, gm.end});
+            anim.check = checkAnimation(anim.times, anim.poses, pivots, windows, checker);
+            at.collidingSamples = anim.check.collisions;
+        }
+        attempts.push_back(at);
+        // Cut short by the clock or the caller: no attempt after it.
+        const bool stop = anim.cancelled || anim.timeLimitReached;
+        if (k == 0 || anim.cancelled || at.collidingSamples < attempts[size_t(best.kept)].collidingSamples) {
+            best = std::move(anim);
+            best.kept = k;
+        }
+        if (stop || attempts[size_t(best.kept)].collidingSamples == 0) break;
+    }
+    best.attempts = std::move(attempts);
+    best.level2Seconds = level2;
+    return best;
 }
 
 }  // namespace transformable

@@ -35,6 +35,21 @@ SegmentInput PreparedScene::segmentInput() const {
     return si;
 }
 
+AnimateOptions animateOptionsFor(const PreparedScene& ps, uint64_t seed) {
+    const PlanningSettings& p = ps.scene.planning;
+    AnimateOptions ao;
+    ao.epsRotationDeg = p.epsRotationDeg;
+    ao.epsLength = p.epsLength;
+    ao.fps = p.fps;
+    ao.planner.maxIterations = p.maxExpansions;
+    ao.attempts = p.attempts;
+    ao.ds = ps.prepared.ds;
+    ao.voxelSize = ps.source.solid.lattice.h;
+    ao.sagittalNormal = ps.prepared.plane.normal;
+    ao.planner.seed = seed;
+    return ao;
+}
+
 RefineResult refineScene(const PreparedScene& ps, const SegmentResult& seg, const RefineOptions& options) {
     RefineInput in;
     in.source = &ps.source.solid;

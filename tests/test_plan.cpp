@@ -1,3 +1,5 @@
+#include "transformable/Animate.h"
+#include "transformable/CheckAnimation.h"
 #include "transformable/Kinematics.h"
 #include "transformable/PlanOrder.h"
 #include "transformable/Pipeline.h"
@@ -130,4 +132,70 @@ TEST(PlanOrder, CarRobotLevelOneOnTheVolumeEngine) {
     unsigned long long v = 0;
     for (int g = 0; g < n; ++g) naive += r.nodeCost[v |= 1ull << g];
     EXPECT_LE(r.pathCost, naive + 1e-12);
+}
+
+// animate() plans the whole level 2 again with another seed while the check finds colliding
+// samples, and keeps the attempt with the fewest (the first on ties, the first free one).
+TEST(Animate, CollidingPlansArePlannedAgainAndTheBestKept) {
+    const Segmented s = segmentScene("car-robot");
+    const KinematicTree tree = buildKinematics(s.result.skeleton, s.result.bones, s.result.transforms);
+    const auto checker = makeCheckChecker(s.source(), s.result.labeling);
+    std::vector<Vec3> pivots;
+    for (const auto& p : tree.parts) pivots.push_back(p.pivot);
+    auto independent = [&](const Animation& a) {
+        std::vector<std::pair<double, double>> windows;
+        for (const auto& g : a.groups) windows.push_back({g.start, g.end});
+        return checkAnimation(a.times, a.poses, pivots, windows, *checker).collisions;
+    };
+    // The straight move, whatever the seed: every attempt alike, so all are planned and the first is kept.
+    auto straight = [](const JointProblem& p, const PlannerOptions&) {
+        JointPlan plan;
+        plan.status = PlanStatus::Approximate;
+        plan.path = {p.start, p.goal};
+        return plan;
+    };
+    AnimateOptions ao = animateOptionsFor(s.scene, 1);
+    ao.planJointWith = straight;
+    const Animation a = animate(tree, *checker, s.source(), s.result.labeling, ao);
+    ASSERT_EQ(a.attempts.size(), size_t(ao.attempts));
+    ASSERT_GT(a.attempts[0].collidingSamples, 0u) << "the straight moves collide";
+    for (const auto& at : a.attempts) EXPECT_EQ(at.collidingSamples, a.attempts[0].collidingSamples);
+    EXPECT_EQ(a.kept, 0);
+    EXPECT_EQ(a.attempts[0].seed, 1u);
+    EXPECT_NE(a.attempts[1].seed, a.attempts[0].seed);
+    EXPECT_EQ(a.check.collisions, independent(a));
+
+    // A planner that moves straight for half of its seeds: the attempts differ.
+    auto sometimes = [&](const JointProblem& p, const PlannerOptions& po) {
+        return (po.seed >> 7) % 2 ? straight(p, po) : planJoint(p, po);
+    };
+    for (uint64_t seed : {1, 2}) {
+        SCOPED_TRACE(seed);
+        AnimateOptions o = animateOptionsFor(s.scene, seed);
+        o.planJointWith = sometimes;
+        const Animation b = animate(tree, *checker, s.source(), s.result.labeling, o);
+        ASSERT_FALSE(b.attempts.empty());
+        ASSERT_LE(b.attempts.size(), size_t(o.attempts));
+        size_t fewest = b.attempts[0].collidingSamples;
+        int first = 0;
+        for (size_t k = 0; k < b.attempts.size(); ++k) {
+            if (b.attempts[k].collidingSamples < fewest) fewest = b.attempts[k].collidingSamples, first = int(k);
+            if (k + 1 < b.attempts.size()) {
+                EXPECT_GT(b.attempts[k].collidingSamples, 0u) << "planned on after a free one";
+            }
+        }
+        EXPECT_EQ(b.kept, first);
+        EXPECT_EQ(b.check.collisions, fewest);
+        EXPECT_EQ(independent(b), fewest);
+        if (b.attempts.size() < size_t(o.attempts)) {
+            EXPECT_EQ(fewest, 0u);
+        }
+        // One attempt only: the first plan, as before.
+        o.attempts = 1;
+        const Animation c = animate(tree, *checker, s.source(), s.result.labeling, o);
+        ASSERT_EQ(c.attempts.size(), 1u);
+        EXPECT_EQ(c.attempts[0].collidingSamples, b.attempts[0].collidingSamples);
+        EXPECT_EQ(c.attempts[0].unsolvedMoves, b.attempts[0].unsolvedMoves);
+        EXPECT_EQ(c.attempts[0].seed, b.attempts[0].seed);
+    }
 }

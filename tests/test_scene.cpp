@@ -51,6 +51,7 @@ TEST(Scene, DefaultsAndRelativePaths) {
     EXPECT_EQ(s.annealing.seed, 1u);
     EXPECT_DOUBLE_EQ(s.planning.epsRotationDeg, 30.0);
     EXPECT_EQ(s.planning.maxExpansions, AnimateOptions{}.planner.maxIterations);  // one default
+    EXPECT_EQ(s.planning.attempts, AnimateOptions{}.attempts);
     EXPECT_FALSE(s.planeNormalGiven);
 }
 

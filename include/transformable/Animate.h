@@ -16,8 +16,13 @@
 // move cannot be kept apart by planning that move, so it is not tested along it; each move
 // lists such pairs with the reason (GroupMotion::allowedContacts). The check excuses none of
 // them: a design whose poses overlap is not collision-free.
+// Attempts: the whole level 2 is planned again with another planner seed, up to
+// AnimateOptions::attempts times, while the check (checkAnimation with `checker`) finds
+// colliding samples; the first attempt it finds none in is kept, else the one with the
+// fewest (the first on ties). The seeds are fixed by planner.seed, so a seed plans alike.
 #pragma once
 
+#include "transformable/CheckAnimation.h"
 #include "transformable/Collision.h"
 #include "transformable/Kinematics.h"
 #include "transformable/PlanMotion.h"
@@ -44,6 +49,7 @@ struct AnimateOptions {
     // Per group: a budget of expansions and no clock, so a seed plans alike on any machine and
     // thread count (only timeLimitSeconds, when set, depends on the clock).
     PlannerOptions planner{1, 1000, 0.0, 0.1, 200, {}};
+    int attempts = 4;              // whole level-2 plans at most, each with its own seed, until the check finds no collision
     // The level-2 planner of one joint problem; empty: planJoint (RRT-Blossom). Benchmarks put
     // another planner here to compare them on the same problems with the same checker.
     std::function<JointPlan(const JointProblem&, const PlannerOptions&)> planJointWith;
@@ -73,6 +79,14 @@ struct GroupMotion {
     int replans = 0;                   // solved paths planned again: their keyframes collided between checked states
 };
 
+// One whole level-2 plan of animate(): its planner seed and what the check found in it.
+struct AnimationAttempt {
+    uint64_t seed = 0;                 // the planner seed of its moves
+    size_t collidingSamples = 0;       // CheckResult::collisions of its animation
+    size_t unsolvedMoves = 0;          // moves whose status is not solved
+    double seconds = 0.0;              // its level-2 time
+};
+
 struct Animation {
     OrderResult level1;
     std::vector<GroupMotion> groups;   // in the order they move
@@ -80,7 +94,10 @@ struct Animation {
     std::vector<int> split;            // groups whose last plan failed: their parts moved one by one
     std::vector<double> times;         // keyframe times
     std::vector<std::vector<RigidTransform>> poses;  // [keyframe][part]: world transforms
-    double level1Seconds = 0.0, level2Seconds = 0.0;
+    double level1Seconds = 0.0, level2Seconds = 0.0;  // level 2: every attempt's time
+    std::vector<AnimationAttempt> attempts;  // in the order planned; the kept one is `kept`
+    int kept = 0;                      // index into attempts of the animation returned
+    CheckResult check;                 // checkAnimation of the animation returned, with the planner's checker
     bool cancelled = false;            // planner.cancelled() stopped it; the animation is incomplete
     bool timeLimitReached = false;     // timeLimitSeconds cut level 2 short (see the groups' statuses)
 };

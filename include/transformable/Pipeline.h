@@ -3,6 +3,7 @@
 // the same lattice. The CLI, the tests and the benchmarks start from here.
 #pragma once
 
+#include "transformable/Animate.h"
 #include "transformable/Fidelity.h"
 #include "transformable/Prepare.h"
 #include "transformable/Refine.h"
@@ -93,6 +94,10 @@ struct PrepareSceneOptions {
 // The second level (Refine.h) of a segmentation of this scene: the target model (or the
 // target skeleton's capsules), the parts' transforms, their bone centres in S as sites.
 RefineResult refineScene(const PreparedScene& scene, const SegmentResult& segmentation, const RefineOptions& options);
+
+// The planning options a run of this scene uses (its planning settings, its scale and
+// sagittal plane, the source lattice's voxel size), with `seed` as the planner seed.
+AnimateOptions animateOptionsFor(const PreparedScene& scene, uint64_t seed);
 
 // The scene's preprocessing options (rotation, sagittal plane, file names for messages).
 PrepareOptions prepareOptionsFor(const Scene& scene);

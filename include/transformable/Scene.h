@@ -40,6 +40,7 @@ struct PlanningSettings {
     double epsLength = 0.05;       // telescopic step, as a fraction of Ds
     double fps = 30.0;             // keyframe rate of the animation
     long long maxExpansions = 1000;  // RRT-Blossom expansions per joint group: the search's budget
+    int attempts = 4;                // whole plans at most, each with its own seed, until the check finds no collision
 };
 
 struct TargetSettings {

@@ -95,6 +95,20 @@ private:
     bool committed_ = false;
 };
 
+// report.json `planning.attempts`: each whole level-2 plan animate() made, and which it kept.
+json attemptsJson(const tf::Animation& anim) {
+    json list = json::array();
+    for (size_t k = 0; k < anim.attempts.size(); ++k) {
+        const tf::AnimationAttempt& at = anim.attempts[k];
+        list.push_back({{"seed", at.seed},
+                        {"colliding_samples", at.collidingSamples},
+                        {"unsolved_moves", at.unsolvedMoves},
+                        {"seconds", at.seconds},
+                        {"kept", int(k) == anim.kept}});
+    }
+    return list;
+}
+
 // report.json `check`: every sampled frame, both ends of every move included (decision 13).
 json checkJson(const tf::CheckResult& c, const std::vector<std::string>& names, const std::string& method) {
     json first = json::array();
@@ -309,15 +323,7 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
         if (!a.quiet)
             for (int i : checkParts.thin) std::cerr << "check: note: part " << names[size_t(i)] << " is thinner than a voxel; it is not probed" << std::endl;
         const auto checker = tf::makeCheckChecker(checkParts.solids);
-        tf::AnimateOptions ao;
-        ao.epsRotationDeg = scene.planning.epsRotationDeg;
-        ao.epsLength = scene.planning.epsLength;
-        ao.fps = scene.planning.fps;
-        ao.planner.maxIterations = scene.planning.maxExpansions;
-        ao.ds = prep.ds;
-        ao.voxelSize = source.solid.lattice.h;
-        ao.sagittalNormal = prep.plane.normal;
-        ao.planner.seed = scene.annealing.seed;
+        tf::AnimateOptions ao = tf::animateOptionsFor(ps, scene.annealing.seed);
         ao.planner.cancelled = [] { return gInterrupted.load(); };
         if (a.timeLimit > 0.0) ao.timeLimitSeconds = remaining();
         if (!a.quiet) std::cerr << "plan: " << tree.groups.size() << " joint groups" << std::endl;
@@ -326,6 +332,10 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
             std::cerr << "transformable: interrupted; nothing written" << std::endl;
             return 130;
         }
+        if (!a.quiet && anim.attempts.size() > 1)
+            std::cerr << "plan: " << anim.attempts.size() << " attempts (colliding samples "
+                      << anim.attempts.front().collidingSamples << " in the first), kept attempt " << anim.kept + 1
+                      << " with " << anim.attempts[size_t(anim.kept)].collidingSamples << std::endl;
         std::vector<tf::io::GltfPart> gparts;
         std::vector<tf::Vec3> pivots;
         for (size_t i = 0; i < r.bones.size(); ++i) {
@@ -427,7 +437,6 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
         }
         picturesSeconds = since(t5);
         json order = json::array(), segments = json::array();
-        std::vector<std::pair<double, double>> windows;
         for (int g : anim.level1.order) order.push_back(tree.groups[size_t(g)].name);
         for (const auto& gm : anim.groups) {
             json allowed = json::array();
@@ -445,7 +454,6 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
                                 {"attempts", gm.attempts},
                                 {"replans", gm.replans},
                                 {"allowed_contacts", allowed}});
-            windows.push_back({gm.start, gm.end});
         }
         json deferred = json::array();
         for (int g : anim.deferred) deferred.push_back(tree.groups[size_t(g)].name);
@@ -462,13 +470,14 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
                     {"level2_seconds", anim.level2Seconds},
                     {"duration", anim.times.back()},
                     {"time_limit_reached", anim.timeLimitReached},
+                    {"attempts", attemptsJson(anim)},
                     {"keyframes", anim.times.size()},
                     {"segments", segments},
                     {"seconds", since(t4)}};
         // The paper's own figure for this scene, when it is one of the paper's (PaperFigures.h).
         if (const tf::PaperTable1Row* paper = tf::paperTable1(scene.name)) planning["paper_level2_seconds"] = paper->level2Seconds;
         // Checked by voxel probes on the animation as a glTF player samples it (decision 13).
-        const tf::CheckResult c = tf::checkAnimation(anim.times, anim.poses, pivots, windows, *checker);
+        const tf::CheckResult& c = anim.check;  // animate's own check of the animation it kept
         check = checkJson(c, names, "voxel probes of the part meshes voxelized again, one voxel layer peeled off each part");
         // The end pose measured honestly, with no pair excused (docs/design.md decision 12).
         const tf::PoseOverlap endPose = tf::measurePoseOverlap(checkParts.solids, anim.poses.back());

@@ -132,7 +132,7 @@ Scene readScene(std::istream& in, const std::string& file, const std::string& ba
     }
     if (top.has("planning")) {
         const JsonObject p = top.object("planning");
-        p.allowOnly({"eps_rotation_deg", "eps_length", "fps", "max_expansions"});
+        p.allowOnly({"eps_rotation_deg", "eps_length", "fps", "max_expansions", "attempts"});
         s.planning.epsRotationDeg = p.number("eps_rotation_deg", s.planning.epsRotationDeg);
         positive(p, "eps_rotation_deg", s.planning.epsRotationDeg, 180.0);
         s.planning.epsLength = p.number("eps_length", s.planning.epsLength);
@@ -140,6 +140,7 @@ Scene readScene(std::istream& in, const std::string& file, const std::string& ba
         s.planning.fps = p.number("fps", s.planning.fps);
         positive(p, "fps", s.planning.fps, 1000.0);
         s.planning.maxExpansions = p.integer("max_expansions", s.planning.maxExpansions, 1, 100000000);
+        s.planning.attempts = int(p.integer("attempts", s.planning.attempts, 1, 100));
     }
     return s;
 }
@@ -185,7 +186,8 @@ json sceneToJson(const Scene& s) {
     j["planning"] = {{"eps_rotation_deg", s.planning.epsRotationDeg},
                      {"eps_length", s.planning.epsLength},
                      {"fps", s.planning.fps},
-                     {"max_expansions", s.planning.maxExpansions}};
+                     {"max_expansions", s.planning.maxExpansions},
+                     {"attempts", s.planning.attempts}};
     return j;
 }
 
