@@ -4,7 +4,10 @@
 //  - the whole car-robot level 2 at resolution 128 (every joint group of the planned
 //    animation, through AnimateOptions::planJointWith), beside the paper's 92.13 s.
 // Counters: solved (fraction of problems solved exactly), checks (validity tests per problem),
-// and for car-robot level2_s (seconds of level 2) and groups_solved.
+// and for car-robot level2_s (seconds of level 2) and groups_solved. Both planners are timed
+// from the search to the smoothed path (OMPL's SimpleSetup built and set up before the clock
+// starts), and both smooth alike: PlannerOptions::shortcutAttempts random shortcuts (OMPL's
+// PathSimplifier::shortcutPath with as many steps, over the whole path).
 //
 // Run: build/benchmarks/bench_planner
 #include "Design.h"
@@ -34,7 +37,6 @@ namespace {
 // checked at the problem's rotation resolution, RRTConnect's range = the blossom's step.
 JointPlan planWithOmpl(const JointProblem& p, const PlannerOptions& o) {
     ompl::msg::setLogLevel(ompl::msg::LOG_NONE);
-    const auto start = std::chrono::steady_clock::now();
     auto so3 = std::make_shared<ob::SO3StateSpace>();
     auto len = std::make_shared<ob::RealVectorStateSpace>(1);
     len->setBounds(0.0, std::max(p.maxLength, 1e-9));
@@ -68,12 +70,17 @@ JointPlan planWithOmpl(const JointProblem& p, const PlannerOptions& o) {
     auto planner = std::make_shared<og::RRTConnect>(ss.getSpaceInformation());
     planner->setRange(p.epsRotation);
     ss.setPlanner(planner);
+    ss.setup();
     JointPlan plan;
+    // Timed alike on both sides: from the search to the smoothed path, the setup outside.
+    const auto start = std::chrono::steady_clock::now();
     // OMPL counts no expansions of ours: it gets a clock, 3 s per problem unless one is given.
     const ob::PlannerStatus status = ss.solve(o.timeLimitSeconds > 0.0 ? o.timeLimitSeconds : 3.0);
     if (status == ob::PlannerStatus::EXACT_SOLUTION) {
         plan.status = PlanStatus::Solved;
-        ss.simplifySolution(0.2);
+        // The same smoothing as ours: shortcutAttempts random shortcuts over the whole path.
+        og::PathSimplifier(ss.getSpaceInformation())
+            .shortcutPath(ss.getSolutionPath(), unsigned(o.shortcutAttempts), unsigned(o.shortcutAttempts), 1.0);
     } else {
         plan.status = status == ob::PlannerStatus::APPROXIMATE_SOLUTION ? PlanStatus::Approximate : PlanStatus::Failed;
     }

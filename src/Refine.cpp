@@ -223,19 +223,13 @@ public:
         // Settling: the overlap made dear, so that no part ends inside another; every change
         // keeps each part in one piece, so nothing needs reconnecting afterwards.
         overlapWeight_ = o_.overlapWeight * o_.settleFactor;
-        for (int sweep = 0; sweep < o_.settleSweeps; ++sweep) {
-            ++r.sweeps;
-            if (settleSweep() == 0) break;
-        }
-        // What a voxel and its mirror image cannot settle together, each settles alone: no
-        // part inside another matters more than the last voxels of symmetry.
-        if (!mirrorOf_.empty()) {
-            alone_ = true;
-            for (int sweep = 0; sweep < o_.settleSweeps; ++sweep) {
-                ++r.sweeps;
-                if (settleSweep() == 0) break;
-            }
-            alone_ = false;
+        settle(r);
+        // Separation: what the settling cannot take out of another part (kept surface, or a
+        // voxel that holds its part together) the part's transform moves out, fitted again
+        // with the settling's overlap weight; then the labels settle again.
+        for (int k = 0; k < o_.separateRounds && o_.fitTransforms; ++k) {
+            fitTransforms(false);
+            settle(r);
         }
         overlapWeight_ = o_.overlapWeight;
         r.transforms = transforms_;
@@ -250,6 +244,22 @@ public:
     }
 
 private:
+    // The settling sweeps; then what a voxel and its mirror image cannot settle together,
+    // each settles alone: no part inside another matters more than the last voxels of symmetry.
+    void settle(RefineResult& r) {
+        for (int sweep = 0; sweep < o_.settleSweeps; ++sweep) {
+            ++r.sweeps;
+            if (settleSweep() == 0) break;
+        }
+        if (mirrorOf_.empty()) return;
+        alone_ = true;
+        for (int sweep = 0; sweep < o_.settleSweeps; ++sweep) {
+            ++r.sweeps;
+            if (settleSweep() == 0) break;
+        }
+        alone_ = false;
+    }
+
     // (a) per voxel and part, and the target voxel its image falls in.
     void unaries() {
         const size_t V = s_.size();
@@ -1137,6 +1147,7 @@ RefineOptions refineOptionsFor(RefinePreset preset, double hollowVoxels) {
         o.latticeAligned = true;
         o.hullCost = 0.2;
         o.settleSweeps = 10;
+        o.separateRounds = 1;  // measured: the truck's thighs 1.5 voxels inside each other before (docs/results.md)
         o.symmetric = true;
         o.maxSweeps = 4;  // measured: fewer sweeps between the fits design as well or better (docs/results.md)
     }

@@ -390,6 +390,39 @@ TEST_P(PlaceScenes, AlignedConnectedAndNotInsideEachOther) {
 INSTANTIATE_TEST_SUITE_P(Paper, PlaceScenes, ::testing::Values("car-robot", "cylinder-toy", "board-chair"),
                          sceneParamName);
 
+// Separation (RefineOptions::separateRounds): parts that the settling leaves inside each
+// other (their voxels on the kept surface) are moved apart by their transforms, and the
+// design stays connected, lattice-aligned and whole on the surface. Measured at 128 on the
+// truck (docs/results.md): 1.07 % of the part volume inside another part before, 0.49 % after.
+TEST(Refine, SeparationMovesPartsOutOfEachOther) {
+    for (const char* name : {"truck-humanoid", "car-robot"}) {
+        SCOPED_TRACE(name);
+        const Scene sc = io::readScene((std::filesystem::path(TRANSFORMABLE_SOURCE_DIR) / "scenes" / name / "scene.json").string());
+        if (!std::filesystem::exists(sc.source)) GTEST_SKIP() << "assimp-testmodels not installed";
+        const Refined r = segmented(name, 64);
+        RefineOptions o = refineOptionsFor(RefinePreset::Place, 1.0);
+        ASSERT_GE(o.separateRounds, 1);
+        const RefineResult with = refineScene(r.scene, r.segmentation, o);
+        o.separateRounds = 0;
+        const RefineResult without = refineScene(r.scene, r.segmentation, o);
+        auto measured = [&](const RefineResult& x) {
+            QualityInput q;
+            q.source = &r.scene.source.solid;
+            q.kept = &x.kept;
+            q.labeling = &x.labeling;
+            q.transforms = x.transforms;
+            q.target = r.scene.hasTarget() ? &r.scene.target.solid : nullptr;
+            q.leftRight = r.scene.prepared.plane.normal;
+            return measureDesign(q);
+        };
+        const DesignQuality a = measured(with), b = measured(without);
+        // At 64 (measured): truck 0.89 % -> 0.46 %, car 0.74 % -> 0.31 %.
+        EXPECT_LT(a.endPoseOverlapFraction, b.endPoseOverlapFraction) << "without separation " << b.endPoseOverlapFraction;
+        EXPECT_EQ(a.sourceSurfaceKept, 1.0);
+        EXPECT_EQ(a.maxComponents, 1);
+    }
+}
+
 TEST(Refine, PresetsParse) {
     EXPECT_EQ(parseRefinePreset("place"), RefinePreset::Place);
     EXPECT_EQ(parseRefinePreset("none"), RefinePreset::None);

@@ -64,6 +64,7 @@ struct RefineOptions {
     int majorityPasses = 2;      // 3x3x3 majority filter passes after each ICM
     int settleSweeps = 0;        // sweeps at the end with the overlap weight times settleFactor, each part kept in one piece
     double settleFactor = 10.0;  // ... so that no part ends inside another
+    int separateRounds = 0;      // then, with fitTransforms: each part's transform fitted again with the settling's overlap weight, and settled again, this many times
     bool latticeAligned = false; // transforms keep axis-aligned turns and whole-voxel moves (snapped), so images share no voxel partly
     bool fitTransforms = false;  // after each round, move each part's transform to fit its voxels into the target
     int fitRounds = 4;           // rounds when fitting transforms
