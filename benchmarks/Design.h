@@ -1,8 +1,12 @@
 // A segmented car-robot for the planning benchmarks: the scene at a resolution, annealed with
 // seed 1, its part meshes (kerf 1) and its kinematic tree. Built once per resolution.
+// placedCarRobot: the design `run` makes with the defaults (the second level, refine place),
+// its part meshes from the labels, the tree of its placed transforms, and the check's voxel
+// test on the meshes voxelized again, the checker `run` plans with.
 #pragma once
 
 #include "transformable/Animate.h"
+#include "transformable/CheckAnimation.h"
 #include "transformable/ExtractParts.h"
 #include "transformable/Kinematics.h"
 #include "transformable/Objective.h"
@@ -19,6 +23,8 @@ namespace bench {
 struct Design {
     transformable::PreparedScene ps;
     transformable::SegmentResult seg;
+    transformable::RefineResult refined;  // placedCarRobot only
+    std::unique_ptr<transformable::CollisionChecker> checker;  // placedCarRobot only: the check's voxel test
     transformable::PartExtraction parts;
     transformable::KinematicTree tree;
     transformable::AnimateOptions animate;  // the options `run` would use, with one attempt
@@ -42,6 +48,29 @@ inline const Design& carRobot(int resolution) {
     d->tree = buildKinematics(d->seg.skeleton, d->seg.bones, d->seg.transforms);
     d->animate = animateOptionsFor(d->ps, 1);
     d->animate.attempts = 1;  // one whole plan: the benchmarks compare planners on the same problems
+    return *d;
+}
+
+inline const Design& placedCarRobot(int resolution) {
+    using namespace transformable;
+    static std::map<int, std::unique_ptr<Design>> cache;
+    auto& d = cache[resolution];
+    if (d) return *d;
+    d = std::make_unique<Design>();
+    d->ps = loadScene("car-robot", resolution);
+    SegmentOptions so;
+    so.objective.weights = effectiveWeights(d->ps.scene);
+    so.seed = 1;
+    d->seg = segment(d->ps.segmentInput(), so);
+    d->refined = refineScene(d->ps, d->seg, refineOptionsFor(RefinePreset::Place, d->ps.scene.hollowVoxels));
+    d->parts = extractParts(d->refined.kept, d->refined.labeling, nullptr, ExtractOptions{d->ps.scene.kerfVoxels, 3});
+    d->tree = buildKinematics(d->seg.skeleton, d->seg.bones, d->refined.transforms);
+    std::vector<std::string> names;
+    for (size_t i = 0; i < d->parts.meshes.size(); ++i) names.push_back("part " + std::to_string(i));
+    d->checker = makeCheckChecker(
+        voxelizeParts(d->parts.meshes, d->ps.source.solid.lattice, d->refined.leftOut > 0, names).solids);
+    d->animate = animateOptionsFor(d->ps, 1);
+    d->animate.attempts = 1;
     return *d;
 }
 

@@ -1,8 +1,10 @@
 // Level-2 planning: our RRT-Blossom (PlanMotion.h) beside OMPL's RRTConnect (libompl-dev, the
-// benchmark's only use of OMPL) on the same joint problems with the same Embree checker:
+// benchmark's only use of OMPL) on the same joint problems with the same checker:
 //  - the peg through a slot of tests/test_plan_motion.cpp (a narrow passage), 20 seeds;
 //  - the whole car-robot level 2 at resolution 128 (every joint group of the planned
-//    animation, through AnimateOptions::planJointWith), beside the paper's 92.13 s.
+//    animation, through AnimateOptions::planJointWith), beside the paper's 92.13 s: the
+//    design `run` makes with the defaults (placed parts) and the check's voxel test, the
+//    checker `run` plans with (bench::placedCarRobot), one attempt.
 // Counters: solved (fraction of problems solved exactly), checks (validity tests per problem),
 // and for car-robot level2_s (seconds of level 2) and groups_solved. Both planners are timed
 // from the search to the smoothed path (OMPL's SimpleSetup built and set up before the clock
@@ -143,8 +145,8 @@ void BM_PegThroughSlot(benchmark::State& state) {
 
 template <bool Ompl>
 void BM_CarRobotLevel2(benchmark::State& state) {
-    const bench::Design& d = bench::carRobot(128);
-    const auto checker = makeEmbreeChecker(d.parts.meshes);
+    const bench::Design& d = bench::placedCarRobot(128);
+    const auto& checker = d.checker;
     AnimateOptions ao = d.animate;
     if (Ompl) ao.planJointWith = planWithOmpl;
     double level2 = 0.0;

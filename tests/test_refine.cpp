@@ -393,7 +393,7 @@ INSTANTIATE_TEST_SUITE_P(Paper, PlaceScenes, ::testing::Values("car-robot", "cyl
 // Separation (RefineOptions::separateRounds): parts that the settling leaves inside each
 // other (their voxels on the kept surface) are moved apart by their transforms, and the
 // design stays connected, lattice-aligned and whole on the surface. Measured at 128 on the
-// truck (docs/results.md): 1.07 % of the part volume inside another part before, 0.49 % after.
+// truck (docs/results.md): 1.19 % of the part volume inside another part before, 0.49 % after.
 TEST(Refine, SeparationMovesPartsOutOfEachOther) {
     for (const char* name : {"truck-humanoid", "car-robot"}) {
         SCOPED_TRACE(name);

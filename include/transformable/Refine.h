@@ -31,7 +31,9 @@
 // sagittal plane when the source lattice maps onto itself under the mirror with the plane
 // between two rows of voxel centres: each step decides a voxel of the figure's left side
 // together with its mirror image, which takes the mirror partner of its part (docs/design.md
-// decision 16). Otherwise the labels are decided voxel by voxel.
+// decision 16). Otherwise the labels are decided voxel by voxel. Last, with settleSweeps, the
+// labels settle with the overlap made dear, and with separateRounds the transforms are
+// fitted again at that weight (parts move out of each other) and the labels settle again.
 #pragma once
 
 #include "transformable/Choices.h"
