@@ -3,6 +3,7 @@
 #include "transformable/Kinematics.h"
 #include "transformable/PlanOrder.h"
 #include "transformable/Pipeline.h"
+#include "transformable/Refine.h"
 #include "transformable/Segment.h"
 #include "transformable/io/SceneIO.h"
 
@@ -135,11 +136,29 @@ TEST(PlanOrder, CarRobotLevelOneOnTheVolumeEngine) {
 }
 
 // animate() plans the whole level 2 again with another seed while the check finds colliding
-// samples, and keeps the attempt with the fewest (the first on ties, the first free one).
+// samples, and keeps the attempt with the fewest (the first on ties, the first free one); it
+// stops after an attempt whose transformed pose collides, which no plan can part.
 TEST(Animate, CollidingPlansArePlannedAgainAndTheBestKept) {
     const Segmented s = segmentScene("car-robot");
-    const KinematicTree tree = buildKinematics(s.result.skeleton, s.result.bones, s.result.transforms);
-    const auto checker = makeCheckChecker(s.source(), s.result.labeling);
+    // The one-level design: its transformed pose overlaps, so one attempt only.
+    {
+        const KinematicTree tree = buildKinematics(s.result.skeleton, s.result.bones, s.result.transforms);
+        const auto checker = makeCheckChecker(s.source(), s.result.labeling);
+        const Animation a = animate(tree, *checker, s.source(), s.result.labeling, animateOptionsFor(s.scene, 1));
+        bool overlaps = false;
+        for (size_t p = 0; p < a.poses.back().size(); ++p)
+            for (size_t q = p + 1; q < a.poses.back().size(); ++q)
+                overlaps = overlaps || checker->collide(int(p), a.poses.back()[p], int(q), a.poses.back()[q]);
+        ASSERT_TRUE(overlaps) << "the one-level car's transformed pose overlaps (docs/results.md)";
+        EXPECT_EQ(a.attempts.size(), 1u);
+        EXPECT_GT(a.check.collisions, 0u);
+    }
+    // The placed design (refine place), whose transformed pose is free.
+    const RefineResult placed = refineScene(s.scene, s.result, refineOptionsFor(RefinePreset::Place, 1.0));
+    const KinematicTree tree = buildKinematics(s.result.skeleton, s.result.bones, placed.transforms);
+    const auto checker = makeCheckChecker(placed.kept, placed.labeling);
+    const Solid& kept = placed.kept;
+    const Labeling& labels = placed.labeling;
     std::vector<Vec3> pivots;
     for (const auto& p : tree.parts) pivots.push_back(p.pivot);
     auto independent = [&](const Animation& a) {
@@ -147,25 +166,32 @@ TEST(Animate, CollidingPlansArePlannedAgainAndTheBestKept) {
         for (const auto& g : a.groups) windows.push_back({g.start, g.end});
         return checkAnimation(a.times, a.poses, pivots, windows, *checker).collisions;
     };
-    // The straight move, whatever the seed: every attempt alike, so all are planned and the first is kept.
+    // A detour through a half turn about each joint, whatever the seed: every part swings
+    // through its neighbours, every attempt alike, so all are planned and the first is kept.
     auto straight = [](const JointProblem& p, const PlannerOptions&) {
         JointPlan plan;
         plan.status = PlanStatus::Approximate;
-        plan.path = {p.start, p.goal};
+        JointState away = p.start;
+        away.rotation = glm::normalize(glm::angleAxis(3.0, glm::dvec3(1.0, 0.0, 0.0)) * p.start.rotation);
+        plan.path = {p.start, away, p.goal};
         return plan;
     };
     AnimateOptions ao = animateOptionsFor(s.scene, 1);
     ao.planJointWith = straight;
-    const Animation a = animate(tree, *checker, s.source(), s.result.labeling, ao);
-    ASSERT_EQ(a.attempts.size(), size_t(ao.attempts));
+    const Animation a = animate(tree, *checker, kept, labels, ao);
+    for (size_t p = 0; p < a.poses.back().size(); ++p)
+        for (size_t q = p + 1; q < a.poses.back().size(); ++q)
+            ASSERT_FALSE(checker->collide(int(p), a.poses.back()[p], int(q), a.poses.back()[q])) << "parts " << p << ", " << q;
     ASSERT_GT(a.attempts[0].collidingSamples, 0u) << "the straight moves collide";
+    ASSERT_EQ(a.attempts.size(), size_t(ao.attempts));
     for (const auto& at : a.attempts) EXPECT_EQ(at.collidingSamples, a.attempts[0].collidingSamples);
     EXPECT_EQ(a.kept, 0);
     EXPECT_EQ(a.attempts[0].seed, 1u);
     EXPECT_NE(a.attempts[1].seed, a.attempts[0].seed);
     EXPECT_EQ(a.check.collisions, independent(a));
 
-    // A planner that moves straight for half of its seeds: the attempts differ.
+    // A planner that detours for half of its seeds: the attempts differ (measured: seed 1 free
+    // at the first attempt; seed 2 colliding in all four, 32, 80, 18 and 112 samples, the third kept).
     auto sometimes = [&](const JointProblem& p, const PlannerOptions& po) {
         return (po.seed >> 7) % 2 ? straight(p, po) : planJoint(p, po);
     };
@@ -173,7 +199,7 @@ TEST(Animate, CollidingPlansArePlannedAgainAndTheBestKept) {
         SCOPED_TRACE(seed);
         AnimateOptions o = animateOptionsFor(s.scene, seed);
         o.planJointWith = sometimes;
-        const Animation b = animate(tree, *checker, s.source(), s.result.labeling, o);
+        const Animation b = animate(tree, *checker, kept, labels, o);
         ASSERT_FALSE(b.attempts.empty());
         ASSERT_LE(b.attempts.size(), size_t(o.attempts));
         size_t fewest = b.attempts[0].collidingSamples;
@@ -192,7 +218,7 @@ TEST(Animate, CollidingPlansArePlannedAgainAndTheBestKept) {
         }
         // One attempt only: the first plan, as before.
         o.attempts = 1;
-        const Animation c = animate(tree, *checker, s.source(), s.result.labeling, o);
+        const Animation c = animate(tree, *checker, kept, labels, o);
         ASSERT_EQ(c.attempts.size(), 1u);
         EXPECT_EQ(c.attempts[0].collidingSamples, b.attempts[0].collidingSamples);
         EXPECT_EQ(c.attempts[0].unsolvedMoves, b.attempts[0].unsolvedMoves);

@@ -19,7 +19,8 @@
 // Attempts: the whole level 2 is planned again with another planner seed, up to
 // AnimateOptions::attempts times, while the check (checkAnimation with `checker`) finds
 // colliding samples; the first attempt it finds none in is kept, else the one with the
-// fewest (the first on ties). The seeds are fixed by planner.seed, so a seed plans alike.
+// fewest (the first on ties); none after an attempt whose transformed pose itself collides,
+// which no plan can part. The seeds are fixed by planner.seed, so a seed plans alike.
 #pragma once
 
 #include "transformable/CheckAnimation.h"
