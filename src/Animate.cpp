@@ -399,7 +399,11 @@ Animation animate(const KinematicTree& tree, const CollisionChecker& checker, co
         AnimateOptions ok = o;
         // Attempt 0 keeps the options' seed; each later one a seed of its own.
         ok.planner.seed = o.planner.seed + 0x9E3779B97F4A7C15ull * uint64_t(k);
-        if (o.timeLimitSeconds > 0.0) ok.timeLimitSeconds = o.timeLimitSeconds - std::chrono::duration<double>(clock::now() - t2).count();
+        if (o.timeLimitSeconds > 0.0) {  // the limit covers every attempt
+            const double left = o.timeLimitSeconds - std::chrono::duration<double>(clock::now() - t2).count();
+            if (k > 0 && left <= 0.0) break;
+            ok.timeLimitSeconds = std::max(left, 1e-3);
+        }
         Animation anim;
         anim.level1 = level1;
         anim.level1Seconds = level1Seconds;

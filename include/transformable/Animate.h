@@ -46,7 +46,7 @@ struct AnimateOptions {
     Vec3 sagittalNormal{1.0, 0.0, 0.0};  // mirror partners move mirrored about this normal
     double angularSpeed = 1.5;     // radians per second of the animation
     double linearSpeed = 0.5;      // Ds per second of the animation
-    double timeLimitSeconds = 0.0; // level 2 in all (0: none); groups not reached move straight, status timeout
+    double timeLimitSeconds = 0.0; // level 2 in all, every attempt included (0: none); groups not reached move straight, status timeout
     // Per group: a budget of expansions and no clock, so a seed plans alike on any machine and
     // thread count (only timeLimitSeconds, when set, depends on the clock).
     PlannerOptions planner{1, 1000, 0.0, 0.1, 200, {}};
