@@ -375,15 +375,6 @@ const char* AllowedContact::reason() const {
 
 Animation animate(const KinematicTree& tree, const CollisionChecker& checker, const Solid& source,
                   const Labeling& labeling, const AnimateOptions& o) {
-    // No plan parts a pair that overlaps in the transformed pose itself: no attempt after it.
-    auto endPoseCollides = [&](const Animation& a) {
-        if (a.poses.empty()) return false;
-        const std::vector<RigidTransform>& end = a.poses.back();
-        for (size_t p = 0; p < end.size(); ++p)
-            for (size_t q = p + 1; q < end.size(); ++q)
-                if (checker.collide(int(p), end[p], int(q), end[q])) return true;
-        return false;
-    };
     using clock = std::chrono::steady_clock;
     const auto t1 = clock::now();
     const OrderResult level1 = planOrder(
@@ -426,7 +417,9 @@ Animation animate(const KinematicTree& tree, const CollisionChecker& checker, co
             best = std::move(anim);
             best.kept = k;
         }
-        if (stop || attempts[size_t(best.kept)].collidingSamples == 0 || endPoseCollides(best)) break;
+        if (stop || attempts[size_t(best.kept)].collidingSamples == 0) break;
+        // No plan parts a pair that overlaps in the transformed pose, the same in every attempt.
+        if (k == 0 && !best.poses.empty() && !collidingPairs(checker, best.poses.back()).empty()) break;
     }
     best.attempts = std::move(attempts);
     best.level2Seconds = level2;

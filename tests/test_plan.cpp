@@ -145,11 +145,7 @@ TEST(Animate, CollidingPlansArePlannedAgainAndTheBestKept) {
         const KinematicTree tree = buildKinematics(s.result.skeleton, s.result.bones, s.result.transforms);
         const auto checker = makeCheckChecker(s.source(), s.result.labeling);
         const Animation a = animate(tree, *checker, s.source(), s.result.labeling, animateOptionsFor(s.scene, 1));
-        bool overlaps = false;
-        for (size_t p = 0; p < a.poses.back().size(); ++p)
-            for (size_t q = p + 1; q < a.poses.back().size(); ++q)
-                overlaps = overlaps || checker->collide(int(p), a.poses.back()[p], int(q), a.poses.back()[q]);
-        ASSERT_TRUE(overlaps) << "the one-level car's transformed pose overlaps (docs/results.md)";
+        ASSERT_FALSE(collidingPairs(*checker, a.poses.back()).empty()) << "the one-level car's transformed pose overlaps (docs/results.md)";
         EXPECT_EQ(a.attempts.size(), 1u);
         EXPECT_GT(a.check.collisions, 0u);
     }
@@ -179,9 +175,7 @@ TEST(Animate, CollidingPlansArePlannedAgainAndTheBestKept) {
     AnimateOptions ao = animateOptionsFor(s.scene, 1);
     ao.planJointWith = straight;
     const Animation a = animate(tree, *checker, kept, labels, ao);
-    for (size_t p = 0; p < a.poses.back().size(); ++p)
-        for (size_t q = p + 1; q < a.poses.back().size(); ++q)
-            ASSERT_FALSE(checker->collide(int(p), a.poses.back()[p], int(q), a.poses.back()[q])) << "parts " << p << ", " << q;
+    ASSERT_TRUE(collidingPairs(*checker, a.poses.back()).empty()) << "the placed car's transformed pose is free";
     ASSERT_GT(a.attempts[0].collidingSamples, 0u) << "the straight moves collide";
     ASSERT_EQ(a.attempts.size(), size_t(ao.attempts));
     for (const auto& at : a.attempts) EXPECT_EQ(at.collidingSamples, a.attempts[0].collidingSamples);

@@ -172,6 +172,18 @@ DesignQuality quality(const Refined& r, const Solid& kept, const Labeling& lab) 
     return q.target ? measureDesign(q) : measureDesign(q);
 }
 
+// A refinement's design, measured with its own transforms.
+DesignQuality quality(const Refined& r, const RefineResult& x) {
+    QualityInput q;
+    q.source = &r.scene.source.solid;
+    q.kept = &x.kept;
+    q.labeling = &x.labeling;
+    q.transforms = x.transforms;
+    q.target = r.scene.hasTarget() ? &r.scene.target.solid : nullptr;
+    q.leftRight = r.scene.prepared.plane.normal;
+    return measureDesign(q);
+}
+
 }  // namespace
 
 // A scene name as a test name ("car-robot" -> "car_robot").
@@ -391,8 +403,8 @@ INSTANTIATE_TEST_SUITE_P(Paper, PlaceScenes, ::testing::Values("car-robot", "cyl
                          sceneParamName);
 
 // Separation (RefineOptions::separateRounds): parts that the settling leaves inside each
-// other (their voxels on the kept surface) are moved apart by their transforms, and the
-// design stays connected, lattice-aligned and whole on the surface. Measured at 128 on the
+// other (their voxels on the kept surface) are moved apart by their transforms, and each
+// part stays one piece with the whole source surface kept. Measured at 128 on the
 // truck (docs/results.md): 1.19 % of the part volume inside another part before, 0.49 % after.
 TEST(Refine, SeparationMovesPartsOutOfEachOther) {
     for (const char* name : {"truck-humanoid", "car-robot"}) {
@@ -405,17 +417,7 @@ TEST(Refine, SeparationMovesPartsOutOfEachOther) {
         const RefineResult with = refineScene(r.scene, r.segmentation, o);
         o.separateRounds = 0;
         const RefineResult without = refineScene(r.scene, r.segmentation, o);
-        auto measured = [&](const RefineResult& x) {
-            QualityInput q;
-            q.source = &r.scene.source.solid;
-            q.kept = &x.kept;
-            q.labeling = &x.labeling;
-            q.transforms = x.transforms;
-            q.target = r.scene.hasTarget() ? &r.scene.target.solid : nullptr;
-            q.leftRight = r.scene.prepared.plane.normal;
-            return measureDesign(q);
-        };
-        const DesignQuality a = measured(with), b = measured(without);
+        const DesignQuality a = quality(r, with), b = quality(r, without);
         // At 64 (measured): truck 0.89 % -> 0.46 %, car 0.74 % -> 0.31 %.
         EXPECT_LT(a.endPoseOverlapFraction, b.endPoseOverlapFraction) << "without separation " << b.endPoseOverlapFraction;
         EXPECT_EQ(a.sourceSurfaceKept, 1.0);
