@@ -28,12 +28,12 @@ struct Query {
 const std::vector<Query>& queries() {
     static std::vector<Query> q;
     if (!q.empty()) return q;
-    const bench::Design& d = bench::carRobot(128);
-    const auto checker = makeEmbreeChecker(d.parts.meshes);
-    const Animation anim = animate(d.tree, *checker, d.ps.source.solid, d.seg.labeling, d.animate);
+    const bench::PlanningProblem& d = bench::carRobot(128);
+    const auto checker = makeEmbreeChecker(d.design.parts.meshes);
+    const Animation anim = animate(d.tree, *checker, d.kept(), d.labeling(), d.animate);
     std::mt19937_64 rng(7);
     std::normal_distribution<double> small(0.0, 0.01 * d.ps.prepared.ds), turn(0.0, 0.05);
-    const size_t n = d.parts.meshes.size();
+    const size_t n = d.design.parts.meshes.size();
     for (size_t k = 0; k < anim.poses.size(); k += std::max<size_t>(1, anim.poses.size() / 60))
         for (size_t a = 0; a < n; ++a)
             for (size_t b = a + 1; b < n; ++b) {
@@ -47,8 +47,8 @@ const std::vector<Query>& queries() {
 }
 
 std::vector<char> embreeAnswers() {
-    const bench::Design& d = bench::carRobot(128);
-    const auto checker = makeEmbreeChecker(d.parts.meshes);
+    const bench::PlanningProblem& d = bench::carRobot(128);
+    const auto checker = makeEmbreeChecker(d.design.parts.meshes);
     std::vector<char> r;
     for (const Query& x : queries()) r.push_back(checker->collide(x.a, x.ta, x.b, x.tb));
     return r;
@@ -66,9 +66,9 @@ fcl::Transform3d toFcl(const RigidTransform& t) {
 using Model = fcl::BVHModel<fcl::OBBRSSd>;
 
 std::vector<std::shared_ptr<Model>> fclModels() {
-    const bench::Design& d = bench::carRobot(128);
+    const bench::PlanningProblem& d = bench::carRobot(128);
     std::vector<std::shared_ptr<Model>> models;
-    for (const TriangleMesh& m : d.parts.meshes) {
+    for (const TriangleMesh& m : d.design.parts.meshes) {
         auto model = std::make_shared<Model>();
         std::vector<fcl::Vector3d> v;
         std::vector<fcl::Triangle> t;
@@ -83,9 +83,9 @@ std::vector<std::shared_ptr<Model>> fclModels() {
 }
 
 void BM_Collide_Embree(benchmark::State& state) {
-    const bench::Design& d = bench::carRobot(128);
+    const bench::PlanningProblem& d = bench::carRobot(128);
     const auto& q = queries();
-    const auto checker = makeEmbreeChecker(d.parts.meshes);
+    const auto checker = makeEmbreeChecker(d.design.parts.meshes);
     size_t hits = 0, done = 0;
     for (auto _ : state) {
         for (const Query& x : q) hits += checker->collide(x.a, x.ta, x.b, x.tb);
@@ -93,7 +93,7 @@ void BM_Collide_Embree(benchmark::State& state) {
     }
     state.counters["queries_per_s"] = benchmark::Counter(double(done), benchmark::Counter::kIsRate);
     state.counters["colliding"] = double(hits) / double(done);
-    state.counters["triangles"] = double([&] { size_t t = 0; for (const auto& m : d.parts.meshes) t += m.triangles.size(); return t; }());
+    state.counters["triangles"] = double([&] { size_t t = 0; for (const auto& m : d.design.parts.meshes) t += m.triangles.size(); return t; }());
 }
 
 void BM_Collide_FCL(benchmark::State& state) {

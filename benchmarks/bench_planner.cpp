@@ -145,14 +145,14 @@ void BM_PegThroughSlot(benchmark::State& state) {
 
 template <bool Ompl>
 void BM_CarRobotLevel2(benchmark::State& state) {
-    const bench::Design& d = bench::placedCarRobot(128);
+    const bench::PlanningProblem& d = bench::placedCarRobot(128);
     const auto& checker = d.checker;
     AnimateOptions ao = d.animate;
     if (Ompl) ao.planJointWith = planWithOmpl;
     double level2 = 0.0;
     size_t solved = 0, groups = 0, checks = 0, runs = 0;
     for (auto _ : state) {
-        const Animation anim = animate(d.tree, *checker, d.ps.source.solid, d.seg.labeling, ao);
+        const Animation anim = animate(d.tree, *checker, d.kept(), d.labeling(), ao);
         level2 += anim.level2Seconds;
         for (const auto& g : anim.groups) {
             solved += g.status == PlanStatus::Solved;

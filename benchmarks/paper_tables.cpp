@@ -71,14 +71,29 @@ SegmentOptions seedOne(const Scene& scene) {
     return so;
 }
 
+// The paper's one-level method: segmented by `so`; with `plan` through the library's whole
+// pipeline as `run --weights paper --refine none --redesigns 0` makes it (Pipeline.h).
 Outcome runOnce(const PreparedScene& ps, SegmentOptions so, bool plan) {
     Outcome o;
     so.objective.weights = ps.scene.weights;
-    o.seg = segment(ps.segmentInput(), so);
-    if (!plan) return o;
-    const KinematicTree tree = buildKinematics(o.seg.skeleton, o.seg.bones, o.seg.transforms);
-    const auto checker = makeCheckChecker(ps.source.solid, o.seg.labeling);  
-    o.anim = animate(tree, *checker, ps.source.solid, o.seg.labeling, animateOptionsFor(ps, so.seed));
+    if (!plan) {
+        o.seg = segment(ps.segmentInput(), so);
+        return o;
+    }
+    PreparedScene one = ps;
+    one.scene.weightProfile = WeightProfile::Paper;
+    one.scene.weightOverrides.clear();
+    one.scene.weights = weightsFor(WeightProfile::Paper);
+    one.scene.refine = RefinePreset::None;
+    one.scene.planning.redesigns = 0;
+    one.scene.annealing.seed = so.seed;
+    one.scene.annealing.maxIterations = so.maxIterations;
+    RunOptions ro;
+    ro.method = so.method;
+    ro.terms = so.objective.terms;
+    RunResult r = runDesign(one, ro);
+    o.seg = std::move(r.segmentation);
+    o.anim = std::move(r.animation);
     o.check = o.anim.check;
     o.planned = true;
     return o;

@@ -1,6 +1,8 @@
 #include "transformable/Pipeline.h"
 
 #include "transformable/Error.h"
+#include "transformable/Kinematics.h"
+#include "transformable/Objective.h"
 
 #include <unistd.h>
 
@@ -8,6 +10,7 @@
 #include <cmath>
 #include <algorithm>
 #include <cstdio>
+#include <sstream>
 
 namespace transformable {
 
@@ -286,6 +289,222 @@ PreparedScene prepareScene(const Scene& scene, const PrepareSceneOptions& option
         if (p.hasTarget()) warn(scene.target.model, p.targetFidelity);
     }
     return p;
+}
+
+}  // namespace transformable
+
+// --- runDesign -----------------------------------------------------------------------------
+
+namespace transformable {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+// One design and, once planned, its animation.
+struct Candidate {
+    uint64_t seed = 0;
+    SegmentResult segmentation;
+    RefineResult refined;
+    DesignQuality quality;
+    double score = 0.0;
+    std::vector<std::string> names;
+    PartExtraction parts;
+    double extractSeconds = 0.0;
+    KinematicTree tree;
+    CheckSolids checkParts;
+    Animation animation;
+    double planSeconds = 0.0;
+};
+
+class DesignRun {
+public:
+    DesignRun(const PreparedScene& ps, const RunOptions& o) : ps_(ps), o_(o), t0_(Clock::now()) {}
+
+    RunResult run() {
+        RunResult result;
+        Candidate best;
+        bool have = false;
+        for (int k = 0; k < std::max(1, o_.restarts); ++k) {
+            Candidate c;
+            if (!design(ps_.scene.annealing.seed + uint64_t(k), c)) return cancelled();
+            tries_.push_back({c.seed, c.score, false, false, 0, false});
+            if (!have || c.score > best.score) {
+                best = std::move(c);
+                keptTry_ = tries_.size() - 1;
+                have = true;
+            }
+        }
+        extract(best);
+        if (o_.plan) {
+            if (!plan(best, keptTry_)) return cancelled();
+            for (int k = 1; k <= ps_.scene.planning.redesigns && !best.animation.check.collisionFree && timeLeft(); ++k) {
+                Candidate c;
+                if (!design(redesignSeed(ps_.scene.annealing.seed, k), c)) return cancelled();
+                tries_.push_back({c.seed, c.score, true, false, 0, false});
+                extract(c);
+                if (!plan(c, tries_.size() - 1)) return cancelled();
+                log("redesign " + std::to_string(k) + ": seed " + std::to_string(c.seed) + ", " +
+                    std::to_string(c.animation.check.collisions) + " colliding samples");
+                if (c.animation.check.collisions < best.animation.check.collisions) {
+                    best = std::move(c);
+                    keptTry_ = tries_.size() - 1;
+                }
+            }
+        }
+        tries_[keptTry_].kept = true;
+        result.seed = best.seed;
+        result.segmentation = std::move(best.segmentation);
+        result.refined = std::move(best.refined);
+        result.quality = best.quality;
+        result.tries = tries_;
+        result.names = std::move(best.names);
+        result.parts = std::move(best.parts);
+        result.extractSeconds = best.extractSeconds;
+        if (o_.plan) {
+            result.endPose = measurePoseOverlap(best.checkParts.solids, best.animation.poses.back());
+            result.tree = std::move(best.tree);
+            result.checkParts = std::move(best.checkParts);
+            result.animation = std::move(best.animation);
+            result.planSeconds = best.planSeconds;
+        }
+        result.seconds = since(t0_);
+        return result;
+    }
+
+private:
+    RunResult cancelled() const {
+        RunResult r;
+        r.status = RunStatus::Cancelled;
+        r.tries = tries_;
+        r.seconds = since(t0_);
+        return r;
+    }
+    void log(const std::string& line) const {
+        if (o_.log) o_.log(line);
+    }
+    double remaining() const { return std::max(1e-3, o_.timeLimitSeconds - since(t0_)); }
+    bool timeLeft() const { return o_.timeLimitSeconds <= 0.0 || since(t0_) < o_.timeLimitSeconds; }
+
+    SegmentOptions segmentOptions(uint64_t seed) const {
+        const Scene& scene = ps_.scene;
+        SegmentOptions so;
+        so.objective.weights = effectiveWeights(scene);
+        so.objective.up = scene.up == "z" ? Vec3(0, 0, 1) : Vec3(0, 1, 0);
+        so.objective.volume = scene.volume;
+        so.objective.terms = o_.terms;
+        so.objective.sites = scene.sites;
+        so.method = o_.method;
+        so.maxIterations = scene.annealing.maxIterations;
+        so.energyThreshold = scene.annealing.energyThreshold;
+        so.seed = seed;
+        so.moveRadius = scene.annealing.moveRadius;
+        so.timeLimitSeconds = o_.timeLimitSeconds > 0.0 ? remaining() : 0.0;
+        so.progress = o_.progress;
+        return so;
+    }
+
+    // Segments, refines and measures the design of `seed`; false when cancelled.
+    bool design(uint64_t seed, Candidate& c) const {
+        c.seed = seed;
+        const SegmentInput si = ps_.segmentInput();
+        c.segmentation = segment(si, segmentOptions(seed));
+        if (c.segmentation.status == SegmentStatus::Cancelled) return false;
+        const RefineOptions ro = refineOptionsFor(ps_.scene.refine, ps_.scene.hollowVoxels);
+        c.refined = refineScene(ps_, c.segmentation, ro);
+        if (ro.method != RefineMethod::None) {
+            std::ostringstream line;
+            line << "refine: energy " << c.refined.energyStart << " -> " << c.refined.energyEnd << " in "
+                 << c.refined.sweeps << " sweeps, " << c.refined.changed << " voxels changed, " << c.refined.leftOut
+                 << " left out, " << c.refined.seconds << " s";
+            log(line.str());
+        }
+        QualityInput qi;
+        qi.source = &ps_.source.solid;
+        qi.target = si.target;
+        qi.kept = &c.refined.kept;
+        qi.labeling = &c.refined.labeling;
+        qi.transforms = c.refined.transforms;
+        qi.leftRight = ps_.prepared.plane.normal;
+        qi.up = ps_.scene.up == "z" ? Vec3(0, 0, 1) : Vec3(0, 1, 0);
+        c.quality = measureDesign(qi);
+        c.score = designScore(c.quality, si.target != nullptr);
+        return true;
+    }
+
+    // The part meshes: Voronoi labels keep their exact bisector cuts; refined labels and the
+    // naive method's blocks are cut along their label masks.
+    void extract(Candidate& c) const {
+        const auto t = Clock::now();
+        const Scene& scene = ps_.scene;
+        const bool voronoi = refineOptionsFor(scene.refine, scene.hollowVoxels).method == RefineMethod::None &&
+                             o_.method == SegmentMethod::Annealing;
+        std::vector<Site> sites;
+        if (voronoi) {
+            ObjectiveOptions siteOptions = segmentOptions(c.seed).objective;
+            siteOptions.terms = 0;  // only the sites are wanted: no term's tables built
+            const Objective sitesOf(ps_.source.solid, ps_.hasTarget() ? &ps_.target.solid : nullptr, ps_.prepared.target,
+                                    ps_.prepared.plane, ps_.prepared.ds, siteOptions);
+            sites = sitesOf.sites(c.segmentation.skeleton);
+        }
+        c.parts = extractParts(c.refined.kept, c.refined.labeling, voronoi ? &sites : nullptr,
+                               ExtractOptions{scene.kerfVoxels, 3});
+        c.names.clear();
+        for (int b : c.segmentation.bones) c.names.push_back(c.segmentation.skeleton.bones[size_t(b)].name);
+        c.extractSeconds = since(t);
+    }
+
+    // Plans and checks the candidate's animation, recorded in tries_[tryIndex]; false when cancelled.
+    bool plan(Candidate& c, size_t tryIndex) {
+        const auto t = Clock::now();
+        c.tree = buildKinematics(c.segmentation.skeleton, c.segmentation.bones, c.refined.transforms);
+        // The planner plans with the check's own test on the exported part meshes (decision 12).
+        c.checkParts = voxelizeParts(c.parts.meshes, ps_.source.solid.lattice, c.refined.leftOut > 0, c.names);
+        for (int i : c.checkParts.thin)
+            log("check: note: part " + c.names[size_t(i)] + " is thinner than a voxel; it is not probed");
+        const auto checker = makeCheckChecker(c.checkParts.solids);
+        AnimateOptions ao = animateOptionsFor(ps_, c.seed);
+        ao.planner.cancelled = o_.cancelled;
+        if (o_.planJointWith) ao.planJointWith = o_.planJointWith;
+        if (o_.timeLimitSeconds > 0.0) ao.timeLimitSeconds = remaining();
+        log("plan: " + std::to_string(c.tree.groups.size()) + " joint groups");
+        c.animation = animate(c.tree, *checker, c.refined.kept, c.refined.labeling, ao);
+        if (c.animation.cancelled || (o_.cancelled && o_.cancelled())) return false;
+        const Animation& a = c.animation;
+        if (a.attempts.size() > 1)
+            log("plan: " + std::to_string(a.attempts.size()) + " attempts (colliding samples " +
+                std::to_string(a.attempts.front().collidingSamples) + " in the first), kept attempt " +
+                std::to_string(a.kept + 1) + " with " + std::to_string(a.attempts[size_t(a.kept)].collidingSamples));
+        c.planSeconds = since(t);
+        tries_[tryIndex].planned = true;
+        tries_[tryIndex].collidingSamples = a.check.collisions;
+        return true;
+    }
+
+    const PreparedScene& ps_;
+    const RunOptions& o_;
+    const Clock::time_point t0_;
+    std::vector<DesignTry> tries_;
+    size_t keptTry_ = 0;
+};
+
+}  // namespace
+
+double designScore(const DesignQuality& q, bool hasTarget) {
+    return hasTarget ? 0.5 * (q.silhouette.front + q.silhouette.side) - 2.0 * q.endPoseOverlapFraction
+                     : -q.endPoseOverlapFraction;
+}
+
+uint64_t redesignSeed(uint64_t seed, int k) {
+    uint64_t z = seed + uint64_t(k) * 0x9E3779B97F4A7C15ull;  // splitmix64's finalizer
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    return (z ^ (z >> 31)) & ((uint64_t(1) << 53) - 1);
+}
+
+RunResult runDesign(const PreparedScene& scene, const RunOptions& options) {
+    return DesignRun(scene, options).run();
 }
 
 }  // namespace transformable

@@ -65,7 +65,8 @@ TEST(Scene, FullDesignExample) {
       "volume": "bbox",
       "weights": {"w1": 1.6, "w1p": 2.0, "w2": 1.0, "w3": 1.7, "w4": 3.2, "w4p": 1.1, "w5": 0.5},
       "annealing": {"max_iterations": 300, "energy_threshold": 0.1, "seed": 7},
-      "planning": {"eps_rotation_deg": 20, "eps_length": 0.1, "fps": 24, "max_expansions": 500}
+      "planning": {"eps_rotation_deg": 20, "eps_length": 0.1, "fps": 24, "max_expansions": 500,
+                   "attempts": 3, "redesigns": 0}
     })");
     const Scene s = parse(j);
     EXPECT_EQ(s.target.model, "/scenes/shared/chair.obj");
@@ -86,6 +87,8 @@ TEST(Scene, FullDesignExample) {
     EXPECT_EQ(t.annealing.seed, s.annealing.seed);
     EXPECT_EQ(t.planePoint, s.planePoint);
     EXPECT_EQ(t.planning.maxExpansions, 500);
+    EXPECT_EQ(t.planning.attempts, 3);
+    EXPECT_EQ(t.planning.redesigns, 0);
 }
 
 TEST(Scene, UnknownKeysAndWrongTypesNameTheKeyPath) {

@@ -1,17 +1,25 @@
-// Pipeline.h: the first stages wired together for a scene: load its files, preprocess the
-// target (Prepare.h), voxelize the source at the scene's resolution and the target model on
-// the same lattice. The CLI, the tests and the benchmarks start from here.
+// Pipeline.h: the stages wired together for a scene. prepareScene loads its files,
+// preprocesses the target (Prepare.h), voxelizes the source at the scene's resolution and the
+// target model on the same lattice. runDesign takes the prepared scene through the rest:
+// segmentation (Segment.h), the second level (Refine.h), the design's quality (Quality.h),
+// the part meshes (ExtractParts.h), and with planning the kinematics, the animation and its
+// check (Animate.h). It writes no file: the CLI writes its result (src/cli/RunCommand.cpp),
+// and the tests, the benchmarks and `batch` call the same functions.
 #pragma once
 
 #include "transformable/Animate.h"
+#include "transformable/ExtractParts.h"
 #include "transformable/Fidelity.h"
 #include "transformable/Prepare.h"
+#include "transformable/Quality.h"
 #include "transformable/Refine.h"
 #include "transformable/Scene.h"
 #include "transformable/Segment.h"
 #include "transformable/Voxelize.h"
 #include "transformable/io/SceneIO.h"
 
+#include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -109,5 +117,65 @@ PrepareOptions prepareOptionsFor(const Scene& scene);
 // than kThinLostThreshold of its area on thin features gets a warning naming the resolution
 // that keeps it.
 PreparedScene prepareScene(const Scene& scene, const PrepareSceneOptions& options = {});
+
+struct RunOptions {
+    SegmentMethod method = SegmentMethod::Annealing;  // the annealer, or the naive method's blocks
+    unsigned terms = AllTerms;     // objective terms used (`--without` removes some)
+    int restarts = 1;              // seeds tried from the scene's (seed, seed + 1, ...), each segmented and refined; the best design is kept
+    bool plan = true;              // plan and check the animation (`run`); false: the design alone (`segment`)
+    double timeLimitSeconds = 0.0; // the whole run (0: none); the annealer gets what is left, planning the rest
+    std::function<bool(const SegmentProgress&)> progress;  // the annealer's progress; false cancels
+    std::function<bool()> cancelled;               // polled by the planner; true cancels
+    std::function<void(const std::string&)> log;   // one line per stage for the CLI's stderr (none: silent)
+    std::function<JointPlan(const JointProblem&, const PlannerOptions&)> planJointWith;  // the joint planner (empty: planJoint)
+};
+
+// One design tried: by --restarts (scored before planning), or again after planning failed.
+struct DesignTry {
+    uint64_t seed = 0;
+    double score = 0.0;          // designScore of its quality
+    bool redesign = false;       // made because the designs before it could not be animated
+    bool planned = false;        // its animation was planned
+    size_t collidingSamples = 0; // ... and the check's colliding samples in it
+    bool kept = false;
+};
+
+enum class RunStatus { Done, Cancelled };
+
+struct RunResult {
+    RunStatus status = RunStatus::Done;
+    uint64_t seed = 0;                    // the seed of the design kept (annealer and planner)
+    SegmentResult segmentation;
+    RefineResult refined;                 // kept solid, labels and transforms: every part shape below comes from these
+    DesignQuality quality;
+    std::vector<DesignTry> tries;         // in the order made
+    std::vector<std::string> names;       // per part: its bone's name
+    PartExtraction parts;                 // the part meshes and distance fields
+    double extractSeconds = 0.0;
+    // With plan:
+    KinematicTree tree;
+    CheckSolids checkParts;               // the parts as the planner and the check probe them
+    Animation animation;                  // its `check` is the run's check
+    PoseOverlap endPose;                  // the transformed pose measured with no pair excused
+    double planSeconds = 0.0;             // kinematics, check solids and animation of the design kept
+    double seconds = 0.0;                 // all of runDesign
+    bool collisionFree() const { return animation.check.collisionFree; }
+};
+
+// A design's score for --restarts: the mean of its front and side silhouette IoU less twice
+// its end-pose overlap; without a target model, minus the overlap. Higher is better.
+double designScore(const DesignQuality& quality, bool hasTarget);
+
+// The seed of redesign k (1, 2, ...) after a run from `seed`: mixed, so that it is no other
+// run's seed nearby, and below 2^53 so that report.json holds it exactly.
+uint64_t redesignSeed(uint64_t seed, int k);
+
+// The pipeline after prepareScene: `options.restarts` designs (segment, refine, measure), the
+// best kept; then with planning its animation (Animate.h, with the scene's planning
+// attempts). While that animation is not collision-free and the scene's planning.redesigns
+// are not used up, a design is made again from redesignSeed and planned; the first collision-free one is kept, else the
+// one with the fewest colliding samples (the first on ties). Cancelled by the callbacks:
+// status Cancelled, the rest of the result unset.
+RunResult runDesign(const PreparedScene& scene, const RunOptions& options = {});
 
 }  // namespace transformable

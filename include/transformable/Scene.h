@@ -41,6 +41,7 @@ struct PlanningSettings {
     double fps = 30.0;             // keyframe rate of the animation
     long long maxExpansions = 1000;  // RRT-Blossom expansions per joint group: the search's budget
     int attempts = 4;                // whole plans at most, each with its own seed, until the check finds no collision
+    int redesigns = 2;               // then, while no plan is collision-free, designs made again from another seed, at most
 };
 
 struct TargetSettings {

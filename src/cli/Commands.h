@@ -46,6 +46,7 @@ struct SegmentArgs {
     double hollow = -2.0;  // below -1: the scene's
     int threads = 0;
     int restarts = 1;  // seeds to try, keeping the best design
+    int redesigns = -1;  // below 0: the scene's planning.redesigns
     double timeLimit = 0.0;
     bool quiet = false, force = false;
 };
@@ -57,7 +58,7 @@ struct RenderArgs {
 };
 
 // A finished design as the pictures need it: parts in source coordinates and the animation.
-struct Design {
+struct PosedParts {
     std::vector<std::string> names;
     PictureParts parts;
     std::vector<Vec3> pivots;
@@ -66,10 +67,10 @@ struct Design {
     std::string up = "y";                            // the source's up axis (scene key `up`)
 };
 // The parts' pose for a --view value: source, transformed or time=T (InputError otherwise).
-std::vector<RigidTransform> viewPose(const Design& d, const std::string& view);
+std::vector<RigidTransform> viewPose(const PosedParts& d, const std::string& view);
 // Renders `view` of the design into masks.exr at `path` (camera framed on the whole
 // animation, so masks of different times line up); returns the render for --png.
-Image writeMasks(const std::string& path, const Design& d, const std::string& view, int width, int height, int spp,
+Image writeMasks(const std::string& path, const PosedParts& d, const std::string& view, int width, int height, int spp,
                  const std::map<std::string, std::string>& metadata);
 
 void printError(const std::string& file, const std::string& what);

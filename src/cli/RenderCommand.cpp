@@ -17,7 +17,7 @@ namespace tf = transformable;
 
 namespace transformable::cli {
 
-std::vector<RigidTransform> viewPose(const Design& d, const std::string& view) {
+std::vector<RigidTransform> viewPose(const PosedParts& d, const std::string& view) {
     if (d.times.empty()) throw tf::InputError("", "the design has no animation");
     if (view == "source") return d.poses.front();
     if (view == "transformed") return d.poses.back();
@@ -33,7 +33,7 @@ std::vector<RigidTransform> viewPose(const Design& d, const std::string& view) {
     throw tf::InputError("", "--view " + view + ": expected source, transformed or time=T");
 }
 
-Image writeMasks(const std::string& path, const Design& d, const std::string& view, int width, int height, int spp,
+Image writeMasks(const std::string& path, const PosedParts& d, const std::string& view, int width, int height, int spp,
                  const std::map<std::string, std::string>& metadata) {
     const std::vector<RigidTransform> pose = viewPose(d, view);
     const tf::PicturesOptions po = tf::picturesOptionsFor(d.up);
@@ -79,7 +79,7 @@ int runRender(const RenderArgs& a) {
     const std::string reportPath = (fs::path(a.dir) / "report.json").string();
     const json report = readJsonFile(reportPath, "no such file (is this the output folder of `transformable run`?)");
     const tf::io::GltfAnimation anim = tf::io::readGlbAnimation((fs::path(a.dir) / "transformation.glb").string());
-    Design d;
+    PosedParts d;
     if (report.contains("scene") && report["scene"].contains("up") && report["scene"]["up"].is_string())
         d.up = report["scene"]["up"].get<std::string>();
     d.names = anim.names;

@@ -154,12 +154,9 @@ int threadsFromEnvironment() {
     return int(n);
 }
 
-}  // namespace
-
-int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
-    using clock = std::chrono::steady_clock;
-    const auto t0 = clock::now();
-    auto since = [](clock::time_point t) { return std::chrono::duration<double>(clock::now() - t).count(); };
+// The scene with the command line's overrides. The flags' names were checked by CLI11 (or
+// the manifest reader); they are parsed once here.
+tf::Scene sceneFromArgs(const SegmentArgs& a) {
     tf::Scene scene = tf::io::readScene(a.scene);
     if (a.seed >= 0) scene.annealing.seed = uint64_t(a.seed);
     if (a.iterations > 0) scene.annealing.maxIterations = a.iterations;
@@ -168,13 +165,318 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
         scene.resolutionAuto = a.resolutionAuto;
         scene.voxelSize = 0.0;
     }
-    // The flags' names were checked by CLI11 (or the manifest reader); parsed once here.
     if (!a.volume.empty()) scene.volume = tf::parseVolumeMode(a.volume);
     if (!a.sites.empty()) scene.sites = tf::parseSiteKind(a.sites);
     if (!a.refine.empty()) scene.refine = tf::parseRefinePreset(a.refine);
     if (!a.weights.empty()) scene.weightProfile = tf::parseWeightProfile(a.weights);
-    const tf::SegmentMethod method = tf::parseSegmentMethod(a.method);
     if (a.hollow >= -1.0) scene.hollowVoxels = a.hollow;
+    if (a.redesigns >= 0) scene.planning.redesigns = a.redesigns;
+    return scene;
+}
+
+// The annealer's progress line on stderr, with its ETA; the stage lines start on a new line.
+class ProgressLine {
+public:
+    explicit ProgressLine(bool quiet) : quiet_(quiet) {}
+    bool segment(const tf::SegmentProgress& p) {
+        if (!quiet_ && (p.seconds - lastPrint_ >= 0.25 || p.iteration == p.maxIterations)) {
+            lastPrint_ = p.seconds;
+            const double eta = p.seconds / double(p.iteration) * double(p.maxIterations - p.iteration);
+            std::fprintf(stderr, "\rsegment: iteration %lld/%lld  energy %.4f  best %.4f  temperature %.3f  ETA %.0f s   ",
+                         p.iteration, p.maxIterations, p.energy, p.best, p.temperature, eta);
+            std::fflush(stderr);
+            open_ = true;
+        }
+        if (p.iteration <= 1) lastPrint_ = -1.0;
+        return !gInterrupted.load();
+    }
+    void line(const std::string& text) {
+        if (quiet_) return;
+        if (open_) std::fprintf(stderr, "\n");
+        open_ = false;
+        std::cerr << text << std::endl;
+    }
+
+private:
+    bool quiet_;
+    bool open_ = false;
+    double lastPrint_ = -1.0;
+};
+
+// What every output file records of the run.
+struct Provenance {
+    std::string version;     // TRANSFORMABLE_VERSION+commit
+    json gltf;               // glTF asset extras
+    std::map<std::string, std::string> image;  // EXR and PNG metadata
+};
+
+Provenance provenanceOf(const tf::Scene& scene, tf::SegmentMethod method) {
+    Provenance p;
+    p.version = std::string(TRANSFORMABLE_VERSION) + "+" + TRANSFORMABLE_GIT_COMMIT;
+    const json options = {{"generator", "transformable " + p.version},
+                          {"scene", scene.name},
+                          {"seed", scene.annealing.seed},
+                          {"resolution", scene.resolution},
+                          {"volume", tf::toString(scene.volume)},
+                          {"method", tf::toString(method)}};
+    p.gltf = options;
+    if (scene.up != "y") p.gltf["source_to_gltf"] = tf::io::sourceToGltf(scene.up);
+    p.image = {{"transformable/version", p.version},
+               {"transformable/scene", scene.name},
+               {"transformable/seed", std::to_string(scene.annealing.seed)},
+               {"transformable/options", options.dump()}};
+    return p;
+}
+
+// parts/*.obj, parts.vdb, skeleton.json and energy.csv; returns report.json `parts`.
+json writeDesignFiles(const OutputFolder& out, const tf::PreparedScene& ps, const tf::RunResult& d,
+                      const Provenance& pv, std::vector<std::string>& files) {
+    std::filesystem::create_directories(out.path("parts"));
+    json partList = json::array();
+    for (size_t i = 0; i < d.names.size(); ++i) {
+        const std::string file = "parts/" + d.names[i] + ".obj";
+        tf::io::writeObj(out.path(file), d.parts.meshes[i], "transformable part '" + d.names[i] + "' in source coordinates");
+        files.push_back(file);
+        partList.push_back({{"bone", d.names[i]},
+                            {"file", file},
+                            {"volume", d.refined.labeling.volume(i, d.refined.kept)},
+                            {"triangles", d.parts.meshes[i].triangles.size()}});
+    }
+    tf::io::writePartsVdb(out.path("parts.vdb"), d.parts, d.names,
+                          {{"transformable_version", pv.version}, {"scene", ps.scene.name}, {"seed", std::to_string(d.seed)}});
+    files.push_back("parts.vdb");
+    const json skel = {{"optimized", tf::io::skeletonToJson(d.segmentation.skeleton)},
+                       {"target", tf::io::skeletonToJson(ps.prepared.target)},
+                       {"embedded", tf::io::skeletonToJson(ps.prepared.embedded)}};
+    writeText(out.path("skeleton.json"), skel.dump(2) + "\n");
+    files.push_back("skeleton.json");
+    std::string csv = "iteration,energy,best,temperature,accepted,candidate\n";
+    for (const auto& row : d.segmentation.history)
+        csv += std::to_string(row.iteration) + "," + csvNumber(row.energy) + "," + csvNumber(row.best) + "," +
+               csvNumber(row.temperature) + "," + (row.accepted ? "1" : "0") + "," + csvNumber(row.candidate) + "\n";
+    writeText(out.path("energy.csv"), csv);
+    files.push_back("energy.csv");
+    return partList;
+}
+
+// transformation.glb, source.glb, transformed.glb and target.glb; returns report.json `poses`
+// and the bytes the viewer embeds (the animation, the target).
+json writeGlbFiles(const OutputFolder& out, const tf::PreparedScene& ps, const tf::RunResult& d, const Provenance& pv,
+                   std::vector<std::string>& files, std::string& animationBytes, std::string& targetBytes) {
+    const tf::Animation& anim = d.animation;
+    std::vector<tf::io::GltfPart> gparts;
+    for (size_t i = 0; i < d.names.size(); ++i) {
+        tf::io::GltfPart gp;
+        gp.name = d.names[i];
+        gp.mesh = d.parts.meshes[i];
+        gp.pivot = d.tree.parts[i].pivot;
+        gp.colour = tf::io::partColour(i);
+        gparts.push_back(gp);
+    }
+    auto readBytes = [](const std::string& path) {
+        std::ifstream f(path, std::ios::binary);
+        return std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+    };
+    tf::io::writeGlb(out.path("transformation.glb"), gparts, anim.times, anim.poses, pv.gltf);
+    files.push_back("transformation.glb");
+    animationBytes = readBytes(out.path("transformation.glb"));
+    // Static models: the coloured parts in place, and the transformed model.
+    tf::io::writeGlb(out.path("source.glb"), gparts, {}, {}, pv.gltf);
+    std::vector<tf::io::GltfPart> moved = gparts;
+    for (size_t i = 0; i < moved.size(); ++i) {
+        const tf::RigidTransform& t = d.refined.transforms[i];
+        moved[i].mesh.transform(tf::Affine{{{{t.rotation[0][0], t.rotation[1][0], t.rotation[2][0]},
+                                             {t.rotation[0][1], t.rotation[1][1], t.rotation[2][1]},
+                                             {t.rotation[0][2], t.rotation[1][2], t.rotation[2][2]}}},
+                                           t.translation});
+        moved[i].pivot = t.apply(moved[i].pivot);
+    }
+    tf::io::writeGlb(out.path("transformed.glb"), moved, {}, {}, pv.gltf);
+    files.push_back("source.glb");
+    files.push_back("transformed.glb");
+    // The prepared target model (scaled, turned and aligned like the skeleton), in the frame
+    // of transformed.glb: to judge the design against, and the viewer's ghost.
+    if (ps.inputs.hasTargetModel) {
+        tf::io::GltfPart tp;
+        tp.name = "target";
+        tp.mesh = ps.prepared.targetModel;
+        tp.colour = {{0.7f, 0.7f, 0.7f, 1.0f}};
+        tf::io::writeGlb(out.path("target.glb"), {tp}, {}, {}, pv.gltf);
+        files.push_back("target.glb");
+        targetBytes = readBytes(out.path("target.glb"));
+    }
+    // Each node's TRS at the start and the end of the clip, for scripts that check a player.
+    json poseSource = json::object(), poseTransformed = json::object();
+    const glm::dmat3 C = tf::io::sourceToGltfMatrix(ps.scene.up);
+    auto trs = [&C](const tf::RigidTransform& w, const tf::Vec3& pivot) {
+        const tf::RigidTransform g = tf::io::inFrame(w, C);
+        const glm::dquat q = glm::normalize(glm::quat_cast(g.rotation));
+        return json{{"translation", vec(g.apply(C * pivot))}, {"rotation", {q.x, q.y, q.z, q.w}}};
+    };
+    for (size_t i = 0; i < d.names.size(); ++i) {
+        poseSource[d.names[i]] = trs(anim.poses.front()[i], d.tree.parts[i].pivot);
+        poseTransformed[d.names[i]] = trs(anim.poses.back()[i], d.tree.parts[i].pivot);
+    }
+    return {{"frame", "glTF: Y up, metres; node translation and XYZW rotation"},
+            {"source", poseSource},
+            {"transformed", poseTransformed}};
+}
+
+// masks.exr, preview.png, frames.png and viewer.html, by the Embree renderer.
+void writePictureFiles(const OutputFolder& out, const tf::PreparedScene& ps, const tf::RunResult& d,
+                       const Provenance& pv, const std::string& animationBytes, const std::string& targetBytes,
+                       bool quiet, std::vector<std::string>& files) {
+    const tf::Animation& anim = d.animation;
+    PosedParts posed;
+    posed.names = d.names;
+    for (size_t i = 0; i < d.names.size(); ++i) {
+        const auto c = tf::io::partColour(i);
+        posed.parts.meshes.push_back(d.parts.meshes[i]);
+        posed.parts.colours.push_back({{c[0], c[1], c[2]}});
+        posed.pivots.push_back(d.tree.parts[i].pivot);
+    }
+    posed.times = anim.times;
+    posed.poses = anim.poses;
+    posed.up = ps.scene.up;
+    writeMasks(out.path("masks.exr"), posed, "transformed", 640, 480, 9, pv.image);
+    files.push_back("masks.exr");
+    tf::io::writePng(out.path("preview.png"),
+                     tf::previewPicture(posed.parts, anim.poses.back(),
+                                        ps.inputs.hasTargetModel ? &ps.prepared.targetModel : nullptr,
+                                        tf::picturesOptionsFor(ps.scene.up)),
+                     pv.image);
+    files.push_back("preview.png");
+    tf::PicturesOptions sheet = tf::picturesOptionsFor(ps.scene.up);
+    sheet.panelWidth = sheet.panelHeight = 300;
+    sheet.samplesPerAxis = 2;
+    tf::io::writePng(out.path("frames.png"), tf::framesPicture(posed.parts, anim.times, anim.poses, posed.pivots, sheet),
+                     pv.image);
+    files.push_back("frames.png");
+    if (tf::io::viewerAvailable()) {
+        tf::io::writeViewerHtml(out.path("viewer.html"), animationBytes, ps.scene.name + ": transformable", targetBytes);
+        files.push_back("viewer.html");
+    } else if (!quiet) {
+        std::cerr << "transformable: note: built without node and npm, so no viewer.html" << std::endl;
+    }
+}
+
+// report.json `planning`.
+json planningJson(const tf::PreparedScene& ps, const tf::RunResult& d) {
+    const tf::Animation& anim = d.animation;
+    const tf::KinematicTree& tree = d.tree;
+    const std::vector<std::string>& names = d.names;
+    json order = json::array(), segments = json::array();
+    for (int g : anim.level1.order) order.push_back(tree.groups[size_t(g)].name);
+    for (const auto& gm : anim.groups) {
+        json allowed = json::array();
+        for (const auto& c : gm.allowedContacts)
+            allowed.push_back({{"parts", {names[size_t(c.a)], names[size_t(c.b)]}}, {"reason", c.reason()}});
+        segments.push_back({{"group", gm.part >= 0 ? gm.name + ":" + names[size_t(gm.part)] : gm.name},
+                            {"status", tf::toString(gm.status)},
+                            {"start", gm.start},
+                            {"end", gm.end},
+                            {"iterations", gm.iterations},
+                            {"collision_checks", gm.checks},
+                            {"tree_nodes", gm.nodes},
+                            {"waypoints", gm.waypoints},
+                            {"seconds", gm.seconds},
+                            {"attempts", gm.attempts},
+                            {"replans", gm.replans},
+                            {"allowed_contacts", allowed}});
+    }
+    json deferred = json::array(), split = json::array();
+    for (int g : anim.deferred) deferred.push_back(tree.groups[size_t(g)].name);
+    for (int g : anim.split) split.push_back(tree.groups[size_t(g)].name);
+    json planning = {{"groups", tree.groups.size()},
+                     {"order", order},
+                     {"deferred", deferred},
+                     {"split", split},
+                     {"tree_nodes", anim.level1.nodes},
+                     {"tree_edges", anim.level1.edges},
+                     {"level1_cost", anim.level1.pathCost},
+                     {"level1_seconds", anim.level1Seconds},
+                     {"level2_seconds", anim.level2Seconds},
+                     {"duration", anim.times.back()},
+                     {"time_limit_reached", anim.timeLimitReached},
+                     {"attempts", attemptsJson(anim)},
+                     {"keyframes", anim.times.size()},
+                     {"segments", segments},
+                     {"seconds", d.planSeconds}};
+    // The paper's own figure for this scene, when it is one of the paper's (PaperFigures.h).
+    if (const tf::PaperTable1Row* paper = tf::paperTable1(ps.scene.name)) planning["paper_level2_seconds"] = paper->level2Seconds;
+    return planning;
+}
+
+// report.json `inputs`.
+json inputsJson(const tf::PreparedScene& ps) {
+    const tf::Scene& scene = ps.scene;
+    const tf::VoxelizeResult& source = ps.source;
+    const tf::MeshDiagnostics& sd = source.diagnostics;
+    json inputs = {{"source", {{"file", scene.source},
+                               {"vertices", sd.vertices},
+                               {"triangles", sd.triangles},
+                               {"closed", sd.closed},
+                               {"shells", sd.shells},
+                               {"inside_test", tf::toString(source.solid.insideTest)},
+                               {"volume", source.solid.volume()}}},
+                   {"target", {{"skeleton", scene.target.skeleton},
+                               {"format", ps.inputs.targetFormat},
+                               {"bones", ps.prepared.target.realBoneCount()},
+                               {"virtual_bones", ps.prepared.target.virtualBoneCount()},
+                               {"model", scene.target.model}}},
+                   {"scale", ps.prepared.scale},
+                   {"ds", ps.prepared.ds},
+                   {"resolution", scene.resolution},
+                   {"voxel_size", source.solid.lattice.h},
+                   {"lattice_origin", {source.solid.lattice.origin.x, source.solid.lattice.origin.y, source.solid.lattice.origin.z}},
+                   {"voxels", source.solid.size()}};
+    inputs["source"]["fidelity"] = fidelityJson(ps.sourceFidelity);
+    if (ps.search.ran()) inputs["resolution_search"] = searchJson(ps.search, scene.resolutionAuto);
+    if (ps.inputs.hasTargetModel) {
+        inputs["target"]["model_vertices"] = ps.target.diagnostics.vertices;
+        inputs["target"]["model_inside_test"] = tf::toString(ps.target.solid.insideTest);
+        inputs["target"]["fidelity"] = fidelityJson(ps.targetFidelity);
+    }
+    return inputs;
+}
+
+// report.json `quality`.
+json qualityJson(const tf::DesignQuality& q) {
+    return {{"end_pose_overlap_fraction", q.endPoseOverlapFraction},
+            {"target_precision", q.targetPrecision},
+            {"target_recall", q.targetRecall},
+            {"target_iou", q.targetIou},
+            {"silhouette_iou", {{"front", q.silhouette.front}, {"side", q.silhouette.side}, {"top", q.silhouette.top}}},
+            {"parts_volume_fraction", q.partsVolumeFraction},
+            {"source_surface_kept", q.sourceSurfaceKept},
+            {"largest_part_fraction", q.largestPartFraction},
+            {"components_per_part", q.maxComponents},
+            {"components", q.componentsPerPart},
+            {"self_collision_fraction", q.endPoseOverlapFraction * q.partsVolumeFraction}};
+}
+
+// report.json `designs`: every design runDesign tried, and `restarts` with --restarts.
+void addDesignTries(json& report, const tf::RunResult& d, uint64_t firstSeed, int restarts) {
+    json tries = json::array(), scores = json::array();
+    for (const tf::DesignTry& t : d.tries) {
+        json j = {{"seed", t.seed}, {"score", t.score}, {"redesign", t.redesign}, {"kept", t.kept}};
+        if (t.planned) j["colliding_samples"] = t.collidingSamples;
+        tries.push_back(j);
+        if (!t.redesign) scores.push_back({{"seed", t.seed}, {"score", t.score}});
+    }
+    report["designs"] = tries;
+    if (restarts > 1)
+        report["restarts"] = {{"count", restarts}, {"first_seed", firstSeed}, {"chosen_seed", d.seed}, {"scores", scores}};
+}
+
+}  // namespace
+
+int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
+    using clock = std::chrono::steady_clock;
+    const auto t0 = clock::now();
+    auto since = [](clock::time_point t) { return std::chrono::duration<double>(clock::now() - t).count(); };
+    tf::Scene scene = sceneFromArgs(a);
+    const tf::SegmentMethod method = tf::parseSegmentMethod(a.method);
     const unsigned without = tf::parseTerms(a.without, "--without");
     // --threads (or a manifest's "threads"), else SLURM_CPUS_PER_TASK, else all cores (0).
     const int threadCap = a.threads > 0 ? a.threads : threadsFromEnvironment();
@@ -189,343 +491,66 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
     scene.resolution = ps.scene.resolution;                      // the one chosen, with --resolution auto
     printPrepared(ps, a.quiet);
     out.open();
-    const tf::io::SceneInputs& in = ps.inputs;
-    const tf::PrepareResult& prep = ps.prepared;
-    const tf::VoxelizeResult& source = ps.source;
-    const tf::VoxelizeResult& target = ps.target;
-    const tf::SegmentInput si = ps.segmentInput();
-    tf::SegmentOptions so;
-    so.objective.weights = tf::effectiveWeights(scene);
-    so.objective.up = scene.up == "z" ? tf::Vec3(0, 0, 1) : tf::Vec3(0, 1, 0);
-    so.objective.volume = scene.volume;
-    so.objective.terms = tf::AllTerms & ~without;
-    so.objective.sites = scene.sites;
-    so.method = method;
-    so.maxIterations = scene.annealing.maxIterations;
-    so.energyThreshold = scene.annealing.energyThreshold;
-    so.seed = scene.annealing.seed;
-    so.moveRadius = scene.annealing.moveRadius;
-    // --time-limit covers the whole run: annealing gets what loading left, planning the rest.
-    auto remaining = [&] { return std::max(1e-3, a.timeLimit - since(t0)); };
-    so.timeLimitSeconds = a.timeLimit > 0.0 ? remaining() : 0.0;
-    double lastPrint = -1.0;
-    so.progress = [&](const tf::SegmentProgress& p) {
-        if (!a.quiet && (p.seconds - lastPrint >= 0.25 || p.iteration == p.maxIterations)) {
-            lastPrint = p.seconds;
-            const double eta = p.seconds / double(p.iteration) * double(p.maxIterations - p.iteration);
-            std::fprintf(stderr, "\rsegment: iteration %lld/%lld  energy %.4f  best %.4f  temperature %.3f  ETA %.0f s   ",
-                         p.iteration, p.maxIterations, p.energy, p.best, p.temperature, eta);
-            std::fflush(stderr);
-        }
-        return !gInterrupted.load();
-    };
-    // The second level: per-voxel labels, hollow parts (Refine.h). Everything below takes
-    // part shape from its result.
-    const tf::RefineOptions ro = tf::refineOptionsFor(scene.refine, scene.hollowVoxels);
-    tf::QualityInput qi;
-    qi.source = &source.solid;
-    qi.target = si.target;
-    qi.leftRight = prep.plane.normal;
-    qi.up = scene.up == "z" ? tf::Vec3(0, 0, 1) : tf::Vec3(0, 1, 0);
-    // --restarts N: N seeds from the scene's, each segmented and refined; the design that
-    // scores best (mean of the front and side silhouette IoU, less twice the end-pose overlap;
-    // without a target, the least overlap) is kept, the first on ties.
-    const int restarts = std::max(1, a.restarts);
-    const uint64_t firstSeed = scene.annealing.seed;
-    tf::SegmentResult r;
-    tf::RefineResult refined;
-    tf::DesignQuality quality;
-    json restartScores = json::array();
-    double bestScore = -std::numeric_limits<double>::infinity();
-    for (int k = 0; k < restarts; ++k) {
-        so.seed = firstSeed + uint64_t(k);
-        tf::SegmentResult rk = tf::segment(si, so);
-        if (!a.quiet && so.method == tf::SegmentMethod::Annealing) std::fprintf(stderr, "\n");
-        if (rk.status == tf::SegmentStatus::Cancelled) {
-            std::cerr << "transformable: interrupted; nothing written" << std::endl;
-            return 130;
-        }
-        tf::RefineResult fk = tf::refineScene(ps, rk, ro);
-        qi.kept = &fk.kept;
-        qi.labeling = &fk.labeling;
-        qi.transforms = fk.transforms;
-        const tf::DesignQuality qk = tf::measureDesign(qi);
-        const double score = si.target ? 0.5 * (qk.silhouette.front + qk.silhouette.side) - 2.0 * qk.endPoseOverlapFraction
-                                       : -qk.endPoseOverlapFraction;
-        restartScores.push_back({{"seed", so.seed}, {"score", score}});
-        if (score > bestScore) {
-            bestScore = score;
-            r = std::move(rk);
-            refined = std::move(fk);
-            quality = qk;
-            scene.annealing.seed = so.seed;
-        }
-    }
-    so.seed = scene.annealing.seed;
-    const tf::Solid& kept = refined.kept;
-    const tf::Labeling& labeling = refined.labeling;
-    if (!a.quiet && ro.method != tf::RefineMethod::None)
-        std::cerr << "refine: energy " << refined.energyStart << " -> " << refined.energyEnd << " in " << refined.sweeps
-                  << " sweeps, " << refined.changed << " voxels changed, " << refined.leftOut << " left out, "
-                  << refined.seconds << " s" << std::endl;
 
-    // Outputs.
-    const auto t3 = clock::now();
-    // Voronoi labels keep their exact bisector cuts; refined labels and the naive method's
-    // blocks are cut along their label masks.
-    tf::ObjectiveOptions siteOptions = so.objective;
-    siteOptions.terms = 0;  // only the sites are wanted: no term's tables built
-    tf::Objective sitesOf(source.solid, si.target, prep.target, prep.plane, prep.ds, siteOptions);
-    const std::vector<tf::Site> voronoiSites = sitesOf.sites(r.skeleton);
-    const bool voronoi = ro.method == tf::RefineMethod::None && so.method == tf::SegmentMethod::Annealing;
-    const tf::PartExtraction parts =
-        tf::extractParts(kept, labeling, voronoi ? &voronoiSites : nullptr, tf::ExtractOptions{scene.kerfVoxels, 3});
-    std::filesystem::create_directories(out.path("parts"));
-    std::vector<std::string> names, files;
-    json partList = json::array();
-    for (size_t i = 0; i < r.bones.size(); ++i) {
-        const std::string& bone = r.skeleton.bones[size_t(r.bones[i])].name;
-        names.push_back(bone);
-        const std::string file = "parts/" + bone + ".obj";
-        tf::io::writeObj(out.path(file), parts.meshes[i], "transformable part '" + bone + "' in source coordinates");
-        files.push_back(file);
-        partList.push_back({{"bone", bone},
-                            {"file", file},
-                            {"volume", labeling.volume(i, kept)},
-                            {"triangles", parts.meshes[i].triangles.size()}});
+    ProgressLine progress(a.quiet);
+    tf::RunOptions ro;
+    ro.method = method;
+    ro.terms = tf::AllTerms & ~without;
+    ro.restarts = std::max(1, a.restarts);
+    ro.plan = plan;
+    // --time-limit covers the whole run: annealing gets what loading left, planning the rest.
+    ro.timeLimitSeconds = a.timeLimit > 0.0 ? std::max(1e-3, a.timeLimit - since(t0)) : 0.0;
+    ro.progress = [&progress](const tf::SegmentProgress& p) { return progress.segment(p); };
+    ro.cancelled = [] { return gInterrupted.load(); };
+    ro.log = [&progress](const std::string& line) { progress.line(line); };
+    const uint64_t firstSeed = scene.annealing.seed;
+    const tf::RunResult d = tf::runDesign(ps, ro);
+    if (d.status == tf::RunStatus::Cancelled || gInterrupted) {
+        progress.line("");
+        std::cerr << "transformable: interrupted; nothing written" << std::endl;
+        return 130;
     }
-    const std::string version = std::string(TRANSFORMABLE_VERSION) + "+" + TRANSFORMABLE_GIT_COMMIT;
-    tf::io::writePartsVdb(out.path("parts.vdb"), parts, names,
-                          {{"transformable_version", version},
-                           {"scene", scene.name},
-                           {"seed", std::to_string(scene.annealing.seed)}});
-    files.push_back("parts.vdb");
-    json skel = {{"optimized", tf::io::skeletonToJson(r.skeleton)}, {"target", tf::io::skeletonToJson(prep.target)},
-                 {"embedded", tf::io::skeletonToJson(prep.embedded)}};
-    writeText(out.path("skeleton.json"), skel.dump(2) + "\n");
-    files.push_back("skeleton.json");
-    std::string csv = "iteration,energy,best,temperature,accepted,candidate\n";
-    for (const auto& row : r.history)
-        csv += std::to_string(row.iteration) + "," + csvNumber(row.energy) + "," + csvNumber(row.best) + "," +
-               csvNumber(row.temperature) + "," + (row.accepted ? "1" : "0") + "," + csvNumber(row.candidate) + "\n";
-    writeText(out.path("energy.csv"), csv);
-    files.push_back("energy.csv");
-    const double extractSeconds = since(t3);
+    scene.annealing.seed = d.seed;  // the design kept: the report's scene reproduces it
+
+    const auto t3 = clock::now();
+    const Provenance pv = provenanceOf(scene, method);
+    std::vector<std::string> files;
+    const json partList = writeDesignFiles(out, ps, d, pv, files);
+    const double extractSeconds = d.extractSeconds + since(t3);
 
     json planning, check, poses;
     double picturesSeconds = 0.0;
-    bool collisionFree = true;
     if (plan) {
-        const auto t4 = clock::now();
-        const tf::KinematicTree tree = tf::buildKinematics(r.skeleton, r.bones, refined.transforms);
-        // The planner plans with the check's own test on the exported part meshes (decision 12).
-        const tf::CheckSolids checkParts = tf::voxelizeParts(parts.meshes, source.solid.lattice, refined.leftOut > 0, names);
-        if (!a.quiet)
-            for (int i : checkParts.thin) std::cerr << "check: note: part " << names[size_t(i)] << " is thinner than a voxel; it is not probed" << std::endl;
-        const auto checker = tf::makeCheckChecker(checkParts.solids);
-        tf::AnimateOptions ao = tf::animateOptionsFor(ps, scene.annealing.seed);
-        ao.planner.cancelled = [] { return gInterrupted.load(); };
-        if (a.timeLimit > 0.0) ao.timeLimitSeconds = remaining();
-        if (!a.quiet) std::cerr << "plan: " << tree.groups.size() << " joint groups" << std::endl;
-        const tf::Animation anim = tf::animate(tree, *checker, kept, labeling, ao);
-        if (anim.cancelled || gInterrupted) {
-            std::cerr << "transformable: interrupted; nothing written" << std::endl;
-            return 130;
-        }
-        if (!a.quiet && anim.attempts.size() > 1)
-            std::cerr << "plan: " << anim.attempts.size() << " attempts (colliding samples "
-                      << anim.attempts.front().collidingSamples << " in the first), kept attempt " << anim.kept + 1
-                      << " with " << anim.attempts[size_t(anim.kept)].collidingSamples << std::endl;
-        std::vector<tf::io::GltfPart> gparts;
-        std::vector<tf::Vec3> pivots;
-        for (size_t i = 0; i < r.bones.size(); ++i) {
-            tf::io::GltfPart gp;
-            gp.name = names[i];
-            gp.mesh = parts.meshes[i];
-            gp.pivot = tree.parts[i].pivot;
-            gp.colour = tf::io::partColour(i);
-            gparts.push_back(gp);
-            pivots.push_back(gp.pivot);
-        }
-        const json provenance = {{"generator", "transformable " + version},
-                             {"scene", scene.name},
-                             {"seed", scene.annealing.seed},
-                             {"resolution", scene.resolution},
-                             {"volume", tf::toString(scene.volume)},
-                             {"method", tf::toString(method)}};
-        json extras = provenance;
-        if (scene.up != "y") extras["source_to_gltf"] = tf::io::sourceToGltf(scene.up);
-        tf::io::writeGlb(out.path("transformation.glb"), gparts, anim.times, anim.poses, extras);
-        files.push_back("transformation.glb");
-        // Static models: the coloured parts in place, and the transformed model.
-        tf::io::writeGlb(out.path("source.glb"), gparts, {}, {}, extras);
-        std::vector<tf::io::GltfPart> moved = gparts;
-        for (size_t i = 0; i < moved.size(); ++i) {
-            const tf::RigidTransform& t = refined.transforms[i];
-            moved[i].mesh.transform(tf::Affine{{{{t.rotation[0][0], t.rotation[1][0], t.rotation[2][0]},
-                                                 {t.rotation[0][1], t.rotation[1][1], t.rotation[2][1]},
-                                                 {t.rotation[0][2], t.rotation[1][2], t.rotation[2][2]}}},
-                                               t.translation});
-            moved[i].pivot = t.apply(moved[i].pivot);
-        }
-        tf::io::writeGlb(out.path("transformed.glb"), moved, {}, {}, extras);
-        files.push_back("source.glb");
-        files.push_back("transformed.glb");
-        // The prepared target model (scaled, turned and aligned like the skeleton), in the
-        // frame of transformed.glb: to judge the design against, and the viewer's ghost.
-        std::string targetBytes;
-        if (in.hasTargetModel) {
-            tf::io::GltfPart tp;
-            tp.name = "target";
-            tp.mesh = prep.targetModel;
-            tp.colour = {{0.7f, 0.7f, 0.7f, 1.0f}};
-            tf::io::writeGlb(out.path("target.glb"), {tp}, {}, {}, extras);
-            files.push_back("target.glb");
-            std::ifstream tglb(out.path("target.glb"), std::ios::binary);
-            targetBytes.assign((std::istreambuf_iterator<char>(tglb)), std::istreambuf_iterator<char>());
-        }
-        // Each node's TRS at the start and the end of the clip, for scripts that check a player.
-        json poseSource = json::object(), poseTransformed = json::object();
-        const glm::dmat3 C = tf::io::sourceToGltfMatrix(scene.up);
-        auto trs = [&C](const tf::RigidTransform& w, const tf::Vec3& pivot) {
-            const tf::RigidTransform g = tf::io::inFrame(w, C);
-            const glm::dquat q = glm::normalize(glm::quat_cast(g.rotation));
-            return json{{"translation", vec(g.apply(C * pivot))}, {"rotation", {q.x, q.y, q.z, q.w}}};
-        };
-        for (size_t i = 0; i < names.size(); ++i) {
-            poseSource[names[i]] = trs(anim.poses.front()[i], pivots[i]);
-            poseTransformed[names[i]] = trs(anim.poses.back()[i], pivots[i]);
-        }
-        poses = {{"frame", "glTF: Y up, metres; node translation and XYZW rotation"},
-                 {"source", poseSource},
-                 {"transformed", poseTransformed}};
-        // Part masks and pictures, by the Embree renderer.
+        std::string animationBytes, targetBytes;
+        poses = writeGlbFiles(out, ps, d, pv, files, animationBytes, targetBytes);
         const auto t5 = clock::now();
-        Design design;
-        design.names = names;
-        for (size_t i = 0; i < names.size(); ++i) {
-            design.parts.meshes.push_back(parts.meshes[i]);
-            design.parts.colours.push_back({{gparts[i].colour[0], gparts[i].colour[1], gparts[i].colour[2]}});
-        }
-        design.pivots = pivots;
-        design.times = anim.times;
-        design.poses = anim.poses;
-        design.up = scene.up;
-        std::map<std::string, std::string> meta = {{"transformable/version", version},
-                                                   {"transformable/scene", scene.name},
-                                                   {"transformable/seed", std::to_string(scene.annealing.seed)},
-                                                   {"transformable/options", provenance.dump()}};
-        writeMasks(out.path("masks.exr"), design, "transformed", 640, 480, 9, meta);
-        files.push_back("masks.exr");
-        tf::io::writePng(out.path("preview.png"),
-                         tf::previewPicture(design.parts, anim.poses.back(), in.hasTargetModel ? &prep.targetModel : nullptr,
-                                            tf::picturesOptionsFor(scene.up)),
-                         meta);
-        files.push_back("preview.png");
-        tf::PicturesOptions sheet = tf::picturesOptionsFor(scene.up);
-        sheet.panelWidth = sheet.panelHeight = 300;
-        sheet.samplesPerAxis = 2;
-        tf::io::writePng(out.path("frames.png"), tf::framesPicture(design.parts, anim.times, anim.poses, pivots, sheet), meta);
-        files.push_back("frames.png");
-        if (tf::io::viewerAvailable()) {
-            std::ifstream glb(out.path("transformation.glb"), std::ios::binary);
-            const std::string bytes((std::istreambuf_iterator<char>(glb)), std::istreambuf_iterator<char>());
-            tf::io::writeViewerHtml(out.path("viewer.html"), bytes, scene.name + ": transformable", targetBytes);
-            files.push_back("viewer.html");
-        } else if (!a.quiet) {
-            std::cerr << "transformable: note: built without node and npm, so no viewer.html" << std::endl;
-        }
+        writePictureFiles(out, ps, d, pv, animationBytes, targetBytes, a.quiet, files);
         picturesSeconds = since(t5);
-        json order = json::array(), segments = json::array();
-        for (int g : anim.level1.order) order.push_back(tree.groups[size_t(g)].name);
-        for (const auto& gm : anim.groups) {
-            json allowed = json::array();
-            for (const auto& c : gm.allowedContacts)
-                allowed.push_back({{"parts", {names[size_t(c.a)], names[size_t(c.b)]}}, {"reason", c.reason()}});
-            segments.push_back({{"group", gm.part >= 0 ? gm.name + ":" + names[size_t(gm.part)] : gm.name},
-                                {"status", tf::toString(gm.status)},
-                                {"start", gm.start},
-                                {"end", gm.end},
-                                {"iterations", gm.iterations},
-                                {"collision_checks", gm.checks},
-                                {"tree_nodes", gm.nodes},
-                                {"waypoints", gm.waypoints},
-                                {"seconds", gm.seconds},
-                                {"attempts", gm.attempts},
-                                {"replans", gm.replans},
-                                {"allowed_contacts", allowed}});
-        }
-        json deferred = json::array();
-        for (int g : anim.deferred) deferred.push_back(tree.groups[size_t(g)].name);
-        json split = json::array();
-        for (int g : anim.split) split.push_back(tree.groups[size_t(g)].name);
-        planning = {{"groups", tree.groups.size()},
-                    {"order", order},
-                    {"deferred", deferred},
-                    {"split", split},
-                    {"tree_nodes", anim.level1.nodes},
-                    {"tree_edges", anim.level1.edges},
-                    {"level1_cost", anim.level1.pathCost},
-                    {"level1_seconds", anim.level1Seconds},
-                    {"level2_seconds", anim.level2Seconds},
-                    {"duration", anim.times.back()},
-                    {"time_limit_reached", anim.timeLimitReached},
-                    {"attempts", attemptsJson(anim)},
-                    {"keyframes", anim.times.size()},
-                    {"segments", segments},
-                    {"seconds", since(t4)}};
-        // The paper's own figure for this scene, when it is one of the paper's (PaperFigures.h).
-        if (const tf::PaperTable1Row* paper = tf::paperTable1(scene.name)) planning["paper_level2_seconds"] = paper->level2Seconds;
-        // Checked by voxel probes on the animation as a glTF player samples it (decision 13).
-        const tf::CheckResult& c = anim.check;  // animate's own check of the animation it kept
-        check = checkJson(c, names, "voxel probes of the part meshes voxelized again, one voxel layer peeled off each part");
+        planning = planningJson(ps, d);
+        // Checked by voxel probes on the animation as a glTF player samples it (decision 13):
+        // animate's own check of the animation it kept.
+        const tf::CheckResult& c = d.animation.check;
+        check = checkJson(c, d.names, "voxel probes of the part meshes voxelized again, one voxel layer peeled off each part");
         // The end pose measured honestly, with no pair excused (docs/design.md decision 12).
-        const tf::PoseOverlap endPose = tf::measurePoseOverlap(checkParts.solids, anim.poses.back());
-        addEndPose(check, endPose);
-        if (!a.quiet && endPose.maxPenetrationVoxels > 1.0)
+        addEndPose(check, d.endPose);
+        if (!a.quiet && d.endPose.maxPenetrationVoxels > 1.0)
             std::cerr << "transformable: warning: " << a.out << ": the transformed pose overlaps: "
-                      << 100.0 * endPose.overlapFraction << " % of the part volume lies inside another part, up to "
-                      << endPose.maxPenetrationVoxels << " voxels deep (see check)"
-                      << std::endl;
-        collisionFree = c.collisionFree;
-        if (!a.quiet)
-            std::cerr << "plan: order " << order.dump() << ", level 2 " << anim.level2Seconds << " s; check: "
-                      << checkSummary(c)
-                      << " over " << c.framesChecked << " frames" << std::endl;
+                      << 100.0 * d.endPose.overlapFraction << " % of the part volume lies inside another part, up to "
+                      << d.endPose.maxPenetrationVoxels << " voxels deep (see check)" << std::endl;
+        std::ostringstream line;
+        line << "plan: order " << planning["order"].dump() << ", level 2 " << d.animation.level2Seconds
+             << " s; check: " << checkSummary(c) << " over " << c.framesChecked << " frames";
+        progress.line(line.str());
     }
 
+    const tf::SegmentResult& r = d.segmentation;
     json report;
     json command = json::array();
     for (int i = 0; i < argc; ++i) command.push_back(argv[i]);
     report["transformable"] = {{"version", TRANSFORMABLE_VERSION}, {"git_commit", TRANSFORMABLE_GIT_COMMIT},
                                {"command", command}};
     report["scene"] = tf::io::sceneToJson(scene);
-    const tf::MeshDiagnostics& sd = source.diagnostics;
-    report["inputs"] = {{"source", {{"file", scene.source},
-                                    {"vertices", sd.vertices},
-                                    {"triangles", sd.triangles},
-                                    {"closed", sd.closed},
-                                    {"shells", sd.shells},
-                                    {"inside_test", tf::toString(source.solid.insideTest)},
-                                    {"volume", source.solid.volume()}}},
-                        {"target", {{"skeleton", scene.target.skeleton},
-                                    {"format", in.targetFormat},
-                                    {"bones", prep.target.realBoneCount()},
-                                    {"virtual_bones", prep.target.virtualBoneCount()},
-                                    {"model", scene.target.model}}},
-                        {"scale", prep.scale},
-                        {"ds", prep.ds},
-                        {"resolution", scene.resolution},
-                        {"voxel_size", source.solid.lattice.h},
-                        {"lattice_origin", {source.solid.lattice.origin.x, source.solid.lattice.origin.y, source.solid.lattice.origin.z}},
-                        {"voxels", source.solid.size()}};
-    report["inputs"]["source"]["fidelity"] = fidelityJson(ps.sourceFidelity);
-    if (ps.search.ran()) report["inputs"]["resolution_search"] = searchJson(ps.search, scene.resolutionAuto);
-    if (in.hasTargetModel) {
-        report["inputs"]["target"]["model_vertices"] = target.diagnostics.vertices;
-        report["inputs"]["target"]["model_inside_test"] = tf::toString(target.solid.insideTest);
-        report["inputs"]["target"]["fidelity"] = fidelityJson(ps.targetFidelity);
-    }
+    report["inputs"] = inputsJson(ps);
     report["options"] = {{"method", tf::toString(method)},
                          {"seed", scene.annealing.seed},
                          {"iterations", scene.annealing.maxIterations},
@@ -547,24 +572,11 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
                               {"initial_energy", r.initialEnergy}};
     if (const tf::PaperTable1Row* paper = tf::paperTable1(scene.name))
         report["segmentation"]["paper_seconds_per_iteration"] = paper->secondsPerIteration;
-    report["quality"] = {{"end_pose_overlap_fraction", quality.endPoseOverlapFraction},
-                         {"target_precision", quality.targetPrecision},
-                         {"target_recall", quality.targetRecall},
-                         {"target_iou", quality.targetIou},
-                         {"silhouette_iou", {{"front", quality.silhouette.front},
-                                             {"side", quality.silhouette.side},
-                                             {"top", quality.silhouette.top}}},
-                         {"parts_volume_fraction", quality.partsVolumeFraction},
-                         {"source_surface_kept", quality.sourceSurfaceKept},
-                         {"largest_part_fraction", quality.largestPartFraction},
-                         {"components_per_part", quality.maxComponents},
-                         {"components", quality.componentsPerPart},
-                         {"self_collision_fraction", quality.endPoseOverlapFraction * quality.partsVolumeFraction}};
-    if (restarts > 1)
-        report["restarts"] = {{"count", restarts}, {"first_seed", firstSeed}, {"chosen_seed", scene.annealing.seed},
-                              {"scores", restartScores}};
+    report["quality"] = qualityJson(d.quality);
+    addDesignTries(report, d, firstSeed, ro.restarts);
+    const tf::RefineResult& refined = d.refined;
     report["refinement"] = {{"method", tf::toString(scene.refine)},
-                            {"hollow_voxels", ro.hollowVoxels},
+                            {"hollow_voxels", tf::refineOptionsFor(scene.refine, scene.hollowVoxels).hollowVoxels},
                             {"energy_start", refined.energyStart},
                             {"energy_end", refined.energyEnd},
                             {"sweeps", refined.sweeps},
@@ -585,7 +597,7 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
     report["files"] = files;
     writeText(out.path("report.json"), report.dump(2) + "\n");
     out.commit();
-    if (!collisionFree) {
+    if (plan && !d.collisionFree()) {
         std::cerr << "transformable: error: " << a.out << ": the animation is not collision-free (see check in report.json)" << std::endl;
         return 1;
     }

@@ -109,6 +109,10 @@ int main(int argc, char** argv) {
                       "try this many seeds (the scene's seed and the next ones) and keep the design whose silhouettes "
                       "match the target best (report.json restarts)")
             ->check(CLI::Range(1, 1000));
+        c->add_option("--redesigns", sargs.redesigns,
+                      "with run: while no planning attempt is collision-free, design again from another seed this many "
+                      "times at most (report.json designs; default: the scene's planning.redesigns)")
+            ->check(CLI::Range(0, 100));
         c->add_option("--hollow", sargs.hollow,
                       "parts may be hollow deeper than this many voxels below the surface; -1: solid (default: the scene's)")
             ->check(CLI::Range(-1.0, 1000.0));

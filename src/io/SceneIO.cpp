@@ -132,7 +132,7 @@ Scene readScene(std::istream& in, const std::string& file, const std::string& ba
     }
     if (top.has("planning")) {
         const JsonObject p = top.object("planning");
-        p.allowOnly({"eps_rotation_deg", "eps_length", "fps", "max_expansions", "attempts"});
+        p.allowOnly({"eps_rotation_deg", "eps_length", "fps", "max_expansions", "attempts", "redesigns"});
         s.planning.epsRotationDeg = p.number("eps_rotation_deg", s.planning.epsRotationDeg);
         positive(p, "eps_rotation_deg", s.planning.epsRotationDeg, 180.0);
         s.planning.epsLength = p.number("eps_length", s.planning.epsLength);
@@ -141,6 +141,7 @@ Scene readScene(std::istream& in, const std::string& file, const std::string& ba
         positive(p, "fps", s.planning.fps, 1000.0);
         s.planning.maxExpansions = p.integer("max_expansions", s.planning.maxExpansions, 1, 100000000);
         s.planning.attempts = int(p.integer("attempts", s.planning.attempts, 1, 100));
+        s.planning.redesigns = int(p.integer("redesigns", s.planning.redesigns, 0, 100));
     }
     return s;
 }
@@ -187,7 +188,8 @@ json sceneToJson(const Scene& s) {
                      {"eps_length", s.planning.epsLength},
                      {"fps", s.planning.fps},
                      {"max_expansions", s.planning.maxExpansions},
-                     {"attempts", s.planning.attempts}};
+                     {"attempts", s.planning.attempts},
+                     {"redesigns", s.planning.redesigns}};
     return j;
 }
 

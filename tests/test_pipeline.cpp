@@ -1,0 +1,145 @@
+// runDesign (Pipeline.h): the pipeline after prepareScene, as `run` and the benchmarks call it.
+// The car-robot at resolution 40 with 400 iterations keeps each design to a few seconds.
+#include "transformable/Pipeline.h"
+#include "transformable/io/SceneIO.h"
+
+#include <gtest/gtest.h>
+
+#include <glm/gtc/quaternion.hpp>
+
+#include <set>
+#include <string>
+
+using namespace transformable;
+
+namespace {
+
+PreparedScene carAt40(int redesigns) {
+    Scene sc = io::readScene(std::string(TRANSFORMABLE_SOURCE_DIR) + "/scenes/car-robot/scene.json");
+    sc.resolution = 40;
+    sc.annealing.maxIterations = 400;
+    sc.planning.redesigns = redesigns;
+    PrepareSceneOptions po;
+    po.fidelity = false;
+    return prepareScene(sc, po);
+}
+
+// Sends every joint round a half turn: the parts swing through their neighbours.
+JointPlan detour(const JointProblem& p, const PlannerOptions&) {
+    JointPlan plan;
+    plan.status = PlanStatus::Approximate;
+    JointState away = p.start;
+    away.rotation = glm::normalize(glm::angleAxis(3.0, glm::dvec3(1.0, 0.0, 0.0)) * p.start.rotation);
+    plan.path = {p.start, away, p.goal};
+    return plan;
+}
+
+// The design alone (no planning) of one seed.
+RunResult designOf(const PreparedScene& ps, uint64_t seed) {
+    PreparedScene one = ps;
+    one.scene.annealing.seed = seed;
+    RunOptions o;
+    o.plan = false;
+    return runDesign(one, o);
+}
+
+}  // namespace
+
+TEST(Pipeline, RedesignSeedsAreDistinctAndExactInJson) {
+    std::set<uint64_t> seen;
+    for (uint64_t seed : {0ull, 1ull, 2ull, 7ull, (1ull << 53) - 1})
+        for (int k = 1; k <= 20; ++k) {
+            const uint64_t s = redesignSeed(seed, k);
+            EXPECT_LT(s, 1ull << 53);
+            EXPECT_TRUE(seen.insert(s).second) << seed << " " << k;
+        }
+    EXPECT_EQ(redesignSeed(1, 1), redesignSeed(1, 1));
+}
+
+// --restarts: every seed is designed and scored; the best is kept, and it is the design that
+// seed makes alone, so the report's seed reproduces it.
+TEST(Pipeline, RestartsKeepTheBestScoringDesignOfItsSeed) {
+    const PreparedScene ps = carAt40(0);
+    RunOptions o;
+    o.plan = false;
+    o.restarts = 3;
+    const RunResult r = runDesign(ps, o);
+    ASSERT_EQ(r.status, RunStatus::Done);
+    ASSERT_EQ(r.tries.size(), 3u);
+    size_t best = 0;
+    for (size_t k = 0; k < r.tries.size(); ++k) {
+        EXPECT_EQ(r.tries[k].seed, 1u + k);
+        EXPECT_FALSE(r.tries[k].redesign);
+        EXPECT_FALSE(r.tries[k].planned);
+        if (r.tries[k].score > r.tries[best].score) best = k;
+    }
+    for (size_t k = 0; k < r.tries.size(); ++k) EXPECT_EQ(r.tries[k].kept, k == best);
+    EXPECT_EQ(r.seed, r.tries[best].seed);
+    EXPECT_DOUBLE_EQ(designScore(r.quality, true), r.tries[best].score);
+    const RunResult alone = designOf(ps, r.seed);
+    EXPECT_EQ(alone.refined.labeling.dense, r.refined.labeling.dense);
+    EXPECT_EQ(alone.parts.meshes.size(), r.parts.meshes.size());
+    EXPECT_TRUE(r.animation.poses.empty()) << "no planning without plan";
+}
+
+// While no planning attempt is collision-free, the design is made again from redesignSeed;
+// the first free design is kept, else the one with the fewest colliding samples.
+TEST(Pipeline, DesignsThatCannotBeAnimatedAreMadeAgain) {
+    // Every design detours: all three are planned and collide; the fewest is kept.
+    {
+        const PreparedScene ps = carAt40(2);
+        RunOptions o;
+        o.planJointWith = detour;
+        const RunResult r = runDesign(ps, o);
+        ASSERT_EQ(r.status, RunStatus::Done);
+        ASSERT_EQ(r.tries.size(), 3u);
+        size_t fewest = 0;
+        for (size_t k = 0; k < 3; ++k) {
+            EXPECT_TRUE(r.tries[k].planned);
+            EXPECT_GT(r.tries[k].collidingSamples, 0u);
+            EXPECT_EQ(r.tries[k].redesign, k > 0);
+            if (r.tries[k].collidingSamples < r.tries[fewest].collidingSamples) fewest = k;
+        }
+        EXPECT_EQ(r.tries[0].seed, 1u);
+        EXPECT_EQ(r.tries[1].seed, redesignSeed(1, 1));
+        EXPECT_EQ(r.tries[2].seed, redesignSeed(1, 2));
+        EXPECT_TRUE(r.tries[fewest].kept);
+        EXPECT_EQ(r.seed, r.tries[fewest].seed);
+        EXPECT_FALSE(r.collisionFree());
+        EXPECT_EQ(r.animation.check.collisions, r.tries[fewest].collidingSamples);
+        // The kept design's labels are those its seed makes alone.
+        EXPECT_EQ(designOf(ps, r.seed).refined.labeling.dense, r.refined.labeling.dense);
+        EXPECT_EQ(r.endPose.overlappingPairs, measurePoseOverlap(r.checkParts.solids, r.animation.poses.back()).overlappingPairs);
+    }
+    // No redesigns: the one design, as it came.
+    {
+        const PreparedScene ps = carAt40(0);
+        RunOptions o;
+        o.planJointWith = detour;
+        const RunResult r = runDesign(ps, o);
+        ASSERT_EQ(r.tries.size(), 1u);
+        EXPECT_TRUE(r.tries[0].kept);
+        EXPECT_FALSE(r.collisionFree());
+    }
+    // Only the first design detours (the log says when a design's planning starts): the
+    // redesign with our planner is free and ends the redesigns.
+    {
+        const PreparedScene ps = carAt40(2);
+        int planned = 0;
+        RunOptions o;
+        o.log = [&planned](const std::string& line) {
+            if (line.rfind("plan: ", 0) == 0 && line.find("joint groups") != std::string::npos) ++planned;
+        };
+        o.planJointWith = [&planned](const JointProblem& p, const PlannerOptions& po) {
+            return planned == 1 ? detour(p, po) : planJoint(p, po);
+        };
+        const RunResult r = runDesign(ps, o);
+        ASSERT_EQ(planned, 2);
+        ASSERT_EQ(r.tries.size(), 2u);
+        EXPECT_GT(r.tries[0].collidingSamples, 0u);
+        EXPECT_EQ(r.tries[1].collidingSamples, 0u);
+        EXPECT_TRUE(r.tries[1].kept);
+        EXPECT_TRUE(r.collisionFree());
+        EXPECT_EQ(r.seed, redesignSeed(1, 1));
+    }
+}
