@@ -159,15 +159,36 @@ private:
             if (p == leader) {
                 st[size_t(p)] = x;
             } else if (tree_.parts[size_t(p)].mirror == leader) {
-                JointState m;
-                m.rotation = glm::normalize(glm::quat_cast(mirror_ * glm::mat3_cast(x.rotation) * mirror_));
-                m.length = x.length;
-                st[size_t(p)] = m;
+                st[size_t(p)] = mirroredState(p, leader, x, s);
             } else {
                 st[size_t(p)] = tree_.stateFor(p, s);
             }
         }
         return st;
+    }
+
+    // The mirror partner's state when its leader is at x, at fraction s of its way: the
+    // leader's state mirrored about the sagittal plane, carried the rest of the way to the
+    // partner's own goal. A pair's transforms need not be exact mirror images (whole-voxel
+    // moves about a plane through a row of voxel centres, decision 16), and the animation
+    // must end at the design's transformed pose; for an exact pair this is the mirror alone.
+    JointState mirroredState(int part, int leader, const JointState& x, double s) const {
+        auto mirrored = [this](const glm::dquat& q) {
+            return glm::normalize(glm::quat_cast(mirror_ * glm::mat3_cast(q) * mirror_));
+        };
+        const PartJoint& f = tree_.parts[size_t(part)];
+        const PartJoint& l = tree_.parts[size_t(leader)];
+        JointState m;
+        m.rotation = mirrored(x.rotation);
+        m.length = x.length;
+        glm::dquat toOwn = glm::inverse(mirrored(l.target)) * f.target;
+        if (toOwn.w < 0) toOwn = -toOwn;
+        const bool sameTurn = 1.0 - toOwn.w < 1e-12;
+        const bool sameLength = std::abs(f.targetLength - l.targetLength) <= 1e-12 * std::max(1.0, l.targetLength);
+        if (!sameTurn) m.rotation = glm::normalize(m.rotation * glm::slerp(glm::dquat(1, 0, 0, 0), toOwn, s));
+        if (!sameLength)
+            m.length = l.targetLength > 0.0 ? x.length * f.targetLength / l.targetLength : s * f.targetLength;
+        return m;
     }
 
     MoveSetup setUp(const Move& move) const {

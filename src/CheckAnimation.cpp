@@ -104,4 +104,16 @@ CheckResult checkAnimation(const std::vector<double>& times, const std::vector<s
     return r;
 }
 
+DesignCheck checkDesign(const std::vector<TriangleMesh>& meshes, const VoxelLattice& lattice, bool hollow,
+                        const std::vector<std::string>& names, const std::vector<double>& times,
+                        const std::vector<std::vector<RigidTransform>>& poses, const std::vector<Vec3>& pivots,
+                        const std::vector<std::pair<double, double>>& segments) {
+    DesignCheck d;
+    d.parts = voxelizeParts(meshes, lattice, hollow, names);
+    const auto checker = makeCheckChecker(d.parts.solids);
+    d.check = checkAnimation(times, poses, pivots, segments, *checker);
+    if (!poses.empty()) d.endPose = measurePoseOverlap(d.parts.solids, poses.back());
+    return d;
+}
+
 }  // namespace transformable

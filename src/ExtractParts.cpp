@@ -99,6 +99,112 @@ PartExtraction extractParts(const Solid& s, const Labeling& lab, const ExtractOp
     return extractParts(s, lab, nullptr, o);
 }
 
+namespace {
+
+// A box of lattice voxels, bounds included.
+struct VoxelBox {
+    int i0, j0, k0, i1, j1, k1;
+};
+
+// The voxels of box b, wider by pad voxels, within lattice l.
+VoxelBox paddedBox(const VoxelLattice& l, const Box3& b, int pad) {
+    const double h = l.h;
+    VoxelBox r;
+    r.i0 = std::max(0, int(std::floor((b.min.x - l.origin.x) / h)) - pad);
+    r.j0 = std::max(0, int(std::floor((b.min.y - l.origin.y) / h)) - pad);
+    r.k0 = std::max(0, int(std::floor((b.min.z - l.origin.z) / h)) - pad);
+    r.i1 = std::min(l.nx - 1, int(std::ceil((b.max.x - l.origin.x) / h)) + pad);
+    r.j1 = std::min(l.ny - 1, int(std::ceil((b.max.y - l.origin.y) / h)) + pad);
+    r.k1 = std::min(l.nz - 1, int(std::ceil((b.max.z - l.origin.z) / h)) + pad);
+    return r;
+}
+
+// Voronoi labels: part p's field over box from the solid's distance and the exact bisector
+// planes of the sites (segments: half the difference of the distances), pulled back by kerf/2.
+void cutAtBisectors(openvdb::FloatGrid& grid, const openvdb::FloatGrid& solid, const Solid& s, const Labeling& lab,
+                    const std::vector<Site>& sites, size_t p, const VoxelBox& box, const ExtractOptions& o, float background) {
+    const VoxelLattice& l = s.lattice;
+    const size_t n = lab.labels();
+    const double h = l.h;
+    auto in = solid.getConstAccessor();
+    auto acc = grid.getAccessor();
+    const Site& me = sites[p];
+    const double halfKerf = 0.5 * o.kerfVoxels * h;
+    const bool point = me.a == me.b;
+    for (int k = box.k0; k <= box.k1; ++k)
+        for (int j = box.j0; j <= box.j1; ++j)
+            for (int i = box.i0; i <= box.i1; ++i) {
+                const Vec3 x = l.centre(i, j, k);
+                float d = in.getValue(openvdb::Coord(i, j, k));
+                // Distance past the bisector towards each other site.
+                for (size_t q = 0; q < n && d < background; ++q) {
+                    if (q == p || lab.weight[q] == 0) continue;
+                    const Site& other = sites[q];
+                    double cut;
+                    if (point && other.a == other.b) {
+                        const Vec3 e = other.a - me.a;
+                        const double len = glm::length(e);
+                        if (len <= 0.0) continue;
+                        cut = (glm::dot(x - me.a, x - me.a) - glm::dot(x - other.a, x - other.a)) / (2.0 * len);
+                    } else {
+                        auto dist = [&](const Site& st) {
+                            const Vec3 dd = st.b - st.a;
+                            const double L2 = glm::dot(dd, dd);
+                            const double t = L2 > 0 ? std::clamp(glm::dot(x - st.a, dd) / L2, 0.0, 1.0) : 0.0;
+                            return glm::length(x - st.a - t * dd);
+                        };
+                        cut = 0.5 * (dist(me) - dist(other));
+                    }
+                    d = std::max(d, float(cut + halfKerf));
+                }
+                if (d < background) acc.setValue(openvdb::Coord(i, j, k), std::max(d, -background));
+            }
+}
+
+// Any labels: part p's field over box from the solid's distance, cut kerf/2 short of the
+// faces between its voxels and the other parts' (exact distances on the box).
+void cutAtLabels(openvdb::FloatGrid& grid, const openvdb::FloatGrid& solid, const Solid& s, const Labeling& lab, size_t p,
+                 const VoxelBox& box, const ExtractOptions& o, float background) {
+    const VoxelLattice& l = s.lattice;
+    const double h = l.h;
+    const int i0 = box.i0, j0 = box.j0, k0 = box.k0, i1 = box.i1, j1 = box.j1, k1 = box.k1;
+    const int bx = i1 - i0 + 1, by = j1 - j0 + 1, bz = k1 - k0 + 1;
+    std::vector<float> other(size_t(bx) * size_t(by) * size_t(bz), internal::kFarSquared), own(other);
+    const uint16_t me = uint16_t(p + 1);
+    for (int k = k0; k <= k1; ++k)
+        for (int j = j0; j <= j1; ++j)
+            for (int i = i0; i <= i1; ++i) {
+                const uint16_t m = lab.dense[l.index(i, j, k)];
+                const size_t at = (size_t(k - k0) * size_t(by) + size_t(j - j0)) * size_t(bx) + size_t(i - i0);
+                if (m && m != me) other[at] = 0.0f;
+                if (m == me) own[at] = 0.0f;
+            }
+    internal::squaredDistanceTransform(other, bx, by, bz);
+    internal::squaredDistanceTransform(own, bx, by, bz);
+    auto in = solid.getConstAccessor();
+    auto acc = grid.getAccessor();
+    // Two neighbouring voxels of different parts are one voxel apart; each part's surface
+    // is pulled back by kerf/2 from the face between them (decision 8).
+    // (A hair inside, so that no lattice point lies exactly on the zero level.)
+    const double cutAt = (0.5 + 0.5 * o.kerfVoxels - 1e-3) * h;
+    for (int k = k0; k <= k1; ++k)
+        for (int j = j0; j <= j1; ++j)
+            for (int i = i0; i <= i1; ++i) {
+                float d = in.getValue(openvdb::Coord(i, j, k));
+                if (d >= background) continue;
+                const size_t at = (size_t(k - k0) * size_t(by) + size_t(j - j0)) * size_t(bx) + size_t(i - i0);
+                const float sq = other[at];
+                if (sq < internal::kFarSquared) d = std::max(d, float(cutAt - std::sqrt(double(sq)) * h));
+                // Never past the faces of the part's own voxels (where the solid's distance,
+                // rebuilt from thin, open or nested shells, may claim empty space: a hollow
+                // part's shell would otherwise grow half a voxel into its hollow).
+                d = std::max(d, float((std::sqrt(double(std::min(own[at], 1e6f))) - 0.5) * h));
+                if (d < background) acc.setValue(openvdb::Coord(i, j, k), std::max(d, -background));
+            }
+}
+
+}  // namespace
+
 PartExtraction extractParts(const Solid& s, const Labeling& lab, const std::vector<Site>* sites, const ExtractOptions& o) {
     if (sites && sites->size() != lab.labels()) throw std::invalid_argument("extractParts: one site per part");
     openvdb::initialize();
@@ -121,84 +227,9 @@ PartExtraction extractParts(const Solid& s, const Labeling& lab, const std::vect
         // Every voxel of the part's box, wider by the band: the distance to the other parts'
         // voxels there (exact, on the box) places the cuts.
         const int pad = sites ? 2 : o.bandVoxels + 2;
-        const Box3& b = lab.bounds[p];
-        const int i0 = std::max(0, int(std::floor((b.min.x - l.origin.x) / h)) - pad);
-        const int j0 = std::max(0, int(std::floor((b.min.y - l.origin.y) / h)) - pad);
-        const int k0 = std::max(0, int(std::floor((b.min.z - l.origin.z) / h)) - pad);
-        const int i1 = std::min(l.nx - 1, int(std::ceil((b.max.x - l.origin.x) / h)) + pad);
-        const int j1 = std::min(l.ny - 1, int(std::ceil((b.max.y - l.origin.y) / h)) + pad);
-        const int k1 = std::min(l.nz - 1, int(std::ceil((b.max.z - l.origin.z) / h)) + pad);
-        if (sites) {
-            // Voronoi labels: the exact bisector planes of the sites (segments: half the
-            // difference of the distances), pulled back by kerf/2.
-            auto in = solid->getConstAccessor();
-            auto acc = grid->getAccessor();
-            const Site& me = (*sites)[p];
-            const double halfKerf = 0.5 * o.kerfVoxels * h;
-            const bool point = me.a == me.b;
-            for (int k = k0; k <= k1; ++k)
-                for (int j = j0; j <= j1; ++j)
-                    for (int i = i0; i <= i1; ++i) {
-                        const Vec3 x = l.centre(i, j, k);
-                        float d = in.getValue(openvdb::Coord(i, j, k));
-                        // Distance past the bisector towards each other site.
-                        for (size_t q = 0; q < n && d < background; ++q) {
-                            if (q == p || lab.weight[q] == 0) continue;
-                            const Site& other = (*sites)[q];
-                            double cut;
-                            if (point && other.a == other.b) {
-                                const Vec3 e = other.a - me.a;
-                                const double len = glm::length(e);
-                                if (len <= 0.0) continue;
-                                cut = (glm::dot(x - me.a, x - me.a) - glm::dot(x - other.a, x - other.a)) / (2.0 * len);
-                            } else {
-                                auto dist = [&](const Site& st) {
-                                    const Vec3 dd = st.b - st.a;
-                                    const double L2 = glm::dot(dd, dd);
-                                    const double t = L2 > 0 ? std::clamp(glm::dot(x - st.a, dd) / L2, 0.0, 1.0) : 0.0;
-                                    return glm::length(x - st.a - t * dd);
-                                };
-                                cut = 0.5 * (dist(me) - dist(other));
-                            }
-                            d = std::max(d, float(cut + halfKerf));
-                        }
-                        if (d < background) acc.setValue(openvdb::Coord(i, j, k), std::max(d, -background));
-                    }
-        } else {
-        const int bx = i1 - i0 + 1, by = j1 - j0 + 1, bz = k1 - k0 + 1;
-        std::vector<float> other(size_t(bx) * size_t(by) * size_t(bz), internal::kFarSquared), own(other);
-        const uint16_t me = uint16_t(p + 1);
-        for (int k = k0; k <= k1; ++k)
-            for (int j = j0; j <= j1; ++j)
-                for (int i = i0; i <= i1; ++i) {
-                    const uint16_t m = lab.dense[l.index(i, j, k)];
-                    const size_t at = (size_t(k - k0) * size_t(by) + size_t(j - j0)) * size_t(bx) + size_t(i - i0);
-                    if (m && m != me) other[at] = 0.0f;
-                    if (m == me) own[at] = 0.0f;
-                }
-        internal::squaredDistanceTransform(other, bx, by, bz);
-        internal::squaredDistanceTransform(own, bx, by, bz);
-        auto in = solid->getConstAccessor();
-        auto acc = grid->getAccessor();
-        // Two neighbouring voxels of different parts are one voxel apart; each part's surface
-        // is pulled back by kerf/2 from the face between them (decision 8).
-        // (A hair inside, so that no lattice point lies exactly on the zero level.)
-        const double cutAt = (0.5 + 0.5 * o.kerfVoxels - 1e-3) * h;
-        for (int k = k0; k <= k1; ++k)
-            for (int j = j0; j <= j1; ++j)
-                for (int i = i0; i <= i1; ++i) {
-                    float d = in.getValue(openvdb::Coord(i, j, k));
-                    if (d >= background) continue;
-                    const size_t at = (size_t(k - k0) * size_t(by) + size_t(j - j0)) * size_t(bx) + size_t(i - i0);
-                    const float sq = other[at];
-                    if (sq < internal::kFarSquared) d = std::max(d, float(cutAt - std::sqrt(double(sq)) * h));
-                    // Never past the faces of the part's own voxels (where the solid's distance,
-                    // rebuilt from thin, open or nested shells, may claim empty space: a hollow
-                    // part's shell would otherwise grow half a voxel into its hollow).
-                    d = std::max(d, float((std::sqrt(double(std::min(own[at], 1e6f))) - 0.5) * h));
-                    if (d < background) acc.setValue(openvdb::Coord(i, j, k), std::max(d, -background));
-                }
-        }
+        const VoxelBox box = paddedBox(l, lab.bounds[p], pad);
+        if (sites) cutAtBisectors(*grid, *solid, s, lab, *sites, p, box, o, background);
+        else cutAtLabels(*grid, *solid, s, lab, p, box, o, background);
         out.meshes[p] = zeroLevel(*grid);
     });
     out.fields = fields;

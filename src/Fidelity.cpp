@@ -102,22 +102,10 @@ std::vector<int> subdivisions(const TriangleMesh& mesh, const std::vector<double
     return m;
 }
 
-}  // namespace
-
-FidelityResult measureFidelity(const TriangleMesh& input, const Solid& solid, const FidelityOptions& o) {
-    const auto start = std::chrono::steady_clock::now();
-    FidelityResult r;
-    const double h = solid.lattice.h;
-    r.voxelSize = h;
-    if (input.triangles.empty() || !(h > 0.0)) return r;
-
-    // Outward normals for a closed mesh (the thickness is measured inward), as given otherwise.
-    const MeshDiagnostics diag = diagnose(input);
-    TriangleMesh mesh = input;
-    if (diag.closed) internal::orientShells(mesh);
-
-    std::vector<double> areas(mesh.triangles.size());
-    std::vector<Vec3> normals(mesh.triangles.size());
+// Per triangle of the mesh, its area and unit normal (zero for a degenerate triangle).
+void triangleAreas(const TriangleMesh& mesh, std::vector<double>& areas, std::vector<Vec3>& normals) {
+    areas.resize(mesh.triangles.size());
+    normals.resize(mesh.triangles.size());
     for (size_t t = 0; t < mesh.triangles.size(); ++t) {
         const auto& tri = mesh.triangles[t];
         const Vec3 n = glm::cross(mesh.vertices[tri[1]] - mesh.vertices[tri[0]], mesh.vertices[tri[2]] - mesh.vertices[tri[0]]);
@@ -125,74 +113,85 @@ FidelityResult measureFidelity(const TriangleMesh& input, const Solid& solid, co
         areas[t] = 0.5 * len;
         normals[t] = len > 0.0 ? n / len : Vec3(0.0);
     }
-    const std::vector<int> m = subdivisions(mesh, areas, h, o);
+}
 
-    const TriangleMesh kept = solidSurface(solid);
-    internal::EmbreeScene keptScene, meshScene;  // the solid's surface; the mesh itself
-    if (!kept.triangles.empty()) internal::addTriangles(keptScene, kept);
-    rtcCommitScene(keptScene.scene);
-    internal::addTriangles(meshScene, mesh);
-    rtcCommitScene(meshScene.scene);
+// Per triangle: the area-weighted sums, combined in triangle order afterwards.
+struct TriangleSums {
+    double distance = 0.0, lost = 0.0, thin = 0.0, thinLost = 0.0, hidden = 0.0, shown = 0.0;
+    float maxDistance = 0.0f;
+};
 
-    // Per triangle: the area-weighted sums, combined in triangle order afterwards.
-    struct Sums {
-        double distance = 0.0, lost = 0.0, thin = 0.0, thinLost = 0.0, hidden = 0.0, shown = 0.0;
-        float maxDistance = 0.0f;
+// What a surface sample is measured against: the solid and its surface (kept, in
+// keptScene), the mesh (in meshScene) with its triangle normals, and the thresholds.
+struct SampleContext {
+    const Solid& solid;
+    const TriangleMesh& kept;
+    RTCScene keptScene, meshScene;
+    const std::vector<Vec3>& normals;
+    bool closed;  // the mesh: thickness is then measured inward only
+    double h;
+    float far, lost, thinT, tnear;
+};
+
+// The sample p of triangle t, of weight w, into s: its distance to the kept surface (or
+// hidden deep inside the solid), and whether the mesh is thin there.
+void measureSample(const SampleContext& x, size_t t, const Vec3& p, double w, TriangleSums& s) {
+    float d = x.far;
+    if (!x.kept.triangles.empty()) {
+        RTCPointQuery q;
+        q.x = float(p.x);
+        q.y = float(p.y);
+        q.z = float(p.z);
+        q.time = 0.0f;
+        q.radius = std::numeric_limits<float>::infinity();
+        QueryData data{&x.kept, p, std::numeric_limits<double>::infinity()};
+        RTCPointQueryContext ctx;
+        rtcInitPointQueryContext(&ctx);
+        rtcPointQuery(x.keptScene, &q, &ctx, closestTriangle, &data);
+        d = float(std::sqrt(data.best2) / x.h);
+    }
+    bool isLost = false;
+    if (d > x.lost && x.solid.occupancyAt(p) >= 0.5f) {
+        s.hidden += w;  // deep inside the solid: a shell inside another one
+    } else {
+        isLost = d > x.lost;
+        s.shown += w;
+        s.distance += w * d;
+        s.maxDistance = std::max(s.maxDistance, d);
+        if (d > x.lost) s.lost += w;
+    }
+    const Vec3& nn = x.normals[t];
+    if (nn == Vec3(0.0)) return;
+    float thickness = rayHit(x.meshScene, p, -nn, x.tnear, x.thinT);
+    if (!x.closed) thickness = std::min(thickness, rayHit(x.meshScene, p, nn, x.tnear, x.thinT));
+    if (thickness < x.thinT) {
+        s.thin += w;
+        if (isLost) s.thinLost += w;
+    }
+}
+
+// Triangle t's sums over its samples: n subdivisions per edge, two samples per cell of
+// the subdivision (one in the last cell of each row), each weighing area / n^2.
+TriangleSums sampleTriangle(const SampleContext& x, const TriangleMesh& mesh, size_t t, int n, double area) {
+    const auto& tri = mesh.triangles[t];
+    const Vec3 a = mesh.vertices[tri[0]], b = mesh.vertices[tri[1]], c = mesh.vertices[tri[2]];
+    const double w = area / double(n * n);
+    TriangleSums s;
+    auto sample = [&](double u, double v) {  // barycentric weights of b and c
+        const Vec3 p = a + u * (b - a) + v * (c - a);
+        measureSample(x, t, p, w, s);
     };
-    std::vector<Sums> sums(mesh.triangles.size());
-    const Vec3 diagonal = solid.lattice.bounds().size();
-    const float far = float(glm::length(diagonal) / h);  // no surface kept at all: farther than the lattice
-    const float lost = float(o.lostDistanceVoxels), thinT = float(o.thinVoxels * h), tnear = float(1e-3 * h);
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, mesh.triangles.size()), [&](const tbb::blocked_range<size_t>& range) {
-        for (size_t t = range.begin(); t != range.end(); ++t) {
-            const auto& tri = mesh.triangles[t];
-            const Vec3 a = mesh.vertices[tri[0]], b = mesh.vertices[tri[1]], c = mesh.vertices[tri[2]];
-            const int n = m[t];
-            const double w = areas[t] / double(n * n);
-            Sums s;
-            auto sample = [&](double u, double v) {  // barycentric weights of b and c
-                const Vec3 p = a + u * (b - a) + v * (c - a);
-                float d = far;
-                if (!kept.triangles.empty()) {
-                    RTCPointQuery q;
-                    q.x = float(p.x);
-                    q.y = float(p.y);
-                    q.z = float(p.z);
-                    q.time = 0.0f;
-                    q.radius = std::numeric_limits<float>::infinity();
-                    QueryData data{&kept, p, std::numeric_limits<double>::infinity()};
-                    RTCPointQueryContext ctx;
-                    rtcInitPointQueryContext(&ctx);
-                    rtcPointQuery(keptScene.scene, &q, &ctx, closestTriangle, &data);
-                    d = float(std::sqrt(data.best2) / h);
-                }
-                bool isLost = false;
-                if (d > lost && solid.occupancyAt(p) >= 0.5f) {
-                    s.hidden += w;  // deep inside the solid: a shell inside another one
-                } else {
-                    isLost = d > lost;
-                    s.shown += w;
-                    s.distance += w * d;
-                    s.maxDistance = std::max(s.maxDistance, d);
-                    if (d > lost) s.lost += w;
-                }
-                const Vec3& nn = normals[t];
-                if (nn == Vec3(0.0)) return;
-                float thickness = rayHit(meshScene.scene, p, -nn, tnear, thinT);
-                if (!diag.closed) thickness = std::min(thickness, rayHit(meshScene.scene, p, nn, tnear, thinT));
-                if (thickness < thinT) {
-                    s.thin += w;
-                    if (isLost) s.thinLost += w;
-                }
-            };
-            for (int i = 0; i < n; ++i)
-                for (int j = 0; i + j < n; ++j) {
-                    sample((i + 1.0 / 3.0) / n, (j + 1.0 / 3.0) / n);
-                    if (i + j + 1 < n) sample((i + 2.0 / 3.0) / n, (j + 2.0 / 3.0) / n);
-                }
-            sums[t] = s;
+    for (int i = 0; i < n; ++i)
+        for (int j = 0; i + j < n; ++j) {
+            sample((i + 1.0 / 3.0) / n, (j + 1.0 / 3.0) / n);
+            if (i + j + 1 < n) sample((i + 2.0 / 3.0) / n, (j + 2.0 / 3.0) / n);
         }
-    });
+    return s;
+}
+
+// The figures of r from the per-triangle sums, added up in triangle order.
+void combineSums(const std::vector<TriangleSums>& sums, const std::vector<double>& areas, const std::vector<int>& m,
+                 FidelityResult& r) {
     double area = 0.0, shown = 0.0, distance = 0.0, lostArea = 0.0, thin = 0.0, thinLost = 0.0, hidden = 0.0;
     for (size_t t = 0; t < sums.size(); ++t) {
         area += areas[t];
@@ -213,6 +212,43 @@ FidelityResult measureFidelity(const TriangleMesh& input, const Solid& solid, co
         r.thinFeatureFraction = thin / area;
         r.thinLostFraction = thinLost / area;
     }
+}
+
+}  // namespace
+
+FidelityResult measureFidelity(const TriangleMesh& input, const Solid& solid, const FidelityOptions& o) {
+    const auto start = std::chrono::steady_clock::now();
+    FidelityResult r;
+    const double h = solid.lattice.h;
+    r.voxelSize = h;
+    if (input.triangles.empty() || !(h > 0.0)) return r;
+
+    // Outward normals for a closed mesh (the thickness is measured inward), as given otherwise.
+    const MeshDiagnostics diag = diagnose(input);
+    TriangleMesh mesh = input;
+    if (diag.closed) internal::orientShells(mesh);
+
+    std::vector<double> areas;
+    std::vector<Vec3> normals;
+    triangleAreas(mesh, areas, normals);
+    const std::vector<int> m = subdivisions(mesh, areas, h, o);
+
+    const TriangleMesh kept = solidSurface(solid);
+    internal::EmbreeScene keptScene, meshScene;  // the solid's surface; the mesh itself
+    if (!kept.triangles.empty()) internal::addTriangles(keptScene, kept);
+    rtcCommitScene(keptScene.scene);
+    internal::addTriangles(meshScene, mesh);
+    rtcCommitScene(meshScene.scene);
+
+    std::vector<TriangleSums> sums(mesh.triangles.size());
+    const Vec3 diagonal = solid.lattice.bounds().size();
+    const float far = float(glm::length(diagonal) / h);  // no surface kept at all: farther than the lattice
+    const float lost = float(o.lostDistanceVoxels), thinT = float(o.thinVoxels * h), tnear = float(1e-3 * h);
+    const SampleContext context{solid, kept, keptScene.scene, meshScene.scene, normals, diag.closed, h, far, lost, thinT, tnear};
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, mesh.triangles.size()), [&](const tbb::blocked_range<size_t>& range) {
+        for (size_t t = range.begin(); t != range.end(); ++t) sums[t] = sampleTriangle(context, mesh, t, m[t], areas[t]);
+    });
+    combineSums(sums, areas, m, r);
     r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     return r;
 }

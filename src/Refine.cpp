@@ -659,12 +659,52 @@ private:
         return e;
     }
 
+    // One part being fitted (with its mirror partner m when paired): the sagittal normal,
+    // the transforms its moves start from, the mirror map, and its image's centre, which
+    // moves turn about.
+    struct FitPart {
+        size_t i = 0;
+        int m = -1;
+        bool central = false, paired = false;
+        Vec3 nrm{0.0}, centre{0.0};
+        RigidTransform tStart, mStart, mirror;
+    };
+
     // Coordinate descent on each part's transform (a mirrored pair together, mirrored; a
     // central part within the sagittal plane), steps halving from 4 voxels and 8 degrees.
     // `global`: the first round, which also searches globally when options ask (globalFit).
     void fitTransforms(bool global) {
         const Vec3 nrm = glm::normalize(in_.plane.normal);
         const RigidTransform mirror = mirrorMap();
+        const std::vector<std::vector<uint32_t>> samples = fitSamples();
+        std::vector<char> done(n_, 0);
+        for (size_t i = 0; i < n_; ++i) {
+            if (done[i] || samples[i].empty()) continue;
+            const int m = i < in_.mirror.size() ? in_.mirror[i] : -1;
+            const bool central = m == int(i), paired = m >= 0 && !central && !samples[size_t(m)].empty();
+            done[i] = 1;
+            if (paired) done[size_t(m)] = 1;
+            const FitPart f = fitPart(i, m, central, paired, samples[i], nrm, mirror);
+            RigidTransform d;  // the move so far, in target space
+            double best = moveCost(f, samples, d);
+            if (o_.globalFit && global) globalFit(f, samples, d, best);
+            descend(f, samples, d, best);
+            transforms_[i] = f.tStart.then(d);
+            if (paired) transforms_[size_t(m)] = partnerMove(f, d);
+            if (o_.latticeAligned) {
+                transforms_[i] = snapped(transforms_[i]);
+                if (paired) transforms_[size_t(m)] = snapped(transforms_[size_t(m)]);
+            }
+        }
+        // The images moved: new target voxels and unaries, and the counts again.
+        for (size_t v = 0; v < s_.size(); ++v) add(v, label_[v], -1);
+        unaries();
+        for (size_t v = 0; v < s_.size(); ++v) add(v, label_[v], +1);
+    }
+
+    // The voxels each part's moves are scored on: every (count / 3000)-th of its voxels (all of
+    // a part of fewer than 6000).
+    std::vector<std::vector<uint32_t>> fitSamples() const {
         std::vector<std::vector<uint32_t>> samples(n_);
         std::vector<size_t> count(n_, 0);
         for (size_t v = 0; v < s_.size(); ++v)
@@ -676,137 +716,165 @@ private:
             const size_t step = std::max<size_t>(1, count[i] / 3000);
             if (seen[i]++ % step == 0) samples[i].push_back(uint32_t(v));
         }
-        std::vector<char> done(n_, 0);
-        for (size_t i = 0; i < n_; ++i) {
-            if (done[i] || samples[i].empty()) continue;
-            const int m = i < in_.mirror.size() ? in_.mirror[i] : -1;
-            const bool central = m == int(i), paired = m >= 0 && !central && !samples[size_t(m)].empty();
-            done[i] = 1;
-            if (paired) done[size_t(m)] = 1;
-            // The image's centre: moves turn about it.
-            Vec3 centre(0.0);
-            for (uint32_t v : samples[i]) centre += transforms_[i].apply(Vec3(s_.x[v], s_.y[v], s_.z[v]));
-            centre /= double(samples[i].size());
-            const RigidTransform mStart = paired ? transforms_[size_t(m)] : RigidTransform{};
-            const RigidTransform tStart = transforms_[i];
-            // The partner's transform for a move D of part i (D applied after tStart): M D M after mStart.
-            auto partner = [&](const RigidTransform& d) { return mStart.then(mirror.then(d).then(mirror)); };
-            auto total = [&](const RigidTransform& d) {
-                double e = placementCost(i, samples[i], tStart.then(d));
-                if (paired) e += placementCost(size_t(m), samples[size_t(m)], partner(d));
-                return e;
-            };
-            RigidTransform d;  // the move so far, in target space
-            double best = total(d);
-            if (o_.globalFit && global) {
-                // Global: every axis-aligned turn about the image's centre, to every position on
-                // a coarse grid over the target's lattice, scored on a few samples.
-                auto fewOf = [&](const std::vector<uint32_t>& all) {
-                    const size_t sub = std::max<size_t>(1, all.size() / size_t(std::max(1, o_.globalSamples)));
-                    std::vector<uint32_t> few;
-                    for (size_t k = 0; k < all.size(); k += sub) few.push_back(all[k]);
-                    return few;
-                };
-                const std::vector<uint32_t> few = fewOf(samples[i]), fewM = paired ? fewOf(samples[size_t(m)]) : std::vector<uint32_t>();
-                const ShiftGrid grid(o_.globalWide ? field_.grid.bounds() : targetBox_, L_.h, o_.globalStride, in_.plane,
-                                     central, paired, "a global fit");
-                std::vector<glm::dmat3> rotations;
-                for (const glm::dmat3& R : axisTurns())
-                    if (!central || std::abs(glm::dot(R * nrm, nrm)) > 0.999) rotations.push_back(R);
-                const size_t P = grid.size(), C = P * rotations.size();
-                auto moveOf = [&](size_t q) {
-                    RigidTransform t;
-                    t.rotation = rotations[q / P];
-                    t.translation = grid.at(q % P) - t.rotation * centre;
-                    return t;
-                };
-                // Per target voxel, what a voxel of the part (or of its partner) costs there now.
-                const VoxelLattice& G = field_.grid;
-                auto costsOf = [&](size_t k) {
-                    std::vector<float> c(G.count());
-                    tbb::parallel_for(size_t(0), G.count(), [&](size_t x) {
-                        c[x] = float(targetCost((long long)x, k, false) +
-                                     overlapWeight_ * double(int(total_[x]) - int(counts_[x * n_ + k])));
-                    });
-                    return c;
-                };
-                const std::vector<float> cost0 = costsOf(i), cost1 = paired ? costsOf(size_t(m)) : std::vector<float>();
-                const double offGrid = targetCost(-1, i, false);
-                std::vector<std::vector<LatticeCell>> base[2];  // [side][rotation][sample]: the voxel at the grid's origin
-                for (int side = 0; side < (paired ? 2 : 1); ++side) {
-                    const std::vector<uint32_t>& vs = side ? fewM : few;
-                    base[side].resize(rotations.size());
-                    for (size_t r = 0; r < rotations.size(); ++r) {
-                        RigidTransform t;
-                        t.rotation = rotations[r];
-                        t.translation = grid.origin - t.rotation * centre;
-                        const RigidTransform T = side ? partner(t) : tStart.then(t);
-                        for (uint32_t v : vs) base[side][r].push_back(cellOf(G, T.apply(Vec3(s_.x[v], s_.y[v], s_.z[v]))));
-                    }
-                }
-                const std::vector<float>* costs[2] = {&cost0, &cost1};
-                const std::vector<double> score = scoreShifts(grid, base, paired ? 2 : 1, G, costs, offGrid);
-                // The best few on all samples (ties to the lower index: deterministic).
-                std::vector<size_t> rank(C);
-                for (size_t q = 0; q < C; ++q) rank[q] = q;
-                const size_t K = std::min<size_t>(C, size_t(std::max(1, o_.globalKeep)));
-                std::partial_sort(rank.begin(), rank.begin() + long(K), rank.end(),
-                                  [&](size_t a, size_t b) { return score[a] < score[b] || (score[a] == score[b] && a < b); });
-                std::vector<double> full(K);
-                tbb::parallel_for(size_t(0), K, [&](size_t k) { full[k] = total(moveOf(rank[k])); });
-                for (size_t k = 0; k < K; ++k)
-                    if (full[k] < best) {
-                        best = full[k];
-                        d = moveOf(rank[k]);
-                    }
-            }
-            double stepT = 4.0 * L_.h, stepR = 8.0 * std::acos(-1.0) / 180.0;
-            const Vec3 axes[3] = {Vec3(1, 0, 0), Vec3(0, 1, 0), Vec3(0, 0, 1)};
-            for (int evals = 0; evals < 600 && stepT > 0.5 * L_.h;) {
-                bool improved = false;
-                for (int k = 0; k < 12; ++k) {
-                    const Vec3 axis = axes[(k / 2) % 3];
-                    const double sign = k % 2 ? -1.0 : 1.0;
-                    RigidTransform step;
-                    if (k < 6) {
-                        Vec3 dir = axis;
-                        if (central) dir -= glm::dot(dir, nrm) * nrm;  // stay in the plane
-                        if (glm::length(dir) < 1e-9) continue;
-                        step.translation = sign * stepT * dir;
-                    } else {
-                        if (o_.latticeAligned) continue;  // whole voxels only: no small turns
-                        const Vec3 ax = central ? nrm : axis;
-                        if (central && k >= 8) continue;  // one axis only: the normal
-                        const glm::dmat3 R = glm::mat3_cast(glm::angleAxis(sign * stepR, ax));
-                        const Vec3 c = d.apply(centre);  // turn about the moved image's centre
-                        step.rotation = R;
-                        step.translation = c - R * c;
-                    }
-                    const RigidTransform trial = d.then(step);
-                    const double e = total(trial);
-                    ++evals;
-                    if (e < best - 1e-9) {
-                        best = e;
-                        d = trial;
-                        improved = true;
-                    }
-                }
-                if (!improved) {
-                    stepT *= 0.5;
-                    stepR *= 0.5;
-                }
-            }
-            transforms_[i] = tStart.then(d);
-            if (paired) transforms_[size_t(m)] = partner(d);
-            if (o_.latticeAligned) {
-                transforms_[i] = snapped(transforms_[i]);
-                if (paired) transforms_[size_t(m)] = snapped(transforms_[size_t(m)]);
+        return samples;
+    }
+
+    // Part i set up for fitting, from its samples and its transform now.
+    FitPart fitPart(size_t i, int m, bool central, bool paired, const std::vector<uint32_t>& samples, const Vec3& nrm,
+                    const RigidTransform& mirror) const {
+        FitPart f;
+        f.i = i;
+        f.m = m;
+        f.central = central;
+        f.paired = paired;
+        f.nrm = nrm;
+        f.mirror = mirror;
+        // The image's centre: moves turn about it.
+        Vec3 centre(0.0);
+        for (uint32_t v : samples) centre += transforms_[i].apply(Vec3(s_.x[v], s_.y[v], s_.z[v]));
+        centre /= double(samples.size());
+        f.centre = centre;
+        f.mStart = paired ? transforms_[size_t(m)] : RigidTransform{};
+        f.tStart = transforms_[i];
+        return f;
+    }
+
+    // The partner's transform for a move d of part i (d applied after tStart): M d M after mStart.
+    RigidTransform partnerMove(const FitPart& f, const RigidTransform& d) const {
+        return f.mStart.then(f.mirror.then(d).then(f.mirror));
+    }
+
+    // The cost of the move d of part i on its samples, and of its partner's mirrored move.
+    double moveCost(const FitPart& f, const std::vector<std::vector<uint32_t>>& samples, const RigidTransform& d) const {
+        double e = placementCost(f.i, samples[f.i], f.tStart.then(d));
+        if (f.paired) e += placementCost(size_t(f.m), samples[size_t(f.m)], partnerMove(f, d));
+        return e;
+    }
+
+    // A few of `all` for the global search: every (size / globalSamples)-th.
+    std::vector<uint32_t> fewSamples(const std::vector<uint32_t>& all) const {
+        const size_t sub = std::max<size_t>(1, all.size() / size_t(std::max(1, o_.globalSamples)));
+        std::vector<uint32_t> few;
+        for (size_t k = 0; k < all.size(); k += sub) few.push_back(all[k]);
+        return few;
+    }
+
+    // Per target voxel, what a voxel of part k costs there now.
+    std::vector<float> voxelCosts(size_t k) const {
+        const VoxelLattice& G = field_.grid;
+        std::vector<float> c(G.count());
+        tbb::parallel_for(size_t(0), G.count(), [&](size_t x) {
+            c[x] = float(targetCost((long long)x, k, false) +
+                         overlapWeight_ * double(int(total_[x]) - int(counts_[x * n_ + k])));
+        });
+        return c;
+    }
+
+    // The target voxel of each of the few samples (fewM: the partner's) under each rotation
+    // at the grid's origin: base[side][rotation][sample].
+    void shiftBase(const FitPart& f, const ShiftGrid& grid, const std::vector<glm::dmat3>& rotations,
+                   const std::vector<uint32_t>& few, const std::vector<uint32_t>& fewM,
+                   std::vector<std::vector<LatticeCell>> base[2]) const {
+        const VoxelLattice& G = field_.grid;
+        for (int side = 0; side < (f.paired ? 2 : 1); ++side) {
+            const std::vector<uint32_t>& vs = side ? fewM : few;
+            base[side].resize(rotations.size());
+            for (size_t r = 0; r < rotations.size(); ++r) {
+                RigidTransform t;
+                t.rotation = rotations[r];
+                t.translation = grid.origin - t.rotation * f.centre;
+                const RigidTransform T = side ? partnerMove(f, t) : f.tStart.then(t);
+                for (uint32_t v : vs) base[side][r].push_back(cellOf(G, T.apply(Vec3(s_.x[v], s_.y[v], s_.z[v]))));
             }
         }
-        // The images moved: new target voxels and unaries, and the counts again.
-        for (size_t v = 0; v < s_.size(); ++v) add(v, label_[v], -1);
-        unaries();
-        for (size_t v = 0; v < s_.size(); ++v) add(v, label_[v], +1);
+    }
+
+    // Global: every axis-aligned turn about the image's centre, to every position on a
+    // coarse grid over the target's lattice, scored on a few samples; the best few then on
+    // all samples. Takes the best of those into d (and its cost into best) when it beats best.
+    void globalFit(const FitPart& f, const std::vector<std::vector<uint32_t>>& samples, RigidTransform& d,
+                   double& best) const {
+        const size_t i = f.i;
+        const int m = f.m;
+        const bool central = f.central, paired = f.paired;
+        const Vec3 nrm = f.nrm;
+        const std::vector<uint32_t> few = fewSamples(samples[i]), fewM = paired ? fewSamples(samples[size_t(m)]) : std::vector<uint32_t>();
+        const ShiftGrid grid(o_.globalWide ? field_.grid.bounds() : targetBox_, L_.h, o_.globalStride, in_.plane,
+                             central, paired, "a global fit");
+        std::vector<glm::dmat3> rotations;
+        for (const glm::dmat3& R : axisTurns())
+            if (!central || std::abs(glm::dot(R * nrm, nrm)) > 0.999) rotations.push_back(R);
+        const size_t P = grid.size(), C = P * rotations.size();
+        auto moveOf = [&](size_t q) {
+            RigidTransform t;
+            t.rotation = rotations[q / P];
+            t.translation = grid.at(q % P) - t.rotation * f.centre;
+            return t;
+        };
+        const VoxelLattice& G = field_.grid;
+        const std::vector<float> cost0 = voxelCosts(i), cost1 = paired ? voxelCosts(size_t(m)) : std::vector<float>();
+        const double offGrid = targetCost(-1, i, false);
+        std::vector<std::vector<LatticeCell>> base[2];  // [side][rotation][sample]: the voxel at the grid's origin
+        shiftBase(f, grid, rotations, few, fewM, base);
+        const std::vector<float>* costs[2] = {&cost0, &cost1};
+        const std::vector<double> score = scoreShifts(grid, base, paired ? 2 : 1, G, costs, offGrid);
+        // The best few on all samples (ties to the lower index: deterministic).
+        std::vector<size_t> rank(C);
+        for (size_t q = 0; q < C; ++q) rank[q] = q;
+        const size_t K = std::min<size_t>(C, size_t(std::max(1, o_.globalKeep)));
+        std::partial_sort(rank.begin(), rank.begin() + long(K), rank.end(),
+                          [&](size_t a, size_t b) { return score[a] < score[b] || (score[a] == score[b] && a < b); });
+        std::vector<double> full(K);
+        tbb::parallel_for(size_t(0), K, [&](size_t k) { full[k] = moveCost(f, samples, moveOf(rank[k])); });
+        for (size_t k = 0; k < K; ++k)
+            if (full[k] < best) {
+                best = full[k];
+                d = moveOf(rank[k]);
+            }
+    }
+
+    // Coordinate descent from the move d (cost best): a step along or about each axis while
+    // one improves, the steps halving when none does, until they are below half a voxel.
+    void descend(const FitPart& f, const std::vector<std::vector<uint32_t>>& samples, RigidTransform& d, double& best) const {
+        const bool central = f.central;
+        const Vec3 nrm = f.nrm;
+        const Vec3 centre = f.centre;
+        double stepT = 4.0 * L_.h, stepR = 8.0 * std::acos(-1.0) / 180.0;
+        const Vec3 axes[3] = {Vec3(1, 0, 0), Vec3(0, 1, 0), Vec3(0, 0, 1)};
+        for (int evals = 0; evals < 600 && stepT > 0.5 * L_.h;) {
+            bool improved = false;
+            for (int k = 0; k < 12; ++k) {
+                const Vec3 axis = axes[(k / 2) % 3];
+                const double sign = k % 2 ? -1.0 : 1.0;
+                RigidTransform step;
+                if (k < 6) {
+                    Vec3 dir = axis;
+                    if (central) dir -= glm::dot(dir, nrm) * nrm;  // stay in the plane
+                    if (glm::length(dir) < 1e-9) continue;
+                    step.translation = sign * stepT * dir;
+                } else {
+                    if (o_.latticeAligned) continue;  // whole voxels only: no small turns
+                    const Vec3 ax = central ? nrm : axis;
+                    if (central && k >= 8) continue;  // one axis only: the normal
+                    const glm::dmat3 R = glm::mat3_cast(glm::angleAxis(sign * stepR, ax));
+                    const Vec3 c = d.apply(centre);  // turn about the moved image's centre
+                    step.rotation = R;
+                    step.translation = c - R * c;
+                }
+                const RigidTransform trial = d.then(step);
+                const double e = moveCost(f, samples, trial);
+                ++evals;
+                if (e < best - 1e-9) {
+                    best = e;
+                    d = trial;
+                    improved = true;
+                }
+            }
+            if (!improved) {
+                stepT *= 0.5;
+                stepR *= 0.5;
+            }
+        }
     }
 
     // With an axis-aligned turn, t moved by less than half a voxel so that the source lattice

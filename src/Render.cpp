@@ -89,10 +89,10 @@ Box3 itemBounds(const std::vector<RenderItem>& items) {
     return b;
 }
 
-RenderResult render(const std::vector<RenderItem>& items, const Camera& camera, const RenderOptions& options) {
-    if (camera.width <= 0 || camera.height <= 0 || options.samplesPerAxis <= 0 || options.maxRanks <= 0)
-        throw std::invalid_argument("render: width, height, samples and ranks must be positive");
-    internal::EmbreeScene dev;
+namespace {
+
+// The items with a mesh in one committed Embree scene of dev; per geometry id, its item.
+std::vector<const RenderItem*> buildScene(internal::EmbreeScene& dev, const std::vector<RenderItem>& items) {
     std::vector<const RenderItem*> byGeom;
     for (const RenderItem& it : items) {
         if (!it.mesh || it.mesh->triangles.empty()) continue;
@@ -102,8 +102,11 @@ RenderResult render(const std::vector<RenderItem>& items, const Camera& camera, 
     }
     if (byGeom.empty()) throw std::invalid_argument("render: nothing to render");
     rtcCommitScene(dev.scene);
+    return byGeom;
+}
 
-    const int W = camera.width, H = camera.height, n = options.samplesPerAxis, R = options.maxRanks;
+// A result of W x H pixels and R ranks, all background.
+RenderResult blankResult(int W, int H, int R) {
     const size_t N = size_t(W) * size_t(H);
     RenderResult res;
     res.width = W;
@@ -115,17 +118,47 @@ RenderResult render(const std::vector<RenderItem>& items, const Camera& camera, 
     res.rgba.assign(4 * N, 0.0f);
     res.rankId.assign(size_t(R) * N, 0);
     res.rankCoverage.assign(size_t(R) * N, 0.0f);
+    return res;
+}
+
+// What a camera ray hits.
+struct Hit {
+    int item = -1;  // index into byGeom, -1 for none
+    float depth = 0.0f;
+    Vec3 normal{0.0};
+};
+
+// Pixel p's ranked ids into res: the ids its samples saw (counts: id, samples) by coverage,
+// most first, at most R of them (inv: one sample's share of the pixel).
+void storeRanks(std::vector<std::pair<uint32_t, int>>& counts, double inv, int R, size_t p, RenderResult& res) {
+    // Most coverage first; equal coverage by id, so the order is deterministic.
+    std::sort(counts.begin(), counts.end(), [](const auto& a, const auto& b) {
+        return a.second != b.second ? a.second > b.second : a.first < b.first;
+    });
+    for (size_t r = 0; r < counts.size() && int(r) < R; ++r) {
+        res.rankId[size_t(R) * p + r] = counts[r].first;
+        res.rankCoverage[size_t(R) * p + r] = float(counts[r].second * inv);
+    }
+}
+
+}  // namespace
+
+RenderResult render(const std::vector<RenderItem>& items, const Camera& camera, const RenderOptions& options) {
+    if (camera.width <= 0 || camera.height <= 0 || options.samplesPerAxis <= 0 || options.maxRanks <= 0)
+        throw std::invalid_argument("render: width, height, samples and ranks must be positive");
+    internal::EmbreeScene dev;
+    const std::vector<const RenderItem*> byGeom = buildScene(dev, items);
+
+    const int W = camera.width, H = camera.height, n = options.samplesPerAxis, R = options.maxRanks;
+    RenderResult res = blankResult(W, H, R);
 
     const Vec3 eye = camera.eye, fwd = camera.forward(), rgt = camera.right(), up = camera.upward();
     const double ty = std::tan(0.5 * camera.fovYDeg * M_PI / 180.0);
     const double tx = ty * double(W) / double(H);
     const Vec3 key = glm::normalize(-fwd + 0.9 * up + 0.5 * rgt);
 
-    struct Hit {
-        int item = -1;  // index into byGeom, -1 for none
-        float depth = 0.0f;
-        Vec3 normal{0.0};
-    };
+    // trace, shade and the pixel loop stay together: moved apart, GCC 12's vectorizer drops the
+    // float rounding of two of shade's channels in some pixels (rgba changes by an ulp).
     auto trace = [&](double px, double py) {  // px, py in pixels from the top-left corner
         const double sx = (2.0 * px / double(W) - 1.0) * tx;
         const double sy = (1.0 - 2.0 * py / double(H)) * ty;
@@ -188,14 +221,7 @@ RenderResult render(const std::vector<RenderItem>& items, const Camera& camera, 
                 const double inv = 1.0 / double(n * n);
                 for (int k = 0; k < 3; ++k) res.rgba[4 * p + size_t(k)] = float(rgb[k] * inv);
                 res.rgba[4 * p + 3] = float(covered * inv);
-                // Most coverage first; equal coverage by id, so the order is deterministic.
-                std::sort(counts.begin(), counts.end(), [](const auto& a, const auto& b) {
-                    return a.second != b.second ? a.second > b.second : a.first < b.first;
-                });
-                for (size_t r = 0; r < counts.size() && int(r) < R; ++r) {
-                    res.rankId[size_t(R) * p + r] = counts[r].first;
-                    res.rankCoverage[size_t(R) * p + r] = float(counts[r].second * inv);
-                }
+                storeRanks(counts, inv, R, p, res);
             }
         }
     });

@@ -270,6 +270,189 @@ Solid selectVoxels(const Solid& s, const std::vector<int16_t>& select, int16_t v
     return k;
 }
 
+namespace {
+
+// The bounding-box mode of measureParts: every figure from the parts' boxes (moverBox: the
+// boxes moved by the transforms).
+void measurePartBoxes(const PartQuery& q, const std::vector<Box3>& moverBox, PartFigures& f) {
+    const Labeling& lab = *q.labeling;
+    const size_t n = lab.labels();
+    const bool cyl = !q.cylinders.empty(), moved = !q.transforms.empty();
+    const Box3 targetBox = q.target ? q.target->bounds : Box3();
+    for (size_t i = 0; i < n; ++i) {
+        f.volume[i] = lab.bounds[i].volume();
+        if (cyl) {
+            f.inCylinder[i] = boxOverlapVolume(lab.bounds[i], cylinderBox(q.cylinders[i]));
+            f.outCylinder[i] = f.volume[i] - f.inCylinder[i];
+        }
+        if (moved) {
+            if (q.target) f.inTarget[i] = boxOverlapVolume(moverBox[i], targetBox);
+            for (size_t j = 0; j < n; ++j)
+                if (j != i) f.overlap[i * n + j] = boxOverlapVolume(moverBox[i], moverBox[j]);
+        }
+    }
+}
+
+// Cylinders in float: start a, axis d, 1/|d|^2, radius^2.
+struct FloatCylinder {
+    float ax, ay, az, dx, dy, dz, inv, r2;
+};
+
+// What the exact mode's probe loops read: the pairs that can overlap and their maps, the
+// maps into the target, the parts' voxel boxes and the cylinders in float.
+struct ProbePlan {
+    std::vector<std::vector<uint16_t>> partners;
+    std::vector<internal::LatticeMap> pairMap, targetMap;
+    std::vector<internal::IndexBox> partBox;
+    internal::IndexBox targetBox;
+    std::vector<FloatCylinder> cylinders;
+};
+
+// Which pairs can overlap at all. V(Ti(Pi) ∩ Tj(Pj)) is symmetric: probe i < j only,
+// each voxel of Pi mapped by Tj^-1 Ti straight into the source lattice, where it must
+// fall inside Pj's voxel box before its label is read.
+ProbePlan planProbes(const PartQuery& q, const std::vector<Box3>& moverBox) {
+    const Solid& s = *q.source;
+    const Labeling& lab = *q.labeling;
+    const size_t n = lab.labels();
+    const bool cyl = !q.cylinders.empty(), moved = !q.transforms.empty();
+    ProbePlan plan;
+    plan.partners.resize(n);
+    plan.pairMap.resize(moved ? n * n : 0);
+    plan.targetMap.resize(moved && q.target ? n : 0);
+    plan.partBox.resize(n);
+    plan.targetBox = q.target ? internal::IndexBox::whole(q.target->lattice) : internal::IndexBox();
+    for (size_t j = 0; j < n; ++j) plan.partBox[j] = internal::IndexBox::of(s.lattice, lab.bounds[j]);
+    if (moved)
+        for (size_t i = 0; i < n; ++i) {
+            if (q.target) plan.targetMap[i] = internal::LatticeMap::of(q.transforms[i], q.target->lattice);
+            for (size_t j = i + 1; j < n; ++j) {
+                if (!(boxOverlapVolume(moverBox[i], moverBox[j]) > 0.0)) continue;
+                plan.partners[i].push_back(uint16_t(j));
+                plan.pairMap[i * n + j] = internal::LatticeMap::of(q.transforms[i].then(q.transforms[j].inverse()), s.lattice);
+            }
+        }
+    plan.cylinders.resize(cyl ? n : 0);
+    for (size_t i = 0; cyl && i < n; ++i) {
+        const Cylinder& c = q.cylinders[i];
+        const Vec3 d = c.b - c.a;
+        const double dd = glm::dot(d, d);
+        plan.cylinders[i] = {float(c.a.x), float(c.a.y), float(c.a.z), float(d.x), float(d.y), float(d.z),
+                             dd > 0 ? float(1.0 / dd) : 0.0f, float(c.radius * c.radius)};
+    }
+    return plan;
+}
+
+// The exact mode's sums, in occupancy units: per part in its cylinder and in the target,
+// per pair i < j (row-major, n x n) in each other; and the probes made.
+struct ProbeSums {
+    std::vector<uint64_t> inCyl, inTarget, pair;
+    uint64_t probes = 0;
+};
+
+// The weight of m voxels (X, Y, Z, weights W) inside the cylinder c: a branch-free loop.
+uint32_t cylinderWeight(const FloatCylinder& c, const float* X, const float* Y, const float* Z, const uint16_t* W,
+                        size_t m) {
+    const float cax = c.ax, cay = c.ay, caz = c.az, cdx = c.dx, cdy = c.dy, cdz = c.dz, inv = c.inv, r2 = c.r2;
+    uint32_t in = 0;  // at most kBlock full weights: no overflow
+    for (size_t v = 0; v < m; ++v) {
+        const float ax = X[v] - cax, ay = Y[v] - cay, az = Z[v] - caz;
+        const float t = (ax * cdx + ay * cdy + az * cdz) * inv;
+        const float rx = ax - t * cdx, ry = ay - t * cdy, rz = az - t * cdz;
+        const bool inside = (t >= 0.0f) & (t <= 1.0f) & (rx * rx + ry * ry + rz * rz <= r2);
+        in += uint32_t(W[v]) * uint32_t(inside);
+    }
+    return in;
+}
+
+// The run of m voxels from r0, all of part i, probed into acc: its cylinder, the target
+// and each partner's part (hit: scratch for kBlock lattice indices).
+void probeRun(const PartQuery& q, const ProbePlan& plan, uint16_t i, size_t r0, size_t m, int32_t* hit, ProbeSums& acc) {
+    const Solid& s = *q.source;
+    const Labeling& lab = *q.labeling;
+    const size_t n = lab.labels();
+    const bool cyl = !q.cylinders.empty(), moved = !q.transforms.empty();
+    const float* X = s.x.data() + r0;
+    const float* Y = s.y.data() + r0;
+    const float* Z = s.z.data() + r0;
+    const uint16_t* W = s.weight.data() + r0;
+    if (cyl) acc.inCyl[i] += cylinderWeight(plan.cylinders[i], X, Y, Z, W, m);
+    if (moved && q.target) {
+        // Nearest-voxel occupancy: the lattices share their phase (Voxelize alignTo).
+        plan.targetMap[i].voxelsIn(X, Y, Z, m, plan.targetBox, q.target->lattice, hit);
+        uint64_t in = 0;
+        for (size_t v = 0; v < m; ++v)
+            if (hit[v] >= 0) in += std::min<uint32_t>(W[v], q.target->occupancy[size_t(hit[v])]);
+        acc.inTarget[i] += in;
+        acc.probes += m;
+    }
+    if (moved)
+        for (uint16_t j : plan.partners[i]) {
+            if (plan.pairMap[size_t(i) * n + j].voxelsIn(X, Y, Z, m, plan.partBox[j], s.lattice, hit) == 0) continue;
+            uint64_t in = 0;
+            for (size_t v = 0; v < m; ++v) {
+                if (hit[v] < 0) continue;
+                ++acc.probes;
+                if (lab.dense[size_t(hit[v])] == j + 1) in += std::min<uint32_t>(W[v], s.occupancy[size_t(hit[v])]);
+            }
+            acc.pair[size_t(i) * n + j] += in;
+        }
+}
+
+// The exact mode's sums over every voxel of the source, in parallel.
+ProbeSums sumProbes(const PartQuery& q, const ProbePlan& plan) {
+    const Solid& s = *q.source;
+    const Labeling& lab = *q.labeling;
+    const size_t n = lab.labels();
+    auto zero = [&] {
+        ProbeSums z;
+        z.inCyl.assign(n, 0);
+        z.inTarget.assign(n, 0);
+        z.pair.assign(n * n, 0);
+        return z;
+    };
+    return tbb::parallel_reduce(
+        tbb::blocked_range<size_t>(0, s.size(), kBlock), zero(),
+        [&](const tbb::blocked_range<size_t>& range, ProbeSums acc) {
+            // Runs of voxels with one label: the mapping and box tests of a run are
+            // branch-free loops the compiler vectorizes; only hits read the lattices.
+            int32_t hit[kBlock];
+            for (size_t r0 = range.begin(); r0 < range.end();) {
+                const uint16_t i = lab.label[r0];
+                size_t r1 = r0 + 1;
+                while (r1 < range.end() && r1 - r0 < kBlock && lab.label[r1] == i) ++r1;
+                probeRun(q, plan, i, r0, r1 - r0, hit, acc);
+                r0 = r1;
+            }
+            return acc;
+        },
+        [&](ProbeSums a, const ProbeSums& b) {
+            for (size_t i = 0; i < n; ++i) {
+                a.inCyl[i] += b.inCyl[i];
+                a.inTarget[i] += b.inTarget[i];
+            }
+            for (size_t i = 0; i < n * n; ++i) a.pair[i] += b.pair[i];
+            a.probes += b.probes;
+            return a;
+        });
+}
+
+// The exact mode's figures from its sums (unit: the volume of one occupancy unit).
+void storeProbeSums(const ProbeSums& sums, double unit, bool cyl, size_t n, PartFigures& f) {
+    for (size_t i = 0; i < n; ++i) {
+        if (cyl) {
+            f.inCylinder[i] = double(sums.inCyl[i]) * unit;
+            f.outCylinder[i] = f.volume[i] - f.inCylinder[i];
+        }
+        f.inTarget[i] = double(sums.inTarget[i]) * unit;
+    }
+    for (size_t i = 0; i < n; ++i)
+        for (size_t j = i + 1; j < n; ++j) f.overlap[i * n + j] = f.overlap[j * n + i] = double(sums.pair[i * n + j]) * unit;
+    f.probes = sums.probes;
+}
+
+}  // namespace
+
 PartFigures measureParts(const PartQuery& q) {
     if (!q.source || !q.labeling) throw std::invalid_argument("measureParts: source and labeling are required");
     const Solid& s = *q.source;
@@ -293,19 +476,7 @@ PartFigures measureParts(const PartQuery& q) {
         for (size_t i = 0; i < n; ++i) moverBox[i] = transformedBox(lab.bounds[i], q.transforms[i]);
 
     if (q.mode == VolumeMode::BoundingBox) {
-        const Box3 targetBox = q.target ? q.target->bounds : Box3();
-        for (size_t i = 0; i < n; ++i) {
-            f.volume[i] = lab.bounds[i].volume();
-            if (cyl) {
-                f.inCylinder[i] = boxOverlapVolume(lab.bounds[i], cylinderBox(q.cylinders[i]));
-                f.outCylinder[i] = f.volume[i] - f.inCylinder[i];
-            }
-            if (moved) {
-                if (q.target) f.inTarget[i] = boxOverlapVolume(moverBox[i], targetBox);
-                for (size_t j = 0; j < n; ++j)
-                    if (j != i) f.overlap[i * n + j] = boxOverlapVolume(moverBox[i], moverBox[j]);
-            }
-        }
+        measurePartBoxes(q, moverBox, f);
         return f;
     }
 
@@ -315,118 +486,9 @@ PartFigures measureParts(const PartQuery& q) {
     if (s.lattice.count() > kMaxIndexable || (q.target && q.target->lattice.count() > kMaxIndexable))
         throw std::invalid_argument("measureParts: a lattice has more than 2^31 - 1 voxels");
 
-    // Which pairs can overlap at all. V(Ti(Pi) ∩ Tj(Pj)) is symmetric: probe i < j only,
-    // each voxel of Pi mapped by Tj^-1 Ti straight into the source lattice, where it must
-    // fall inside Pj's voxel box before its label is read.
-    std::vector<std::vector<uint16_t>> partners(n);
-    std::vector<internal::LatticeMap> pairMap(moved ? n * n : 0), targetMap(moved && q.target ? n : 0);
-    std::vector<internal::IndexBox> partBox(n);
-    const internal::IndexBox targetBox = q.target ? internal::IndexBox::whole(q.target->lattice) : internal::IndexBox();
-    for (size_t j = 0; j < n; ++j) partBox[j] = internal::IndexBox::of(s.lattice, lab.bounds[j]);
-    if (moved)
-        for (size_t i = 0; i < n; ++i) {
-            if (q.target) targetMap[i] = internal::LatticeMap::of(q.transforms[i], q.target->lattice);
-            for (size_t j = i + 1; j < n; ++j) {
-                if (!(boxOverlapVolume(moverBox[i], moverBox[j]) > 0.0)) continue;
-                partners[i].push_back(uint16_t(j));
-                pairMap[i * n + j] = internal::LatticeMap::of(q.transforms[i].then(q.transforms[j].inverse()), s.lattice);
-            }
-        }
-    // Cylinders in float: start a, axis d, 1/|d|^2, radius^2.
-    struct FloatCylinder {
-        float ax, ay, az, dx, dy, dz, inv, r2;
-    };
-    std::vector<FloatCylinder> cylinders(cyl ? n : 0);
-    for (size_t i = 0; cyl && i < n; ++i) {
-        const Cylinder& c = q.cylinders[i];
-        const Vec3 d = c.b - c.a;
-        const double dd = glm::dot(d, d);
-        cylinders[i] = {float(c.a.x), float(c.a.y), float(c.a.z), float(d.x), float(d.y), float(d.z),
-                        dd > 0 ? float(1.0 / dd) : 0.0f, float(c.radius * c.radius)};
-    }
-
-    struct Sums {
-        std::vector<uint64_t> inCyl, inTarget, pair;
-        uint64_t probes = 0;
-    };
-    auto zero = [&] {
-        Sums z;
-        z.inCyl.assign(n, 0);
-        z.inTarget.assign(n, 0);
-        z.pair.assign(n * n, 0);
-        return z;
-    };
-    const Sums sums = tbb::parallel_reduce(
-        tbb::blocked_range<size_t>(0, s.size(), kBlock), zero(),
-        [&](const tbb::blocked_range<size_t>& range, Sums acc) {
-            // Runs of voxels with one label: the mapping and box tests of a run are
-            // branch-free loops the compiler vectorizes; only hits read the lattices.
-            int32_t hit[kBlock];
-            for (size_t r0 = range.begin(); r0 < range.end();) {
-                const uint16_t i = lab.label[r0];
-                size_t r1 = r0 + 1;
-                while (r1 < range.end() && r1 - r0 < kBlock && lab.label[r1] == i) ++r1;
-                const size_t m = r1 - r0;
-                const float* X = s.x.data() + r0;
-                const float* Y = s.y.data() + r0;
-                const float* Z = s.z.data() + r0;
-                const uint16_t* W = s.weight.data() + r0;
-                if (cyl) {
-                    const FloatCylinder& c = cylinders[i];
-                    const float cax = c.ax, cay = c.ay, caz = c.az, cdx = c.dx, cdy = c.dy, cdz = c.dz, inv = c.inv, r2 = c.r2;
-                    uint32_t in = 0;  // at most kBlock full weights: no overflow
-                    for (size_t v = 0; v < m; ++v) {
-                        const float ax = X[v] - cax, ay = Y[v] - cay, az = Z[v] - caz;
-                        const float t = (ax * cdx + ay * cdy + az * cdz) * inv;
-                        const float rx = ax - t * cdx, ry = ay - t * cdy, rz = az - t * cdz;
-                        const bool inside = (t >= 0.0f) & (t <= 1.0f) & (rx * rx + ry * ry + rz * rz <= r2);
-                        in += uint32_t(W[v]) * uint32_t(inside);
-                    }
-                    acc.inCyl[i] += in;
-                }
-                if (moved && q.target) {
-                    // Nearest-voxel occupancy: the lattices share their phase (Voxelize alignTo).
-                    targetMap[i].voxelsIn(X, Y, Z, m, targetBox, q.target->lattice, hit);
-                    uint64_t in = 0;
-                    for (size_t v = 0; v < m; ++v)
-                        if (hit[v] >= 0) in += std::min<uint32_t>(W[v], q.target->occupancy[size_t(hit[v])]);
-                    acc.inTarget[i] += in;
-                    acc.probes += m;
-                }
-                if (moved)
-                    for (uint16_t j : partners[i]) {
-                        if (pairMap[size_t(i) * n + j].voxelsIn(X, Y, Z, m, partBox[j], s.lattice, hit) == 0) continue;
-                        uint64_t in = 0;
-                        for (size_t v = 0; v < m; ++v) {
-                            if (hit[v] < 0) continue;
-                            ++acc.probes;
-                            if (lab.dense[size_t(hit[v])] == j + 1) in += std::min<uint32_t>(W[v], s.occupancy[size_t(hit[v])]);
-                        }
-                        acc.pair[size_t(i) * n + j] += in;
-                    }
-                r0 = r1;
-            }
-            return acc;
-        },
-        [&](Sums a, const Sums& b) {
-            for (size_t i = 0; i < n; ++i) {
-                a.inCyl[i] += b.inCyl[i];
-                a.inTarget[i] += b.inTarget[i];
-            }
-            for (size_t i = 0; i < n * n; ++i) a.pair[i] += b.pair[i];
-            a.probes += b.probes;
-            return a;
-        });
-    for (size_t i = 0; i < n; ++i) {
-        if (cyl) {
-            f.inCylinder[i] = double(sums.inCyl[i]) * unit;
-            f.outCylinder[i] = f.volume[i] - f.inCylinder[i];
-        }
-        f.inTarget[i] = double(sums.inTarget[i]) * unit;
-    }
-    for (size_t i = 0; i < n; ++i)
-        for (size_t j = i + 1; j < n; ++j) f.overlap[i * n + j] = f.overlap[j * n + i] = double(sums.pair[i * n + j]) * unit;
-    f.probes = sums.probes;
+    const ProbePlan plan = planProbes(q, moverBox);
+    const ProbeSums sums = sumProbes(q, plan);
+    storeProbeSums(sums, unit, cyl, n, f);
     return f;
 }
 

@@ -236,15 +236,16 @@ std::vector<int16_t> scanlineCrossings(const TriangleMesh& mesh, const VoxelLatt
     return out;
 }
 
-}  // namespace
-
-VoxelizeResult voxelize(const TriangleMesh& input, const VoxelizeOptions& o, const std::string& name) {
-    const auto start = std::chrono::steady_clock::now();
-    VoxelizeResult r;
-    r.diagnostics = diagnose(input);
+// Fails unless the mesh has triangles, all of its vertices finite.
+void checkMesh(const TriangleMesh& input, const std::string& name) {
     if (input.triangles.empty()) throw InputError(name, "mesh has no triangles");
     for (const auto& p : input.vertices)
         if (!isFinite(p)) throw InputError(name, "mesh has NaN or infinite vertex coordinates");
+}
+
+// The lattice over the domain at the voxel size the options give (by default both from the
+// mesh's box), in phase with alignTo when asked; fails when it would be too large.
+VoxelLattice latticeFor(const TriangleMesh& input, const VoxelizeOptions& o, const std::string& name) {
     const Box3 meshBox = input.bounds();
     const Box3 reference = o.reference.empty() ? meshBox : o.reference;
     const Box3 domain = o.domain.empty() ? meshBox : o.domain;
@@ -257,24 +258,24 @@ VoxelizeResult voxelize(const TriangleMesh& input, const VoxelizeOptions& o, con
     if (!(estimate <= double(o.maxVoxels)))
         throw InputError(name, "the lattice would have " + std::to_string((long long)estimate) +
                                    " voxels, more than the limit of " + std::to_string(o.maxVoxels));
-    Solid& s = r.solid;
-    s.lattice = VoxelLattice::covering(domain, h, o.padding);
+    VoxelLattice l = VoxelLattice::covering(domain, h, o.padding);
     if (o.alignToGiven) {
         // Shift the origin down onto the phase of the other lattice (one more voxel each way).
-        const Vec3 shift = glm::fract((s.lattice.origin - o.alignTo) / h) * h;
-        s.lattice.origin -= shift;
-        s.lattice.nx += 1;
-        s.lattice.ny += 1;
-        s.lattice.nz += 1;
+        const Vec3 shift = glm::fract((l.origin - o.alignTo) / h) * h;
+        l.origin -= shift;
+        l.nx += 1;
+        l.ny += 1;
+        l.nz += 1;
     }
-    const VoxelLattice& l = s.lattice;
     if (l.count() > o.maxVoxels)  // the estimate above rounds; this is the lattice itself
         throw InputError(name, "the lattice would have " + std::to_string(l.count()) + " voxels, more than the limit of " +
                                    std::to_string(o.maxVoxels));
+    return l;
+}
 
-    // Inside test.
-    InsideTest test = o.insideTest;
-    if (test == InsideTest::Auto) test = r.diagnostics.closed ? InsideTest::Winding : InsideTest::ParityVote;
+// Per voxel of l, whether its centre is inside the mesh by `test`; Winding first repairs
+// the orientation of a copy, its figures into r.
+std::vector<uint8_t> insideVoxels(const TriangleMesh& input, const VoxelLattice& l, InsideTest test, VoxelizeResult& r) {
     std::vector<uint8_t> inside(l.count(), 0);
     if (test == InsideTest::Winding) {
         TriangleMesh mesh = input;
@@ -288,9 +289,12 @@ VoxelizeResult voxelize(const TriangleMesh& input, const VoxelizeOptions& o, con
         const std::vector<int16_t> c = scanlineCrossings(input, l, 2, false);
         for (size_t i = 0; i < a.size(); ++i) inside[i] = (a[i] + b[i] + c[i]) >= 2;
     }
-    s.insideTest = test;
+    return inside;
+}
 
-    // Distance to the surface near it, from OpenVDB.
+// Distance to the surface near it, from OpenVDB, on the voxels of l.
+openvdb::FloatGrid::Ptr surfaceDistance(const TriangleMesh& input, const VoxelLattice& l) {
+    const double h = l.h;
     openvdb::initialize();
     std::vector<openvdb::Vec3s> points;
     points.reserve(input.vertices.size());
@@ -300,14 +304,18 @@ VoxelizeResult voxelize(const TriangleMesh& input, const VoxelizeOptions& o, con
     for (const auto& t : input.triangles) tris.emplace_back(t[0], t[1], t[2]);
     auto xform = openvdb::math::Transform::createLinearTransform(h);
     xform->postTranslate(openvdb::Vec3d(l.origin.x, l.origin.y, l.origin.z));
-    const auto udf = openvdb::tools::meshToUnsignedDistanceField<openvdb::FloatGrid>(
-        *xform, points, tris, std::vector<openvdb::Vec4I>(), 2.0f);
+    return openvdb::tools::meshToUnsignedDistanceField<openvdb::FloatGrid>(*xform, points, tris,
+                                                                            std::vector<openvdb::Vec4I>(), 2.0f);
+}
 
-    // Occupancy: 1 deep inside, 0 far outside, 0.5 -+ d/h in voxels at the boundary
-    // (those with a 6-neighbour on the other side).
+// Occupancy: 1 deep inside, 0 far outside, 0.5 -+ d/h in voxels at the boundary
+// (those with a 6-neighbour on the other side).
+void fillOccupancy(Solid& s, const std::vector<uint8_t>& inside, const openvdb::FloatGrid& udf) {
+    const VoxelLattice& l = s.lattice;
+    const double h = l.h;
     s.occupancy.assign(l.count(), 0);
     tbb::parallel_for(tbb::blocked_range<int>(0, l.nz), [&](const tbb::blocked_range<int>& range) {
-        auto acc = udf->getConstAccessor();
+        auto acc = udf.getConstAccessor();
         for (int k = range.begin(); k != range.end(); ++k)
             for (int j = 0; j < l.ny; ++j)
                 for (int i = 0; i < l.nx; ++i) {
@@ -330,6 +338,13 @@ VoxelizeResult voxelize(const TriangleMesh& input, const VoxelizeOptions& o, con
                     s.occupancy[idx] = uint16_t(std::lround(occ * kFullOccupancy));
                 }
     });
+}
+
+// The occupied voxels as the solid's points, in lattice order, with their weights, bounds
+// and weight sum; and the count of voxels inside.
+void collectVoxels(Solid& s, const std::vector<uint8_t>& inside) {
+    const VoxelLattice& l = s.lattice;
+    const double h = l.h;
     for (int k = 0; k < l.nz; ++k)
         for (int j = 0; j < l.ny; ++j)
             for (int i = 0; i < l.nx; ++i) {
@@ -347,6 +362,29 @@ VoxelizeResult voxelize(const TriangleMesh& input, const VoxelizeOptions& o, con
                 s.bounds.extend(Vec3(s.x.back(), s.y.back(), s.z.back()) + Vec3(0.5 * h));
                 s.weightSum += w;
             }
+}
+
+}  // namespace
+
+VoxelizeResult voxelize(const TriangleMesh& input, const VoxelizeOptions& o, const std::string& name) {
+    const auto start = std::chrono::steady_clock::now();
+    VoxelizeResult r;
+    r.diagnostics = diagnose(input);
+    checkMesh(input, name);
+    Solid& s = r.solid;
+    s.lattice = latticeFor(input, o, name);
+    const VoxelLattice& l = s.lattice;
+    const double h = l.h;
+
+    // Inside test.
+    InsideTest test = o.insideTest;
+    if (test == InsideTest::Auto) test = r.diagnostics.closed ? InsideTest::Winding : InsideTest::ParityVote;
+    const std::vector<uint8_t> inside = insideVoxels(input, l, test, r);
+    s.insideTest = test;
+
+    const openvdb::FloatGrid::Ptr udf = surfaceDistance(input, l);
+    fillOccupancy(s, inside, *udf);
+    collectVoxels(s, inside);
     if (s.interiorVoxels == 0)
         throw InputError(name, "mesh encloses no volume at voxel size " + std::to_string(h) +
                                    " (an open surface, a single plane, or thinner than a voxel)");

@@ -5,6 +5,7 @@
 #include <nlohmann/json.hpp>
 
 #include <string>
+#include <tuple>
 #include <utility>
 #include <vector>
 
@@ -111,6 +112,18 @@ TEST(Batch, ManifestChoicesAreChecked) {
                                               (dir / "out").string() + " --quiet");
         EXPECT_EQ(r.status, 2) << key;
         EXPECT_NE(r.err.find("got \"" + value + "\""), std::string::npos) << r.err;
+        EXPECT_FALSE(fs::exists(dir / "out" / "j" / "report.json")) << key;
+    }
+    // A number out of its range, and an option no flag has, fail the manifest too.
+    for (const auto& [key, value, says] : std::vector<std::tuple<std::string, json, std::string>>{
+             {"redesigns", 101, "options.redesigns: must be from 0 to 100"},
+             {"redesign", 1, "options.redesign: unknown option"}}) {
+        const json m = {{"jobs", json::array({{{"scene", scene}, {"out", "j"}, {"options", {{key, value}}}}})}};
+        testutil::writeFile(dir / "manifest.json", m.dump());
+        const testutil::Run r = testutil::run(kCli + " batch " + (dir / "manifest.json").string() + " --out " +
+                                              (dir / "out").string() + " --quiet");
+        EXPECT_EQ(r.status, 2) << key;
+        EXPECT_NE(r.err.find(says), std::string::npos) << r.err;
         EXPECT_FALSE(fs::exists(dir / "out" / "j" / "report.json")) << key;
     }
     fs::remove_all(dir);

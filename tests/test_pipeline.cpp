@@ -143,3 +143,4 @@ TEST(Pipeline, DesignsThatCannotBeAnimatedAreMadeAgain) {
         EXPECT_EQ(r.seed, redesignSeed(1, 1));
     }
 }
+

@@ -219,3 +219,42 @@ TEST(Animate, CollidingPlansArePlannedAgainAndTheBestKept) {
         EXPECT_EQ(c.attempts[0].seed, b.attempts[0].seed);
     }
 }
+
+// A mirrored pair whose transforms are not exact mirror images (placed parts snapped to whole
+// voxels about a plane through a row of voxel centres) still ends at the design's pose: the
+// right part follows its leader mirrored and is carried the rest of the way to its own goal.
+TEST(Animate, MirrorPartnersEndAtTheirOwnTransforms) {
+    const Segmented s = segmentScene("car-robot");
+    struct Nothing : CollisionChecker {
+        size_t n;
+        explicit Nothing(size_t k) : n(k) {}
+        size_t parts() const override { return n; }
+        bool collide(int, const RigidTransform&, int, const RigidTransform&) const override { return false; }
+    };
+    const Skeleton& S = s.result.skeleton;
+    std::vector<RigidTransform> T = s.result.transforms;
+    int moved = 0;
+    const double h = s.scene.source.solid.lattice.h;
+    for (size_t i = 0; i < T.size(); ++i) {
+        const int b = s.result.bones[i];
+        if (S.mirrorBone(b) == b || S.joints[size_t(S.bones[size_t(b)].to)].symmetry != Symmetry::Right) continue;
+        // Off its mirror image by a little translation (0.4 voxels) and a small turn (2 degrees).
+        const RigidTransform off = RigidTransform::fromQuaternion(std::cos(0.0175), std::sin(0.0175), 0.0, 0.0,
+                                                                  Vec3(0.4 * h, -0.3 * h, 0.2 * h));
+        T[i] = T[i].then(off);
+        ++moved;
+    }
+    ASSERT_GT(moved, 0) << "the car has right-side parts";
+    const KinematicTree tree = buildKinematics(S, s.result.bones, T);
+    const Nothing checker(T.size());
+    AnimateOptions o = animateOptionsFor(s.scene, 1);
+    o.attempts = 1;
+    const Animation a = animate(tree, checker, s.source(), s.result.labeling, o);
+    const std::vector<RigidTransform>& end = a.poses.back();
+    const Box3& box = s.scene.source.solid.bounds;
+    for (size_t p = 0; p < T.size(); ++p)
+        for (int c = 0; c < 8; ++c) {
+            const Vec3 x(c & 1 ? box.max.x : box.min.x, c & 2 ? box.max.y : box.min.y, c & 4 ? box.max.z : box.min.z);
+            EXPECT_LT(glm::length(end[p].apply(x) - T[p].apply(x)), 1e-6 * h) << "part " << p;
+        }
+}

@@ -419,6 +419,14 @@ TEST(Run, RestartsKeepTheBestSeed) {
     EXPECT_NEAR(0.5 * (q["silhouette_iou"]["front"].get<double>() + q["silhouette_iou"]["side"].get<double>()) -
                     2.0 * q["end_pose_overlap_fraction"].get<double>(),
                 best, 1e-9);
+    // `designs` lists the same three, the chosen one kept, none a redesign (segment plans nothing).
+    const json& ds = report["designs"];
+    ASSERT_EQ(ds.size(), 3u);
+    for (const auto& d : ds) {
+        EXPECT_EQ(d["kept"].get<bool>(), d["seed"].get<uint64_t>() == bestSeed);
+        EXPECT_FALSE(d["redesign"].get<bool>());
+        EXPECT_FALSE(d.contains("colliding_samples"));
+    }
     fs::remove_all(dir);
 }
 

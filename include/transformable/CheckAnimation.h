@@ -73,4 +73,17 @@ CheckResult checkAnimation(const std::vector<double>& times, const std::vector<s
                            const std::vector<Vec3>& pivots, const std::vector<std::pair<double, double>>& segments,
                            const CollisionChecker& checker, int factor = kCheckSettings.resampleFactor);
 
+// A finished animation checked from its part meshes alone, as `check DIR` does: the meshes
+// voxelized again (voxelizeParts), every pair at every sample (checkAnimation), and the
+// transformed pose measured with no pair excused (measurePoseOverlap).
+struct DesignCheck {
+    CheckSolids parts;    // the meshes as the check probes them
+    CheckResult check;
+    PoseOverlap endPose;  // of the last keyframe
+};
+DesignCheck checkDesign(const std::vector<TriangleMesh>& meshes, const VoxelLattice& lattice, bool hollow,
+                        const std::vector<std::string>& names, const std::vector<double>& times,
+                        const std::vector<std::vector<RigidTransform>>& poses, const std::vector<Vec3>& pivots,
+                        const std::vector<std::pair<double, double>>& segments);
+
 }  // namespace transformable

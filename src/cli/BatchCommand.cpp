@@ -40,34 +40,84 @@ using nlohmann::json;
 
 namespace transformable::cli {
 
-// `batch MANIFEST --out DIR`: runs the jobs of shard I of N, each into DIR/<out>; a job whose
-// report.json is already complete is skipped (so a rerun resumes), and a failed job does not
-// stop the others.
-int runBatch(const std::string& manifestPath, const std::string& outDir, const std::string& shard, bool quiet, int argc,
-             char** argv) {
+namespace {
+
+// --shard I/N, as (I, N); (0, 1) when empty.
+std::pair<long long, long long> parseShard(const std::string& shard) {
+    long long index = 0, count = 1;
+    if (shard.empty()) return {index, count};
+    const size_t slash = shard.find('/');
+    try {
+        if (slash == std::string::npos) throw std::invalid_argument("no slash");
+        index = std::stoll(shard.substr(0, slash));
+        count = std::stoll(shard.substr(slash + 1));
+    } catch (const std::exception&) {
+        throw tf::InputError("", "--shard: expected I/N, got '" + shard + "'");
+    }
+    if (count < 1 || index < 0 || index >= count) throw tf::InputError("", "--shard: need 0 <= I < N, got '" + shard + "'");
+    return {index, count};
+}
+
+struct Job {
+    SegmentArgs args;
+    bool plan = true;
+    std::string name;
+};
+
+// One key of a job's "options" (InputError naming `at` in the manifest otherwise).
+void applyJobOption(Job& job, const std::string& key, const json& v, const std::string& manifestPath, const std::string& at) {
+    auto integer = [&] {
+        if (!v.is_number_integer()) throw tf::InputError(manifestPath, at + ": expected an integer");
+        return v.get<long long>();
+    };
+    auto text = [&] {
+        if (!v.is_string()) throw tf::InputError(manifestPath, at + ": expected a string");
+        return v.get<std::string>();
+    };
+    // A named choice (Choices.h), checked here so that a bad name fails the manifest.
+    auto named = [&](auto parse) {
+        const std::string name = text();
+        try {
+            parse(name);
+        } catch (const std::invalid_argument& e) {
+            throw tf::InputError(manifestPath, at + ": " + e.what());
+        }
+        return name;
+    };
+    SegmentArgs& a = job.args;
+    if (key == "seed") a.seed = integer();
+    else if (key == "iterations") a.iterations = integer();
+    else if (key == "resolution") {
+        if (v.is_string() && v.get<std::string>() == "auto") a.resolutionAuto = true;
+        else if (v.is_string()) throw tf::InputError(manifestPath, at + ": expected an integer or \"auto\"");
+        else a.resolution = integer();
+    }
+    else if (key == "threads") a.threads = int(integer());
+    else if (key == "volume") a.volume = named(tf::parseVolumeMode);
+    else if (key == "method") a.method = named(tf::parseSegmentMethod);
+    else if (key == "without") a.without = text();
+    else if (key == "sites") a.sites = named(tf::parseSiteKind);
+    else if (key == "refine") a.refine = named(tf::parseRefinePreset);
+    else if (key == "weights") a.weights = named(tf::parseWeightProfile);
+    else if (key == "max_memory") a.maxMemory = text();
+    else if (key == "redesigns") {
+        const long long n = integer();
+        if (n < 0 || n > 100) throw tf::InputError(manifestPath, at + ": must be from 0 to 100");
+        a.redesigns = int(n);
+    }
+    else if (key == "time_limit") {
+        if (!v.is_number()) throw tf::InputError(manifestPath, at + ": expected a number");
+        a.timeLimit = v.get<double>();
+    } else throw tf::InputError(manifestPath, at + ": unknown option");
+}
+
+// Every job of the manifest, validated before any runs.
+std::vector<Job> readJobs(const std::string& manifestPath, const std::string& outDir) {
     namespace fs = std::filesystem;
     const json manifest = readJsonFile(manifestPath);
     if (!manifest.is_object() || !manifest.contains("jobs") || !manifest["jobs"].is_array())
         throw tf::InputError(manifestPath, "expected {\"jobs\": [...]}");
-    long long index = 0, count = 1;
-    if (!shard.empty()) {
-        const size_t slash = shard.find('/');
-        try {
-            if (slash == std::string::npos) throw std::invalid_argument("no slash");
-            index = std::stoll(shard.substr(0, slash));
-            count = std::stoll(shard.substr(slash + 1));
-        } catch (const std::exception&) {
-            throw tf::InputError("", "--shard: expected I/N, got '" + shard + "'");
-        }
-        if (count < 1 || index < 0 || index >= count) throw tf::InputError("", "--shard: need 0 <= I < N, got '" + shard + "'");
-    }
     const fs::path base = fs::absolute(fs::path(manifestPath)).parent_path();
-    // Validate every job before running any.
-    struct Job {
-        SegmentArgs args;
-        bool plan = true;
-        std::string name;
-    };
     std::vector<Job> jobs;
     const json& list = manifest["jobs"];
     for (size_t k = 0; k < list.size(); ++k) {
@@ -93,85 +143,67 @@ int runBatch(const std::string& manifestPath, const std::string& outDir, const s
         if (j.contains("options")) {
             const json& o = j["options"];
             if (!o.is_object()) throw tf::InputError(manifestPath, where + ".options: expected an object");
-            for (auto it = o.begin(); it != o.end(); ++it) {
-                const std::string key = it.key(), at = where + ".options." + key;
-                const json& v = it.value();
-                auto integer = [&] {
-                    if (!v.is_number_integer()) throw tf::InputError(manifestPath, at + ": expected an integer");
-                    return v.get<long long>();
-                };
-                auto text = [&] {
-                    if (!v.is_string()) throw tf::InputError(manifestPath, at + ": expected a string");
-                    return v.get<std::string>();
-                };
-                // A named choice (Choices.h), checked here so that a bad name fails the manifest.
-                auto named = [&](auto parse) {
-                    const std::string name = text();
-                    try {
-                        parse(name);
-                    } catch (const std::invalid_argument& e) {
-                        throw tf::InputError(manifestPath, at + ": " + e.what());
-                    }
-                    return name;
-                };
-                if (key == "seed") job.args.seed = integer();
-                else if (key == "iterations") job.args.iterations = integer();
-                else if (key == "resolution") {
-                    if (v.is_string() && v.get<std::string>() == "auto") job.args.resolutionAuto = true;
-                    else if (v.is_string()) throw tf::InputError(manifestPath, at + ": expected an integer or \"auto\"");
-                    else job.args.resolution = integer();
-                }
-                else if (key == "threads") job.args.threads = int(integer());
-                else if (key == "volume") job.args.volume = named(tf::parseVolumeMode);
-                else if (key == "method") job.args.method = named(tf::parseSegmentMethod);
-                else if (key == "without") job.args.without = text();
-                else if (key == "sites") job.args.sites = named(tf::parseSiteKind);
-                else if (key == "refine") job.args.refine = named(tf::parseRefinePreset);
-                else if (key == "weights") job.args.weights = named(tf::parseWeightProfile);
-                else if (key == "max_memory") job.args.maxMemory = text();
-                else if (key == "time_limit") {
-                    if (!v.is_number()) throw tf::InputError(manifestPath, at + ": expected a number");
-                    job.args.timeLimit = v.get<double>();
-                } else throw tf::InputError(manifestPath, at + ": unknown option");
-            }
+            for (auto it = o.begin(); it != o.end(); ++it)
+                applyJobOption(job, it.key(), it.value(), manifestPath, where + ".options." + it.key());
         }
         jobs.push_back(job);
     }
+    return jobs;
+}
+
+// Whether a job's report.json is there and complete (a half-written one is not).
+bool jobComplete(const Job& job) {
+    namespace fs = std::filesystem;
+    const fs::path report = fs::path(job.args.out) / "report.json";
+    if (!fs::exists(report)) return false;
+    try {
+        const json j = readJsonFile(report.string());
+        return j.contains("objective") && (!job.plan || j.contains("check"));
+    } catch (const tf::InputError&) {  // a half-written report: run the job again
+        return false;
+    }
+}
+
+// Runs one job; its exit status, its error printed.
+int runJob(const Job& job, int argc, char** argv) {
+    try {
+        return runSegment(job.args, argc, argv, job.plan);
+    } catch (const tf::Error& e) {
+        std::cerr << "transformable: error: " << (e.file().empty() ? "" : e.file() + ": ") << e.what() << std::endl;
+        return dynamic_cast<const tf::InputError*>(&e) ? 2 : 1;
+    } catch (const std::exception& e) {
+        std::cerr << "transformable: error: " << job.name << ": " << e.what() << std::endl;
+        return 1;
+    }
+}
+
+}  // namespace
+
+// `batch MANIFEST --out DIR`: runs the jobs of shard I of N, each into DIR/<out>; a job whose
+// report.json is already complete is skipped (so a rerun resumes), and a failed job does not
+// stop the others.
+int runBatch(const std::string& manifestPath, const std::string& outDir, const std::string& shard, bool quiet, int argc,
+             char** argv) {
+    namespace fs = std::filesystem;
+    const auto [index, count] = parseShard(shard);
+    const std::vector<Job> jobs = readJobs(manifestPath, outDir);
     fs::create_directories(outDir);
     size_t ran = 0, skipped = 0, failed = 0;
     for (size_t k = 0; k < jobs.size(); ++k) {
         if (static_cast<long long>(k) % count != index) continue;
         const Job& job = jobs[k];
-        const fs::path report = fs::path(job.args.out) / "report.json";
-        bool complete = false;
-        if (fs::exists(report)) {
-            try {
-                const json j = readJsonFile(report.string());
-                complete = j.contains("objective") && (!job.plan || j.contains("check"));
-            } catch (const tf::InputError&) {  // a half-written report: run the job again
-            }
-        }
-        if (complete) {
+        if (jobComplete(job)) {
             ++skipped;
             if (!quiet) std::cerr << "batch: " << job.name << ": complete, skipped" << std::endl;
             continue;
         }
         if (gInterrupted) return 130;
-        int status = 0;
-        try {
-            status = runSegment(job.args, argc, argv, job.plan);
-        } catch (const tf::Error& e) {
-            std::cerr << "transformable: error: " << (e.file().empty() ? "" : e.file() + ": ") << e.what() << std::endl;
-            status = dynamic_cast<const tf::InputError*>(&e) ? 2 : 1;
-        } catch (const std::exception& e) {
-            std::cerr << "transformable: error: " << job.name << ": " << e.what() << std::endl;
-            status = 1;
-        }
+        const int status = runJob(job, argc, argv);
         if (status == 130) return 130;
         ++ran;
         // A run whose check found collisions (1) has written its results, and `summarize` shows
         // why; but it did not make a collision-free design, so the job failed.
-        const bool written = fs::exists(report);
+        const bool written = fs::exists(fs::path(job.args.out) / "report.json");
         if (status != 0) ++failed;
         if (!quiet)
             std::cerr << "batch: " << job.name << ": "

@@ -469,6 +469,74 @@ void addDesignTries(json& report, const tf::RunResult& d, uint64_t firstSeed, in
         report["restarts"] = {{"count", restarts}, {"first_seed", firstSeed}, {"chosen_seed", d.seed}, {"scores", scores}};
 }
 
+// What report.json records besides the scene and the design.
+struct RunOutputs {
+    int argc;
+    char** argv;
+    tf::SegmentMethod method;
+    unsigned without;
+    int threadCap;
+    uint64_t firstSeed;
+    int restarts;
+    bool plan;
+    const json& parts;
+    const json& planning;
+    const json& check;
+    const json& poses;
+};
+
+// report.json, all but `timings` and `files`.
+json reportJson(const tf::Scene& scene, const tf::PreparedScene& ps, const tf::RunResult& d, const RunOutputs& o) {
+    const tf::SegmentResult& r = d.segmentation;
+    json report;
+    json command = json::array();
+    for (int i = 0; i < o.argc; ++i) command.push_back(o.argv[i]);
+    report["transformable"] = {{"version", TRANSFORMABLE_VERSION}, {"git_commit", TRANSFORMABLE_GIT_COMMIT},
+                               {"command", command}};
+    report["scene"] = tf::io::sceneToJson(scene);
+    report["inputs"] = inputsJson(ps);
+    report["options"] = {{"method", tf::toString(o.method)},
+                         {"seed", scene.annealing.seed},
+                         {"iterations", scene.annealing.maxIterations},
+                         {"resolution", scene.resolution},
+                         {"volume", tf::toString(scene.volume)},
+                         {"sites", tf::toString(scene.sites)},
+                         {"without", tf::termsToString(o.without)},
+                         {"threads", o.threadCap},  // the cap applied; 0: all cores
+                         {"kerf", scene.kerfVoxels}};
+    report["objective"] = {{"Q1", r.terms.q1}, {"Q2", r.terms.q2}, {"Q3", r.terms.q3},
+                           {"Q4", r.terms.q4}, {"Q5", r.terms.q5}, {"Q6", r.terms.q6}, {"Q7", r.terms.q7}, {"total", r.terms.total()}};
+    report["segmentation"] = {{"method", tf::toString(o.method)},
+                              {"volume", tf::toString(scene.volume)},
+                              {"parts", r.bones.size()},
+                              {"iterations", r.iterations},
+                              {"status", tf::toString(r.status)},
+                              {"seconds", r.seconds},
+                              {"seconds_per_iteration", r.secondsPerIteration},
+                              {"initial_energy", r.initialEnergy}};
+    if (const tf::PaperTable1Row* paper = tf::paperTable1(scene.name))
+        report["segmentation"]["paper_seconds_per_iteration"] = paper->secondsPerIteration;
+    report["quality"] = qualityJson(d.quality);
+    addDesignTries(report, d, o.firstSeed, o.restarts);
+    const tf::RefineResult& refined = d.refined;
+    report["refinement"] = {{"method", tf::toString(scene.refine)},
+                            {"hollow_voxels", tf::refineOptionsFor(scene.refine, scene.hollowVoxels).hollowVoxels},
+                            {"energy_start", refined.energyStart},
+                            {"energy_end", refined.energyEnd},
+                            {"sweeps", refined.sweeps},
+                            {"changed_voxels", refined.changed},
+                            {"left_out_voxels", refined.leftOut},
+                            {"reattached_voxels", refined.reattached},
+                            {"seconds", refined.seconds}};
+    report["parts"] = o.parts;
+    if (o.plan) {
+        report["planning"] = o.planning;
+        report["check"] = o.check;
+        report["poses"] = o.poses;
+    }
+    return report;
+}
+
 }  // namespace
 
 int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
@@ -544,52 +612,8 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
     }
 
     const tf::SegmentResult& r = d.segmentation;
-    json report;
-    json command = json::array();
-    for (int i = 0; i < argc; ++i) command.push_back(argv[i]);
-    report["transformable"] = {{"version", TRANSFORMABLE_VERSION}, {"git_commit", TRANSFORMABLE_GIT_COMMIT},
-                               {"command", command}};
-    report["scene"] = tf::io::sceneToJson(scene);
-    report["inputs"] = inputsJson(ps);
-    report["options"] = {{"method", tf::toString(method)},
-                         {"seed", scene.annealing.seed},
-                         {"iterations", scene.annealing.maxIterations},
-                         {"resolution", scene.resolution},
-                         {"volume", tf::toString(scene.volume)},
-                         {"sites", tf::toString(scene.sites)},
-                         {"without", tf::termsToString(without)},
-                         {"threads", threadCap},  // the cap applied; 0: all cores
-                         {"kerf", scene.kerfVoxels}};
-    report["objective"] = {{"Q1", r.terms.q1}, {"Q2", r.terms.q2}, {"Q3", r.terms.q3},
-                           {"Q4", r.terms.q4}, {"Q5", r.terms.q5}, {"Q6", r.terms.q6}, {"Q7", r.terms.q7}, {"total", r.terms.total()}};
-    report["segmentation"] = {{"method", tf::toString(method)},
-                              {"volume", tf::toString(scene.volume)},
-                              {"parts", r.bones.size()},
-                              {"iterations", r.iterations},
-                              {"status", tf::toString(r.status)},
-                              {"seconds", r.seconds},
-                              {"seconds_per_iteration", r.secondsPerIteration},
-                              {"initial_energy", r.initialEnergy}};
-    if (const tf::PaperTable1Row* paper = tf::paperTable1(scene.name))
-        report["segmentation"]["paper_seconds_per_iteration"] = paper->secondsPerIteration;
-    report["quality"] = qualityJson(d.quality);
-    addDesignTries(report, d, firstSeed, ro.restarts);
-    const tf::RefineResult& refined = d.refined;
-    report["refinement"] = {{"method", tf::toString(scene.refine)},
-                            {"hollow_voxels", tf::refineOptionsFor(scene.refine, scene.hollowVoxels).hollowVoxels},
-                            {"energy_start", refined.energyStart},
-                            {"energy_end", refined.energyEnd},
-                            {"sweeps", refined.sweeps},
-                            {"changed_voxels", refined.changed},
-                            {"left_out_voxels", refined.leftOut},
-                            {"reattached_voxels", refined.reattached},
-                            {"seconds", refined.seconds}};
-    report["parts"] = partList;
-    if (plan) {
-        report["planning"] = planning;
-        report["check"] = check;
-        report["poses"] = poses;
-    }
+    RunOutputs outs{argc, argv, method, without, threadCap, firstSeed, ro.restarts, plan, partList, planning, check, poses};
+    json report = reportJson(scene, ps, d, outs);
     report["timings"] = {{"load", ps.loadSeconds},    {"prepare", ps.prepareSeconds}, {"voxelize", ps.voxelizeSeconds}, {"fidelity", ps.fidelitySeconds},
                          {"segment", r.seconds},      {"export", extractSeconds},  {"pictures", picturesSeconds},
                          {"total", since(t0)}};
@@ -633,19 +657,16 @@ int runCheck(const std::string& dir, bool quiet) {
         const json& o = report["inputs"]["lattice_origin"];
         lattice.origin = tf::Vec3(o[0].get<double>(), o[1].get<double>(), o[2].get<double>());
     }
-    const tf::CheckSolids parts = tf::voxelizeParts(meshes, lattice, hollow, objs);
-    if (!quiet)
-        for (int i : parts.thin) std::cerr << "check: note: " << objs[size_t(i)] << " is thinner than a voxel; it is not probed" << std::endl;
-    const std::vector<tf::Solid>& solids = parts.solids;
-    const auto checker = tf::makeCheckChecker(solids);
     std::vector<std::pair<double, double>> windows;
     for (const auto& s : report["planning"]["segments"]) windows.push_back({s["start"].get<double>(), s["end"].get<double>()});
-    const tf::CheckResult c = tf::checkAnimation(anim.times, anim.poses, anim.pivots, windows, *checker);
+    const tf::DesignCheck dc = tf::checkDesign(meshes, lattice, hollow, objs, anim.times, anim.poses, anim.pivots, windows);
+    if (!quiet)
+        for (int i : dc.parts.thin) std::cerr << "check: note: " << objs[size_t(i)] << " is thinner than a voxel; it is not probed" << std::endl;
+    const tf::CheckResult& c = dc.check;
     report["check"] = checkJson(c, anim.names,
                                 "voxel probes of the part meshes re-voxelized from parts/*.obj, one voxel layer peeled off "
                                 "each part; poses from transformation.glb");
-    const tf::PoseOverlap endPose = tf::measurePoseOverlap(solids, anim.poses.back());
-    addEndPose(report["check"], endPose);
+    addEndPose(report["check"], dc.endPose);
     const std::string tmp = reportPath + ".partial";
     writeText(tmp, report.dump(2) + "\n");
     std::error_code ec;

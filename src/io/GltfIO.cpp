@@ -132,6 +132,114 @@ RigidTransform inFrame(const RigidTransform& pose, const glm::dmat3& C) {
     return r;
 }
 
+namespace {
+
+// The parts and poses into glTF's frame: x -> C x everywhere, so a pose P becomes C P C^T.
+void toFrame(const glm::dmat3& C, std::vector<GltfPart>& parts, std::vector<std::vector<RigidTransform>>& poses) {
+    for (GltfPart& p : parts) {
+        for (Vec3& v : p.mesh.vertices) v = C * v;
+        p.pivot = C * p.pivot;
+    }
+    for (auto& frame : poses)
+        for (RigidTransform& P : frame) P = inFrame(P, C);
+}
+
+// Part p's mesh (material `material`) into the model: positions about its pivot, vertex
+// normals (the sum of the faces' around each vertex) and indices. Returns the mesh's index.
+int addPartMesh(Writer& w, const GltfPart& p, int material) {
+    tinygltf::Model& m = w.model;
+    std::vector<float> pos, nrm(p.mesh.vertices.size() * 3, 0.0f);
+    for (const auto& v : p.mesh.vertices) {
+        pos.push_back(float(v.x - p.pivot.x));
+        pos.push_back(float(v.y - p.pivot.y));
+        pos.push_back(float(v.z - p.pivot.z));
+    }
+    std::vector<uint32_t> idx;
+    for (const auto& t : p.mesh.triangles) {
+        const Vec3 c = glm::cross(p.mesh.vertices[t[1]] - p.mesh.vertices[t[0]], p.mesh.vertices[t[2]] - p.mesh.vertices[t[0]]);
+        for (uint32_t k : t) {
+            idx.push_back(k);
+            for (int a = 0; a < 3; ++a) nrm[3 * k + size_t(a)] += float(c[a]);
+        }
+    }
+    for (size_t v = 0; v < p.mesh.vertices.size(); ++v) {
+        const float l = std::sqrt(nrm[3 * v] * nrm[3 * v] + nrm[3 * v + 1] * nrm[3 * v + 1] + nrm[3 * v + 2] * nrm[3 * v + 2]);
+        for (int a = 0; a < 3; ++a) nrm[3 * v + size_t(a)] = l > 0 ? nrm[3 * v + size_t(a)] / l : (a == 1 ? 1.0f : 0.0f);
+    }
+    tinygltf::Primitive prim;
+    prim.mode = TINYGLTF_MODE_TRIANGLES;
+    prim.material = material;
+    prim.attributes["POSITION"] = w.floats(pos, TINYGLTF_TYPE_VEC3, 3, TINYGLTF_TARGET_ARRAY_BUFFER, true);
+    prim.attributes["NORMAL"] = w.floats(nrm, TINYGLTF_TYPE_VEC3, 3, TINYGLTF_TARGET_ARRAY_BUFFER, false);
+    const int iv = w.view(idx.data(), idx.size() * sizeof(uint32_t), TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER);
+    prim.indices = w.accessor(iv, TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT, idx.size(), TINYGLTF_TYPE_SCALAR);
+    tinygltf::Mesh mesh;
+    mesh.name = p.name;
+    mesh.primitives.push_back(prim);
+    m.meshes.push_back(mesh);
+    return int(m.meshes.size()) - 1;
+}
+
+// Part i into the model: its material, its mesh (when it has triangles) and its node at
+// its pivot, which joins the scene.
+void addPart(Writer& w, const GltfPart& p, size_t i, tinygltf::Scene& scene) {
+    tinygltf::Model& m = w.model;
+    tinygltf::Material mat;
+    mat.name = p.name;
+    mat.pbrMetallicRoughness.baseColorFactor = {p.colour[0], p.colour[1], p.colour[2], p.colour[3]};
+    mat.pbrMetallicRoughness.metallicFactor = 0.0;
+    mat.pbrMetallicRoughness.roughnessFactor = 0.8;
+    mat.doubleSided = false;
+    m.materials.push_back(mat);
+
+    tinygltf::Node node;
+    node.name = p.name;
+    node.translation = {p.pivot.x, p.pivot.y, p.pivot.z};
+    if (!p.mesh.triangles.empty()) node.mesh = addPartMesh(w, p, int(i));
+    m.nodes.push_back(node);
+    scene.nodes.push_back(int(i));
+}
+
+// The animation "transform" into the model: per part, its pivot's path and its rotation
+// (quaternion signs kept consistent) at `times`, linearly interpolated.
+void addAnimation(Writer& w, const std::vector<GltfPart>& parts, const std::vector<double>& times,
+                  const std::vector<std::vector<RigidTransform>>& poses) {
+    tinygltf::Animation anim;
+    anim.name = "transform";
+    std::vector<float> t(times.begin(), times.end());
+    const int input = w.floats(t, TINYGLTF_TYPE_SCALAR, 1, 0, true);
+    for (size_t i = 0; i < parts.size(); ++i) {
+        std::vector<float> tr, rot;
+        glm::dquat prev(1, 0, 0, 0);
+        for (size_t k = 0; k < times.size(); ++k) {
+            const RigidTransform& W = poses[k][i];
+            const Vec3 o = W.apply(parts[i].pivot);
+            tr.insert(tr.end(), {float(o.x), float(o.y), float(o.z)});
+            glm::dquat q = glm::normalize(glm::quat_cast(W.rotation));
+            if (glm::dot(q, prev) < 0) q = -q;
+            prev = q;
+            rot.insert(rot.end(), {float(q.x), float(q.y), float(q.z), float(q.w)});
+        }
+        const int trOut = w.floats(tr, TINYGLTF_TYPE_VEC3, 3, 0, false);
+        const int rotOut = w.floats(rot, TINYGLTF_TYPE_VEC4, 4, 0, false);
+        for (const auto& ch : {std::make_pair(std::string("translation"), trOut), std::make_pair(std::string("rotation"), rotOut)}) {
+            tinygltf::AnimationSampler s;
+            s.input = input;
+            s.output = ch.second;
+            s.interpolation = "LINEAR";
+            anim.samplers.push_back(s);
+            tinygltf::AnimationChannel c;
+            c.sampler = int(anim.samplers.size()) - 1;
+            c.target_node = int(i);
+            c.target_path = ch.first;
+            anim.channels.push_back(c);
+        }
+    }
+    w.model.animations.push_back(anim);
+}
+
+}  // namespace
+
 void writeGlb(const std::string& path, const std::vector<GltfPart>& sourceParts, const std::vector<double>& times,
               const std::vector<std::vector<RigidTransform>>& sourcePoses, const nlohmann::json& extras) {
     // Into glTF's frame: x -> C x everywhere, so a pose P becomes C P C^T.
@@ -139,105 +247,18 @@ void writeGlb(const std::string& path, const std::vector<GltfPart>& sourceParts,
     const bool convert = frameOf(extras, C);
     std::vector<GltfPart> parts = sourceParts;
     std::vector<std::vector<RigidTransform>> poses = sourcePoses;
-    if (convert) {
-        for (GltfPart& p : parts) {
-            for (Vec3& v : p.mesh.vertices) v = C * v;
-            p.pivot = C * p.pivot;
-        }
-        for (auto& frame : poses)
-            for (RigidTransform& P : frame) P = inFrame(P, C);
-    }
+    if (convert) toFrame(C, parts, poses);
     Writer w;
     tinygltf::Model& m = w.model;
     m.asset.version = "2.0";
     m.asset.generator = "transformable";
     m.asset.extras = toValue(extras);
     tinygltf::Scene scene;
-    for (size_t i = 0; i < parts.size(); ++i) {
-        const GltfPart& p = parts[i];
-        tinygltf::Material mat;
-        mat.name = p.name;
-        mat.pbrMetallicRoughness.baseColorFactor = {p.colour[0], p.colour[1], p.colour[2], p.colour[3]};
-        mat.pbrMetallicRoughness.metallicFactor = 0.0;
-        mat.pbrMetallicRoughness.roughnessFactor = 0.8;
-        mat.doubleSided = false;
-        m.materials.push_back(mat);
-
-        tinygltf::Node node;
-        node.name = p.name;
-        node.translation = {p.pivot.x, p.pivot.y, p.pivot.z};
-        if (!p.mesh.triangles.empty()) {
-            std::vector<float> pos, nrm(p.mesh.vertices.size() * 3, 0.0f);
-            for (const auto& v : p.mesh.vertices) {
-                pos.push_back(float(v.x - p.pivot.x));
-                pos.push_back(float(v.y - p.pivot.y));
-                pos.push_back(float(v.z - p.pivot.z));
-            }
-            std::vector<uint32_t> idx;
-            for (const auto& t : p.mesh.triangles) {
-                const Vec3 c = glm::cross(p.mesh.vertices[t[1]] - p.mesh.vertices[t[0]], p.mesh.vertices[t[2]] - p.mesh.vertices[t[0]]);
-                for (uint32_t k : t) {
-                    idx.push_back(k);
-                    for (int a = 0; a < 3; ++a) nrm[3 * k + size_t(a)] += float(c[a]);
-                }
-            }
-            for (size_t v = 0; v < p.mesh.vertices.size(); ++v) {
-                const float l = std::sqrt(nrm[3 * v] * nrm[3 * v] + nrm[3 * v + 1] * nrm[3 * v + 1] + nrm[3 * v + 2] * nrm[3 * v + 2]);
-                for (int a = 0; a < 3; ++a) nrm[3 * v + size_t(a)] = l > 0 ? nrm[3 * v + size_t(a)] / l : (a == 1 ? 1.0f : 0.0f);
-            }
-            tinygltf::Primitive prim;
-            prim.mode = TINYGLTF_MODE_TRIANGLES;
-            prim.material = int(i);
-            prim.attributes["POSITION"] = w.floats(pos, TINYGLTF_TYPE_VEC3, 3, TINYGLTF_TARGET_ARRAY_BUFFER, true);
-            prim.attributes["NORMAL"] = w.floats(nrm, TINYGLTF_TYPE_VEC3, 3, TINYGLTF_TARGET_ARRAY_BUFFER, false);
-            const int iv = w.view(idx.data(), idx.size() * sizeof(uint32_t), TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER);
-            prim.indices = w.accessor(iv, TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT, idx.size(), TINYGLTF_TYPE_SCALAR);
-            tinygltf::Mesh mesh;
-            mesh.name = p.name;
-            mesh.primitives.push_back(prim);
-            m.meshes.push_back(mesh);
-            node.mesh = int(m.meshes.size()) - 1;
-        }
-        m.nodes.push_back(node);
-        scene.nodes.push_back(int(i));
-    }
+    for (size_t i = 0; i < parts.size(); ++i) addPart(w, parts[i], i, scene);
     m.scenes.push_back(scene);
     m.defaultScene = 0;
 
-    if (!times.empty()) {
-        tinygltf::Animation anim;
-        anim.name = "transform";
-        std::vector<float> t(times.begin(), times.end());
-        const int input = w.floats(t, TINYGLTF_TYPE_SCALAR, 1, 0, true);
-        for (size_t i = 0; i < parts.size(); ++i) {
-            std::vector<float> tr, rot;
-            glm::dquat prev(1, 0, 0, 0);
-            for (size_t k = 0; k < times.size(); ++k) {
-                const RigidTransform& W = poses[k][i];
-                const Vec3 o = W.apply(parts[i].pivot);
-                tr.insert(tr.end(), {float(o.x), float(o.y), float(o.z)});
-                glm::dquat q = glm::normalize(glm::quat_cast(W.rotation));
-                if (glm::dot(q, prev) < 0) q = -q;
-                prev = q;
-                rot.insert(rot.end(), {float(q.x), float(q.y), float(q.z), float(q.w)});
-            }
-            const int trOut = w.floats(tr, TINYGLTF_TYPE_VEC3, 3, 0, false);
-            const int rotOut = w.floats(rot, TINYGLTF_TYPE_VEC4, 4, 0, false);
-            for (const auto& ch : {std::make_pair(std::string("translation"), trOut), std::make_pair(std::string("rotation"), rotOut)}) {
-                tinygltf::AnimationSampler s;
-                s.input = input;
-                s.output = ch.second;
-                s.interpolation = "LINEAR";
-                anim.samplers.push_back(s);
-                tinygltf::AnimationChannel c;
-                c.sampler = int(anim.samplers.size()) - 1;
-                c.target_node = int(i);
-                c.target_path = ch.first;
-                anim.channels.push_back(c);
-            }
-        }
-        m.animations.push_back(anim);
-    }
+    if (!times.empty()) addAnimation(w, parts, times, poses);
     tinygltf::TinyGLTF gltf;
     if (!gltf.WriteGltfSceneToFile(&m, path, true, true, false, true))
         throw RuntimeFailure(path, "cannot write glTF");

@@ -37,19 +37,8 @@ auto choice(const JsonObject& o, const char* key, const char* fallback, Parse pa
     }
 }
 
-}  // namespace
-
-Scene readScene(std::istream& in, const std::string& file, const std::string& baseDir) {
-    const json doc = internal::parseJson(in, file);
-    const JsonObject top(doc, "", file);
-    top.allowOnly({"name", "source", "target", "symmetry_plane", "resolution", "voxel_size", "volume", "sites",
-                   "kerf", "up", "refine", "hollow", "weights", "annealing", "planning"});
-    Scene s;
-    s.file = file;
-    s.name = top.string("name", fs::path(baseDir).filename().string());
-    s.source = resolve(top.string("source"), baseDir);
-    if (s.source.empty()) top.fail("source", "must name the source model");
-
+// The "target" object: the target skeleton, model, turn, bone limit and included joints.
+void readTarget(const JsonObject& top, const std::string& baseDir, Scene& s) {
     const JsonObject t = top.object("target");
     t.allowOnly({"skeleton", "model", "rotate_deg", "max_bones", "include"});
     s.target.skeleton = resolve(t.string("skeleton"), baseDir);
@@ -66,22 +55,29 @@ Scene readScene(std::istream& in, const std::string& file, const std::string& ba
             s.target.include.push_back(inc[i].get<std::string>());
         }
     }
+}
 
-    if (top.has("symmetry_plane")) {
-        const JsonObject p = top.object("symmetry_plane");
-        p.allowOnly({"normal", "point"});
-        if (p.has("normal")) {
-            const Vec3 n = p.vec3("normal");
-            const double len = glm::length(n);
-            if (!(len > 1e-12)) p.fail(p.keyPath("normal"), "must not be the zero vector");
-            s.planeNormal = n / len;
-            s.planeNormalGiven = true;
-        }
-        if (p.has("point")) {
-            s.planePoint = p.vec3("point");
-            s.planePointGiven = true;
-        }
+// The optional "symmetry_plane" object: its normal (made unit) and point.
+void readSymmetryPlane(const JsonObject& top, Scene& s) {
+    if (!top.has("symmetry_plane")) return;
+    const JsonObject p = top.object("symmetry_plane");
+    p.allowOnly({"normal", "point"});
+    if (p.has("normal")) {
+        const Vec3 n = p.vec3("normal");
+        const double len = glm::length(n);
+        if (!(len > 1e-12)) p.fail(p.keyPath("normal"), "must not be the zero vector");
+        s.planeNormal = n / len;
+        s.planeNormalGiven = true;
     }
+    if (p.has("point")) {
+        s.planePoint = p.vec3("point");
+        s.planePointGiven = true;
+    }
+}
+
+// The top-level settings: resolution (or "auto") and voxel size, volume mode, sites, up
+// axis, kerf, refinement and hollowing.
+void readSettings(const JsonObject& top, Scene& s) {
     if (top.has("resolution") && top.value().at("resolution").is_string()) {
         if (top.string("resolution") != "auto")
             top.fail("resolution", "must be a whole number or \"auto\", got \"" + top.string("resolution") + "\"");
@@ -102,7 +98,11 @@ Scene readScene(std::istream& in, const std::string& file, const std::string& ba
     s.refine = choice(top, "refine", "place", parseRefinePreset);
     s.hollowVoxels = top.number("hollow", 1.0);
     if (s.hollowVoxels < -1.0 || s.hollowVoxels > 1000.0) top.fail("hollow", "must be between -1 (solid parts) and 1000 voxels");
+}
 
+// The optional "weights": a profile's name, or an object of a profile and weights that
+// override its numbers.
+void readWeights(const JsonObject& top, Scene& s) {
     if (top.has("weights") && top.at("weights").is_string()) {
         const std::string name = top.string("weights");
         if (name != "paper" && name != "design")
@@ -121,28 +121,54 @@ Scene readScene(std::istream& in, const std::string& file, const std::string& ba
             s.weightOverrides.push_back(key);
         }
     }
-    if (top.has("annealing")) {
-        const JsonObject a = top.object("annealing");
-        a.allowOnly({"max_iterations", "energy_threshold", "seed", "move_radius"});
-        s.annealing.maxIterations = a.integer("max_iterations", s.annealing.maxIterations, 1, 100000000);
-        s.annealing.energyThreshold = a.number("energy_threshold", s.annealing.energyThreshold);
-        s.annealing.seed = uint64_t(a.integer("seed", 1, 0, 9007199254740991LL));
-        s.annealing.moveRadius = a.number("move_radius", s.annealing.moveRadius);
-        positive(a, "move_radius", s.annealing.moveRadius, 1.0);
-    }
-    if (top.has("planning")) {
-        const JsonObject p = top.object("planning");
-        p.allowOnly({"eps_rotation_deg", "eps_length", "fps", "max_expansions", "attempts", "redesigns"});
-        s.planning.epsRotationDeg = p.number("eps_rotation_deg", s.planning.epsRotationDeg);
-        positive(p, "eps_rotation_deg", s.planning.epsRotationDeg, 180.0);
-        s.planning.epsLength = p.number("eps_length", s.planning.epsLength);
-        positive(p, "eps_length", s.planning.epsLength, 1.0);
-        s.planning.fps = p.number("fps", s.planning.fps);
-        positive(p, "fps", s.planning.fps, 1000.0);
-        s.planning.maxExpansions = p.integer("max_expansions", s.planning.maxExpansions, 1, 100000000);
-        s.planning.attempts = int(p.integer("attempts", s.planning.attempts, 1, 100));
-        s.planning.redesigns = int(p.integer("redesigns", s.planning.redesigns, 0, 100));
-    }
+}
+
+// The optional "annealing" object.
+void readAnnealing(const JsonObject& top, Scene& s) {
+    if (!top.has("annealing")) return;
+    const JsonObject a = top.object("annealing");
+    a.allowOnly({"max_iterations", "energy_threshold", "seed", "move_radius"});
+    s.annealing.maxIterations = a.integer("max_iterations", s.annealing.maxIterations, 1, 100000000);
+    s.annealing.energyThreshold = a.number("energy_threshold", s.annealing.energyThreshold);
+    s.annealing.seed = uint64_t(a.integer("seed", 1, 0, 9007199254740991LL));
+    s.annealing.moveRadius = a.number("move_radius", s.annealing.moveRadius);
+    positive(a, "move_radius", s.annealing.moveRadius, 1.0);
+}
+
+// The optional "planning" object.
+void readPlanning(const JsonObject& top, Scene& s) {
+    if (!top.has("planning")) return;
+    const JsonObject p = top.object("planning");
+    p.allowOnly({"eps_rotation_deg", "eps_length", "fps", "max_expansions", "attempts", "redesigns"});
+    s.planning.epsRotationDeg = p.number("eps_rotation_deg", s.planning.epsRotationDeg);
+    positive(p, "eps_rotation_deg", s.planning.epsRotationDeg, 180.0);
+    s.planning.epsLength = p.number("eps_length", s.planning.epsLength);
+    positive(p, "eps_length", s.planning.epsLength, 1.0);
+    s.planning.fps = p.number("fps", s.planning.fps);
+    positive(p, "fps", s.planning.fps, 1000.0);
+    s.planning.maxExpansions = p.integer("max_expansions", s.planning.maxExpansions, 1, 100000000);
+    s.planning.attempts = int(p.integer("attempts", s.planning.attempts, 1, 100));
+    s.planning.redesigns = int(p.integer("redesigns", s.planning.redesigns, 0, 100));
+}
+
+}  // namespace
+
+Scene readScene(std::istream& in, const std::string& file, const std::string& baseDir) {
+    const json doc = internal::parseJson(in, file);
+    const JsonObject top(doc, "", file);
+    top.allowOnly({"name", "source", "target", "symmetry_plane", "resolution", "voxel_size", "volume", "sites",
+                   "kerf", "up", "refine", "hollow", "weights", "annealing", "planning"});
+    Scene s;
+    s.file = file;
+    s.name = top.string("name", fs::path(baseDir).filename().string());
+    s.source = resolve(top.string("source"), baseDir);
+    if (s.source.empty()) top.fail("source", "must name the source model");
+    readTarget(top, baseDir, s);
+    readSymmetryPlane(top, s);
+    readSettings(top, s);
+    readWeights(top, s);
+    readAnnealing(top, s);
+    readPlanning(top, s);
     return s;
 }
 
