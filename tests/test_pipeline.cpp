@@ -1,11 +1,10 @@
 // runDesign (Pipeline.h): the pipeline after prepareScene, as `run` and the benchmarks call it.
 // The car-robot at resolution 40 with 400 iterations keeps each design to a few seconds.
+#include "Planners.h"
 #include "transformable/Pipeline.h"
 #include "transformable/io/SceneIO.h"
 
 #include <gtest/gtest.h>
-
-#include <glm/gtc/quaternion.hpp>
 
 #include <set>
 #include <string>
@@ -22,16 +21,6 @@ PreparedScene carAt40(int redesigns) {
     PrepareSceneOptions po;
     po.fidelity = false;
     return prepareScene(sc, po);
-}
-
-// Sends every joint round a half turn: the parts swing through their neighbours.
-JointPlan detour(const JointProblem& p, const PlannerOptions&) {
-    JointPlan plan;
-    plan.status = PlanStatus::Approximate;
-    JointState away = p.start;
-    away.rotation = glm::normalize(glm::angleAxis(3.0, glm::dvec3(1.0, 0.0, 0.0)) * p.start.rotation);
-    plan.path = {p.start, away, p.goal};
-    return plan;
 }
 
 // The design alone (no planning) of one seed.
@@ -89,7 +78,7 @@ TEST(Pipeline, DesignsThatCannotBeAnimatedAreMadeAgain) {
     {
         const PreparedScene ps = carAt40(2);
         RunOptions o;
-        o.planJointWith = detour;
+        o.planJointWith = testutil::halfTurnDetour;
         const RunResult r = runDesign(ps, o);
         ASSERT_EQ(r.status, RunStatus::Done);
         ASSERT_EQ(r.tries.size(), 3u);
@@ -115,7 +104,7 @@ TEST(Pipeline, DesignsThatCannotBeAnimatedAreMadeAgain) {
     {
         const PreparedScene ps = carAt40(0);
         RunOptions o;
-        o.planJointWith = detour;
+        o.planJointWith = testutil::halfTurnDetour;
         const RunResult r = runDesign(ps, o);
         ASSERT_EQ(r.tries.size(), 1u);
         EXPECT_TRUE(r.tries[0].kept);
@@ -131,7 +120,7 @@ TEST(Pipeline, DesignsThatCannotBeAnimatedAreMadeAgain) {
             if (line.rfind("plan: ", 0) == 0 && line.find("joint groups") != std::string::npos) ++planned;
         };
         o.planJointWith = [&planned](const JointProblem& p, const PlannerOptions& po) {
-            return planned == 1 ? detour(p, po) : planJoint(p, po);
+            return planned == 1 ? testutil::halfTurnDetour(p, po) : planJoint(p, po);
         };
         const RunResult r = runDesign(ps, o);
         ASSERT_EQ(planned, 2);

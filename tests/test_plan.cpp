@@ -1,3 +1,4 @@
+#include "Planners.h"
 #include "transformable/Animate.h"
 #include "transformable/CheckAnimation.h"
 #include "transformable/Kinematics.h"
@@ -164,14 +165,7 @@ TEST(Animate, CollidingPlansArePlannedAgainAndTheBestKept) {
     };
     // A detour through a half turn about each joint, whatever the seed: every part swings
     // through its neighbours, every attempt alike, so all are planned and the first is kept.
-    auto straight = [](const JointProblem& p, const PlannerOptions&) {
-        JointPlan plan;
-        plan.status = PlanStatus::Approximate;
-        JointState away = p.start;
-        away.rotation = glm::normalize(glm::angleAxis(3.0, glm::dvec3(1.0, 0.0, 0.0)) * p.start.rotation);
-        plan.path = {p.start, away, p.goal};
-        return plan;
-    };
+    const auto straight = testutil::halfTurnDetour;
     AnimateOptions ao = animateOptionsFor(s.scene, 1);
     ao.planJointWith = straight;
     const Animation a = animate(tree, *checker, kept, labels, ao);
