@@ -315,6 +315,7 @@ struct Candidate {
     KinematicTree tree;
     CheckSolids checkParts;
     Animation animation;
+    PoseOverlap endPose;  // of its animation's last pose
     double planSeconds = 0.0;
 };
 
@@ -339,7 +340,11 @@ public:
         extract(best);
         if (o_.plan) {
             if (!plan(best, keptTry_)) return cancelled();
-            for (int k = 1; k <= ps_.scene.planning.redesigns && !best.animation.check.collisionFree && timeLeft(); ++k) {
+            // Only a design that cannot be animated is made again: one whose own transformed
+            // pose collides (the one-level method's) is kept as it is, as animate() keeps it.
+            for (int k = 1; k <= ps_.scene.planning.redesigns && !best.animation.check.collisionFree &&
+                            best.endPose.maxPenetrationVoxels <= 1.0 && timeLeft();
+                 ++k) {
                 Candidate c;
                 if (!design(redesignSeed(ps_.scene.annealing.seed, k), c)) return cancelled();
                 tries_.push_back({c.seed, c.score, true, false, 0, false});
@@ -363,7 +368,7 @@ public:
         result.parts = std::move(best.parts);
         result.extractSeconds = best.extractSeconds;
         if (o_.plan) {
-            result.endPose = measurePoseOverlap(best.checkParts.solids, best.animation.poses.back());
+            result.endPose = best.endPose;
             result.tree = std::move(best.tree);
             result.checkParts = std::move(best.checkParts);
             result.animation = std::move(best.animation);
@@ -476,6 +481,7 @@ private:
             log("plan: " + std::to_string(a.attempts.size()) + " attempts (colliding samples " +
                 std::to_string(a.attempts.front().collidingSamples) + " in the first), kept attempt " +
                 std::to_string(a.kept + 1) + " with " + std::to_string(a.attempts[size_t(a.kept)].collidingSamples));
+        c.endPose = measurePoseOverlap(c.checkParts.solids, a.poses.back());
         c.planSeconds = since(t);
         tries_[tryIndex].planned = true;
         tries_[tryIndex].collidingSamples = a.check.collisions;

@@ -110,6 +110,17 @@ TEST(Pipeline, DesignsThatCannotBeAnimatedAreMadeAgain) {
         EXPECT_TRUE(r.tries[0].kept);
         EXPECT_FALSE(r.collisionFree());
     }
+    // The paper's one-level design overlaps in its own transformed pose: no new design is
+    // made for it, whatever its animation.
+    {
+        PreparedScene ps = carAt40(2);
+        ps.scene.weightProfile = WeightProfile::Paper;
+        ps.scene.refine = RefinePreset::None;
+        const RunResult r = runDesign(ps);
+        ASSERT_GT(r.endPose.maxPenetrationVoxels, 1.0) << "the one-level car overlaps (docs/results.md)";
+        EXPECT_FALSE(r.collisionFree());
+        EXPECT_EQ(r.tries.size(), 1u);
+    }
     // Only the first design detours (the log says when a design's planning starts): the
     // redesign with our planner is free and ends the redesigns.
     {

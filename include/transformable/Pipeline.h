@@ -172,8 +172,10 @@ uint64_t redesignSeed(uint64_t seed, int k);
 
 // The pipeline after prepareScene: `options.restarts` designs (segment, refine, measure), the
 // best kept; then with planning its animation (Animate.h, with the scene's planning
-// attempts). While that animation is not collision-free and the scene's planning.redesigns
-// are not used up, a design is made again from redesignSeed and planned; the first collision-free one is kept, else the
+// attempts). While that animation is not collision-free, the design's own transformed pose
+// is (it penetrates nowhere deeper than the kerf; a design that overlaps there is kept as it
+// is) and the scene's planning.redesigns are not used up, a design is made again from
+// redesignSeed and planned; the first collision-free one is kept, else the
 // one with the fewest colliding samples (the first on ties). Cancelled by the callbacks:
 // status Cancelled, the rest of the result unset.
 RunResult runDesign(const PreparedScene& scene, const RunOptions& options = {});
