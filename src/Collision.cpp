@@ -271,7 +271,7 @@ public:
     bool collide(int a, const RigidTransform& ta, int b, const RigidTransform& tb) const override {
         const RigidTransform aToB = ta.then(tb.inverse());
         Box3 grown = boxes_[size_t(b)];
-        if (layers_ < 0) {
+        if (layers_ == kNearContact) {
             grown.min -= Vec3(lattice_.h);
             grown.max += Vec3(lattice_.h);
         }
@@ -279,7 +279,7 @@ public:
         const uint16_t want = uint16_t(b + 1);
         for (const Vec3& p : points_[size_t(a)]) {
             const Vec3 q = aToB.apply(p);
-            if (layers_ >= 0) {
+            if (layers_ != kNearContact) {
                 if (at(q) == want) return true;
             } else {
                 for (int dz = -1; dz <= 1; ++dz)
@@ -365,7 +365,7 @@ std::unique_ptr<CollisionChecker> makeEmbreeChecker(const std::vector<TriangleMe
 }
 
 std::unique_ptr<CollisionChecker> makeVoxelChecker(const Solid& source, const Labeling& labeling, int layers) {
-    if (layers < -1) throw std::invalid_argument("makeVoxelChecker: layers must be -1 or more");
+    if (layers < 0 && layers != kNearContact) throw std::invalid_argument("makeVoxelChecker: layers must be 0 or more, or kNearContact");
     return std::make_unique<VoxelChecker>(source, labeling, layers);
 }
 
