@@ -343,7 +343,7 @@ public:
             // Only a design that cannot be animated is made again: one whose own transformed
             // pose collides (the one-level method's) is kept as it is, as animate() keeps it.
             for (int k = 1; k <= ps_.scene.planning.redesigns && !best.animation.check.collisionFree &&
-                            best.endPose.maxPenetrationVoxels <= 1.0 && timeLeft();
+                            best.endPose.collisionFree() && timeLeft();
                  ++k) {
                 Candidate c;
                 if (!design(redesignSeed(ps_.scene.annealing.seed, k), c)) return cancelled();

@@ -46,6 +46,9 @@ struct PoseOverlap {
     double overlapFraction = 0.0;       // (voxels inside another part) / 2 / (all part voxels)
     double maxPenetrationVoxels = 0.0;  // deepest such voxel below the other part's surface, in voxels
     size_t overlappingPairs = 0;        // pairs with at least one voxel inside the other
+    // No voxel deeper than the kerf (one voxel) inside another part: report.json
+    // `end_pose_collision_free`, and what a redesign asks of a design (Pipeline.h).
+    bool collisionFree() const { return maxPenetrationVoxels <= 1.0; }
 };
 PoseOverlap measurePoseOverlap(const std::vector<Solid>& parts, const std::vector<RigidTransform>& pose);
 

@@ -136,7 +136,7 @@ void addEndPose(json& check, const tf::PoseOverlap& p) {
     check["end_pose_overlap_fraction"] = p.overlapFraction;
     check["max_penetration_voxels"] = p.maxPenetrationVoxels;
     check["end_pose_overlapping_pairs"] = p.overlappingPairs;
-    check["end_pose_collision_free"] = p.maxPenetrationVoxels <= 1.0;
+    check["end_pose_collision_free"] = p.collisionFree();
 }
 
 // The default of --threads: SLURM_CPUS_PER_TASK, when it is a positive whole number (the CPUs a
@@ -601,7 +601,7 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
         check = checkJson(c, d.names, "voxel probes of the part meshes voxelized again, one voxel layer peeled off each part");
         // The end pose measured honestly, with no pair excused (docs/design.md decision 12).
         addEndPose(check, d.endPose);
-        if (!a.quiet && d.endPose.maxPenetrationVoxels > 1.0)
+        if (!a.quiet && !d.endPose.collisionFree())
             std::cerr << "transformable: warning: " << a.out << ": the transformed pose overlaps: "
                       << 100.0 * d.endPose.overlapFraction << " % of the part volume lies inside another part, up to "
                       << d.endPose.maxPenetrationVoxels << " voxels deep (see check)" << std::endl;
