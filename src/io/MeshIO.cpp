@@ -111,6 +111,18 @@ MeshReadResult readMeshDirect(const std::string& path) {
     return finish(importer, scene, path);
 }
 
+#if defined(__SANITIZE_ADDRESS__)
+constexpr bool kAddressSanitizer = true;
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+constexpr bool kAddressSanitizer = true;
+#else
+constexpr bool kAddressSanitizer = false;
+#endif
+#else
+constexpr bool kAddressSanitizer = false;
+#endif
+
 bool writeAll(int fd, const void* data, size_t n) {
     const char* p = static_cast<const char*>(data);
     while (n > 0) {
@@ -124,7 +136,13 @@ bool writeAll(int fd, const void* data, size_t n) {
 
 // Imports in a child process with memory and time limits, so that an importer crash or a
 // runaway allocation on a hostile file is reported as bad input, not as a dead process.
+// Under AddressSanitizer it imports in this process instead: its allocator's locks are not
+// reset in a forked child, so a child forked while another thread allocates (log4cplus,
+// which OpenVDB loads, starts a thread pool at load time) waits on them for ever. It hung
+// about 1 run in 100 of a test that reads the truck. The sanitizer build makes a runaway
+// allocation a std::bad_alloc instead (tools/sanitize.sh: allocator_may_return_null).
 MeshReadResult readMeshIsolated(const std::string& path) {
+    if (kAddressSanitizer) return readMeshDirect(path);
     int fds[2];
     if (::pipe(fds) != 0) return readMeshDirect(path);
     const pid_t pid = ::fork();
@@ -138,11 +156,7 @@ MeshReadResult readMeshIsolated(const std::string& path) {
         const long pages = ::sysconf(_SC_PHYS_PAGES), page = ::sysconf(_SC_PAGE_SIZE);
         const rlim_t half = pages > 0 && page > 0 ? rlim_t(pages) * rlim_t(page) / 2 : rlim_t(8) << 30;
         const rlimit mem{half, half};
-#if !defined(__SANITIZE_ADDRESS__)  // AddressSanitizer's shadow memory needs far more address space
         ::setrlimit(RLIMIT_AS, &mem);
-#else
-        (void)mem;
-#endif
         ::alarm(120);
         std::string error;
         MeshReadResult r;
