@@ -2,15 +2,21 @@
 // scene's options, seed 1, to its own stop) at resolution 128 with all five terms, exact
 // and bbox in one run, and reports its seconds per iteration beside the paper's 16.09 s
 // (Table 1). The others time one objective evaluation (Voronoi labeling, Q1 to Q5) of a
-// skeleton whose every joint moved, and the terms alone.
+// skeleton whose every joint moved, and the terms alone. BM_Iteration_Exact runs at
+// resolutions 64 to 512 (issue 15's series) and reports the voxel count and the process's
+// peak resident memory so far (its fixtures are built in increasing resolution, so the
+// figure at 512 is that of the largest problem).
 //
 // Run: build/benchmarks/bench_segment
+//      build/benchmarks/bench_segment --benchmark_filter=BM_Iteration_Exact   (the series)
 #include "Scenes.h"
 
 #include "transformable/Objective.h"
 #include "transformable/Segment.h"
 
 #include <benchmark/benchmark.h>
+
+#include <sys/resource.h>
 
 #include <map>
 #include <memory>
@@ -65,6 +71,8 @@ void iteration(benchmark::State& state, VolumeMode mode, unsigned terms) {
     }
     state.counters["voxels"] = double(f.source().size());
     state.counters["paper_s_per_iteration"] = 16.09;
+    rusage usage{};
+    if (getrusage(RUSAGE_SELF, &usage) == 0) state.counters["peak_rss_mb"] = double(usage.ru_maxrss) / 1024.0;
 }
 
 void anneal(benchmark::State& state, VolumeMode mode) {
@@ -97,7 +105,7 @@ void BM_Terms_Q5(benchmark::State& s) { iteration(s, VolumeMode::Exact, TermQ5);
 
 BENCHMARK(BM_Anneal_Exact)->Arg(128)->Iterations(1)->Unit(benchmark::kSecond);
 BENCHMARK(BM_Anneal_BBox)->Arg(128)->Iterations(1)->Unit(benchmark::kSecond);
-BENCHMARK(BM_Iteration_Exact)->Arg(64)->Arg(128)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Iteration_Exact)->Arg(64)->Arg(128)->Arg(256)->Arg(512)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Iteration_BBox)->Arg(64)->Arg(128)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Terms_Q1toQ4_Exact)->Arg(128)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Terms_Q5)->Arg(128)->Unit(benchmark::kMillisecond);
