@@ -39,7 +39,7 @@ const Annealed& annealed(const std::string& name) {
     const Scene& s = a->scene.scene;
     SegmentOptions so;
     so.objective.weights = effectiveWeights(s);
-    so.objective.up = s.up == "z" ? Vec3(0, 0, 1) : Vec3(0, 1, 0);
+    so.objective.up = upAxis(s);
     so.maxIterations = s.annealing.maxIterations;
     so.energyThreshold = s.annealing.energyThreshold;
     so.seed = 1;
@@ -61,7 +61,7 @@ void refineBench(benchmark::State& state, const std::string& name, RefinePreset 
     qi.source = &a.scene.source.solid;
     qi.target = a.scene.hasTarget() ? &a.scene.target.solid : nullptr;
     qi.leftRight = a.scene.prepared.plane.normal;
-    qi.up = a.scene.scene.up == "z" ? Vec3(0, 0, 1) : Vec3(0, 1, 0);
+    qi.up = upAxis(a.scene.scene);
     qi.kept = &r.kept;
     qi.labeling = &r.labeling;
     qi.transforms = r.transforms;

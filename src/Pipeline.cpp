@@ -62,7 +62,7 @@ RefineResult refineScene(const PreparedScene& ps, const SegmentResult& seg, cons
     in.transforms = seg.transforms;
     in.start = &seg.labeling;
     in.plane = ps.prepared.plane;
-    in.up = ps.scene.up == "z" ? Vec3(0, 0, 1) : Vec3(0, 1, 0);
+    in.up = upAxis(ps.scene);
     // Mirror partners: the part whose bone joins the mirror joints of this one's.
     const Skeleton& S = seg.skeleton;
     auto mirrorOf = [&](int j) { return S.joints[size_t(j)].mirror >= 0 ? S.joints[size_t(j)].mirror : j; };
@@ -396,7 +396,7 @@ private:
         const Scene& scene = ps_.scene;
         SegmentOptions so;
         so.objective.weights = effectiveWeights(scene);
-        so.objective.up = scene.up == "z" ? Vec3(0, 0, 1) : Vec3(0, 1, 0);
+        so.objective.up = upAxis(scene);
         so.objective.volume = scene.volume;
         so.objective.terms = o_.terms;
         so.objective.sites = scene.sites;
@@ -432,7 +432,7 @@ private:
         qi.labeling = &c.refined.labeling;
         qi.transforms = c.refined.transforms;
         qi.leftRight = ps_.prepared.plane.normal;
-        qi.up = ps_.scene.up == "z" ? Vec3(0, 0, 1) : Vec3(0, 1, 0);
+        qi.up = upAxis(ps_.scene);
         c.quality = measureDesign(qi);
         c.score = designScore(c.quality, si.target != nullptr);
         return true;

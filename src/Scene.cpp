@@ -16,6 +16,8 @@ ObjectiveWeights weightsFor(WeightProfile profile) {
     return w;
 }
 
+Vec3 upAxis(const Scene& scene) { return scene.up == "z" ? Vec3(0, 0, 1) : Vec3(0, 1, 0); }
+
 ObjectiveWeights effectiveWeights(const Scene& scene) {
     ObjectiveWeights w = weightsFor(scene.weightProfile);
     const ObjectiveWeights& o = scene.weights;

@@ -53,6 +53,10 @@ TEST(Scene, DefaultsAndRelativePaths) {
     EXPECT_EQ(s.planning.maxExpansions, AnimateOptions{}.planner.maxIterations);  // one default
     EXPECT_EQ(s.planning.attempts, AnimateOptions{}.attempts);
     EXPECT_FALSE(s.planeNormalGiven);
+    EXPECT_EQ(upAxis(s), Vec3(0, 1, 0));
+    json z = minimal();
+    z["up"] = "z";
+    EXPECT_EQ(upAxis(parse(z)), Vec3(0, 0, 1));
 }
 
 TEST(Scene, FullDesignExample) {

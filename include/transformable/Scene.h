@@ -81,4 +81,7 @@ struct Scene {
 // gave on top.
 ObjectiveWeights effectiveWeights(const Scene& scene);
 
+// The source's up axis as a unit vector: +Z for `up: "z"`, else +Y.
+Vec3 upAxis(const Scene& scene);
+
 }  // namespace transformable
