@@ -179,6 +179,11 @@ public:
         if (in.start->label.size() != s_.size()) throw std::invalid_argument("refine: the start labels are not of the source");
         field_ = internal::makeTargetField(s_.lattice.h, in.target, *in.targetSkeleton, in.bones, o.capsuleRadius);
         if (o.hullCost >= 0.0) internal::addSilhouettes(field_, in.plane.normal, in.up);
+        // Without a target model the capsules stand in for it, and their silhouettes are not
+        // the figure's: the pixel term fits only a model's (measured: with it, the truck's
+        // end pose overlapped 1.10 %, against 0.49 % without).
+        pixels_ = o.hullCost >= 0.0 && o.pixelCost >= 0.0 && in.target != nullptr;
+        for (uint32_t k = 0; pixels_ && k <= kSteps; ++k) saturation_.push_back(1.0 - std::exp(-double(k) / o.pixelSpread));
         if (o.globalFit && !o.globalWide)
             for (size_t c = 0; c < field_.grid.count(); ++c)
                 if (field_.outside[c] == 0.0f) {
@@ -203,6 +208,11 @@ public:
         fixSites();
         counts_.assign(field_.grid.count() * n_, 0);
         total_.assign(field_.grid.count(), 0);
+        if (pixels_)
+            for (int a = 0; a < 2; ++a) {
+                shown_[a].assign(field_.silhouette[a].size(), 0);
+                shownBy_[a].assign(field_.silhouette[a].size() * n_, 0);
+            }
         for (size_t v = 0; v < V; ++v) add(v, label_[v], +1);
     }
 
@@ -272,14 +282,15 @@ private:
                 const Vec3 y = transforms_[i].apply(x);
                 const long long c = internal::voxelAt(G, y.x, y.y, y.z);
                 if (c >= 0) cell_[v * n_ + i] = int32_t(c);
-                unary_[v * n_ + i] = float(targetCost(c, i, true));
+                unary_[v * n_ + i] = float(targetCost(c, i, true, pixels_));
             }
         });
     }
 
     // (a) for an image in target voxel c (-1: off the grid) of part i; `region` adds the cost
     // of landing nearer another target bone.
-    double targetCost(long long c, size_t i, bool region) const {
+    // `byPixel`: the views a voxel shows in are priced by the pixel term (pixelCost), not here.
+    double targetCost(long long c, size_t i, bool region, bool byPixel = false) const {
         if (c < 0) {
             const VoxelLattice& G = field_.grid;
             return o_.outsideCost + o_.outsideSlope * 2.0 * double(std::max({G.nx, G.ny, G.nz}));
@@ -289,7 +300,7 @@ private:
             if (field_.missed.empty()) return o_.outsideCost + o_.outsideSlope * double(d);
             // Hidden behind the target in both principal views costs hullCost; each view it shows in, outsideCost.
             const int missed = field_.missed[size_t(c)];
-            return (missed ? o_.outsideCost * missed : o_.hullCost) + o_.outsideSlope * double(d);
+            return (missed && !byPixel ? o_.outsideCost * missed : o_.hullCost) + o_.outsideSlope * double(d);
         }
         return -o_.coverReward + (region && field_.region[size_t(c)] != i ? o_.regionCost : 0.0);
     }
@@ -397,6 +408,82 @@ private:
         if (c < 0) return;
         counts_[size_t(c) * n_ + size_t(l)] = uint8_t(int(counts_[size_t(c) * n_ + size_t(l)]) + sign);
         total_[size_t(c)] = uint16_t(int(total_[size_t(c)]) + sign);
+        if (pixels_ && !shown_[0].empty())
+            for (int a = 0; a < 2; ++a) {
+                const size_t p = size_t(field_.pixel[a][size_t(c)]);
+                shown_[a][p] = uint32_t(int64_t(shown_[a][p]) + sign);
+                shownBy_[a][p * n_ + size_t(l)] = uint32_t(int64_t(shownBy_[a][p * n_ + size_t(l)]) + sign);
+            }
+    }
+
+    // The pixel term of (a): a pixel of a principal view showing k voxel images is worth
+    // pixelCost S(k) outside the target's silhouette and -pixelReward S(k) inside it, with
+    // S(k) = 1 - exp(-k / pixelSpread): the silhouette IoU counts pixels, not voxels.
+    double pixelWorth(int a, size_t p, uint32_t k) const {
+        const double s = saturation_[std::min<uint32_t>(k, kSteps)];
+        return field_.silhouette[a][p] ? -o_.pixelReward * s : o_.pixelCost * s;
+    }
+    // What one more image in pixel p (holding k) changes.
+    double pixelStep(int a, size_t p, uint32_t k) const { return pixelWorth(a, p, k + 1) - pixelWorth(a, p, k); }
+
+    // The pixel term of v's image under part l (v itself not counted), the views summed.
+    double pixelCost(size_t v, size_t l) const {
+        const int32_t c = cell_[v * n_ + l];
+        if (!pixels_ || c < 0 || shown_[0].empty()) return 0.0;
+        double e = 0.0;
+        for (int a = 0; a < 2; ++a) {
+            const size_t p = size_t(field_.pixel[a][size_t(c)]);
+            e += pixelStep(a, p, shown_[a][p]);
+        }
+        return e;
+    }
+
+    // For v at l with u at m: where both images show in the same pixel, the second takes the
+    // next step, not the first again.
+    double sharedPixels(size_t v, size_t l, size_t u, size_t m) const {
+        const int32_t c = cell_[v * n_ + l], d = cell_[u * n_ + m];
+        if (!pixels_ || c < 0 || d < 0 || shown_[0].empty()) return 0.0;
+        double e = 0.0;
+        for (int a = 0; a < 2; ++a) {
+            const size_t p = size_t(field_.pixel[a][size_t(c)]);
+            if (int32_t(p) == field_.pixel[a][size_t(d)]) e += pixelStep(a, p, shown_[a][p] + 1) - pixelStep(a, p, shown_[a][p]);
+        }
+        return e;
+    }
+
+    // The pixel term's change when part i (and its partner m, when paired) moves from its
+    // transform now to t (tm): all their voxels' images, against the other parts' images.
+    double pixelMove(size_t i, int m, const RigidTransform& t, const RigidTransform& tm) const {
+        if (!pixels_) return 0.0;
+        const VoxelLattice& G = field_.grid;
+        thread_local std::vector<uint32_t> mine[2];
+        thread_local std::vector<uint32_t> touched[2];
+        for (int a = 0; a < 2; ++a) {
+            if (mine[a].size() != field_.silhouette[a].size()) mine[a].assign(field_.silhouette[a].size(), 0);
+            touched[a].clear();
+        }
+        auto project = [&](size_t part, const RigidTransform& tr) {
+            for (uint32_t v : members_[part]) {
+                const Vec3 y = tr.apply(Vec3(s_.x[v], s_.y[v], s_.z[v]));
+                const long long c = internal::voxelAt(G, y.x, y.y, y.z);
+                if (c < 0) continue;
+                for (int a = 0; a < 2; ++a) {
+                    const uint32_t p = uint32_t(field_.pixel[a][size_t(c)]);
+                    if (mine[a][p]++ == 0) touched[a].push_back(p);
+                }
+            }
+        };
+        project(i, t);
+        if (m >= 0) project(size_t(m), tm);
+        double e = 0.0;
+        for (int a = 0; a < 2; ++a)
+            for (uint32_t p : touched[a]) {
+                const uint32_t others = shown_[a][p] - shownBy_[a][size_t(p) * n_ + i] -
+                                        (m >= 0 ? shownBy_[a][size_t(p) * n_ + size_t(m)] : 0u);
+                e += pixelWorth(a, p, others + mine[a][p]) - pixelWorth(a, p, others);
+                mine[a][p] = 0;
+            }
+        return e;
     }
 
     // Voxels of other parts in the target voxel of v's image under part l (v itself removed).
@@ -423,7 +510,7 @@ private:
 
     double local(size_t v, int16_t l) const {
         double e = 0.0;
-        if (l >= 0) e = double(unary_[v * n_ + size_t(l)]) + overlapWeight_ * others(v, size_t(l));
+        if (l >= 0) e = double(unary_[v * n_ + size_t(l)]) + overlapWeight_ * others(v, size_t(l)) + pixelCost(v, size_t(l));
         neighbours(v, [&](size_t u) { e += pairCost(l, label_[u]); });
         return e;
     }
@@ -435,6 +522,7 @@ private:
         if (u < 0 || size_t(u) == v) return e;
         const int16_t m = mirrorLabel(l);
         double pair = e + local(size_t(u), m);
+        if (l >= 0 && m >= 0) pair += sharedPixels(v, size_t(l), size_t(u), size_t(m));
         if (adjacent) {
             // local() priced the edge v-u twice, each time against the other's old label; it
             // is one edge between l and its mirror, and their images may share a voxel.
@@ -653,7 +741,7 @@ private:
         for (uint32_t v : samples) {
             const Vec3 y = t.apply(Vec3(s_.x[v], s_.y[v], s_.z[v]));
             const long long c = internal::voxelAt(G, y.x, y.y, y.z);
-            e += targetCost(c, i, false);
+            e += targetCost(c, i, false, pixels_);
             if (c >= 0) e += overlapWeight_ * double(int(total_[size_t(c)]) - int(counts_[size_t(c) * n_ + i]));
         }
         return e;
@@ -677,6 +765,11 @@ private:
         const Vec3 nrm = glm::normalize(in_.plane.normal);
         const RigidTransform mirror = mirrorMap();
         const std::vector<std::vector<uint32_t>> samples = fitSamples();
+        if (pixels_) {
+            members_.assign(n_, {});
+            for (size_t v = 0; v < s_.size(); ++v)
+                if (label_[v] >= 0) members_[size_t(label_[v])].push_back(uint32_t(v));
+        }
         std::vector<char> done(n_, 0);
         for (size_t i = 0; i < n_; ++i) {
             if (done[i] || samples[i].empty()) continue;
@@ -745,10 +838,16 @@ private:
     }
 
     // The cost of the move d of part i on its samples, and of its partner's mirrored move.
+    // With the pixel term, the samples' cost is scaled to the part's voxels and the pixel
+    // term of all of them is added.
     double moveCost(const FitPart& f, const std::vector<std::vector<uint32_t>>& samples, const RigidTransform& d) const {
-        double e = placementCost(f.i, samples[f.i], f.tStart.then(d));
-        if (f.paired) e += placementCost(size_t(f.m), samples[size_t(f.m)], partnerMove(f, d));
-        return e;
+        auto scale = [&](size_t part) {
+            return pixels_ && !samples[part].empty() ? double(members_[part].size()) / double(samples[part].size()) : 1.0;
+        };
+        const RigidTransform t = f.tStart.then(d), tm = f.paired ? partnerMove(f, d) : RigidTransform{};
+        double e = scale(f.i) * placementCost(f.i, samples[f.i], t);
+        if (f.paired) e += scale(size_t(f.m)) * placementCost(size_t(f.m), samples[size_t(f.m)], tm);
+        return e + pixelMove(f.i, f.paired ? f.m : -1, t, tm);
     }
 
     // A few of `all` for the global search: every (size / globalSamples)-th.
@@ -1088,7 +1187,63 @@ private:
             if (l >= 0) e += double(unary_[v * n_ + size_t(l)]) + 0.5 * overlapWeight_ * others(v, size_t(l));
             neighbours(v, [&](size_t u) { e += 0.5 * pairCost(l, label_[u]); });
         }
+        if (pixels_)
+            for (int a = 0; a < 2; ++a)
+                for (size_t p = 0; p < shown_[a].size(); ++p) e += pixelWorth(a, p, shown_[a][p]);
         return e;
+    }
+
+    // When the label steps have cut a part's site off from the part's largest 6-connected
+    // piece, the site moves to that piece (its voxel nearest the site point), so that (d)
+    // keeps the piece and not the stub around the site: no part is lost to one voxel.
+    void resite(std::deque<size_t>& queue) {
+        const size_t V = s_.size();
+        std::vector<int32_t> piece(V, -1);
+        std::vector<size_t> pieceSize;
+        for (size_t v = 0; v < V; ++v) {
+            if (label_[v] < 0 || piece[v] >= 0) continue;
+            const int32_t id = int32_t(pieceSize.size());
+            pieceSize.push_back(0);
+            piece[v] = id;
+            queue.push_back(v);
+            while (!queue.empty()) {
+                const size_t w = queue.front();
+                queue.pop_front();
+                ++pieceSize.back();
+                neighbours(w, [&](size_t u) {
+                    if (piece[u] < 0 && label_[u] == label_[w]) {
+                        piece[u] = id;
+                        queue.push_back(u);
+                    }
+                });
+            }
+        }
+        std::vector<int32_t> largest(n_, -1);  // per part, its largest piece (the first found of equals)
+        for (size_t v = 0; v < V; ++v) {
+            if (label_[v] < 0) continue;
+            int32_t& b = largest[size_t(label_[v])];
+            if (b < 0 || pieceSize[size_t(piece[v])] > pieceSize[size_t(b)]) b = piece[v];
+        }
+        for (size_t i = 0; i < n_; ++i) {
+            if (site_[i] < 0 || largest[i] < 0) continue;
+            const size_t at = size_t(piece[size_t(site_[i])]);
+            if (pieceSize[at] >= pieceSize[size_t(largest[i])]) continue;
+            long long to = -1;  // on the kept shell where the piece has some, as in fixSites
+            for (int pass = 0; pass < 2 && to < 0; ++pass) {
+                double best = std::numeric_limits<double>::infinity();
+                for (size_t v = 0; v < V; ++v) {
+                    if (piece[v] != largest[i] || (pass == 0 && droppable_[v])) continue;
+                    const double d = glm::length(Vec3(s_.x[v], s_.y[v], s_.z[v]) - sitePoints_[i]);
+                    if (d < best) {
+                        best = d;
+                        to = (long long)v;
+                    }
+                }
+            }
+            fixed_[size_t(site_[i])] = 0;
+            site_[i] = to;
+            fixed_[size_t(to)] = 1;
+        }
     }
 
     // (d): each part keeps the 6-connected piece of its site; the rest joins a neighbouring
@@ -1097,6 +1252,7 @@ private:
         const size_t V = s_.size();
         std::vector<char> reached(V, 0);
         std::deque<size_t> queue;
+        if (o_.resite && pixels_) resite(queue);  // measured: on the capsules of a scene without a target model it moved the truck's sites and its end pose overlapped 0.88 %, against 0.49 % (docs/results.md)
         for (size_t i = 0; i < n_; ++i) {
             if (site_[i] < 0) continue;
             reached[size_t(site_[i])] = 1;
@@ -1195,6 +1351,12 @@ private:
     bool alone_ = false;             // ... but the last settling sweeps decide each voxel alone
     std::vector<uint8_t> counts_;    // [target voxel][part]
     std::vector<uint16_t> total_;    // [target voxel]
+    static constexpr uint32_t kSteps = 64;  // S(k) is taken as S(kSteps) beyond
+    bool pixels_ = false;              // the pixel term is on (pixelCost)
+    std::vector<uint32_t> shown_[2];   // [view][pixel]: voxel images shown there
+    std::vector<uint32_t> shownBy_[2]; // [view][pixel * parts + part]: ... of each part
+    std::vector<double> saturation_;   // S(k) for k <= kSteps
+    std::vector<std::vector<uint32_t>> members_;  // while fitting: each part's voxels
     std::vector<RigidTransform> transforms_;  // the parts' transforms (moved by fitTransforms)
     std::vector<Vec3> sitePoints_;   // per part, the point its site voxel is nearest to
     double overlapWeight_ = 0.0;     // (b) now (dearer while settling)
@@ -1218,6 +1380,11 @@ RefineOptions refineOptionsFor(RefinePreset preset, double hollowVoxels) {
         o.separateRounds = 1;  // measured: the truck's thighs 1.5 voxels inside each other before (docs/results.md)
         o.symmetric = true;
         o.maxSweeps = 4;  // measured: fewer sweeps between the fits design as well or better (docs/results.md)
+        // measured (docs/results.md, "Pixels"): the silhouettes of the three paper scenes
+        // rise, and the pixel reward above the cost serves the car best
+        o.pixelCost = 5.0;
+        o.pixelReward = 10.0;
+        o.resite = true;  // measured: without it the pixel term cut the chair's front leg off its site, and the leg was lost (docs/results.md, "Pixels")
     }
     return o;
 }

@@ -111,13 +111,20 @@ void addSilhouettes(TargetField& f, const Vec3& leftRight, const Vec3& up) {
                 side[pixel(p, 2, 1)] = 1;
             }
     f.missed.assign(G.count(), 0);
+    f.pixel[0].assign(G.count(), -1);
+    f.pixel[1].assign(G.count(), -1);
     tbb::parallel_for(0, G.nz, [&](int k) {
         for (int j = 0; j < G.ny; ++j)
             for (int i = 0; i < G.nx; ++i) {
                 const Vec3 p = G.centre(i, j, k);
-                f.missed[G.index(i, j, k)] = uint8_t(!front[pixel(p, 0, 1)] + !side[pixel(p, 2, 1)]);
+                const size_t c = G.index(i, j, k), pf = pixel(p, 0, 1), ps = pixel(p, 2, 1);
+                f.missed[c] = uint8_t(!front[pf] + !side[ps]);
+                f.pixel[0][c] = int32_t(pf);
+                f.pixel[1][c] = int32_t(ps);
             }
     });
+    f.silhouette[0] = std::move(front);
+    f.silhouette[1] = std::move(side);
 }
 
 }  // namespace transformable::internal

@@ -12,6 +12,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <limits>
 #include <random>
 
 using namespace transformable;
@@ -423,6 +424,38 @@ TEST(Refine, SeparationMovesPartsOutOfEachOther) {
         EXPECT_EQ(a.sourceSurfaceKept, 1.0);
         EXPECT_EQ(a.maxComponents, 1);
     }
+}
+
+// The pixel term (RefineOptions::pixelCost, on with `place` where a scene has a target
+// model), on the chair at 128, where its weights were set (docs/results.md, "Pixels"): the
+// front and side silhouettes, which count pixels, rise; and no part is lost to it, which
+// `resite` ensures (without it the front right leg is cut off its site and kept as one
+// voxel). The other scenes' labels under it are checked on 1 and 2 threads by
+// AlignedConnectedAndNotInsideEachOther.
+TEST(Refine, PixelTermRaisesTheSilhouettesAndLosesNoPart) {
+    const Refined r = segmented("board-chair", 128);
+    RefineOptions o = refineOptionsFor(RefinePreset::Place, 1.0);
+    ASSERT_GE(o.pixelCost, 0.0);
+    ASSERT_TRUE(o.resite);
+    auto leastPart = [](const RefineResult& x) {
+        double total = 0.0, least = std::numeric_limits<double>::infinity();
+        for (size_t i = 0; i < x.labeling.labels(); ++i) total += double(x.labeling.weight[i]);
+        for (size_t i = 0; i < x.labeling.labels(); ++i) least = std::min(least, double(x.labeling.weight[i]) / total);
+        return least;
+    };
+    const RefineResult with = refineScene(r.scene, r.segmentation, o);
+    const DesignQuality a = quality(r, with);
+    EXPECT_EQ(a.sourceSurfaceKept, 1.0);
+    EXPECT_EQ(a.maxComponents, 1);
+    EXPECT_GT(leastPart(with), 0.02) << "the smallest part's share of the volume";
+    o.resite = false;
+    EXPECT_LT(leastPart(refineScene(r.scene, r.segmentation, o)), 0.001) << "without resite a leg is lost (measured)";
+    o.resite = true;
+    o.pixelCost = -1.0;
+    const DesignQuality b = quality(r, refineScene(r.scene, r.segmentation, o));
+    EXPECT_GT(a.silhouette.front + a.silhouette.side, b.silhouette.front + b.silhouette.side + 0.04)
+        << "with " << a.silhouette.front << " / " << a.silhouette.side << ", without " << b.silhouette.front << " / "
+        << b.silhouette.side;
 }
 
 TEST(Refine, PresetsParse) {

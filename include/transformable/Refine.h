@@ -15,7 +15,11 @@
 // The energy, summed over the source voxels v with label l(v):
 //  (a) target: Ti(v) inside the target costs -coverReward (plus regionCost when it lands
 //      nearer another target bone than bone i); outside, outsideCost + outsideSlope times
-//      its distance to the target in voxels;
+//      its distance to the target in voxels; with pixelCost, the front and side views count
+//      pixels as their silhouettes do: a pixel showing k images is worth pixelCost S(k)
+//      outside the target's silhouette and -pixelReward S(k) inside it, S(k) = 1 - exp(-k /
+//      pixelSpread), in the labels' steps and in every transform fit (there over all of a
+//      part's voxels), and a voxel outside the target then costs hullCost whatever it shows;
 //  (b) overlap: overlapWeight for every voxel of another part whose image falls in the same
 //      target-space voxel;
 //  (c) boundary: smoothness for every pair of 6-neighbours with different parts (half of it
@@ -23,6 +27,9 @@
 //  (d) connectivity, as a constraint: each part is cut down to the 6-connected piece of its
 //      site voxel, and the voxels cut off join a neighbouring part (or are left out when
 //      allowed). The site voxel lies on the kept shell, so no part is an island in a hollow.
+//      With `resite` and the pixel term, a site that the steps cut off from its part's
+//      largest piece moves to that piece first, so the piece is kept, not the stub around
+//      the old site.
 // A left-out voxel costs 0 and is allowed only deeper than `hollowVoxels` below the source
 // surface, so the source's outer surface is always kept. The minimizer is iterated
 // conditional modes in lattice order with the overlap counts kept live (every step lowers
@@ -58,6 +65,10 @@ struct RefineOptions {
     double outsideCost = 1.0;    // (a) a voxel whose image lies outside the target
     double outsideSlope = 0.25;  // (a) ... per voxel of distance to the target
     double hullCost = -1.0;      // (a) >= 0: outside the target costs this where the front and side silhouettes hide it, outsideCost per silhouette it shows in
+    double pixelCost = -1.0;     // (a) >= 0: with hullCost, the principal views count pixels: a pixel outside the target's silhouette showing k images costs pixelCost (1 - exp(-k / pixelSpread)) ...
+    double pixelReward = 0.0;    // ... and one inside it is worth pixelReward (1 - exp(-k / pixelSpread))
+    double pixelSpread = 2.0;    // ... voxels over which a pixel's worth is spread
+    bool resite = false;         // (d) with the pixel term: each part keeps its largest piece, a site cut off from it moving there
     double overlapWeight = 4.0;  // (b) per voxel of another part in the same target voxel
     double smoothness = 0.3;     // (c) per pair of neighbours in different parts
     double capsuleRadius = 0.25; // without a target model: bone capsules of this radius over bone length
@@ -117,7 +128,8 @@ RefineResult refine(const RefineInput& input, const RefineOptions& options = {})
 //  fit:   icm, and each part's transform fitted to the target by local descent;
 //  place: each part first placed globally (placeParts), then fitted globally and locally
 //         with whole-voxel, axis-aligned transforms (latticeAligned), the target's silhouettes
-//         in the energy (hullCost), and a last settling that leaves no part inside another.
+//         in the energy (hullCost, and with a target model the pixel term), and a last
+//         settling that leaves no part inside another.
 RefineOptions refineOptionsFor(RefinePreset preset, double hollowVoxels);  // RefinePreset: Choices.h
 
 // The same solid and labels with nothing refined (RefineMethod::None): a copy.
