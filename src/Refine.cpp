@@ -136,35 +136,36 @@ inline LatticeCell cellOf(const VoxelLattice& l, const Vec3& p) {
     return {int(std::floor(u.x)), int(std::floor(u.y)), int(std::floor(u.z))};
 }
 
-// The sum of `value` over `cells` shifted by d, with `outside` for each one off lattice `l`
-// (`value` is per voxel of `l`): the score of one position of a ShiftGrid search.
-inline double shiftedSum(const std::vector<LatticeCell>& cells, const int d[3], const VoxelLattice& l,
-                         const std::vector<float>& value, double outside) {
-    double e = 0.0;
-    for (const LatticeCell& c : cells) {
-        const int x = c.i + d[0], y = c.j + d[1], z = c.k + d[2];
-        if (x < 0 || y < 0 || z < 0 || x >= l.nx || y >= l.ny || z >= l.nz) e += outside;
-        else e += double(value[l.index(x, y, z)]);
-    }
-    return e;
-}
-
 // Every candidate of a ShiftGrid search at once: for q = r * grid.size() + g, the sum over
-// the sides (the part, and its partner mirrored) of shiftedSum of the side's cells under
-// rotation r at position g. Deterministic: one score per candidate, whatever the threads.
+// the sides (the part, and its partner mirrored) of `value` at the side's cells under
+// rotation r shifted to position g, with `outside` for each cell off lattice `l` (`value`
+// is per voxel of `l`). One task per rotation and row of positions along x: a cell's y/z
+// test and row index serve the whole row, and each candidate adds its cells in their order.
+// Deterministic: one score per candidate, whatever the threads.
 inline std::vector<double> scoreShifts(const ShiftGrid& grid, const std::vector<std::vector<LatticeCell>> base[2], int sides,
                                        const VoxelLattice& l, const std::vector<float>* value[2], double outside) {
-    const size_t P = grid.size(), C = P * base[0].size();
-    std::vector<double> score(C);
-    tbb::parallel_for(size_t(0), C, [&](size_t q) {
-        const size_t r = q / P, g = q % P;
-        double e = 0.0;
+    const size_t P = grid.size(), C = P * base[0].size(), nx = size_t(grid.count[0]);
+    const size_t rows = C / nx;
+    std::vector<double> score(C, 0.0);
+    tbb::parallel_for(size_t(0), rows, [&](size_t row) {
+        double* acc = score.data() + row * nx;
+        const size_t r = row / (P / nx), g0 = (row % (P / nx)) * nx;
         for (int side = 0; side < sides; ++side) {
             int d[3];
-            grid.shift(g, side == 1, d);
-            e += shiftedSum(base[side][r], d, l, *value[side], outside);
+            grid.shift(g0, side == 1, d);                         // d[0] = 0: the row's first position
+            const int sx = side == 1 && grid.normalAxis == 0 ? -grid.stride : grid.stride;  // x step per position
+            const std::vector<float>& vals = *value[side];
+            for (const LatticeCell& c : base[side][r]) {
+                const int y = c.j + d[1], z = c.k + d[2];
+                if (y < 0 || z < 0 || y >= l.ny || z >= l.nz) {
+                    for (size_t gx = 0; gx < nx; ++gx) acc[gx] += outside;
+                    continue;
+                }
+                const size_t rowIndex = l.index(0, y, z);
+                int x = c.i;
+                for (size_t gx = 0; gx < nx; ++gx, x += sx) acc[gx] += x < 0 || x >= l.nx ? outside : double(vals[rowIndex + size_t(x)]);
+            }
         }
-        score[q] = e;
     });
     return score;
 }
