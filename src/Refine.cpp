@@ -161,9 +161,19 @@ inline std::vector<double> scoreShifts(const ShiftGrid& grid, const std::vector<
                     for (size_t gx = 0; gx < nx; ++gx) acc[gx] += outside;
                     continue;
                 }
-                const size_t rowIndex = l.index(0, y, z);
-                int x = c.i;
-                for (size_t gx = 0; gx < nx; ++gx, x += sx) acc[gx] += x < 0 || x >= l.nx ? outside : double(vals[rowIndex + size_t(x)]);
+                // The positions whose x = c.i + gx sx lies on the lattice: gx in [lo, hi).
+                const long long n = (long long)nx, step = sx > 0 ? sx : -sx;
+                const long long first = sx > 0 ? c.i : (l.nx - 1) - c.i;    // how far the first x lies inside, along sx
+                const long long room = sx > 0 ? (long long)l.nx - c.i : c.i + 1; // lattice columns from the first x on, along sx
+                const long long lo = first < 0 ? std::min(n, (-first + step - 1) / step) : 0;
+                const long long hi = room <= 0 ? 0 : std::max(lo, std::min(n, (room + step - 1) / step));
+                long long gx = 0;
+                for (; gx < lo; ++gx) acc[gx] += outside;
+                if (lo < hi) {
+                    const float* at = vals.data() + (long long)l.index(0, y, z) + c.i + lo * sx;
+                    for (; gx < hi; ++gx, at += sx) acc[gx] += double(*at);
+                }
+                for (; gx < n; ++gx) acc[gx] += outside;
             }
         }
     });
