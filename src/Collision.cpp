@@ -249,7 +249,8 @@ private:
 
 class VoxelChecker final : public CollisionChecker {
 public:
-    VoxelChecker(const Solid& s, const Labeling& lab, int layers) : lattice_(s.lattice), layers_(layers) {
+    // `near`: each part grown by one voxel instead of peeled (layers is then 0).
+    VoxelChecker(const Solid& s, const Labeling& lab, int layers, bool near) : lattice_(s.lattice), near_(near) {
         const size_t n = lab.labels();
         mark_.assign(s.lattice.count(), 0);
         for (size_t v = 0; v < s.size(); ++v)
@@ -271,7 +272,7 @@ public:
     bool collide(int a, const RigidTransform& ta, int b, const RigidTransform& tb) const override {
         const RigidTransform aToB = ta.then(tb.inverse());
         Box3 grown = boxes_[size_t(b)];
-        if (layers_ == kNearContact) {
+        if (near_) {
             grown.min -= Vec3(lattice_.h);
             grown.max += Vec3(lattice_.h);
         }
@@ -279,7 +280,7 @@ public:
         const uint16_t want = uint16_t(b + 1);
         for (const Vec3& p : points_[size_t(a)]) {
             const Vec3 q = aToB.apply(p);
-            if (layers_ != kNearContact) {
+            if (!near_) {
                 if (at(q) == want) return true;
             } else {
                 for (int dz = -1; dz <= 1; ++dz)
@@ -301,7 +302,7 @@ private:
     }
 
     VoxelLattice lattice_;
-    int layers_;
+    bool near_;
     std::vector<uint16_t> mark_;             // part + 1 per lattice voxel, after peeling
     std::vector<std::vector<Vec3>> points_;  // voxel centres of each (peeled) part
     std::vector<Box3> boxes_;
@@ -365,8 +366,12 @@ std::unique_ptr<CollisionChecker> makeEmbreeChecker(const std::vector<TriangleMe
 }
 
 std::unique_ptr<CollisionChecker> makeVoxelChecker(const Solid& source, const Labeling& labeling, int layers) {
-    if (layers < 0 && layers != kNearContact) throw std::invalid_argument("makeVoxelChecker: layers must be 0 or more, or kNearContact");
-    return std::make_unique<VoxelChecker>(source, labeling, layers);
+    if (layers < 0) throw std::invalid_argument("makeVoxelChecker: layers must be 0 or more");
+    return std::make_unique<VoxelChecker>(source, labeling, layers, false);
+}
+
+std::unique_ptr<CollisionChecker> makeNearContactChecker(const Solid& source, const Labeling& labeling) {
+    return std::make_unique<VoxelChecker>(source, labeling, 0, true);
 }
 
 std::vector<std::pair<int, int>> collidingPairs(const CollisionChecker& c, const std::vector<RigidTransform>& pose,

@@ -43,6 +43,7 @@ target_link_libraries(test_render PRIVATE PNG::PNG)  # writes an interlaced PNG 
 
 transformable_test(test_run)
 target_link_libraries(test_run PRIVATE TinyGLTF::TinyGLTF)
+target_compile_definitions(test_run PRIVATE TRANSFORMABLE_CMAKE="${CMAKE_COMMAND}")
 
 # The real-asset scenes end to end: `ctest -L assets`.
 add_executable(test_assets test_assets.cpp)

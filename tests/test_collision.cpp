@@ -73,7 +73,7 @@ TEST(Collision, EmbreeAndVoxelCheckersAgreeOnRandomPoses) {
     const PartExtraction parts = extractParts(source, r.labeling, &st);
     const auto embree = makeEmbreeChecker(parts.meshes);
     const auto deep = makeVoxelChecker(source, r.labeling, 1);   // penetration beyond a voxel
-    const auto near = makeVoxelChecker(source, r.labeling, kNearContact);  // within a voxel of contact
+    const auto near = makeNearContactChecker(source, r.labeling);  // within a voxel of contact
     std::mt19937 rng(11);
     std::uniform_real_distribution<double> u(-1, 1);
     const int n = int(parts.meshes.size());

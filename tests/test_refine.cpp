@@ -223,7 +223,14 @@ TEST_P(RefineScenes, DeterministicConnectedAndOverlapNoWorse) {
     const DesignQuality after = quality(r, one.kept, one.labeling);
     EXPECT_EQ(after.sourceSurfaceKept, 1.0);
     EXPECT_LE(after.endPoseOverlapFraction, before.endPoseOverlapFraction + 0.01);
-    EXPECT_LE(after.partsVolumeFraction, 1.0);
+    // The parts' volume is the kept solid's, counted here from its voxels: below the source's
+    // wherever interior voxels were left out.
+    uint64_t keptSum = 0;
+    for (uint16_t w : one.kept.weight) keptSum += w;
+    EXPECT_NEAR(after.partsVolumeFraction, double(keptSum) / double(r.scene.source.solid.weightSum), 1e-12);
+    if (one.leftOut > 0) {
+        EXPECT_LT(after.partsVolumeFraction, 1.0);
+    }
     // Left-out voxels are all deeper than two voxels: none within two voxels of the outside.
     const Solid& s = r.scene.source.solid;
     const VoxelLattice& l = s.lattice;

@@ -47,6 +47,51 @@ void checkMasksAndPictures(const std::string& out, const json& report) {
 
 }  // namespace
 
+// Provenance at build time: cmake/GitCommit.cmake, which the build runs every time
+// (transformable_git_commit), writes the commit of the tree it is given. In a repository made
+// here: a new commit is picked up at the next build, a tracked file changed marks the tree
+// dirty, and a build with nothing changed leaves the file untouched (nothing recompiles).
+TEST(Run, GitCommitIsTheBuildsCommitAndMarksADirtyTree) {
+    const fs::path dir = testutil::tempDir("gitcommit");
+    const std::string repo = (dir / "repo").string(), out = (dir / "GitCommit.cpp").string();
+    const std::string git = "git -C " + repo + " -c user.name=test -c user.email=test@example.org ";
+    fs::create_directories(repo);
+    if (testutil::run("git init -q " + repo).status != 0) GTEST_SKIP() << "no git";
+    auto commit = [&](const std::string& text) {
+        testutil::writeFile(fs::path(repo) / "file.txt", text);
+        ASSERT_EQ(testutil::run(git + "add file.txt").status, 0);
+        ASSERT_EQ(testutil::run(git + "commit -q -m " + std::to_string(text.size())).status, 0);
+    };
+    auto build = [&] {
+        return testutil::run(std::string(TRANSFORMABLE_CMAKE) + " -DSRC=" + repo + " -DOUT=" + out + " -P " +
+                             (fs::path(TRANSFORMABLE_SOURCE_DIR) / "cmake/GitCommit.cmake").string());
+    };
+    auto head = [&] {
+        const std::string h = testutil::run(git + "rev-parse --short HEAD").out;
+        return h.substr(0, h.find_first_of(" \n"));
+    };
+    auto written = [&] {
+        const std::string text = testutil::readFile(out);
+        const size_t a = text.find("return \"") + 8;
+        return text.substr(a, text.find('"', a) - a);
+    };
+    commit("one");
+    ASSERT_EQ(build().status, 0);
+    EXPECT_EQ(written(), head());
+    const auto stamp = fs::last_write_time(out);
+    ASSERT_EQ(build().status, 0);
+    EXPECT_EQ(fs::last_write_time(out), stamp) << "rewritten with nothing changed";
+    const std::string first = head();
+    commit("two two");
+    ASSERT_EQ(build().status, 0);
+    EXPECT_NE(head(), first);
+    EXPECT_EQ(written(), head()) << "a new commit after an incremental build";
+    testutil::writeFile(fs::path(repo) / "file.txt", "changed");
+    ASSERT_EQ(build().status, 0);
+    EXPECT_EQ(written(), head() + "-dirty");
+    fs::remove_all(dir);
+}
+
 TEST(Run, WritesTheAnimatedGlbAndThePlanningAndCheckFigures) {
     const fs::path dir = testutil::tempDir("run");
     const std::string out = (dir / "out").string();
@@ -383,8 +428,9 @@ TEST(Run, HollowRefinedDesignIsCheckedAsRunMeasuredIt) {
     EXPECT_EQ(run["quality"]["components_per_part"].get<int>(), 1);
     EXPECT_TRUE(fs::exists(fs::path(out) / "target.glb"));
     const testutil::Run c = testutil::run(std::string(TRANSFORMABLE_CLI) + " check " + out + " --quiet");
-    ASSERT_TRUE(c.status == 0 || c.status == 1) << c.err;
+    EXPECT_EQ(c.status, r.status) << c.err;  // check agrees with run
     const json checked = json::parse(testutil::readFile(fs::path(out) / "report.json"));
+    EXPECT_EQ(checked["check"]["collision_free"], run["check"]["collision_free"]);
     EXPECT_NEAR(checked["check"]["end_pose_overlap_fraction"].get<double>(),
                 run["check"]["end_pose_overlap_fraction"].get<double>(), 0.02);
     EXPECT_NEAR(checked["check"]["end_pose_overlap_fraction"].get<double>(),

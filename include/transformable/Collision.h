@@ -8,8 +8,8 @@
 //    parity of one vertex); their bounding boxes prefilter;
 //  - the voxel checker: probes of one part's voxel centres against the other's voxels on
 //    the source lattice, after peeling `layers` voxel layers off each part (so that it
-//    reports penetrations deeper than that), or, with layers = kNearContact, against the
-//    part grown by one voxel (so that it also reports near contact).
+//    reports penetrations deeper than that), or (makeNearContactChecker) against the part
+//    grown by one voxel, so that it also reports near contact.
 #pragma once
 
 #include "transformable/Geometry.h"
@@ -32,11 +32,11 @@ public:
 };
 
 std::unique_ptr<CollisionChecker> makeEmbreeChecker(const std::vector<TriangleMesh>& partMeshes);
-// `layers` of makeVoxelChecker for a labeled solid: each part grown by one voxel instead of
-// peeled, so that parts within a voxel of each other collide.
-inline constexpr int kNearContact = -1;
-// `layers`: voxel layers peeled off each part (0 or more), or kNearContact.
+// `layers`: voxel layers peeled off each part, 0 or more.
 std::unique_ptr<CollisionChecker> makeVoxelChecker(const Solid& source, const Labeling& labeling, int layers = 1);
+// The voxel checker with each part grown by one voxel instead of peeled, so that parts within
+// a voxel of each other collide.
+std::unique_ptr<CollisionChecker> makeNearContactChecker(const Solid& source, const Labeling& labeling);
 // The same from one solid per part (each voxelized on its own), peeled by `layers` >= 0.
 std::unique_ptr<CollisionChecker> makeVoxelChecker(const std::vector<Solid>& parts, int layers = 1);
 
