@@ -316,6 +316,25 @@ private:
         return -o_.coverReward + (region && field_.region[size_t(c)] != i ? o_.regionCost : 0.0);
     }
 
+    // Of the voxels u with in(u), the one nearest to p among those that must be kept (on the
+    // outer shell), or among all of them when none must; -1 when there are none.
+    template <class In>
+    long long nearestVoxel(const Vec3& p, In&& in) const {
+        long long v = -1;
+        for (int pass = 0; pass < 2 && v < 0; ++pass) {
+            double best = std::numeric_limits<double>::infinity();
+            for (size_t u = 0; u < s_.size(); ++u) {
+                if (!in(u) || (pass == 0 && droppable_[u])) continue;
+                const double d = glm::length(Vec3(s_.x[u], s_.y[u], s_.z[u]) - p);
+                if (d < best) {
+                    best = d;
+                    v = (long long)u;
+                }
+            }
+        }
+        return v;
+    }
+
     // Each part's site voxel: its start voxel nearest to the site among those that must be
     // kept (so that the part is a piece of the outer shell, not an island in a hollow), or
     // among all its voxels when it has none of those.
@@ -323,19 +342,7 @@ private:
         fixed_.assign(s_.size(), 0);
         site_.assign(n_, -1);
         for (size_t i = 0; i < n_; ++i) {
-            const Vec3 p = sitePoints_[i];
-            long long v = -1;
-            for (int pass = 0; pass < 2 && v < 0; ++pass) {
-                double best = std::numeric_limits<double>::infinity();
-                for (size_t u = 0; u < s_.size(); ++u) {
-                    if (label_[u] != int16_t(i) || (pass == 0 && droppable_[u])) continue;
-                    const double d = glm::length(Vec3(s_.x[u], s_.y[u], s_.z[u]) - p);
-                    if (d < best) {
-                        best = d;
-                        v = (long long)u;
-                    }
-                }
-            }
+            const long long v = nearestVoxel(sitePoints_[i], [&](size_t u) { return label_[u] == int16_t(i); });
             if (v < 0) continue;  // an empty part stays empty
             site_[i] = v;
         }
@@ -419,7 +426,7 @@ private:
         if (c < 0) return;
         counts_[size_t(c) * n_ + size_t(l)] = uint8_t(int(counts_[size_t(c) * n_ + size_t(l)]) + sign);
         total_[size_t(c)] = uint16_t(int(total_[size_t(c)]) + sign);
-        if (pixels_ && !shown_[0].empty())
+        if (pixels_)
             for (int a = 0; a < 2; ++a) {
                 const size_t p = size_t(field_.pixel[a][size_t(c)]);
                 shown_[a][p] = uint32_t(int64_t(shown_[a][p]) + sign);
@@ -440,7 +447,7 @@ private:
     // The pixel term of v's image under part l (v itself not counted), the views summed.
     double pixelCost(size_t v, size_t l) const {
         const int32_t c = cell_[v * n_ + l];
-        if (!pixels_ || c < 0 || shown_[0].empty()) return 0.0;
+        if (!pixels_ || c < 0) return 0.0;
         double e = 0.0;
         for (int a = 0; a < 2; ++a) {
             const size_t p = size_t(field_.pixel[a][size_t(c)]);
@@ -453,7 +460,7 @@ private:
     // next step, not the first again.
     double sharedPixels(size_t v, size_t l, size_t u, size_t m) const {
         const int32_t c = cell_[v * n_ + l], d = cell_[u * n_ + m];
-        if (!pixels_ || c < 0 || d < 0 || shown_[0].empty()) return 0.0;
+        if (!pixels_ || c < 0 || d < 0) return 0.0;
         double e = 0.0;
         for (int a = 0; a < 2; ++a) {
             const size_t p = size_t(field_.pixel[a][size_t(c)]);
@@ -1205,10 +1212,12 @@ private:
     }
 
     // When the label steps have cut a part's site off from the part's largest 6-connected
-    // piece, the site moves to that piece (its voxel nearest the site point), so that (d)
-    // keeps the piece and not the stub around the site: no part is lost to one voxel.
-    void resite(std::deque<size_t>& queue) {
+    // piece, the site moves to that piece (its voxel nearest the site point, as in fixSites),
+    // so that (d) keeps the piece and not the remnant around the old site: no part is lost to
+    // one voxel.
+    void resite() {
         const size_t V = s_.size();
+        std::deque<size_t> queue;
         std::vector<int32_t> piece(V, -1);
         std::vector<size_t> pieceSize;
         for (size_t v = 0; v < V; ++v) {
@@ -1239,18 +1248,7 @@ private:
             if (site_[i] < 0 || largest[i] < 0) continue;
             const size_t at = size_t(piece[size_t(site_[i])]);
             if (pieceSize[at] >= pieceSize[size_t(largest[i])]) continue;
-            long long to = -1;  // on the kept shell where the piece has some, as in fixSites
-            for (int pass = 0; pass < 2 && to < 0; ++pass) {
-                double best = std::numeric_limits<double>::infinity();
-                for (size_t v = 0; v < V; ++v) {
-                    if (piece[v] != largest[i] || (pass == 0 && droppable_[v])) continue;
-                    const double d = glm::length(Vec3(s_.x[v], s_.y[v], s_.z[v]) - sitePoints_[i]);
-                    if (d < best) {
-                        best = d;
-                        to = (long long)v;
-                    }
-                }
-            }
+            const long long to = nearestVoxel(sitePoints_[i], [&](size_t v) { return piece[v] == largest[i]; });
             fixed_[size_t(site_[i])] = 0;
             site_[i] = to;
             fixed_[size_t(to)] = 1;
@@ -1263,7 +1261,7 @@ private:
         const size_t V = s_.size();
         std::vector<char> reached(V, 0);
         std::deque<size_t> queue;
-        if (o_.resite && pixels_) resite(queue);  // measured: on the capsules of a scene without a target model it moved the truck's sites and its end pose overlapped 0.88 %, against 0.49 % (docs/results.md)
+        if (o_.resite && pixels_) resite();  // measured: on the capsules of a scene without a target model it moved the truck's sites and its end pose overlapped 0.88 %, against 0.49 % (docs/results.md)
         for (size_t i = 0; i < n_; ++i) {
             if (site_[i] < 0) continue;
             reached[size_t(site_[i])] = 1;

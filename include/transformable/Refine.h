@@ -28,8 +28,8 @@
 //      site voxel, and the voxels cut off join a neighbouring part (or are left out when
 //      allowed). The site voxel lies on the kept shell, so no part is an island in a hollow.
 //      With `resite` and the pixel term, a site that the steps cut off from its part's
-//      largest piece moves to that piece first, so the piece is kept, not the stub around
-//      the old site.
+//      largest piece moves to that piece first, so the piece is kept, not the remnant
+//      around the old site.
 // A left-out voxel costs 0 and is allowed only deeper than `hollowVoxels` below the source
 // surface, so the source's outer surface is always kept. The minimizer is iterated
 // conditional modes in lattice order with the overlap counts kept live (every step lowers
