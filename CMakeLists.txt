@@ -82,6 +82,7 @@ add_library(transformable_lib STATIC
   src/io/GltfIO.cpp
   src/io/ImageIO.cpp
   src/io/ViewerIO.cpp
+  src/io/DesignFolder.cpp
 )
 set_target_properties(transformable_lib PROPERTIES OUTPUT_NAME transformable)
 # The web viewer: web/ builds its template with npm; the library embeds it (io/ViewerIO.h).

@@ -8,14 +8,12 @@
 // Run: build/benchmarks/bench_refine
 #include "Scenes.h"
 
+#include "transformable/Pipeline.h"
 #include "transformable/Quality.h"
 #include "transformable/Refine.h"
-#include "transformable/Scene.h"
-#include "transformable/Segment.h"
 
 #include <benchmark/benchmark.h>
 
-#include <chrono>
 #include <map>
 #include <memory>
 #include <string>
@@ -36,16 +34,16 @@ const Annealed& annealed(const std::string& name) {
     if (a) return *a;
     a = std::make_unique<Annealed>();
     a->scene = bench::loadScene(name, 128);
-    const Scene& s = a->scene.scene;
-    SegmentOptions so;
-    so.objective.weights = effectiveWeights(s);
-    so.objective.up = upAxis(s);
-    so.maxIterations = s.annealing.maxIterations;
-    so.energyThreshold = s.annealing.energyThreshold;
-    so.seed = 1;
-    const auto t0 = std::chrono::steady_clock::now();
-    a->segmentation = segment(a->scene.segmentInput(), so);
-    a->annealSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    // The annealer alone, through the library's pipeline (Pipeline.h): no second level, no meshes.
+    PreparedScene oneLevel = a->scene;
+    oneLevel.scene.refine = RefinePreset::None;
+    oneLevel.scene.annealing.seed = 1;
+    RunOptions ro;
+    ro.plan = false;
+    ro.parts = false;
+    RunResult r = runDesign(oneLevel, ro);
+    a->segmentation = std::move(r.segmentation);
+    a->annealSeconds = a->segmentation.seconds;
     return *a;
 }
 

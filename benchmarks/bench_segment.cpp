@@ -77,11 +77,8 @@ void iteration(benchmark::State& state, VolumeMode mode, unsigned terms) {
 
 void anneal(benchmark::State& state, VolumeMode mode) {
     const Fixture& f = fixture(int(state.range(0)));
-    SegmentOptions o;
-    o.objective.weights = f.scene.scene.weights;
+    SegmentOptions o = segmentOptionsFor(f.scene.scene, 1);  // as `run` anneals the scene (Pipeline.h)
     o.objective.volume = mode;
-    o.maxIterations = f.scene.scene.annealing.maxIterations;
-    o.seed = 1;
     SegmentResult r;
     for (auto _ : state) {
         r = segment(f.scene.segmentInput(), o);

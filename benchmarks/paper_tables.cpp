@@ -71,31 +71,33 @@ SegmentOptions seedOne(const Scene& scene) {
     return so;
 }
 
-// The paper's one-level method: segmented by `so`; with `plan` through the library's whole
-// pipeline as `run --weights paper --refine none --redesigns 0` makes it (Pipeline.h).
-Outcome runOnce(const PreparedScene& ps, SegmentOptions so, bool plan) {
-    Outcome o;
-    so.objective.weights = ps.scene.weights;
-    if (!plan) {
-        o.seg = segment(ps.segmentInput(), so);
-        return o;
-    }
+// The paper's one-level method, segmented by `so` (its method, seed, iterations, terms and
+// volume mode), through the library's pipeline as `segment` or `run --weights paper --refine
+// none --redesigns 0` makes it (Pipeline.h); without `plan`, the design's labels and quality
+// alone (no part meshes).
+Outcome runOnce(const PreparedScene& ps, const SegmentOptions& so, bool plan) {
     PreparedScene one = ps;
     one.scene.weightProfile = WeightProfile::Paper;
     one.scene.weightOverrides.clear();
     one.scene.weights = weightsFor(WeightProfile::Paper);
     one.scene.refine = RefinePreset::None;
+    one.scene.volume = so.objective.volume;
     one.scene.planning.redesigns = 0;
     one.scene.annealing.seed = so.seed;
     one.scene.annealing.maxIterations = so.maxIterations;
     RunOptions ro;
     ro.method = so.method;
     ro.terms = so.objective.terms;
+    ro.plan = plan;
+    ro.parts = plan;
     RunResult r = runDesign(one, ro);
+    Outcome o;
     o.seg = std::move(r.segmentation);
-    o.anim = std::move(r.animation);
-    o.check = o.anim.check;
-    o.planned = true;
+    if (plan) {
+        o.anim = std::move(r.animation);
+        o.check = o.anim.check;
+        o.planned = true;
+    }
     return o;
 }
 

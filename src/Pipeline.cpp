@@ -38,6 +38,19 @@ SegmentInput PreparedScene::segmentInput() const {
     return si;
 }
 
+SegmentOptions segmentOptionsFor(const Scene& scene, uint64_t seed) {
+    SegmentOptions so;
+    so.objective.weights = effectiveWeights(scene);
+    so.objective.up = upAxis(scene);
+    so.objective.volume = scene.volume;
+    so.objective.sites = scene.sites;
+    so.maxIterations = scene.annealing.maxIterations;
+    so.energyThreshold = scene.annealing.energyThreshold;
+    so.seed = seed;
+    so.moveRadius = scene.annealing.moveRadius;
+    return so;
+}
+
 AnimateOptions animateOptionsFor(const PreparedScene& ps, uint64_t seed) {
     const PlanningSettings& p = ps.scene.planning;
     AnimateOptions ao;
@@ -337,7 +350,7 @@ public:
                 have = true;
             }
         }
-        extract(best);
+        if (o_.parts || o_.plan) extract(best);
         if (o_.plan) {
             if (!plan(best, keptTry_)) return cancelled();
             // Only a design that cannot be animated is made again: one whose own transformed
@@ -393,18 +406,9 @@ private:
     bool timeLeft() const { return o_.timeLimitSeconds <= 0.0 || since(t0_) < o_.timeLimitSeconds; }
 
     SegmentOptions segmentOptions(uint64_t seed) const {
-        const Scene& scene = ps_.scene;
-        SegmentOptions so;
-        so.objective.weights = effectiveWeights(scene);
-        so.objective.up = upAxis(scene);
-        so.objective.volume = scene.volume;
+        SegmentOptions so = segmentOptionsFor(ps_.scene, seed);
         so.objective.terms = o_.terms;
-        so.objective.sites = scene.sites;
         so.method = o_.method;
-        so.maxIterations = scene.annealing.maxIterations;
-        so.energyThreshold = scene.annealing.energyThreshold;
-        so.seed = seed;
-        so.moveRadius = scene.annealing.moveRadius;
         so.timeLimitSeconds = o_.timeLimitSeconds > 0.0 ? remaining() : 0.0;
         so.progress = o_.progress;
         return so;
@@ -416,6 +420,8 @@ private:
         const SegmentInput si = ps_.segmentInput();
         c.segmentation = segment(si, segmentOptions(seed));
         if (c.segmentation.status == SegmentStatus::Cancelled) return false;
+        c.names.clear();
+        for (int b : c.segmentation.bones) c.names.push_back(c.segmentation.skeleton.bones[size_t(b)].name);
         const RefineOptions ro = refineOptionsFor(ps_.scene.refine, ps_.scene.hollowVoxels);
         c.refined = refineScene(ps_, c.segmentation, ro);
         if (ro.method != RefineMethod::None) {
@@ -455,8 +461,6 @@ private:
         }
         c.parts = extractParts(c.refined.kept, c.refined.labeling, voronoi ? &sites : nullptr,
                                ExtractOptions{scene.kerfVoxels, 3});
-        c.names.clear();
-        for (int b : c.segmentation.bones) c.names.push_back(c.segmentation.skeleton.bones[size_t(b)].name);
         c.extractSeconds = since(t);
     }
 

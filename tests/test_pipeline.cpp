@@ -144,3 +144,18 @@ TEST(Pipeline, DesignsThatCannotBeAnimatedAreMadeAgain) {
     }
 }
 
+
+TEST(Pipeline, WithoutPartsTheDesignIsTheSameAndHasNoMeshes) {
+    const PreparedScene ps = carAt40(0);
+    RunOptions o;
+    o.plan = false;
+    const RunResult with = runDesign(ps, o);
+    o.parts = false;
+    const RunResult without = runDesign(ps, o);
+    EXPECT_EQ(without.names, with.names);
+    EXPECT_FALSE(with.parts.meshes.empty());
+    EXPECT_TRUE(without.parts.meshes.empty());
+    EXPECT_EQ(without.refined.labeling.label, with.refined.labeling.label);
+    EXPECT_EQ(without.segmentation.terms.total(), with.segmentation.terms.total());
+    EXPECT_EQ(without.quality.silhouette.front, with.quality.silhouette.front);
+}

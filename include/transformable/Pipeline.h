@@ -3,8 +3,8 @@
 // target model on the same lattice. runDesign takes the prepared scene through the rest:
 // segmentation (Segment.h), the second level (Refine.h), the design's quality (Quality.h),
 // the part meshes (ExtractParts.h), and with planning the kinematics, the animation and its
-// check (Animate.h). It writes no file: the CLI writes its result (src/cli/RunCommand.cpp),
-// and the tests, the benchmarks and `batch` call the same functions.
+// check (Animate.h). It writes no file: io/DesignFolder.h writes its result as the output
+// folder. The CLI, `batch`, `paper_tables`, the benchmarks and the tests call the same functions.
 #pragma once
 
 #include "transformable/Animate.h"
@@ -103,6 +103,10 @@ struct PrepareSceneOptions {
 // target skeleton's capsules), the parts' transforms, their bone centres in S as sites.
 RefineResult refineScene(const PreparedScene& scene, const SegmentResult& segmentation, const RefineOptions& options);
 
+// The annealing options a run of this scene uses (its weights, up axis, volume mode, sites
+// and annealing settings), with `seed`; all terms, the annealer, no time limit.
+SegmentOptions segmentOptionsFor(const Scene& scene, uint64_t seed);
+
 // The planning options a run of this scene uses (its planning settings, its scale and
 // sagittal plane, the source lattice's voxel size), with `seed` as the planner seed.
 AnimateOptions animateOptionsFor(const PreparedScene& scene, uint64_t seed);
@@ -123,6 +127,7 @@ struct RunOptions {
     unsigned terms = AllTerms;     // objective terms used (`--without` removes some)
     int restarts = 1;              // seeds tried from the scene's (seed, seed + 1, ...), each segmented and refined; the best design is kept
     bool plan = true;              // plan and check the animation (`run`); false: the design alone (`segment`)
+    bool parts = true;             // extract the part meshes (always with plan); false: labels and quality alone, for studies
     double timeLimitSeconds = 0.0; // the whole run (0: none); the annealer gets what is left, planning the rest
     std::function<bool(const SegmentProgress&)> progress;  // the annealer's progress; false cancels
     std::function<bool()> cancelled;               // polled by the planner; true cancels
@@ -150,7 +155,7 @@ struct RunResult {
     DesignQuality quality;
     std::vector<DesignTry> tries;         // in the order made
     std::vector<std::string> names;       // per part: its bone's name
-    PartExtraction parts;                 // the part meshes and distance fields
+    PartExtraction parts;                 // the part meshes and distance fields (none without RunOptions::parts or plan)
     double extractSeconds = 0.0;
     // With plan:
     KinematicTree tree;

@@ -9,6 +9,7 @@
 #include "transformable/Animate.h"
 #include "transformable/ExtractParts.h"
 #include "transformable/Fidelity.h"
+#include "transformable/io/DesignFolder.h"
 #include "transformable/io/GltfIO.h"
 #include "transformable/Segment.h"
 #include "transformable/Version.h"
@@ -100,31 +101,6 @@ void printSkeleton(const tf::Skeleton& s) {
             std::cout << "    pair    " << j.name << " / " << s.joints[size_t(j.mirror)].name << "\n";
 }
 
-json fidelityJson(const tf::FidelityResult& f) {
-    return {{"max_distance_voxels", f.maxDistanceVoxels},
-            {"mean_distance_voxels", f.meanDistanceVoxels},
-            {"area_lost_fraction", f.areaLostFraction},
-            {"thin_features", f.thinFeatureFraction},
-            {"thin_lost_fraction", f.thinLostFraction},
-            {"hidden_fraction", f.hiddenFraction},
-            {"samples", f.samples},
-            {"seconds", f.seconds}};
-}
-
-json searchJson(const tf::ResolutionSearch& s, bool automatic) {
-    json probes = json::array();
-    for (const auto& p : s.probes)
-        probes.push_back({{"resolution", p.resolution},
-                          {"source_thin_lost_fraction", p.sourceThinLost},
-                          {"target_thin_lost_fraction", p.targetThinLost},
-                          {"keeps", p.keeps}});
-    return {{"automatic", automatic},
-            {"threshold", tf::kThinLostThreshold},
-            {"keeping_resolution", s.resolution},
-            {"largest_fitting", s.largestFitting},
-            {"probes", probes}};
-}
-
 void printPrepared(const tf::PreparedScene& ps, bool quiet) {
     for (const auto& w : ps.warnings) std::cerr << "transformable: warning: " << w << "\n";
     if (!quiet && ps.scene.resolutionAuto)
@@ -152,9 +128,9 @@ int runPrepare(const std::string& scenePath, bool asJson) {
         j["embedded_joints_moved"] = r.embeddedJoints;
         j["resolution"] = ps.scene.resolution;
         j["voxel_size"] = ps.source.solid.lattice.h;
-        j["fidelity"] = {{"source", fidelityJson(ps.sourceFidelity)}};
-        if (ps.hasTarget()) j["fidelity"]["target"] = fidelityJson(ps.targetFidelity);
-        if (ps.search.ran()) j["resolution_search"] = searchJson(ps.search, scene.resolutionAuto);
+        j["fidelity"] = {{"source", tf::io::fidelityJson(ps.sourceFidelity)}};
+        if (ps.hasTarget()) j["fidelity"]["target"] = tf::io::fidelityJson(ps.targetFidelity);
+        if (ps.search.ran()) j["resolution_search"] = tf::io::searchJson(ps.search, scene.resolutionAuto);
         std::cout << j.dump(2) << std::endl;
         return 0;
     }
@@ -220,7 +196,7 @@ int runMeasure(const MeasureArgs& m) {
                     {"overlapping_shells", v.overlappingShells},
                     {"reoriented_triangles", v.reorientedTriangles},
                     {"inside_test", tf::toString(v.solid.insideTest)},
-                    {"fidelity", fidelityJson(tf::measureFidelity(file == m.a ? meshA : meshB, v.solid))}};
+                    {"fidelity", tf::io::fidelityJson(tf::measureFidelity(file == m.a ? meshA : meshB, v.solid))}};
     };
     j["a"] = describe(m.a, va);
     size_t active = va.solid.size();

@@ -3,18 +3,14 @@
 #pragma once
 
 #include "transformable/Geometry.h"
-#include "transformable/Pictures.h"
 
 #include <nlohmann/json.hpp>
 
 #include <atomic>
-#include <map>
 #include <string>
 #include <vector>
 
 namespace transformable {
-struct FidelityResult;
-struct ResolutionSearch;
 struct PreparedScene;
 }  // namespace transformable
 
@@ -22,9 +18,6 @@ namespace transformable::cli {
 
 using nlohmann::json;
 
-// report.json / --json figures of a mesh's fidelity (Fidelity.h) and of a resolution search.
-json fidelityJson(const FidelityResult& f);
-json searchJson(const ResolutionSearch& s, bool automatic);
 // The prepared scene's warnings on stderr, and (unless quiet) the resolution auto chose.
 void printPrepared(const PreparedScene& ps, bool quiet);
 
@@ -56,22 +49,6 @@ struct RenderArgs {
     int width = 640, height = 480, spp = 9;
     bool quiet = false;
 };
-
-// A finished design as the pictures need it: parts in source coordinates and the animation.
-struct PosedParts {
-    std::vector<std::string> names;
-    PictureParts parts;
-    std::vector<Vec3> pivots;
-    std::vector<double> times;
-    std::vector<std::vector<RigidTransform>> poses;  // [keyframe][part]
-    std::string up = "y";                            // the source's up axis (scene key `up`)
-};
-// The parts' pose for a --view value: source, transformed or time=T (InputError otherwise).
-std::vector<RigidTransform> viewPose(const PosedParts& d, const std::string& view);
-// Renders `view` of the design into masks.exr at `path` (camera framed on the whole
-// animation, so masks of different times line up); returns the render for --png.
-Image writeMasks(const std::string& path, const PosedParts& d, const std::string& view, int width, int height, int spp,
-                 const std::map<std::string, std::string>& metadata);
 
 void printError(const std::string& file, const std::string& what);
 json vec(const Vec3& v);
