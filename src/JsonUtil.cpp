@@ -1,6 +1,8 @@
 #include "JsonUtil.h"
 
 #include <cmath>
+#include <fstream>
+#include <iomanip>
 #include <iterator>
 #include <sstream>
 
@@ -43,6 +45,24 @@ json parseJson(std::istream& in, const std::string& file) {
     std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
     if (in.bad()) throw InputError(file, "cannot read");
     return parseJson(text, file);
+}
+
+json readJsonFile(const std::string& path, const std::string& missing) {
+    std::ifstream in(path, std::ios::binary);
+    if (!in) throw InputError(path, missing);
+    return parseJson(in, path);
+}
+
+void writeText(const std::string& path, const std::string& text) {
+    std::ofstream out(path, std::ios::binary);
+    out << text;
+    if (!out) throw RuntimeFailure(path, "write failed");
+}
+
+std::string csvNumber(double v) {
+    std::ostringstream s;
+    s << std::setprecision(9) << v;
+    return s.str();
 }
 
 JsonObject::JsonObject(const json& value, std::string path, std::string file)

@@ -18,6 +18,12 @@ using nlohmann::json;
 // Parses `text`; a syntax error becomes InputError("file", "line L, column C: ...").
 json parseJson(const std::string& text, const std::string& file);
 json parseJson(std::istream& in, const std::string& file);
+// Parses the JSON file at `path`; `missing` is the InputError's message when it cannot be opened.
+json readJsonFile(const std::string& path, const std::string& missing = "no such file");
+// Writes `text` to `path` (RuntimeFailure when the write fails).
+void writeText(const std::string& path, const std::string& text);
+// A number as report files and CSV hold it: 9 significant digits.
+std::string csvNumber(double v);
 
 // A JSON object being read, with its key path for messages.
 class JsonObject {

@@ -246,22 +246,4 @@ int runMeasure(const MeasureArgs& m) {
     return 0;
 }
 
-std::string csvNumber(double v) {
-    std::ostringstream s;
-    s << std::setprecision(9) << v;
-    return s.str();
-}
-
-void writeText(const std::string& path, const std::string& text) {
-    std::ofstream out(path, std::ios::binary);
-    out << text;
-    if (!out) throw tf::RuntimeFailure(path, "write failed");
-}
-
-json readJsonFile(const std::string& path, const std::string& missing) {
-    std::ifstream in(path, std::ios::binary);
-    if (!in) throw tf::InputError(path, missing);
-    return internal::parseJson(in, path);
-}
-
 }  // namespace transformable::cli

@@ -2,6 +2,8 @@
 // exit status, and what they share.
 #pragma once
 
+#include "../JsonUtil.h"
+
 #include "transformable/Geometry.h"
 
 #include <nlohmann/json.hpp>
@@ -54,10 +56,9 @@ void printError(const std::string& file, const std::string& what);
 json vec(const Vec3& v);
 // "8G", "512M", "1.5T", "100000K" or plain bytes (binary units); InputError naming `flag` otherwise.
 double parseBytes(const std::string& text, const std::string& flag);
-std::string csvNumber(double v);
-void writeText(const std::string& path, const std::string& text);
-// Parses a JSON file (InputError with line and column); `missing` is the message when absent.
-json readJsonFile(const std::string& path, const std::string& missing = "no such file");
+using internal::csvNumber;
+using internal::readJsonFile;
+using internal::writeText;
 
 int runPrepare(const std::string& scenePath, bool asJson);
 int runMeasure(const MeasureArgs& args);

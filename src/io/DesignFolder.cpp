@@ -134,23 +134,9 @@ namespace {
 
 json vec(const Vec3& v) { return json::array({v.x, v.y, v.z}); }
 
-std::string csvNumber(double v) {
-    std::ostringstream s;
-    s << std::setprecision(9) << v;
-    return s.str();
-}
-
-void writeText(const std::string& path, const std::string& text) {
-    std::ofstream out(path, std::ios::binary);
-    out << text;
-    if (!out) throw RuntimeFailure(path, "write failed");
-}
-
-json readJsonFile(const std::string& path, const std::string& missing) {
-    std::ifstream in(path, std::ios::binary);
-    if (!in) throw InputError(path, missing);
-    return internal::parseJson(in, path);
-}
+using internal::csvNumber;
+using internal::readJsonFile;
+using internal::writeText;
 
 std::string readBytes(const std::string& path) {
     std::ifstream f(path, std::ios::binary);
