@@ -11,6 +11,7 @@
 //      build/benchmarks/bench_segment --benchmark_filter=BM_Iteration_Exact   (the series)
 #include "Scenes.h"
 
+#include "transformable/BoneTransform.h"
 #include "transformable/Objective.h"
 #include "transformable/Segment.h"
 
@@ -90,6 +91,87 @@ void anneal(benchmark::State& state, VolumeMode mode) {
     state.counters["voxels"] = double(f.source().size());
 }
 
+// What one annealer move changes (issue 15's incremental evaluation): from each state of
+// the random walk, one joint group (a central joint in the sagittal plane, or a left joint
+// with its mirror) moves by an offset drawn as the annealer draws it (radius 0.05 Ds shrunk
+// over the run, uniform in the ball). Counted exactly against the state before the move: the
+// parts whose bone moved (site, cylinder or transform changed: every term of theirs must be
+// recomputed), the parts whose voxels changed, the voxels relabelled, and the pairs touching a
+// changed part (Q2's probes and Q5's Hausdorff distances of such a pair must be recomputed; only
+// the pairs of two unchanged parts can be kept), and the pairs of two parts whose bones did not
+// move (whose sums could be updated from the relabelled voxels alone). The time is two
+// labellings per move.
+void BM_MoveReach(benchmark::State& state) {
+    const Fixture& f = fixture(int(state.range(0)));
+    ObjectiveOptions o;
+    o.terms = 0;  // labels only
+    Objective objective(f.source(), &f.target(), f.prepared().target, f.prepared().plane, f.prepared().ds, o);
+    const Plane& plane = f.prepared().plane;
+    const Box3& box = f.prepared().sourceBounds;
+    std::mt19937_64 rng(7);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    double moved = 0, relabelled = 0, changed = 0, pairsTouched = 0, pairsUnmoved = 0, samples = 0;
+    size_t k = 0;
+    const size_t n = objective.bones().size();
+    for (auto _ : state) {
+        const Skeleton& before = f.states[k++ % f.states.size()];
+        Skeleton after = before;
+        std::vector<int> groups;
+        for (size_t j = 0; j < after.joints.size(); ++j)
+            if (after.joints[j].symmetry != Symmetry::Right) groups.push_back(int(j));
+        Joint& j = after.joints[size_t(groups[size_t(u(rng) * double(groups.size())) % groups.size()])];
+        Vec3 offset;
+        do offset = Vec3(2 * u(rng) - 1, 2 * u(rng) - 1, 2 * u(rng) - 1);
+        while (glm::dot(offset, offset) > 1.0);
+        offset *= 0.05 * f.prepared().ds * (1.0 - 0.9 * u(rng));
+        if (j.symmetry == Symmetry::Central) {
+            j.position = plane.project(glm::clamp(j.position + offset, box.min, box.max));
+        } else {
+            j.position = glm::clamp(j.position + offset, box.min, box.max);
+            after.joints[size_t(j.mirror)].position = plane.mirror(j.position);
+        }
+        objective.evaluate(before);
+        const std::vector<uint16_t> labelsBefore = objective.labeling().label;
+        const std::vector<Site> sitesBefore = objective.sites(before), sitesAfter = objective.sites(after);
+        const std::vector<RigidTransform> tb = partTransforms(before, f.prepared().target, plane.normal),
+                                          ta = partTransforms(after, f.prepared().target, plane.normal);
+        objective.evaluate(after);
+        const std::vector<uint16_t>& labelsAfter = objective.labeling().label;
+        std::vector<char> bone(n, 0), part(n, 0);
+        for (size_t i = 0; i < n; ++i) {
+            const bool site = sitesBefore[i].a != sitesAfter[i].a || sitesBefore[i].b != sitesAfter[i].b;
+            const bool transform = tb[i].rotation != ta[i].rotation || tb[i].translation != ta[i].translation;
+            bone[i] = part[i] = char(site || transform);
+        }
+        size_t differ = 0;
+        for (size_t v = 0; v < labelsAfter.size(); ++v)
+            if (labelsBefore[v] != labelsAfter[v]) {
+                ++differ;
+                part[labelsBefore[v]] = part[labelsAfter[v]] = 1;
+            }
+        size_t touched = 0, still = 0;
+        for (size_t a = 0; a < n; ++a)
+            for (size_t b = a + 1; b < n; ++b) {
+                touched += size_t(part[a] || part[b]);
+                still += size_t(!bone[a] && !bone[b]);
+            }
+        for (size_t i = 0; i < n; ++i) {
+            moved += bone[i];
+            changed += part[i];
+        }
+        relabelled += double(differ) / double(labelsAfter.size());
+        pairsTouched += double(touched) / double(n * (n - 1) / 2);
+        pairsUnmoved += double(still) / double(n * (n - 1) / 2);
+        samples += 1;
+    }
+    state.counters["parts"] = double(n);
+    state.counters["bones_moved"] = moved / samples;
+    state.counters["parts_changed"] = changed / samples;
+    state.counters["voxels_relabelled_pct"] = 100.0 * relabelled / samples;
+    state.counters["pairs_touched_pct"] = 100.0 * pairsTouched / samples;
+    state.counters["pairs_of_unmoved_bones_pct"] = 100.0 * pairsUnmoved / samples;
+}
+
 void BM_Anneal_Exact(benchmark::State& s) { anneal(s, VolumeMode::Exact); }
 void BM_Anneal_BBox(benchmark::State& s) { anneal(s, VolumeMode::BoundingBox); }
 
@@ -106,5 +188,6 @@ BENCHMARK(BM_Iteration_Exact)->Arg(64)->Arg(128)->Arg(256)->Arg(512)->Unit(bench
 BENCHMARK(BM_Iteration_BBox)->Arg(64)->Arg(128)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Terms_Q1toQ4_Exact)->Arg(128)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Terms_Q5)->Arg(128)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_MoveReach)->Arg(128)->Arg(256)->Iterations(200)->Unit(benchmark::kMillisecond);
 
 BENCHMARK_MAIN();
