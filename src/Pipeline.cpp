@@ -4,6 +4,7 @@
 #include "transformable/Kinematics.h"
 #include "transformable/Objective.h"
 
+#include <cstdlib>
 #include <unistd.h>
 
 #include <chrono>
@@ -318,6 +319,7 @@ double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::
 // One design and, once planned, its animation.
 struct Candidate {
     uint64_t seed = 0;
+    uint64_t variant = 0;  // RefineOptions::placeVariant: the number of designs tried before it
     SegmentResult segmentation;
     RefineResult refined;
     DesignQuality quality;
@@ -343,7 +345,7 @@ public:
         for (int k = 0; k < std::max(1, o_.restarts); ++k) {
             Candidate c;
             if (!design(ps_.scene.annealing.seed + uint64_t(k), c)) return cancelled();
-            tries_.push_back({c.seed, c.score, false, false, 0, false});
+            tries_.push_back({c.seed, c.variant, c.score, false, false, 0, false});
             if (!have || c.score > best.score) {
                 best = std::move(c);
                 keptTry_ = tries_.size() - 1;
@@ -360,7 +362,7 @@ public:
                  ++k) {
                 Candidate c;
                 if (!design(redesignSeed(ps_.scene.annealing.seed, k), c)) return cancelled();
-                tries_.push_back({c.seed, c.score, true, false, 0, false});
+                tries_.push_back({c.seed, c.variant, c.score, true, false, 0, false});
                 extract(c);
                 if (!plan(c, tries_.size() - 1)) return cancelled();
                 log("redesign " + std::to_string(k) + ": seed " + std::to_string(c.seed) + ", " +
@@ -373,6 +375,7 @@ public:
         }
         tries_[keptTry_].kept = true;
         result.seed = best.seed;
+        result.placementVariant = best.variant;
         result.segmentation = std::move(best.segmentation);
         result.refined = std::move(best.refined);
         result.quality = best.quality;
@@ -422,7 +425,12 @@ private:
         if (c.segmentation.status == SegmentStatus::Cancelled) return false;
         c.names.clear();
         for (int b : c.segmentation.bones) c.names.push_back(c.segmentation.skeleton.bones[size_t(b)].name);
-        const RefineOptions ro = refineOptionsFor(ps_.scene.refine, ps_.scene.hollowVoxels);
+        RefineOptions ro = refineOptionsFor(ps_.scene.refine, ps_.scene.hollowVoxels);
+        // The placement does not depend on the annealed skeleton, so each later try (restart
+        // or redesign) also places the parts anew: the scene's variant plus the designs tried
+        // before it (docs/design.md decision 16).
+        c.variant = ps_.scene.placementVariant + uint64_t(tries_.size());
+        ro.placeVariant = c.variant;
         c.refined = refineScene(ps_, c.segmentation, ro);
         if (ro.method != RefineMethod::None) {
             std::ostringstream line;
@@ -502,8 +510,10 @@ private:
 }  // namespace
 
 double designScore(const DesignQuality& q, bool hasTarget) {
-    return hasTarget ? 0.5 * (q.silhouette.front + q.silhouette.side) - 2.0 * q.endPoseOverlapFraction
-                     : -q.endPoseOverlapFraction;
+    // A design over the overlap goal ranks below every design within it.
+    const double over = q.endPoseOverlapFraction > kEndPoseOverlapGoal ? 1.0 : 0.0;
+    return hasTarget ? 0.5 * (q.silhouette.front + q.silhouette.side) - 2.0 * q.endPoseOverlapFraction - over
+                     : -q.endPoseOverlapFraction - over;
 }
 
 uint64_t redesignSeed(uint64_t seed, int k) {

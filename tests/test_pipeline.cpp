@@ -23,10 +23,11 @@ PreparedScene carAt40(int redesigns) {
     return prepareScene(sc, po);
 }
 
-// The design alone (no planning) of one seed.
-RunResult designOf(const PreparedScene& ps, uint64_t seed) {
+// The design alone (no planning) of one seed and placement variant.
+RunResult designOf(const PreparedScene& ps, uint64_t seed, uint64_t variant = 0) {
     PreparedScene one = ps;
     one.scene.annealing.seed = seed;
+    one.scene.placementVariant = variant;
     RunOptions o;
     o.plan = false;
     return runDesign(one, o);
@@ -58,6 +59,7 @@ TEST(Pipeline, RestartsKeepTheBestScoringDesignOfItsSeed) {
     size_t best = 0;
     for (size_t k = 0; k < r.tries.size(); ++k) {
         EXPECT_EQ(r.tries[k].seed, 1u + k);
+        EXPECT_EQ(r.tries[k].variant, k) << "each restart places by the next variant";
         EXPECT_FALSE(r.tries[k].redesign);
         EXPECT_FALSE(r.tries[k].planned);
         if (r.tries[k].score > r.tries[best].score) best = k;
@@ -65,8 +67,13 @@ TEST(Pipeline, RestartsKeepTheBestScoringDesignOfItsSeed) {
     for (size_t k = 0; k < r.tries.size(); ++k) EXPECT_EQ(r.tries[k].kept, k == best);
     EXPECT_EQ(r.seed, r.tries[best].seed);
     EXPECT_DOUBLE_EQ(designScore(r.quality, true), r.tries[best].score);
-    const RunResult alone = designOf(ps, r.seed);
+    EXPECT_EQ(r.placementVariant, r.tries[best].variant);
+    const RunResult alone = designOf(ps, r.seed, r.placementVariant);
     EXPECT_EQ(alone.refined.labeling.dense, r.refined.labeling.dense);
+    // The variants are different designs (the seeds alone would not be: the placement
+    // ignores the annealer's result).
+    EXPECT_NE(designOf(ps, 1, 0).refined.labeling.dense, designOf(ps, 1, 1).refined.labeling.dense);
+    EXPECT_EQ(designOf(ps, 1, 0).refined.labeling.dense, designOf(ps, 2, 0).refined.labeling.dense);
     EXPECT_EQ(alone.parts.meshes.size(), r.parts.meshes.size());
     EXPECT_TRUE(r.animation.poses.empty()) << "no planning without plan";
 }
@@ -92,12 +99,13 @@ TEST(Pipeline, DesignsThatCannotBeAnimatedAreMadeAgain) {
         EXPECT_EQ(r.tries[0].seed, 1u);
         EXPECT_EQ(r.tries[1].seed, redesignSeed(1, 1));
         EXPECT_EQ(r.tries[2].seed, redesignSeed(1, 2));
+        for (size_t k = 0; k < 3; ++k) EXPECT_EQ(r.tries[k].variant, k);
         EXPECT_TRUE(r.tries[fewest].kept);
         EXPECT_EQ(r.seed, r.tries[fewest].seed);
         EXPECT_FALSE(r.collisionFree());
         EXPECT_EQ(r.animation.check.collisions, r.tries[fewest].collidingSamples);
         // The kept design's labels are those its seed makes alone.
-        EXPECT_EQ(designOf(ps, r.seed).refined.labeling.dense, r.refined.labeling.dense);
+        EXPECT_EQ(designOf(ps, r.seed, r.placementVariant).refined.labeling.dense, r.refined.labeling.dense);
         EXPECT_EQ(r.endPose.overlappingPairs, measurePoseOverlap(r.checkParts.solids, r.animation.poses.back()).overlappingPairs);
     }
     // No redesigns: the one design, as it came.

@@ -465,6 +465,32 @@ TEST(Refine, PixelTermRaisesTheSilhouettesAndLosesNoPart) {
         << b.silhouette.side;
 }
 
+// Placement variants (RefineOptions::placeVariant): each is deterministic on 1 and 2 threads,
+// keeps the placement's guarantees (connected parts, the surface kept), and they differ from
+// the best-scoring placement and from one another, so that --restarts and redesigns try
+// different designs; with no slack every variant is the best-scoring placement.
+TEST(Refine, PlacementVariantsDifferAndAreDeterministic) {
+    const Refined r = segmented("car-robot", 64);
+    RefineOptions o = refineOptionsFor(RefinePreset::Place, 1.0);
+    ASSERT_EQ(o.placeVariant, 0u);
+    const RefineResult best = refineScene(r.scene, r.segmentation, o);
+    std::vector<RefineResult> variants;
+    for (uint64_t k = 1; k <= 3; ++k) {
+        o.placeVariant = k;
+        const RefineResult one = refineOnThreads(r, o, 1), two = refineOnThreads(r, o, 2);
+        EXPECT_EQ(one.labeling.label, two.labeling.label) << "variant " << k;
+        const DesignQuality q = quality(r, one);
+        EXPECT_EQ(q.maxComponents, 1) << "variant " << k;
+        EXPECT_EQ(q.sourceSurfaceKept, 1.0) << "variant " << k;
+        EXPECT_NE(one.labeling.label, best.labeling.label) << "variant " << k;
+        for (const RefineResult& v : variants) EXPECT_NE(one.labeling.label, v.labeling.label) << "variant " << k;
+        variants.push_back(one);
+    }
+    o.placeVariant = 2;
+    o.placeSlack = 0.0;
+    EXPECT_EQ(refineScene(r.scene, r.segmentation, o).labeling.label, best.labeling.label);
+}
+
 TEST(Refine, PresetsParse) {
     EXPECT_EQ(parseRefinePreset("place"), RefinePreset::Place);
     EXPECT_EQ(parseRefinePreset("none"), RefinePreset::None);

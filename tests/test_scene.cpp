@@ -179,6 +179,12 @@ TEST(Scene, RefineHollowAndWeightProfiles) {
     EXPECT_EQ(effectiveWeights(back).w5, 0.5);
     EXPECT_EQ(effectiveWeights(back).w6, w.w6);
 
+    EXPECT_EQ(d.placementVariant, 0u);
+    j["placement_variant"] = 7;
+    EXPECT_EQ(parse(io::sceneToJson(parse(j))).placementVariant, 7u);
+    EXPECT_NE(error(R"({"source": "a.obj", "target": {"skeleton": "b.json"}, "placement_variant": -1})").find("placement_variant"),
+              std::string::npos);
+
     EXPECT_NE(error(R"({"source": "a.obj", "target": {"skeleton": "b.json"}, "refine": "graphcut"})").find("refine"), std::string::npos);
     EXPECT_NE(error(R"({"source": "a.obj", "target": {"skeleton": "b.json"}, "hollow": -3})").find("hollow"), std::string::npos);
     EXPECT_NE(error(R"({"source": "a.obj", "target": {"skeleton": "b.json"}, "weights": "fancy"})").find("weights"), std::string::npos);

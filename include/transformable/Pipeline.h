@@ -138,6 +138,7 @@ struct RunOptions {
 // One design tried: by --restarts (scored before planning), or again after planning failed.
 struct DesignTry {
     uint64_t seed = 0;
+    uint64_t variant = 0;        // RefineOptions::placeVariant it was refined with: the scene's plus the tries before it
     double score = 0.0;          // designScore of its quality
     bool redesign = false;       // made because the designs before it could not be animated
     bool planned = false;        // its animation was planned
@@ -150,6 +151,7 @@ enum class RunStatus { Done, Cancelled };
 struct RunResult {
     RunStatus status = RunStatus::Done;
     uint64_t seed = 0;                    // the seed of the design kept (annealer and planner)
+    uint64_t placementVariant = 0;        // and its placement variant (DesignTry::variant)
     SegmentResult segmentation;
     RefineResult refined;                 // kept solid, labels and transforms: every part shape below comes from these
     DesignQuality quality;
@@ -167,8 +169,13 @@ struct RunResult {
     bool collisionFree() const { return animation.check.collisionFree; }
 };
 
+// The end-pose overlap a design should stay within (issue 13's goal): 0.5 % of the part volume.
+constexpr double kEndPoseOverlapGoal = 0.005;
+
 // A design's score for --restarts: the mean of its front and side silhouette IoU less twice
-// its end-pose overlap; without a target model, minus the overlap. Higher is better.
+// its end-pose overlap; without a target model, minus the overlap; less 1 when the overlap
+// exceeds kEndPoseOverlapGoal, so that such a design ranks below every design within it.
+// Higher is better.
 double designScore(const DesignQuality& quality, bool hasTarget);
 
 // The seed of redesign k (1, 2, ...) after a run from `seed`: mixed, so that it is no other

@@ -91,6 +91,8 @@ struct RefineOptions {
     int globalStride = 8;        // global fit: voxels between the positions tried
     int globalSamples = 200;     // global fit: voxels per part scored on the coarse grid
     int placePasses = 2;         // placement: passes over the parts (later passes place each again among the others)
+    uint64_t placeVariant = 0;   // placement: 0 takes each part's best-scoring map; k > 0 one drawn (seeded by k) among the maps scoring within placeSlack of it
+    double placeSlack = 0.05;    // placement: with placeVariant, the fraction below the best score a map may score and be drawn
     bool symmetric = false;      // mirror-symmetric labels: a voxel and its mirror image about the sagittal plane take mirrored parts (when the plane lies between two rows of voxel centres)
 };
 

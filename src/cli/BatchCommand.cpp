@@ -105,6 +105,11 @@ void applyJobOption(Job& job, const std::string& key, const json& v, const std::
         if (n < 0 || n > 100) throw tf::InputError(manifestPath, at + ": must be from 0 to 100");
         a.redesigns = int(n);
     }
+    else if (key == "placement_variant") {
+        const long long k = integer();
+        if (k < 0) throw tf::InputError(manifestPath, at + ": must be 0 or more");
+        a.placementVariant = k;
+    }
     else if (key == "time_limit") {
         if (!v.is_number()) throw tf::InputError(manifestPath, at + ": expected a number");
         a.timeLimit = v.get<double>();

@@ -60,6 +60,7 @@ tf::Scene sceneFromArgs(const SegmentArgs& a) {
     if (!a.weights.empty()) scene.weightProfile = tf::parseWeightProfile(a.weights);
     if (a.hollow >= -1.0) scene.hollowVoxels = a.hollow;
     if (a.redesigns >= 0) scene.planning.redesigns = a.redesigns;
+    if (a.placementVariant >= 0) scene.placementVariant = uint64_t(a.placementVariant);
     return scene;
 }
 

@@ -66,6 +66,10 @@ void addSegmentOptions(CLI::App* c, SegmentArgs& sargs) {
                   "with run: while no planning attempt is collision-free, design again from another seed this many "
                   "times at most (report.json designs; default: the scene's planning.redesigns)")
         ->check(CLI::Range(0, 100));
+    c->add_option("--placement-variant", sargs.placementVariant,
+                  "with refine place: 0 places each part by its best-scoring map, K > 0 a near-best variant; "
+                  "restarts and redesigns try the next ones (default: the scene's placement_variant)")
+        ->check(CLI::Range(0LL, 9007199254740991LL));
     c->add_option("--hollow", sargs.hollow,
                   "parts may be hollow deeper than this many voxels below the surface; -1: solid (default: the scene's)")
         ->check(CLI::Range(-1.0, 1000.0));

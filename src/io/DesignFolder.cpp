@@ -434,7 +434,8 @@ json qualityJson(const tf::DesignQuality& q) {
 void addDesignTries(json& report, const tf::RunResult& d, uint64_t firstSeed, int restarts) {
     json tries = json::array(), scores = json::array();
     for (const tf::DesignTry& t : d.tries) {
-        json j = {{"seed", t.seed}, {"score", t.score}, {"redesign", t.redesign}, {"kept", t.kept}};
+        json j = {{"seed", t.seed}, {"placement_variant", t.variant}, {"score", t.score}, {"redesign", t.redesign},
+                  {"kept", t.kept}};
         if (t.planned) j["colliding_samples"] = t.collidingSamples;
         tries.push_back(j);
         if (!t.redesign) scores.push_back({{"seed", t.seed}, {"score", t.score}});
@@ -496,6 +497,7 @@ DesignFolderResult writeDesignFolder(OutputFolder& out, const PreparedScene& ps,
     auto since = [](clock::time_point t) { return std::chrono::duration<double>(clock::now() - t).count(); };
     Scene scene = ps.scene;
     scene.annealing.seed = d.seed;  // the design kept: the report's scene reproduces it
+    scene.placementVariant = d.placementVariant;
     DesignFolderResult result;
     const auto t0 = clock::now();
     const Provenance pv = provenanceOf(scene, o.method);

@@ -98,6 +98,7 @@ void readSettings(const JsonObject& top, Scene& s) {
     s.refine = choice(top, "refine", "place", parseRefinePreset);
     s.hollowVoxels = top.number("hollow", 1.0);
     if (s.hollowVoxels < -1.0 || s.hollowVoxels > 1000.0) top.fail("hollow", "must be between -1 (solid parts) and 1000 voxels");
+    s.placementVariant = uint64_t(top.integer("placement_variant", 0, 0, 9007199254740991LL));
 }
 
 // The optional "weights": a profile's name, or an object of a profile and weights that
@@ -157,7 +158,7 @@ Scene readScene(std::istream& in, const std::string& file, const std::string& ba
     const json doc = internal::parseJson(in, file);
     const JsonObject top(doc, "", file);
     top.allowOnly({"name", "source", "target", "symmetry_plane", "resolution", "voxel_size", "volume", "sites",
-                   "kerf", "up", "refine", "hollow", "weights", "annealing", "planning"});
+                   "kerf", "up", "refine", "hollow", "placement_variant", "weights", "annealing", "planning"});
     Scene s;
     s.file = file;
     s.name = top.string("name", fs::path(baseDir).filename().string());
@@ -202,6 +203,7 @@ json sceneToJson(const Scene& s) {
     j["kerf"] = s.kerfVoxels;
     j["refine"] = toString(s.refine);
     j["hollow"] = s.hollowVoxels;
+    j["placement_variant"] = s.placementVariant;
     j["up"] = s.up;
     const ObjectiveWeights w = effectiveWeights(s);
     j["weights"] = {{"profile", toString(s.weightProfile)}, {"w1", w.w1}, {"w1p", w.w1p}, {"w2", w.w2}, {"w3", w.w3},
