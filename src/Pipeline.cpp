@@ -319,7 +319,7 @@ double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::
 // One design and, once planned, its animation.
 struct Candidate {
     uint64_t seed = 0;
-    uint64_t variant = 0;  // RefineOptions::placeVariant: the number of designs tried before it
+    uint64_t variant = 0;  // RefineOptions::placeVariant it was refined with
     SegmentResult segmentation;
     RefineResult refined;
     DesignQuality quality;
@@ -344,7 +344,8 @@ public:
         bool have = false;
         for (int k = 0; k < std::max(1, o_.restarts); ++k) {
             Candidate c;
-            if (!design(ps_.scene.annealing.seed + uint64_t(k), c)) return cancelled();
+            if (!design(ps_.scene.annealing.seed + uint64_t(k), ps_.scene.placementVariant + uint64_t(k), c))
+                return cancelled();
             tries_.push_back({c.seed, c.variant, c.score, false, false, 0, false});
             if (!have || c.score > best.score) {
                 best = std::move(c);
@@ -357,11 +358,14 @@ public:
             if (!plan(best, keptTry_)) return cancelled();
             // Only a design that cannot be animated is made again: one whose own transformed
             // pose collides (the one-level method's) is kept as it is, as animate() keeps it.
+            // Redesign k places the parts by the kept design's variant plus k / 2: the odd ones
+            // plan the last placement again from a new seed, the even ones try the next one.
+            const uint64_t firstVariant = best.variant;
             for (int k = 1; k <= ps_.scene.planning.redesigns && !best.animation.check.collisionFree &&
                             best.endPose.collisionFree() && timeLeft();
                  ++k) {
                 Candidate c;
-                if (!design(redesignSeed(ps_.scene.annealing.seed, k), c)) return cancelled();
+                if (!design(redesignSeed(ps_.scene.annealing.seed, k), firstVariant + uint64_t(k / 2), c)) return cancelled();
                 tries_.push_back({c.seed, c.variant, c.score, true, false, 0, false});
                 extract(c);
                 if (!plan(c, tries_.size() - 1)) return cancelled();
@@ -417,8 +421,9 @@ private:
         return so;
     }
 
-    // Segments, refines and measures the design of `seed`; false when cancelled.
-    bool design(uint64_t seed, Candidate& c) const {
+    // Segments, refines (with placement variant `variant`) and measures the design of `seed`;
+    // false when cancelled.
+    bool design(uint64_t seed, uint64_t variant, Candidate& c) const {
         c.seed = seed;
         const SegmentInput si = ps_.segmentInput();
         c.segmentation = segment(si, segmentOptions(seed));
@@ -426,10 +431,9 @@ private:
         c.names.clear();
         for (int b : c.segmentation.bones) c.names.push_back(c.segmentation.skeleton.bones[size_t(b)].name);
         RefineOptions ro = refineOptionsFor(ps_.scene.refine, ps_.scene.hollowVoxels);
-        // The placement does not depend on the annealed skeleton, so each later try (restart
-        // or redesign) also places the parts anew: the scene's variant plus the designs tried
-        // before it (docs/design.md decision 16).
-        c.variant = ps_.scene.placementVariant + uint64_t(tries_.size());
+        // The placement does not depend on the annealed skeleton: the variant is what makes a
+        // restart or a redesign another placed design (docs/design.md decision 16).
+        c.variant = variant;
         ro.placeVariant = c.variant;
         c.refined = refineScene(ps_, c.segmentation, ro);
         if (ro.method != RefineMethod::None) {

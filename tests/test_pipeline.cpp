@@ -99,7 +99,8 @@ TEST(Pipeline, DesignsThatCannotBeAnimatedAreMadeAgain) {
         EXPECT_EQ(r.tries[0].seed, 1u);
         EXPECT_EQ(r.tries[1].seed, redesignSeed(1, 1));
         EXPECT_EQ(r.tries[2].seed, redesignSeed(1, 2));
-        for (size_t k = 0; k < 3; ++k) EXPECT_EQ(r.tries[k].variant, k);
+        // Redesign k places by the first design's variant + k / 2: 0, then 0 again, then 1.
+        for (size_t k = 0; k < 3; ++k) EXPECT_EQ(r.tries[k].variant, k / 2);
         EXPECT_TRUE(r.tries[fewest].kept);
         EXPECT_EQ(r.seed, r.tries[fewest].seed);
         EXPECT_FALSE(r.collisionFree());

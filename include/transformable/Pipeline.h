@@ -138,7 +138,7 @@ struct RunOptions {
 // One design tried: by --restarts (scored before planning), or again after planning failed.
 struct DesignTry {
     uint64_t seed = 0;
-    uint64_t variant = 0;        // RefineOptions::placeVariant it was refined with: the scene's plus the tries before it
+    uint64_t variant = 0;        // RefineOptions::placeVariant it was refined with (restart k: the scene's + k; redesign k: the first design's + k / 2)
     double score = 0.0;          // designScore of its quality
     bool redesign = false;       // made because the designs before it could not be animated
     bool planned = false;        // its animation was planned
