@@ -65,6 +65,8 @@ std::string csvNumber(double v) {
     return s.str();
 }
 
+json vec(const Vec3& v) { return json::array({v.x, v.y, v.z}); }
+
 JsonObject::JsonObject(const json& value, std::string path, std::string file)
     : value_(value), path_(std::move(path)), file_(std::move(file)) {
     if (!value_.is_object())

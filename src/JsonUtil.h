@@ -24,6 +24,8 @@ json readJsonFile(const std::string& path, const std::string& missing = "no such
 void writeText(const std::string& path, const std::string& text);
 // A number as report files and CSV hold it: 9 significant digits.
 std::string csvNumber(double v);
+// A point as report files hold it: [x, y, z].
+json vec(const Vec3& v);
 
 // A JSON object being read, with its key path for messages.
 class JsonObject {

@@ -4,7 +4,8 @@
 #include "transformable/Kinematics.h"
 #include "transformable/Objective.h"
 
-#include <cstdlib>
+#include "Mix.h"
+
 #include <unistd.h>
 
 #include <chrono>
@@ -521,10 +522,7 @@ double designScore(const DesignQuality& q, bool hasTarget) {
 }
 
 uint64_t redesignSeed(uint64_t seed, int k) {
-    uint64_t z = seed + uint64_t(k) * 0x9E3779B97F4A7C15ull;  // splitmix64's finalizer
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-    return (z ^ (z >> 31)) & ((uint64_t(1) << 53) - 1);
+    return internal::mix64(seed + uint64_t(k) * internal::kGolden64) & ((uint64_t(1) << 53) - 1);
 }
 
 RunResult runDesign(const PreparedScene& scene, const RunOptions& options) {

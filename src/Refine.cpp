@@ -2,6 +2,7 @@
 
 #include "DistanceTransform.h"
 #include "LatticeSampling.h"
+#include "Mix.h"
 #include "TargetField.h"
 
 #include <tbb/parallel_for.h>
@@ -1044,20 +1045,18 @@ private:
     // M T M counts as well.
     // A variant's map for part i: one of the coarse maps scoring within placeSlack of the best,
     // drawn by a hash of (placeVariant, i, pass): the same on any thread count.
-    size_t drawNearBest(const std::vector<double>& scores, size_t bestQ, size_t i) const {
+    size_t drawNearBest(const std::vector<double>& scores, size_t bestQ, size_t i, int pass) const {
         if (!(o_.placeSlack > 0.0)) return bestQ;
         const double floor = scores[bestQ] - o_.placeSlack * std::abs(scores[bestQ]);
         std::vector<size_t> near;
         for (size_t q = 0; q < scores.size(); ++q)
             if (scores[q] >= floor) near.push_back(q);
-        uint64_t z = o_.placeVariant * 0x9E3779B97F4A7C15ull + uint64_t(i) * 0xBF58476D1CE4E5B9ull + uint64_t(placePass_);
-        z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-        z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-        z ^= z >> 31;
+        const uint64_t z =
+            internal::mix64(o_.placeVariant * internal::kGolden64 + uint64_t(i) * 0xBF58476D1CE4E5B9ull + uint64_t(pass));
         return near[size_t(z % uint64_t(near.size()))];
     }
 
-    RigidTransform bestPlacement(size_t i, int m, bool central, const std::vector<std::vector<Vec3>>& region,
+    RigidTransform bestPlacement(size_t i, int m, bool central, int pass, const std::vector<std::vector<Vec3>>& region,
                                  const std::vector<float>& worth, const RigidTransform& M) const {
         const bool paired = m >= 0;
         const Vec3 nrm = glm::normalize(in_.plane.normal);
@@ -1104,7 +1103,7 @@ private:
         const std::vector<float>* worths[2] = {&worth, &worth};
         const std::vector<double> scores = scoreShifts(grid, base, paired ? 2 : 1, L_, worths, 0.0);
         size_t bestQ = size_t(std::max_element(scores.begin(), scores.end()) - scores.begin());
-        if (o_.placeVariant > 0) bestQ = drawNearBest(scores, bestQ, i);
+        if (o_.placeVariant > 0) bestQ = drawNearBest(scores, bestQ, i, pass);
         const glm::dmat3 R = rotations[bestQ / P];
         Vec3 p = grid.at(bestQ % P);
         double best = score(mapOf(R, p));
@@ -1155,7 +1154,6 @@ private:
         for (size_t i = 0; i < n_; ++i) order[i] = i;
         std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) { return region[a].size() > region[b].size(); });
         for (int pass = 0; pass < std::max(1, o_.placePasses); ++pass) {
-            placePass_ = pass;
             std::vector<char> done(n_, 0);
             for (size_t i : order) {
                 if (done[i] || region[i].empty()) continue;
@@ -1169,7 +1167,7 @@ private:
                             claim[v] = kNone;
                             worth[s_.voxel[v]] = worthOf(v);
                         }
-                transforms_[i] = bestPlacement(i, paired ? m : -1, central, region, worth, M);
+                transforms_[i] = bestPlacement(i, paired ? m : -1, central, pass, region, worth, M);
                 if (paired) transforms_[size_t(m)] = M.then(transforms_[i]).then(M);
                 if (o_.latticeAligned) {
                     transforms_[i] = snapped(transforms_[i]);
@@ -1379,7 +1377,6 @@ private:
     std::vector<uint16_t> total_;    // [target voxel]
     static constexpr uint32_t kSteps = 64;  // S(k) is taken as S(kSteps) beyond
     bool pixels_ = false;              // the pixel term is on (pixelCost)
-    int placePass_ = 0;                // the placement pass running (placeParts)
     std::vector<uint32_t> shown_[2];   // [view][pixel]: voxel images shown there
     std::vector<uint32_t> shownBy_[2]; // [view][pixel * parts + part]: ... of each part
     std::vector<double> saturation_;   // S(k) for k <= kSteps

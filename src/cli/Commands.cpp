@@ -44,8 +44,6 @@ namespace transformable::cli {
 std::atomic<bool> gInterrupted{false};
 extern "C" void onSignal(int) { gInterrupted = true; }
 
-json vec(const tf::Vec3& v) { return json::array({v.x, v.y, v.z}); }
-
 double parseBytes(const std::string& text, const std::string& flag) {
     char* end = nullptr;
     const double v = std::strtod(text.c_str(), &end);

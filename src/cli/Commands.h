@@ -54,10 +54,10 @@ struct RenderArgs {
 };
 
 void printError(const std::string& file, const std::string& what);
-json vec(const Vec3& v);
 // "8G", "512M", "1.5T", "100000K" or plain bytes (binary units); InputError naming `flag` otherwise.
 double parseBytes(const std::string& text, const std::string& flag);
 using internal::csvNumber;
+using internal::vec;
 using internal::readJsonFile;
 using internal::writeText;
 

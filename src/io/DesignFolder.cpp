@@ -132,9 +132,8 @@ json searchJson(const ResolutionSearch& s, bool automatic) {
 
 namespace {
 
-json vec(const Vec3& v) { return json::array({v.x, v.y, v.z}); }
-
 using internal::csvNumber;
+using internal::vec;
 using internal::readJsonFile;
 using internal::writeText;
 
