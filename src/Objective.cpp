@@ -55,35 +55,42 @@ size_t scatterStride(size_t n) {
 constexpr size_t kChunk = 16;
 constexpr size_t kSeeds = 32;  // scattered points searched first, to lift the running max early
 
-// The squared distance from p to B, or, as soon as a point of B closer than sqrt(cmax)
-// turns up, that point's squared distance (then < cmax), with the point in `hit`. B is
-// scanned in its scattered order, so for most p such a point turns up in the first chunk.
+// The squared distance from p to each cell's box (0 inside), in float. Rounding is monotone,
+// so no point of a cell lies closer (in float) than its cell's bound.
 TRANSFORMABLE_AVX2_CLONES
-float nearestBelow(const PointCloud& B, float px, float py, float pz, float cmax, float hit[3]) {
+void cellBounds(const PointCloud& B, float px, float py, float pz, float* lb) {
+    const size_t nc = B.lox.size();
+    for (size_t c = 0; c < nc; ++c) {
+        const float dx = std::max(std::max(B.lox[c] - px, px - B.hix[c]), 0.0f);
+        const float dy = std::max(std::max(B.loy[c] - py, py - B.hiy[c]), 0.0f);
+        const float dz = std::max(std::max(B.loz[c] - pz, pz - B.hiz[c]), 0.0f);
+        lb[c] = dx * dx + dy * dy + dz * dz;
+    }
+}
+
+// The least squared distance from p to cell c's points, with the point in `at`.
+float cellNearest(const PointCloud& B, size_t c, float px, float py, float pz, size_t& at) {
+    float m = std::numeric_limits<float>::infinity();
+    for (size_t j = B.start[c], e = B.start[c + 1]; j < e; ++j) {
+        const float dx = B.cx[j] - px, dy = B.cy[j] - py, dz = B.cz[j] - pz;
+        const float d = dx * dx + dy * dy + dz * dz;
+        if (d < m) {
+            m = d;
+            at = j;
+        }
+    }
+    return m;
+}
+
+// The squared distance from p to B, or, as soon as a point of B closer than sqrt(cmax)
+// turns up, that point's squared distance (then < cmax), with the point in `hit`. The first
+// chunk of B's scattered order usually holds such a point; otherwise the cells whose bound
+// is below cmax are searched, and if none holds one, the exact minimum comes from the cells
+// whose bound is below the least distance found so far. `lb`: scratch for one float per cell.
+float nearestBelow(const PointCloud& B, float px, float py, float pz, float cmax, float hit[3], float* lb) {
     const size_t nb = B.x.size();
     float cmin = std::numeric_limits<float>::infinity();
-    float d2[kChunk];
-    size_t j = 0;
-    for (; j + kChunk <= nb; j += kChunk) {
-        for (size_t c = 0; c < kChunk; ++c) {
-            const float dx = B.x[j + c] - px, dy = B.y[j + c] - py, dz = B.z[j + c] - pz;
-            d2[c] = dx * dx + dy * dy + dz * dz;
-        }
-        float m = d2[0];
-        for (size_t c = 1; c < kChunk; ++c) m = std::min(m, d2[c]);
-        if (m < cmax) {
-            for (size_t c = 0; c < kChunk; ++c)
-                if (d2[c] == m) {
-                    hit[0] = B.x[j + c];
-                    hit[1] = B.y[j + c];
-                    hit[2] = B.z[j + c];
-                    break;
-                }
-            return m;
-        }
-        cmin = std::min(cmin, m);
-    }
-    for (; j < nb; ++j) {
+    for (size_t j = 0; j < std::min(kChunk, nb); ++j) {
         const float dx = B.x[j] - px, dy = B.y[j] - py, dz = B.z[j] - pz;
         const float d = dx * dx + dy * dy + dz * dz;
         if (d < cmax) {
@@ -94,33 +101,120 @@ float nearestBelow(const PointCloud& B, float px, float py, float pz, float cmax
         }
         cmin = std::min(cmin, d);
     }
+    if (nb <= kChunk) return cmin;
+    const size_t nc = B.lox.size();
+    cellBounds(B, px, py, pz, lb);
+    constexpr float kSafe = 1.0f - 1e-5f;  // bounds are exact lower bounds; this only widens the search
+    size_t at = 0;
+    for (size_t c = 0; c < nc; ++c) {
+        if (!(lb[c] * kSafe < cmax)) continue;
+        const float m = cellNearest(B, c, px, py, pz, at);
+        if (m < cmax) {
+            hit[0] = B.cx[at];
+            hit[1] = B.cy[at];
+            hit[2] = B.cz[at];
+            return m;
+        }
+        cmin = std::min(cmin, m);
+    }
+    for (size_t c = 0; c < nc; ++c)
+        if (!(lb[c] * kSafe < cmax) && lb[c] * kSafe < cmin) cmin = std::min(cmin, cellNearest(B, c, px, py, pz, at));
     return cmin;
 }
 
 // max over a in A of min over b in B of |a - b|^2, starting from `floor2` (a running max
 // from elsewhere); exact. A point a needs no exact distance once some b closer than the
 // running max is found (early break, Taha and Hanbury 2015). A few scattered points of A
-// come first, so the max rises early; then A is walked in its spatial order and the b that
-// served the previous a is tried first: neighbouring a are usually served by it, at the
-// cost of one distance. Only the a that raise the max need a full scan of B.
+// come first, so the max rises early; then A is walked cell by cell and the b that served
+// the previous a is tried first: a whole cell is passed over when its box lies within the
+// running max of that b, and neighbouring a are usually served by it, at the cost of one
+// distance. Only the a that raise the max need B's exact distance, and B's cells bound the
+// search for it.
 float directed2(const PointCloud& A, const PointCloud& B, float floor2) {
     const size_t na = A.x.size();
+    std::vector<float> lb(B.lox.size());
     float cmax = floor2;
     float hit[3] = {0, 0, 0};
     const size_t seeds = std::min(kSeeds, na);
-    for (size_t i = 0; i < seeds; ++i) cmax = std::max(cmax, nearestBelow(B, A.x[i], A.y[i], A.z[i], cmax, hit));
+    for (size_t i = 0; i < seeds; ++i) cmax = std::max(cmax, nearestBelow(B, A.x[i], A.y[i], A.z[i], cmax, hit, lb.data()));
     bool haveHit = false;
-    for (size_t i = 0; i < na; ++i) {
-        const float px = A.sx[i], py = A.sy[i], pz = A.sz[i];
+    for (size_t c = 0; c + 1 < A.start.size(); ++c) {
         if (haveHit) {
-            const float dx = hit[0] - px, dy = hit[1] - py, dz = hit[2] - pz;
+            // Every point of the cell lies closer to the hit than its box's farthest corner
+            // (in float too: rounding is monotone), so none can raise the max.
+            const float dx = std::max(std::abs(A.hix[c] - hit[0]), std::abs(hit[0] - A.lox[c]));
+            const float dy = std::max(std::abs(A.hiy[c] - hit[1]), std::abs(hit[1] - A.loy[c]));
+            const float dz = std::max(std::abs(A.hiz[c] - hit[2]), std::abs(hit[2] - A.loz[c]));
             if (dx * dx + dy * dy + dz * dz < cmax) continue;
         }
-        const float d = nearestBelow(B, px, py, pz, cmax, hit);
-        if (d < cmax) haveHit = true;
-        else cmax = d;
+        for (size_t i = A.start[c]; i < A.start[c + 1]; ++i) {
+            const float px = A.cx[i], py = A.cy[i], pz = A.cz[i];
+            if (haveHit) {
+                const float dx = hit[0] - px, dy = hit[1] - py, dz = hit[2] - pz;
+                if (dx * dx + dy * dy + dz * dz < cmax) continue;
+            }
+            const float d = nearestBelow(B, px, py, pz, cmax, hit, lb.data());
+            if (d < cmax) haveHit = true;
+            else cmax = d;
+        }
     }
     return cmax;
+}
+
+// Sorts the cloud's points into the non-empty cells of a grid over their box, about eight
+// points a cell along a cube's worth of cells (stable: points keep their order in a cell).
+void makeCells(PointCloud& c) {
+    const size_t n = c.sx.size();
+    c.start.assign(1, 0);
+    if (n == 0) return;
+    float lo[3] = {c.sx[0], c.sy[0], c.sz[0]}, hi[3] = {c.sx[0], c.sy[0], c.sz[0]};
+    for (size_t k = 1; k < n; ++k) {
+        const float p[3] = {c.sx[k], c.sy[k], c.sz[k]};
+        for (int a = 0; a < 3; ++a) {
+            lo[a] = std::min(lo[a], p[a]);
+            hi[a] = std::max(hi[a], p[a]);
+        }
+    }
+    const double extent = std::max({double(hi[0]) - lo[0], double(hi[1]) - lo[1], double(hi[2]) - lo[2]});
+    const int per = std::clamp(int(std::lround(std::cbrt(double(n) / 8.0))), 1, 64);
+    const double inv = extent > 0.0 ? double(per) / extent : 0.0;
+    std::vector<uint32_t> key(n), count(size_t(per) * per * per + 1, 0);
+    for (size_t k = 0; k < n; ++k) {
+        const float p[3] = {c.sx[k], c.sy[k], c.sz[k]};
+        int ix[3];
+        for (int a = 0; a < 3; ++a) ix[a] = std::min(per - 1, int((double(p[a]) - lo[a]) * inv));
+        key[k] = uint32_t((ix[2] * per + ix[1]) * per + ix[0]);
+        ++count[key[k] + 1];
+    }
+    for (size_t b = 1; b < count.size(); ++b) count[b] += count[b - 1];
+    c.cx.resize(n);
+    c.cy.resize(n);
+    c.cz.resize(n);
+    std::vector<uint32_t> fill(count.begin(), count.end() - 1);
+    for (size_t k = 0; k < n; ++k) {
+        const uint32_t at = fill[key[k]]++;
+        c.cx[at] = c.sx[k];
+        c.cy[at] = c.sy[k];
+        c.cz[at] = c.sz[k];
+    }
+    for (size_t b = 0; b + 1 < count.size(); ++b) {
+        if (count[b] == count[b + 1]) continue;
+        c.start.push_back(count[b + 1]);
+        float l[3] = {c.cx[count[b]], c.cy[count[b]], c.cz[count[b]]}, h[3] = {l[0], l[1], l[2]};
+        for (uint32_t j = count[b] + 1; j < count[b + 1]; ++j) {
+            const float p[3] = {c.cx[j], c.cy[j], c.cz[j]};
+            for (int a = 0; a < 3; ++a) {
+                l[a] = std::min(l[a], p[a]);
+                h[a] = std::max(h[a], p[a]);
+            }
+        }
+        c.lox.push_back(l[0]);
+        c.loy.push_back(l[1]);
+        c.loz.push_back(l[2]);
+        c.hix.push_back(h[0]);
+        c.hiy.push_back(h[1]);
+        c.hiz.push_back(h[2]);
+    }
 }
 
 }  // namespace
@@ -142,13 +236,15 @@ PointCloud makePointCloud(const std::vector<Vec3>& points) {
         c.sy[k] = float(points[k].y);
         c.sz[k] = float(points[k].z);
     }
+    makeCells(c);
     return c;
 }
 
 double hausdorff(const PointCloud& a, const PointCloud& b) {
     for (const PointCloud* c : {&a, &b})
         if (c->sx.size() != c->x.size() || c->y.size() != c->x.size() || c->z.size() != c->x.size() ||
-            c->sy.size() != c->x.size() || c->sz.size() != c->x.size())
+            c->sy.size() != c->x.size() || c->sz.size() != c->x.size() || c->cx.size() != c->x.size() ||
+            c->start.size() != c->lox.size() + 1 || c->start.back() != c->x.size())
             throw std::invalid_argument("hausdorff: a point cloud not built by makePointCloud");
     if (a.x.empty() || b.x.empty()) return 0.0;
     const float h1 = directed2(a, b, 0.0f);

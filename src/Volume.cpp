@@ -365,6 +365,46 @@ uint32_t cylinderWeight(const FloatCylinder& c, const float* X, const float* Y, 
     return in;
 }
 
+constexpr size_t kCullChunk = 128;  // voxels whose joint box is tested before they are mapped
+
+// The box of m points (min and max per axis).
+struct ChunkBox {
+    float lo[3], hi[3];
+};
+TRANSFORMABLE_AVX2_CLONES
+ChunkBox chunkBox(const float* X, const float* Y, const float* Z, size_t m) {
+    ChunkBox b{{X[0], Y[0], Z[0]}, {X[0], Y[0], Z[0]}};
+    for (size_t v = 1; v < m; ++v) {
+        b.lo[0] = std::min(b.lo[0], X[v]);
+        b.lo[1] = std::min(b.lo[1], Y[v]);
+        b.lo[2] = std::min(b.lo[2], Z[v]);
+        b.hi[0] = std::max(b.hi[0], X[v]);
+        b.hi[1] = std::max(b.hi[1], Y[v]);
+        b.hi[2] = std::max(b.hi[2], Z[v]);
+    }
+    return b;
+}
+
+// Whether a point of `box` can map into the voxel box `to`: the mapped box (centre and
+// half extents through |A|, in double) widened by a voxel against float rounding. Never
+// false for a chunk voxelsIn would hit.
+bool mayHit(const internal::LatticeMap& map, const ChunkBox& box, const internal::IndexBox& to) {
+    double c[3], e[3];
+    for (int a = 0; a < 3; ++a) {
+        c[a] = 0.5 * (double(box.lo[a]) + double(box.hi[a]));
+        e[a] = 0.5 * (double(box.hi[a]) - double(box.lo[a]));
+    }
+    for (int r = 0; r < 3; ++r) {
+        double mc = double(map.b[r]), me = 1.0;
+        for (int k = 0; k < 3; ++k) {
+            mc += double(map.a[3 * r + k]) * c[k];
+            me += std::abs(double(map.a[3 * r + k])) * e[k];
+        }
+        if (mc + me < double(to.lo[r]) || mc - me >= double(to.hi[r] + 1)) return false;
+    }
+    return true;
+}
+
 // The run of m voxels from r0, all of part i, probed into acc: its cylinder, the target
 // and each partner's part (hit: scratch for kBlock lattice indices).
 void probeRun(const PartQuery& q, const ProbePlan& plan, uint16_t i, size_t r0, size_t m, int32_t* hit, ProbeSums& acc) {
@@ -386,17 +426,25 @@ void probeRun(const PartQuery& q, const ProbePlan& plan, uint16_t i, size_t r0, 
         acc.inTarget[i] += in;
         acc.probes += m;
     }
-    if (moved)
+    if (!moved) return;
+    // In chunks: a chunk whose box maps clear of a partner's voxel box cannot hit it, so
+    // it is not mapped at all (most chunks, as transformed parts overlap little).
+    for (size_t c0 = 0; c0 < m; c0 += kCullChunk) {
+        const size_t cm = std::min(kCullChunk, m - c0);
+        const ChunkBox box = chunkBox(X + c0, Y + c0, Z + c0, cm);
         for (uint16_t j : plan.partners[i]) {
-            if (plan.pairMap[size_t(i) * n + j].voxelsIn(X, Y, Z, m, plan.partBox[j], s.lattice, hit) == 0) continue;
+            const internal::LatticeMap& map = plan.pairMap[size_t(i) * n + j];
+            if (!mayHit(map, box, plan.partBox[j])) continue;
+            if (map.voxelsIn(X + c0, Y + c0, Z + c0, cm, plan.partBox[j], s.lattice, hit) == 0) continue;
             uint64_t in = 0;
-            for (size_t v = 0; v < m; ++v) {
+            for (size_t v = 0; v < cm; ++v) {
                 if (hit[v] < 0) continue;
                 ++acc.probes;
-                if (lab.dense[size_t(hit[v])] == j + 1) in += std::min<uint32_t>(W[v], s.occupancy[size_t(hit[v])]);
+                if (lab.dense[size_t(hit[v])] == j + 1) in += std::min<uint32_t>(W[c0 + v], s.occupancy[size_t(hit[v])]);
             }
             acc.pair[size_t(i) * n + j] += in;
         }
+    }
 }
 
 // The exact mode's sums over every voxel of the source, in parallel.

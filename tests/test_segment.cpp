@@ -10,6 +10,8 @@
 #include <nlohmann/json.hpp>
 #include <tbb/global_control.h>
 
+#include <limits>
+
 #include <random>
 
 using namespace transformable;
@@ -40,6 +42,24 @@ double bruteHausdorff(const std::vector<Vec3>& a, const std::vector<Vec3>& b) {
     return h;
 }
 
+// The same in float, as the search computes each squared distance: it must agree bit for bit.
+double floatHausdorff(const std::vector<Vec3>& a, const std::vector<Vec3>& b) {
+    auto directed = [](const std::vector<Vec3>& p, const std::vector<Vec3>& q) {
+        float h = 0.0f;
+        for (const auto& u : p) {
+            float m = std::numeric_limits<float>::infinity();
+            for (const auto& w : q) {
+                const float dx = float(w.x) - float(u.x), dy = float(w.y) - float(u.y), dz = float(w.z) - float(u.z);
+                m = std::min(m, dx * dx + dy * dy + dz * dz);
+            }
+            h = std::max(h, m);
+        }
+        return h;
+    };
+    if (a.empty() || b.empty()) return 0.0;
+    return std::sqrt(double(std::max(directed(a, b), directed(b, a))));
+}
+
 }  // namespace
 
 TEST(Objective, HausdorffIsExact) {
@@ -52,6 +72,7 @@ TEST(Objective, HausdorffIsExact) {
         for (int i = 0; i < na; ++i) a.emplace_back(u(rng), u(rng) * 0.5, u(rng));
         for (int i = 0; i < nb; ++i) b.push_back(Vec3(u(rng), u(rng), u(rng) * 0.2) + shift);
         EXPECT_NEAR(hausdorff(makePointCloud(a), makePointCloud(b)), bruteHausdorff(a, b), 1e-5) << trial;
+        EXPECT_EQ(hausdorff(makePointCloud(a), makePointCloud(b)), floatHausdorff(a, b)) << trial;
     }
     // Lattice-ordered shells, as the objective passes them: the search walks them in this
     // order and tries the previous point's neighbour first.
@@ -68,6 +89,18 @@ TEST(Objective, HausdorffIsExact) {
                         b.push_back(0.1 * p + Vec3(0.4 * trial, -0.2 * trial, 0.1));
                 }
         EXPECT_NEAR(hausdorff(makePointCloud(a), makePointCloud(b)), bruteHausdorff(a, b), 1e-5) << "shell " << trial;
+        EXPECT_EQ(hausdorff(makePointCloud(a), makePointCloud(b)), floatHausdorff(a, b)) << "shell " << trial;
+    }
+    // Clustered clouds (most cells empty, the nearest point far away, ties on a lattice).
+    for (int trial = 0; trial < 6; ++trial) {
+        std::vector<Vec3> a, b;
+        for (int c = 0; c < 5; ++c) {
+            const Vec3 centre(u(rng) * 10.0, u(rng) * 3.0, u(rng) * 6.0);
+            for (int i = 0; i < 150 + 40 * trial; ++i) a.push_back(centre + 0.1 * Vec3(u(rng), u(rng), u(rng)));
+            for (int i = 0; i < 90 + 70 * trial; ++i)
+                b.push_back(centre + Vec3(1.0 + trial, 0.0, 0.0) + 0.05 * Vec3(int(u(rng) * 8), int(u(rng) * 8), 0));
+        }
+        EXPECT_EQ(hausdorff(makePointCloud(a), makePointCloud(b)), floatHausdorff(a, b)) << "clusters " << trial;
     }
     EXPECT_EQ(hausdorff(makePointCloud({}), makePointCloud({Vec3(1.0)})), 0.0);
     EXPECT_EQ(parseTerms("q2, Q5", "--without"), unsigned(TermQ2 | TermQ5));

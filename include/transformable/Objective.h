@@ -47,9 +47,14 @@ struct ObjectiveOptions {
 // A point set in structure-of-arrays form, stored twice: in a scattered order of the input
 // (x, y, z) and in the input's own order (sx, sy, sz), which should be spatially coherent
 // (lattice order, say) for speed; the distances are exact in any order.
+// A third copy sorts the points into the non-empty cells of a coarse grid, each with its
+// points' box, so that a search for the nearest point skips the cells too far to hold it.
 struct PointCloud {
     std::vector<float> x, y, z;     // scattered
     std::vector<float> sx, sy, sz;  // input order
+    std::vector<float> cx, cy, cz;  // by cell: cell c holds [start[c], start[c + 1])
+    std::vector<uint32_t> start;    // one more than the cells
+    std::vector<float> lox, loy, loz, hix, hiy, hiz;  // per cell: its points' box
 };
 PointCloud makePointCloud(const std::vector<Vec3>& points);
 
