@@ -61,6 +61,7 @@ add_library(transformable_lib STATIC
   src/Volume.cpp
   src/BoneTransform.cpp
   src/Objective.cpp
+  src/Incremental.cpp
   src/Segment.cpp
   src/DistanceTransform.cpp
   src/TargetField.cpp
@@ -106,7 +107,7 @@ endif()
 # vectorize; results are unchanged (no fast-math: IEEE arithmetic is kept). No contraction
 # into fused multiply-adds either, so a native build and the AVX2 and baseline clones
 # (src/Simd.h) all give the portable build's results.
-set_source_files_properties(src/Volume.cpp src/Objective.cpp PROPERTIES COMPILE_OPTIONS "-fno-trapping-math;-ffp-contract=off")
+set_source_files_properties(src/Volume.cpp src/Objective.cpp src/Incremental.cpp PROPERTIES COMPILE_OPTIONS "-fno-trapping-math;-ffp-contract=off")
 add_dependencies(transformable_lib transformable_git_commit)
 target_include_directories(transformable_lib PUBLIC
   $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/include>

@@ -59,11 +59,74 @@ const Fixture& fixture(int resolution) {
     return *f;
 }
 
+// One joint group (a central joint in the sagittal plane, or a left joint with its mirror)
+// moved by an offset drawn as the annealer draws it (radius 0.05 Ds shrunk over the run,
+// uniform in the ball).
+Skeleton annealerMove(const Skeleton& before, const PrepareResult& p, std::mt19937_64& rng) {
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    Skeleton after = before;
+    std::vector<int> groups;
+    for (size_t j = 0; j < after.joints.size(); ++j)
+        if (after.joints[j].symmetry != Symmetry::Right) groups.push_back(int(j));
+    Joint& j = after.joints[size_t(groups[size_t(u(rng) * double(groups.size())) % groups.size()])];
+    Vec3 offset;
+    do offset = Vec3(2 * u(rng) - 1, 2 * u(rng) - 1, 2 * u(rng) - 1);
+    while (glm::dot(offset, offset) > 1.0);
+    offset *= 0.05 * p.ds * (1.0 - 0.9 * u(rng));
+    const Box3& box = p.sourceBounds;
+    if (j.symmetry == Symmetry::Central) {
+        j.position = p.plane.project(glm::clamp(j.position + offset, box.min, box.max));
+    } else {
+        j.position = glm::clamp(j.position + offset, box.min, box.max);
+        after.joints[size_t(j.mirror)].position = p.plane.mirror(j.position);
+    }
+    return after;
+}
+
+void peakMemory(benchmark::State& state) {
+    rusage usage{};
+    if (getrusage(RUSAGE_SELF, &usage) == 0) state.counters["peak_rss_mb"] = double(usage.ru_maxrss) / 1024.0;
+}
+
+// One annealer iteration (issue 15's series): an annealer move from the current state,
+// evaluated, and accepted one time in three (the annealer's own rate over a run at 128 is
+// about that), with all five terms as the scene anneals them; incremental (Arg 1) or every
+// evaluation from scratch (Arg 0). Counters: the share of voxel bricks and of voxels the
+// incremental evaluation re-labelled.
+void BM_Move(benchmark::State& state) {
+    const Fixture& f = fixture(int(state.range(0)));
+    ObjectiveOptions o = segmentOptionsFor(f.scene.scene, 1).objective;
+    o.incremental = state.range(1) != 0;
+    Objective objective(f.source(), &f.target(), f.prepared().target, f.prepared().plane, f.prepared().ds, o);
+    std::mt19937_64 rng(11);
+    Skeleton current = f.prepared().embedded;
+    objective.evaluate(current);
+    double bricks = 0, voxels = 0, moves = 0;
+    for (auto _ : state) {
+        const Skeleton candidate = annealerMove(current, f.prepared(), rng);
+        const ObjectiveTerms t = objective.evaluate(candidate);
+        benchmark::DoNotOptimize(t.q1 + t.q5);
+        const Objective::Reach r = objective.lastReach();
+        if (r.bricks) bricks += double(r.bricksRelabelled) / double(r.bricks);
+        voxels += double(r.voxelsRelabelled) / double(f.source().size());
+        moves += 1;
+        if (rng() % 3 == 0) {
+            objective.accept();
+            current = candidate;
+        }
+    }
+    state.counters["voxels"] = double(f.source().size());
+    state.counters["bricks_relabelled_pct"] = 100.0 * bricks / moves;
+    state.counters["voxels_relabelled_pct"] = 100.0 * voxels / moves;
+    peakMemory(state);
+}
+
 void iteration(benchmark::State& state, VolumeMode mode, unsigned terms) {
     const Fixture& f = fixture(int(state.range(0)));
     ObjectiveOptions o;
     o.volume = mode;
     o.terms = terms;
+    o.incremental = false;  // every state is far from the last: a full evaluation each time
     Objective objective(f.source(), &f.target(), f.prepared().target, f.prepared().plane, f.prepared().ds, o);
     size_t k = 0;
     for (auto _ : state) {
@@ -72,14 +135,14 @@ void iteration(benchmark::State& state, VolumeMode mode, unsigned terms) {
     }
     state.counters["voxels"] = double(f.source().size());
     state.counters["paper_s_per_iteration"] = 16.09;
-    rusage usage{};
-    if (getrusage(RUSAGE_SELF, &usage) == 0) state.counters["peak_rss_mb"] = double(usage.ru_maxrss) / 1024.0;
+    peakMemory(state);
 }
 
 void anneal(benchmark::State& state, VolumeMode mode) {
     const Fixture& f = fixture(int(state.range(0)));
     SegmentOptions o = segmentOptionsFor(f.scene.scene, 1);  // as `run` anneals the scene (Pipeline.h)
     o.objective.volume = mode;
+    o.objective.incremental = state.range(1) != 0;
     SegmentResult r;
     for (auto _ : state) {
         r = segment(f.scene.segmentInput(), o);
@@ -107,29 +170,13 @@ void BM_MoveReach(benchmark::State& state) {
     o.terms = 0;  // labels only
     Objective objective(f.source(), &f.target(), f.prepared().target, f.prepared().plane, f.prepared().ds, o);
     const Plane& plane = f.prepared().plane;
-    const Box3& box = f.prepared().sourceBounds;
     std::mt19937_64 rng(7);
-    std::uniform_real_distribution<double> u(0.0, 1.0);
     double moved = 0, relabelled = 0, changed = 0, pairsTouched = 0, pairsUnmoved = 0, samples = 0;
     size_t k = 0;
     const size_t n = objective.bones().size();
     for (auto _ : state) {
         const Skeleton& before = f.states[k++ % f.states.size()];
-        Skeleton after = before;
-        std::vector<int> groups;
-        for (size_t j = 0; j < after.joints.size(); ++j)
-            if (after.joints[j].symmetry != Symmetry::Right) groups.push_back(int(j));
-        Joint& j = after.joints[size_t(groups[size_t(u(rng) * double(groups.size())) % groups.size()])];
-        Vec3 offset;
-        do offset = Vec3(2 * u(rng) - 1, 2 * u(rng) - 1, 2 * u(rng) - 1);
-        while (glm::dot(offset, offset) > 1.0);
-        offset *= 0.05 * f.prepared().ds * (1.0 - 0.9 * u(rng));
-        if (j.symmetry == Symmetry::Central) {
-            j.position = plane.project(glm::clamp(j.position + offset, box.min, box.max));
-        } else {
-            j.position = glm::clamp(j.position + offset, box.min, box.max);
-            after.joints[size_t(j.mirror)].position = plane.mirror(j.position);
-        }
+        const Skeleton after = annealerMove(before, f.prepared(), rng);
         objective.evaluate(before);
         const std::vector<uint16_t> labelsBefore = objective.labeling().label;
         const std::vector<Site> sitesBefore = objective.sites(before), sitesAfter = objective.sites(after);
@@ -182,12 +229,13 @@ void BM_Terms_Q5(benchmark::State& s) { iteration(s, VolumeMode::Exact, TermQ5);
 
 }  // namespace
 
-BENCHMARK(BM_Anneal_Exact)->Arg(128)->Iterations(1)->Unit(benchmark::kSecond);
-BENCHMARK(BM_Anneal_BBox)->Arg(128)->Iterations(1)->Unit(benchmark::kSecond);
+BENCHMARK(BM_Anneal_Exact)->Args({128, 0})->Args({128, 1})->Iterations(1)->Unit(benchmark::kSecond);
+BENCHMARK(BM_Anneal_BBox)->Args({128, 0})->Iterations(1)->Unit(benchmark::kSecond);
 BENCHMARK(BM_Iteration_Exact)->Arg(64)->Arg(128)->Arg(256)->Arg(512)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Iteration_BBox)->Arg(64)->Arg(128)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Terms_Q1toQ4_Exact)->Arg(128)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Terms_Q5)->Arg(128)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Move)->ArgsProduct({{64, 128, 256, 512}, {0, 1}})->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_MoveReach)->Arg(128)->Arg(256)->Iterations(200)->Unit(benchmark::kMillisecond);
 
 BENCHMARK_MAIN();

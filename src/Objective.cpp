@@ -1,5 +1,6 @@
 #include "transformable/Objective.h"
 
+#include "Incremental.h"
 #include "LatticeSampling.h"
 #include "Simd.h"
 #include "TargetField.h"
@@ -88,9 +89,9 @@ float cellNearest(const PointCloud& B, size_t c, float px, float py, float pz, s
 // is below cmax are searched, and if none holds one, the exact minimum comes from the cells
 // whose bound is below the least distance found so far. `lb`: scratch for one float per cell.
 float nearestBelow(const PointCloud& B, float px, float py, float pz, float cmax, float hit[3], float* lb) {
-    const size_t nb = B.x.size();
+    const size_t nb = B.cx.size();
     float cmin = std::numeric_limits<float>::infinity();
-    for (size_t j = 0; j < std::min(kChunk, nb); ++j) {
+    for (size_t j = 0; j < std::min(kChunk, B.x.size()); ++j) {
         const float dx = B.x[j] - px, dy = B.y[j] - py, dz = B.z[j] - pz;
         const float d = dx * dx + dy * dy + dz * dz;
         if (d < cmax) {
@@ -131,11 +132,10 @@ float nearestBelow(const PointCloud& B, float px, float py, float pz, float cmax
 // distance. Only the a that raise the max need B's exact distance, and B's cells bound the
 // search for it.
 float directed2(const PointCloud& A, const PointCloud& B, float floor2) {
-    const size_t na = A.x.size();
     std::vector<float> lb(B.lox.size());
     float cmax = floor2;
     float hit[3] = {0, 0, 0};
-    const size_t seeds = std::min(kSeeds, na);
+    const size_t seeds = A.x.size();
     for (size_t i = 0; i < seeds; ++i) cmax = std::max(cmax, nearestBelow(B, A.x[i], A.y[i], A.z[i], cmax, hit, lb.data()));
     bool haveHit = false;
     for (size_t c = 0; c + 1 < A.start.size(); ++c) {
@@ -161,15 +161,16 @@ float directed2(const PointCloud& A, const PointCloud& B, float floor2) {
     return cmax;
 }
 
-// Sorts the cloud's points into the non-empty cells of a grid over their box, about eight
-// points a cell along a cube's worth of cells (stable: points keep their order in a cell).
-void makeCells(PointCloud& c) {
-    const size_t n = c.sx.size();
+// Sorts the points (px, py, pz) into the non-empty cells of a grid over their box, about
+// eight points a cell along a cube's worth of cells (stable: points keep their order in a
+// cell).
+void makeCells(PointCloud& c, const std::vector<float>& px, const std::vector<float>& py, const std::vector<float>& pz) {
+    const size_t n = px.size();
     c.start.assign(1, 0);
     if (n == 0) return;
-    float lo[3] = {c.sx[0], c.sy[0], c.sz[0]}, hi[3] = {c.sx[0], c.sy[0], c.sz[0]};
+    float lo[3] = {px[0], py[0], pz[0]}, hi[3] = {px[0], py[0], pz[0]};
     for (size_t k = 1; k < n; ++k) {
-        const float p[3] = {c.sx[k], c.sy[k], c.sz[k]};
+        const float p[3] = {px[k], py[k], pz[k]};
         for (int a = 0; a < 3; ++a) {
             lo[a] = std::min(lo[a], p[a]);
             hi[a] = std::max(hi[a], p[a]);
@@ -180,7 +181,7 @@ void makeCells(PointCloud& c) {
     const double inv = extent > 0.0 ? double(per) / extent : 0.0;
     std::vector<uint32_t> key(n), count(size_t(per) * per * per + 1, 0);
     for (size_t k = 0; k < n; ++k) {
-        const float p[3] = {c.sx[k], c.sy[k], c.sz[k]};
+        const float p[3] = {px[k], py[k], pz[k]};
         int ix[3];
         for (int a = 0; a < 3; ++a) ix[a] = std::min(per - 1, int((double(p[a]) - lo[a]) * inv));
         key[k] = uint32_t((ix[2] * per + ix[1]) * per + ix[0]);
@@ -193,9 +194,9 @@ void makeCells(PointCloud& c) {
     std::vector<uint32_t> fill(count.begin(), count.end() - 1);
     for (size_t k = 0; k < n; ++k) {
         const uint32_t at = fill[key[k]]++;
-        c.cx[at] = c.sx[k];
-        c.cy[at] = c.sy[k];
-        c.cz[at] = c.sz[k];
+        c.cx[at] = px[k];
+        c.cy[at] = py[k];
+        c.cz[at] = pz[k];
     }
     for (size_t b = 0; b + 1 < count.size(); ++b) {
         if (count[b] == count[b + 1]) continue;
@@ -220,33 +221,40 @@ void makeCells(PointCloud& c) {
 }  // namespace
 
 PointCloud makePointCloud(const std::vector<Vec3>& points) {
-    const size_t n = points.size(), stride = scatterStride(n);
-    PointCloud c;
-    c.x.resize(n);
-    c.y.resize(n);
-    c.z.resize(n);
-    c.sx.resize(n);
-    c.sy.resize(n);
-    c.sz.resize(n);
-    for (size_t k = 0, at = 0; k < n; ++k, at = (at + stride) % n) {
-        c.x[k] = float(points[at].x);
-        c.y[k] = float(points[at].y);
-        c.z[k] = float(points[at].z);
-        c.sx[k] = float(points[k].x);
-        c.sy[k] = float(points[k].y);
-        c.sz[k] = float(points[k].z);
+    const size_t n = points.size();
+    std::vector<float> px(n), py(n), pz(n);
+    for (size_t k = 0; k < n; ++k) {
+        px[k] = float(points[k].x);
+        py[k] = float(points[k].y);
+        pz[k] = float(points[k].z);
     }
-    makeCells(c);
+    return makePointCloud(px, py, pz);
+}
+
+PointCloud makePointCloud(const std::vector<float>& px, const std::vector<float>& py, const std::vector<float>& pz) {
+    if (py.size() != px.size() || pz.size() != px.size()) throw std::invalid_argument("makePointCloud: x, y and z differ in size");
+    const size_t n = px.size(), stride = scatterStride(n), scattered = std::min(n, kSeeds);
+    PointCloud c;
+    c.x.resize(scattered);
+    c.y.resize(scattered);
+    c.z.resize(scattered);
+    for (size_t k = 0, at = 0; k < scattered; ++k, at = (at + stride) % n) {
+        c.x[k] = px[at];
+        c.y[k] = py[at];
+        c.z[k] = pz[at];
+    }
+    makeCells(c, px, py, pz);
     return c;
 }
 
 double hausdorff(const PointCloud& a, const PointCloud& b) {
-    for (const PointCloud* c : {&a, &b})
-        if (c->sx.size() != c->x.size() || c->y.size() != c->x.size() || c->z.size() != c->x.size() ||
-            c->sy.size() != c->x.size() || c->sz.size() != c->x.size() || c->cx.size() != c->x.size() ||
-            c->start.size() != c->lox.size() + 1 || c->start.back() != c->x.size())
+    for (const PointCloud* c : {&a, &b}) {
+        const size_t n = c->cx.size();
+        if (c->cy.size() != n || c->cz.size() != n || c->x.size() != std::min(n, kSeeds) || c->y.size() != c->x.size() ||
+            c->z.size() != c->x.size() || c->start.size() != c->lox.size() + 1 || c->start.back() != n)
             throw std::invalid_argument("hausdorff: a point cloud not built by makePointCloud");
-    if (a.x.empty() || b.x.empty()) return 0.0;
+    }
+    if (a.cx.empty() || b.cx.empty()) return 0.0;
     const float h1 = directed2(a, b, 0.0f);
     const float h2 = directed2(b, a, h1);
     return std::sqrt(double(std::max(h1, h2)));
@@ -360,18 +368,61 @@ std::vector<Site> Objective::sites(const Skeleton& s) const {
     return r;
 }
 
+Objective::~Objective() = default;
+
+const Labeling& Objective::labeling() const { return incremental_ ? incremental_->labeling() : labeling_; }
+
+Objective::Reach Objective::lastReach() const {
+    Reach r;
+    if (!incremental_) return r;
+    r.bricks = incremental_->bricks();
+    r.bricksRelabelled = incremental_->bricksRelabelled();
+    r.voxelsRelabelled = incremental_->voxelsRelabelled();
+    return r;
+}
+
+void Objective::accept() {
+    if (incremental_) incremental_->accept();
+}
+
 ObjectiveTerms Objective::evaluate(const Skeleton& s) {
+    if (options_.incremental && options_.volume == VolumeMode::Exact && options_.sites == SiteKind::Point &&
+        bones_.size() <= 64)
+        return evaluateIncremental(s);
     labelVoronoi(source_, sites(s), labeling_);
     return evaluate(s, labeling_);
 }
 
-ObjectiveTerms Objective::evaluate(const Skeleton& s, const Labeling& lab, const std::vector<RigidTransform>* given) {
-    const size_t n = bones_.size();
+ObjectiveTerms Objective::evaluateIncremental(const Skeleton& s) {
     const unsigned t = options_.terms;
-    const ObjectiveWeights& w = options_.weights;
-    const bool useTarget = targetSolid_ && (t & TermQ3);
-    ObjectiveTerms q;
+    const bool needTransforms = t & (TermQ2 | TermQ3 | TermQ5 | TermQ6 | TermQ7);
+    std::vector<RigidTransform> transforms;
+    if (needTransforms) transforms = partTransforms(s, target_, plane_.normal);
+    if (!incremental_) {
+        internal::Incremental::Config c;
+        c.source = &source_;
+        c.target = targetSolid_ && (t & TermQ3) ? targetSolid_ : nullptr;
+        c.parts = bones_.size();
+        c.cylinders = t & TermQ1;
+        c.transforms = t & (TermQ2 | TermQ3);
+        c.surfaces = t & TermQ5;
+        incremental_ = std::make_unique<internal::Incremental>(c);
+    }
+    std::vector<Cylinder> cylinders;
+    if (t & TermQ1)
+        for (int b : bones_)
+            cylinders.push_back(boneCylinder(s.joints[size_t(s.bones[size_t(b)].from)].position,
+                                             s.joints[size_t(s.bones[size_t(b)].to)].position));
+    incremental_->update(sites(s), cylinders, t & (TermQ2 | TermQ3 | TermQ5) ? transforms : std::vector<RigidTransform>());
+    ObjectiveTerms q = terms(s, incremental_->labeling(), transforms, incremental_->figures());
+    if (t & TermQ5)
+        for (double d : incremental_->pairDistances()) q.q5 += options_.weights.w5 * 2.0 * (d < 0.0 ? ds_ : d) / ds_;
+    return q;
+}
 
+ObjectiveTerms Objective::evaluate(const Skeleton& s, const Labeling& lab, const std::vector<RigidTransform>* given) {
+    const unsigned t = options_.terms;
+    const bool useTarget = targetSolid_ && (t & TermQ3);
     std::vector<RigidTransform> transforms;
     if (given) transforms = *given;
     else if (t & (TermQ2 | TermQ3 | TermQ5 | TermQ6 | TermQ7)) transforms = partTransforms(s, target_, plane_.normal);
@@ -386,6 +437,18 @@ ObjectiveTerms Objective::evaluate(const Skeleton& s, const Labeling& lab, const
     if (t & (TermQ2 | TermQ3)) pq.transforms = transforms;
     if (useTarget) pq.target = targetSolid_;
     const PartFigures f = measureParts(pq);
+    ObjectiveTerms q = terms(s, lab, transforms, f);
+    if (t & TermQ5) q.q5 = q5(lab, transforms);
+    return q;
+}
+
+ObjectiveTerms Objective::terms(const Skeleton& s, const Labeling& lab, const std::vector<RigidTransform>& transforms,
+                                const PartFigures& f) const {
+    const size_t n = bones_.size();
+    const unsigned t = options_.terms;
+    const ObjectiveWeights& w = options_.weights;
+    const bool useTarget = targetSolid_ && (t & TermQ3);
+    ObjectiveTerms q;
     const double V = f.sourceVolume;
 
     if (t & TermQ1)
@@ -421,43 +484,47 @@ ObjectiveTerms Objective::evaluate(const Skeleton& s, const Labeling& lab, const
             [](uint64_t a, uint64_t b) { return a + b; });
         q.q6 = w.w6 * 100.0 * double(sum) / 65535.0 / double(surface_.size());
     }
-    if (t & TermQ5) {
-        // Surface voxels of each part (a 6-neighbour outside the part), moved by Ti.
-        const VoxelLattice& l = source_.lattice;
-        const long long off[6] = {1, -1, l.nx, -(long long)l.nx, (long long)l.nx * l.ny, -(long long)l.nx * l.ny};
-        // Fixed blocks gathered in block order: the same lists on any thread count.
-        constexpr size_t kBlock = 8192;
-        const size_t blocks = (source_.size() + kBlock - 1) / kBlock;
-        std::vector<std::vector<std::vector<uint32_t>>> found(blocks, std::vector<std::vector<uint32_t>>(n));
-        tbb::parallel_for(size_t(0), blocks, [&](size_t b) {
-            const size_t end = std::min(source_.size(), (b + 1) * kBlock);
-            for (size_t v = b * kBlock; v < end; ++v) {
-                const uint16_t mine = uint16_t(lab.label[v] + 1);
-                const long long idx = source_.voxel[v];
-                bool surface = false;
-                for (long long o : off) surface = surface || lab.dense[size_t(idx + o)] != mine;
-                if (surface) found[b][lab.label[v]].push_back(uint32_t(v));
-            }
-        });
-        std::vector<std::vector<Vec3>> moved(n);
-        tbb::parallel_for(size_t(0), n, [&](size_t i) {
-            for (size_t b = 0; b < blocks; ++b)
-                for (uint32_t v : found[b][i])
-                    moved[i].push_back(transforms[i].apply(Vec3(source_.x[v], source_.y[v], source_.z[v])));
-        });
-        std::vector<PointCloud> clouds(n);
-        tbb::parallel_for(size_t(0), n, [&](size_t i) { clouds[i] = makePointCloud(moved[i]); });
-        std::vector<std::pair<size_t, size_t>> pairs;
-        for (size_t i = 0; i < n; ++i)
-            for (size_t j = i + 1; j < n; ++j) pairs.emplace_back(i, j);
-        std::vector<double> h(pairs.size(), 0.0);
-        tbb::parallel_for(size_t(0), pairs.size(), [&](size_t k) {
-            const size_t i = pairs[k].first, j = pairs[k].second;
-            // A missing part is a gap as large as the model.
-            h[k] = clouds[i].x.empty() || clouds[j].x.empty() ? ds_ : hausdorff(clouds[i], clouds[j]);
-        });
-        for (double d : h) q.q5 += w.w5 * 2.0 * d / ds_;  // ordered pairs (i, j) and (j, i)
-    }
+    return q;
+}
+
+double Objective::q5(const Labeling& lab, const std::vector<RigidTransform>& transforms) const {
+    const size_t n = bones_.size();
+    // Surface voxels of each part (a 6-neighbour outside the part), moved by Ti.
+    const VoxelLattice& l = source_.lattice;
+    const long long off[6] = {1, -1, l.nx, -(long long)l.nx, (long long)l.nx * l.ny, -(long long)l.nx * l.ny};
+    // Fixed blocks gathered in block order: the same lists on any thread count.
+    constexpr size_t kBlock = 8192;
+    const size_t blocks = (source_.size() + kBlock - 1) / kBlock;
+    std::vector<std::vector<std::vector<uint32_t>>> found(blocks, std::vector<std::vector<uint32_t>>(n));
+    tbb::parallel_for(size_t(0), blocks, [&](size_t b) {
+        const size_t end = std::min(source_.size(), (b + 1) * kBlock);
+        for (size_t v = b * kBlock; v < end; ++v) {
+            const uint16_t mine = uint16_t(lab.label[v] + 1);
+            const long long idx = source_.voxel[v];
+            bool surface = false;
+            for (long long o : off) surface = surface || lab.dense[size_t(idx + o)] != mine;
+            if (surface) found[b][lab.label[v]].push_back(uint32_t(v));
+        }
+    });
+    std::vector<std::vector<Vec3>> moved(n);
+    tbb::parallel_for(size_t(0), n, [&](size_t i) {
+        for (size_t b = 0; b < blocks; ++b)
+            for (uint32_t v : found[b][i])
+                moved[i].push_back(transforms[i].apply(Vec3(source_.x[v], source_.y[v], source_.z[v])));
+    });
+    std::vector<PointCloud> clouds(n);
+    tbb::parallel_for(size_t(0), n, [&](size_t i) { clouds[i] = makePointCloud(moved[i]); });
+    std::vector<std::pair<size_t, size_t>> pairs;
+    for (size_t i = 0; i < n; ++i)
+        for (size_t j = i + 1; j < n; ++j) pairs.emplace_back(i, j);
+    std::vector<double> h(pairs.size(), 0.0);
+    tbb::parallel_for(size_t(0), pairs.size(), [&](size_t k) {
+        const size_t i = pairs[k].first, j = pairs[k].second;
+        // A missing part is a gap as large as the model.
+        h[k] = clouds[i].x.empty() || clouds[j].x.empty() ? ds_ : hausdorff(clouds[i], clouds[j]);
+    });
+    double q = 0.0;
+    for (double d : h) q += options_.weights.w5 * 2.0 * d / ds_;  // ordered pairs (i, j) and (j, i)
     return q;
 }
 

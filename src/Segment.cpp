@@ -224,6 +224,7 @@ SegmentResult segment(const SegmentInput& in, const SegmentOptions& o) {
                 e = terms.total();
                 if (u < internal::acceptanceProbability(e, emin, temperature)) {
                     accepted = true;
+                    objective.accept();
                     current = candidate;
                     currentTerms = terms;
                     energy = e;

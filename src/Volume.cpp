@@ -1,6 +1,6 @@
 #include "transformable/Volume.h"
 
-#include "LatticeSampling.h"
+#include "PartProbes.h"
 #include "Simd.h"
 
 #include <tbb/blocked_range.h>
@@ -45,17 +45,18 @@ size_t internal::LatticeMap::voxelsIn(const float* x, const float* y, const floa
 }
 
 
-namespace {
-
-constexpr size_t kBlock = 2048;  // voxels per parallel task
-
-double boxOverlapVolume(const Box3& a, const Box3& b) {
+double internal::boxOverlapVolume(const Box3& a, const Box3& b) {
     if (a.empty() || b.empty()) return 0.0;
     const double dx = std::min(a.max.x, b.max.x) - std::max(a.min.x, b.min.x);
     const double dy = std::min(a.max.y, b.max.y) - std::max(a.min.y, b.min.y);
     const double dz = std::min(a.max.z, b.max.z) - std::max(a.min.z, b.min.z);
     return dx > 0 && dy > 0 && dz > 0 ? dx * dy * dz : 0.0;
 }
+
+namespace {
+
+using internal::boxOverlapVolume;
+constexpr size_t kBlock = 2048;  // voxels per parallel task
 
 Box3 cylinderBox(const Cylinder& c) {
     // Exact axis-aligned box of a capped cylinder.
@@ -103,21 +104,34 @@ OverlapResult overlap(const Solid& a, const Solid& b, const RigidTransform& tb, 
     return r;
 }
 
-namespace {
+internal::FloatSites internal::floatSites(const std::vector<Site>& sites) {
+    const size_t k = sites.size();
+    FloatSites f;
+    for (auto* v : {&f.ax, &f.ay, &f.az, &f.dx, &f.dy, &f.dz, &f.inv}) v->resize(k);
+    for (size_t i = 0; i < k; ++i) {
+        f.ax[i] = float(sites[i].a.x);
+        f.ay[i] = float(sites[i].a.y);
+        f.az[i] = float(sites[i].a.z);
+        const Vec3 d = sites[i].b - sites[i].a;
+        f.dx[i] = float(d.x);
+        f.dy[i] = float(d.y);
+        f.dz[i] = float(d.z);
+        const double dd = glm::dot(d, d);
+        f.inv[i] = dd > 0 ? float(1.0 / dd) : 0.0f;
+    }
+    return f;
+}
 
-// For m points, the nearest of k sites (a point site has inv = 0; a segment runs from a by
-// d, with inv = 1 / |d|^2): its index in lab, the squared distance in best. Site-outer,
-// voxel-inner: the inner loops vectorize.
+// Site-outer, voxel-inner: the inner loops vectorize.
 TRANSFORMABLE_AVX2_CLONES
-void nearestSites(const float* X, const float* Y, const float* Z, size_t m, size_t k, const float* ax, const float* ay,
-                  const float* az, const float* dx, const float* dy, const float* dz, const float* inv, float* best,
-                  uint32_t* lab) {
+void internal::nearestSites(const float* X, const float* Y, const float* Z, size_t m, const FloatSites& f, float* best,
+                            uint32_t* lab) {
     for (size_t v = 0; v < m; ++v) {
         best[v] = std::numeric_limits<float>::infinity();
         lab[v] = 0;
     }
-    for (size_t i = 0; i < k; ++i) {
-        const float sx = ax[i], sy = ay[i], sz = az[i], ex = dx[i], ey = dy[i], ez = dz[i], si = inv[i];
+    for (size_t i = 0; i < f.size(); ++i) {
+        const float sx = f.ax[i], sy = f.ay[i], sz = f.az[i], ex = f.dx[i], ey = f.dy[i], ez = f.dz[i], si = f.inv[i];
         const uint32_t li = uint32_t(i);
         if (si == 0.0f) {
             // A point site: plain squared distance.
@@ -145,27 +159,13 @@ void nearestSites(const float* X, const float* Y, const float* Z, size_t m, size
     }
 }
 
-}  // namespace
-
 void labelVoronoi(const Solid& s, const std::vector<Site>& sites, Labeling& out) {
     const size_t k = sites.size();
     if (k == 0 || k > 65534) throw std::invalid_argument("labelVoronoi: need 1 to 65534 sites");
     const size_t n = s.size();
     out.label.resize(n);
     if (out.dense.size() != s.lattice.count()) out.dense.assign(s.lattice.count(), 0);
-    // Sites as float structure of arrays.
-    std::vector<float> ax(k), ay(k), az(k), dx(k), dy(k), dz(k), inv(k);
-    for (size_t i = 0; i < k; ++i) {
-        ax[i] = float(sites[i].a.x);
-        ay[i] = float(sites[i].a.y);
-        az[i] = float(sites[i].a.z);
-        const Vec3 d = sites[i].b - sites[i].a;
-        dx[i] = float(d.x);
-        dy[i] = float(d.y);
-        dz[i] = float(d.z);
-        const double dd = glm::dot(d, d);
-        inv[i] = dd > 0 ? float(1.0 / dd) : 0.0f;
-    }
+    const internal::FloatSites fs = internal::floatSites(sites);
     struct Partial {
         std::vector<uint64_t> weight;
         std::vector<std::array<float, 6>> box;  // min xyz, max xyz of voxel centres
@@ -188,7 +188,7 @@ void labelVoronoi(const Solid& s, const std::vector<Site>& sites, Labeling& out)
             const float* X = s.x.data() + b0;
             const float* Y = s.y.data() + b0;
             const float* Z = s.z.data() + b0;
-            nearestSites(X, Y, Z, m, k, ax.data(), ay.data(), az.data(), dx.data(), dy.data(), dz.data(), inv.data(), best, lab);
+            internal::nearestSites(X, Y, Z, m, fs, best, lab);
             // Accumulate runs of equal labels in registers; flush a run into its label.
             uint32_t runLabel = lab[0];
             uint64_t runWeight = 0;
@@ -270,6 +270,62 @@ Solid selectVoxels(const Solid& s, const std::vector<int16_t>& select, int16_t v
     return k;
 }
 
+internal::FloatCylinder internal::floatCylinder(const Cylinder& c) {
+    const Vec3 d = c.b - c.a;
+    const double dd = glm::dot(d, d);
+    return {float(c.a.x), float(c.a.y), float(c.a.z), float(d.x), float(d.y), float(d.z),
+            dd > 0 ? float(1.0 / dd) : 0.0f, float(c.radius * c.radius)};
+}
+
+// The weight of m voxels (X, Y, Z, weights W) inside the cylinder c: a branch-free loop.
+uint32_t internal::cylinderWeight(const FloatCylinder& c, const float* X, const float* Y, const float* Z, const uint16_t* W,
+                        size_t m) {
+    const float cax = c.ax, cay = c.ay, caz = c.az, cdx = c.dx, cdy = c.dy, cdz = c.dz, inv = c.inv, r2 = c.r2;
+    uint32_t in = 0;  // at most 2048 full weights: no overflow
+    for (size_t v = 0; v < m; ++v) {
+        const float ax = X[v] - cax, ay = Y[v] - cay, az = Z[v] - caz;
+        const float t = (ax * cdx + ay * cdy + az * cdz) * inv;
+        const float rx = ax - t * cdx, ry = ay - t * cdy, rz = az - t * cdz;
+        const bool inside = (t >= 0.0f) & (t <= 1.0f) & (rx * rx + ry * ry + rz * rz <= r2);
+        in += uint32_t(W[v]) * uint32_t(inside);
+    }
+    return in;
+}
+
+TRANSFORMABLE_AVX2_CLONES
+internal::ChunkBox internal::chunkBox(const float* X, const float* Y, const float* Z, size_t m) {
+    ChunkBox b{{X[0], Y[0], Z[0]}, {X[0], Y[0], Z[0]}};
+    for (size_t v = 1; v < m; ++v) {
+        b.lo[0] = std::min(b.lo[0], X[v]);
+        b.lo[1] = std::min(b.lo[1], Y[v]);
+        b.lo[2] = std::min(b.lo[2], Z[v]);
+        b.hi[0] = std::max(b.hi[0], X[v]);
+        b.hi[1] = std::max(b.hi[1], Y[v]);
+        b.hi[2] = std::max(b.hi[2], Z[v]);
+    }
+    return b;
+}
+
+// Whether a point of `box` can map into the voxel box `to`: the mapped box (centre and
+// half extents through |A|, in double) widened by a voxel against float rounding. Never
+// false for a chunk voxelsIn would hit.
+bool internal::mayHit(const LatticeMap& map, const ChunkBox& box, const IndexBox& to) {
+    double c[3], e[3];
+    for (int a = 0; a < 3; ++a) {
+        c[a] = 0.5 * (double(box.lo[a]) + double(box.hi[a]));
+        e[a] = 0.5 * (double(box.hi[a]) - double(box.lo[a]));
+    }
+    for (int r = 0; r < 3; ++r) {
+        double mc = double(map.b[r]), me = 1.0;
+        for (int k = 0; k < 3; ++k) {
+            mc += double(map.a[3 * r + k]) * c[k];
+            me += std::abs(double(map.a[3 * r + k])) * e[k];
+        }
+        if (mc + me < double(to.lo[r]) || mc - me >= double(to.hi[r] + 1)) return false;
+    }
+    return true;
+}
+
 namespace {
 
 // The bounding-box mode of measureParts: every figure from the parts' boxes (moverBox: the
@@ -293,10 +349,11 @@ void measurePartBoxes(const PartQuery& q, const std::vector<Box3>& moverBox, Par
     }
 }
 
-// Cylinders in float: start a, axis d, 1/|d|^2, radius^2.
-struct FloatCylinder {
-    float ax, ay, az, dx, dy, dz, inv, r2;
-};
+using internal::ChunkBox;
+using internal::chunkBox;
+using internal::cylinderWeight;
+using internal::mayHit;
+using internal::kCullChunk;
 
 // What the exact mode's probe loops read: the pairs that can overlap and their maps, the
 // maps into the target, the parts' voxel boxes and the cylinders in float.
@@ -305,7 +362,7 @@ struct ProbePlan {
     std::vector<internal::LatticeMap> pairMap, targetMap;
     std::vector<internal::IndexBox> partBox;
     internal::IndexBox targetBox;
-    std::vector<FloatCylinder> cylinders;
+    std::vector<internal::FloatCylinder> cylinders;
 };
 
 // Which pairs can overlap at all. V(Ti(Pi) ∩ Tj(Pj)) is symmetric: probe i < j only,
@@ -334,11 +391,7 @@ ProbePlan planProbes(const PartQuery& q, const std::vector<Box3>& moverBox) {
         }
     plan.cylinders.resize(cyl ? n : 0);
     for (size_t i = 0; cyl && i < n; ++i) {
-        const Cylinder& c = q.cylinders[i];
-        const Vec3 d = c.b - c.a;
-        const double dd = glm::dot(d, d);
-        plan.cylinders[i] = {float(c.a.x), float(c.a.y), float(c.a.z), float(d.x), float(d.y), float(d.z),
-                             dd > 0 ? float(1.0 / dd) : 0.0f, float(c.radius * c.radius)};
+        plan.cylinders[i] = internal::floatCylinder(q.cylinders[i]);
     }
     return plan;
 }
@@ -350,60 +403,6 @@ struct ProbeSums {
     uint64_t probes = 0;
 };
 
-// The weight of m voxels (X, Y, Z, weights W) inside the cylinder c: a branch-free loop.
-uint32_t cylinderWeight(const FloatCylinder& c, const float* X, const float* Y, const float* Z, const uint16_t* W,
-                        size_t m) {
-    const float cax = c.ax, cay = c.ay, caz = c.az, cdx = c.dx, cdy = c.dy, cdz = c.dz, inv = c.inv, r2 = c.r2;
-    uint32_t in = 0;  // at most kBlock full weights: no overflow
-    for (size_t v = 0; v < m; ++v) {
-        const float ax = X[v] - cax, ay = Y[v] - cay, az = Z[v] - caz;
-        const float t = (ax * cdx + ay * cdy + az * cdz) * inv;
-        const float rx = ax - t * cdx, ry = ay - t * cdy, rz = az - t * cdz;
-        const bool inside = (t >= 0.0f) & (t <= 1.0f) & (rx * rx + ry * ry + rz * rz <= r2);
-        in += uint32_t(W[v]) * uint32_t(inside);
-    }
-    return in;
-}
-
-constexpr size_t kCullChunk = 128;  // voxels whose joint box is tested before they are mapped
-
-// The box of m points (min and max per axis).
-struct ChunkBox {
-    float lo[3], hi[3];
-};
-TRANSFORMABLE_AVX2_CLONES
-ChunkBox chunkBox(const float* X, const float* Y, const float* Z, size_t m) {
-    ChunkBox b{{X[0], Y[0], Z[0]}, {X[0], Y[0], Z[0]}};
-    for (size_t v = 1; v < m; ++v) {
-        b.lo[0] = std::min(b.lo[0], X[v]);
-        b.lo[1] = std::min(b.lo[1], Y[v]);
-        b.lo[2] = std::min(b.lo[2], Z[v]);
-        b.hi[0] = std::max(b.hi[0], X[v]);
-        b.hi[1] = std::max(b.hi[1], Y[v]);
-        b.hi[2] = std::max(b.hi[2], Z[v]);
-    }
-    return b;
-}
-
-// Whether a point of `box` can map into the voxel box `to`: the mapped box (centre and
-// half extents through |A|, in double) widened by a voxel against float rounding. Never
-// false for a chunk voxelsIn would hit.
-bool mayHit(const internal::LatticeMap& map, const ChunkBox& box, const internal::IndexBox& to) {
-    double c[3], e[3];
-    for (int a = 0; a < 3; ++a) {
-        c[a] = 0.5 * (double(box.lo[a]) + double(box.hi[a]));
-        e[a] = 0.5 * (double(box.hi[a]) - double(box.lo[a]));
-    }
-    for (int r = 0; r < 3; ++r) {
-        double mc = double(map.b[r]), me = 1.0;
-        for (int k = 0; k < 3; ++k) {
-            mc += double(map.a[3 * r + k]) * c[k];
-            me += std::abs(double(map.a[3 * r + k])) * e[k];
-        }
-        if (mc + me < double(to.lo[r]) || mc - me >= double(to.hi[r] + 1)) return false;
-    }
-    return true;
-}
 
 // The run of m voxels from r0, all of part i, probed into acc: its cylinder, the target
 // and each partner's part (hit: scratch for kBlock lattice indices).

@@ -291,3 +291,92 @@ TEST(Objective, SilhouetteTermSeesTheTarget) {
     const std::vector<RigidTransform> moved = {away};
     EXPECT_GT(objective.evaluate(t, lab, &moved).q7, 25.0);
 }
+
+namespace {
+
+// A random walk of skeletons as the annealer makes them: mostly one joint (with its mirror
+// partner) moved, sometimes every joint, sometimes none.
+Skeleton randomMove(const Skeleton& from, const PrepareResult& p, std::mt19937_64& rng) {
+    std::normal_distribution<double> g(0.0, 0.05 * p.ds);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    Skeleton s = from;
+    const double kind = u(rng);
+    if (kind < 0.05) return s;
+    const size_t pick = size_t(u(rng) * double(s.joints.size())) % s.joints.size();
+    for (size_t k = 0; k < s.joints.size(); ++k) {
+        Joint& j = s.joints[k];
+        if (j.symmetry == Symmetry::Right || (kind >= 0.15 && k != pick)) continue;
+        j.position = glm::clamp(j.position + Vec3(g(rng), g(rng), g(rng)), p.sourceBounds.min, p.sourceBounds.max);
+        if (j.symmetry == Symmetry::Central) j.position = p.plane.project(j.position);
+        else s.joints[size_t(j.mirror)].position = p.plane.mirror(j.position);
+    }
+    return s;
+}
+
+void expectSameTerms(const ObjectiveTerms& a, const ObjectiveTerms& b, const std::string& what) {
+    EXPECT_EQ(a.q1, b.q1) << what;
+    EXPECT_EQ(a.q2, b.q2) << what;
+    EXPECT_EQ(a.q3, b.q3) << what;
+    EXPECT_EQ(a.q4, b.q4) << what;
+    EXPECT_EQ(a.q5, b.q5) << what;
+    EXPECT_EQ(a.q6, b.q6) << what;
+    EXPECT_EQ(a.q7, b.q7) << what;
+}
+
+}  // namespace
+
+// Issue 15: the incremental evaluation gives every term, bit for bit, and the labeling the
+// full evaluation gives, over random move sequences with accepted and rejected moves, on
+// car-robot (a target model) and truck-humanoid (capsules only), with the paper's and the
+// design weights (Q6, Q7), on 1 and 2 threads.
+TEST(Objective, IncrementalEqualsFullOverRandomMoves) {
+    struct Case {
+        std::string scene;
+        WeightProfile weights;
+        uint64_t seed;
+        int threads;
+    };
+    const std::vector<Case> cases = {{"car-robot", WeightProfile::Paper, 1, 2},
+                                     {"car-robot", WeightProfile::Design, 2, 1},
+                                     {"truck-humanoid", WeightProfile::Paper, 3, 2}};
+    for (const Case& c : cases) {
+        tbb::global_control threads(tbb::global_control::max_allowed_parallelism, size_t(c.threads));
+        const auto ps = setup(c.scene, 48);
+        const SegmentInput in = ps->segmentInput();
+        ObjectiveOptions full = segmentOptionsFor(ps->scene, 1).objective;
+        full.weights = weightsFor(c.weights);
+        full.weights.w7 = c.weights == WeightProfile::Design ? 0.5 : 0.0;
+        full.incremental = false;
+        ObjectiveOptions inc = full;
+        inc.incremental = true;
+        Objective a(*in.source, in.target, in.target_skeleton, in.plane, in.ds, full);
+        Objective b(*in.source, in.target, in.target_skeleton, in.plane, in.ds, inc);
+        std::mt19937_64 rng(c.seed);
+        std::vector<Skeleton> accepted = {in.embedded};
+        Skeleton current = in.embedded;
+        expectSameTerms(a.evaluate(current), b.evaluate(current), c.scene + " start");
+        int relabelled = 0;
+        for (int step = 0; step < 60; ++step) {
+            // Now and then a jump back to an earlier accepted state, as the annealer's last
+            // evaluation of its best state does.
+            const bool jump = step % 17 == 16;
+            const Skeleton candidate = jump ? accepted[size_t(step) % accepted.size()] : randomMove(current, ps->prepared, rng);
+            const std::string what = c.scene + " step " + std::to_string(step);
+            expectSameTerms(a.evaluate(candidate), b.evaluate(candidate), what);
+            ASSERT_EQ(a.labeling().label, b.labeling().label) << what;
+            ASSERT_EQ(a.labeling().weight, b.labeling().weight) << what;
+            for (size_t i = 0; i < a.labeling().bounds.size(); ++i) {
+                EXPECT_EQ(a.labeling().bounds[i].min, b.labeling().bounds[i].min) << what;
+                EXPECT_EQ(a.labeling().bounds[i].max, b.labeling().bounds[i].max) << what;
+            }
+            ASSERT_EQ(a.labeling().dense, b.labeling().dense) << what;
+            if (rng() % 2 == 0) {
+                b.accept();
+                current = candidate;
+                accepted.push_back(candidate);
+                ++relabelled;
+            }
+        }
+        EXPECT_GT(relabelled, 10) << c.scene;
+    }
+}

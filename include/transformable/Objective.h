@@ -42,21 +42,23 @@ struct ObjectiveOptions {
     unsigned terms = AllTerms;            // terms that count (the others are 0)
     SiteKind sites = SiteKind::Point;     // Voronoi sites: bone centres or bone segments
     Vec3 up{0.0, 1.0, 0.0};               // the figure's up axis (Q7's silhouettes)
+    bool incremental = false;             // evaluate(s) updates the last accepted state (exact volumes, point sites)
 };
 
-// A point set in structure-of-arrays form, stored twice: in a scattered order of the input
-// (x, y, z) and in the input's own order (sx, sy, sz), which should be spatially coherent
-// (lattice order, say) for speed; the distances are exact in any order.
-// A third copy sorts the points into the non-empty cells of a coarse grid, each with its
-// points' box, so that a search for the nearest point skips the cells too far to hold it.
+// A point set for the Hausdorff search, in structure-of-arrays form: the points sorted into
+// the non-empty cells of a coarse grid, each cell with its points' box, so that a search for
+// the nearest point skips the cells too far to hold it; and a few points in a scattered
+// order, searched first.
 struct PointCloud {
-    std::vector<float> x, y, z;     // scattered
-    std::vector<float> sx, sy, sz;  // input order
-    std::vector<float> cx, cy, cz;  // by cell: cell c holds [start[c], start[c + 1])
+    std::vector<float> x, y, z;     // up to 32 points, scattered over the set
+    std::vector<float> cx, cy, cz;  // every point, by cell: cell c holds [start[c], start[c + 1])
     std::vector<uint32_t> start;    // one more than the cells
     std::vector<float> lox, loy, loz, hix, hiy, hiz;  // per cell: its points' box
+    size_t size() const { return cx.size(); }
 };
 PointCloud makePointCloud(const std::vector<Vec3>& points);
+// The same from float coordinates (the points' x, y and z, as float(p.x) etc.).
+PointCloud makePointCloud(const std::vector<float>& x, const std::vector<float>& y, const std::vector<float>& z);
 
 // The symmetric Hausdorff distance max(h(A, B), h(B, A)); exact (early-break search,
 // Taha and Hanbury 2015, with the previous point's neighbour tried first). Empty sets give 0.
@@ -64,22 +66,39 @@ double hausdorff(const PointCloud& a, const PointCloud& b);
 
 namespace internal {
 struct TargetField;
+class Incremental;
 }
 
 class Objective {
 public:
     Objective(const Solid& source, const Solid* target, const Skeleton& targetSkeleton, const Plane& plane,
               double ds, const ObjectiveOptions& options);
+    ~Objective();
+    Objective(const Objective&) = delete;
+    Objective& operator=(const Objective&) = delete;
 
-    // Labels the source by S's sites and evaluates every enabled term.
+    // Labels the source by S's sites and evaluates every enabled term. With
+    // ObjectiveOptions::incremental (and exact volumes, point sites, at most 64 parts) it
+    // updates the state of the last accepted evaluation instead of starting afresh: only
+    // what the sites, cylinders and transforms that changed can reach is recomputed, and
+    // the terms are bit-identical to a full evaluation's (src/Incremental.h).
     ObjectiveTerms evaluate(const Skeleton& s);
+    // Keeps the last evaluate(s) as the state the next one starts from (the annealer's
+    // accepted move); without it, the next evaluate(s) starts from the one accepted before.
+    void accept();
     // Evaluates a given labeling (one label per real bone of S) instead of S's Voronoi cells,
     // with the part transforms given (default: from S's bones to T's, decision 4).
     ObjectiveTerms evaluate(const Skeleton& s, const Labeling& labeling,
                             const std::vector<RigidTransform>* transforms = nullptr);
 
     std::vector<Site> sites(const Skeleton& s) const;
-    const Labeling& labeling() const { return labeling_; }  // of the last evaluate(s)
+    const Labeling& labeling() const;  // of the last evaluate(s)
+    // What the last incremental evaluate(s) recomputed: voxel bricks re-labelled, of all
+    // bricks, and voxels whose label changed (zeros without the incremental evaluation).
+    struct Reach {
+        size_t bricks = 0, bricksRelabelled = 0, voxelsRelabelled = 0;
+    };
+    Reach lastReach() const;
     const std::vector<int>& bones() const { return bones_; }  // real bone of each part
     const Skeleton& target() const { return target_; }
     const Plane& plane() const { return plane_; }
@@ -109,6 +128,12 @@ private:
     std::shared_ptr<const Silhouettes> silhouettes_;
     std::shared_ptr<const Silhouettes> makeSilhouettes(const Solid& source, const Solid* target) const;
     double silhouetteIou(const Labeling& lab, const std::vector<RigidTransform>& transforms) const;
+    // The terms other than Q5 from the part figures; Q5 from the labeling's surfaces.
+    ObjectiveTerms terms(const Skeleton& s, const Labeling& lab, const std::vector<RigidTransform>& transforms,
+                         const PartFigures& f) const;
+    double q5(const Labeling& lab, const std::vector<RigidTransform>& transforms) const;
+    ObjectiveTerms evaluateIncremental(const Skeleton& s);
+    std::unique_ptr<internal::Incremental> incremental_;
 };
 
 struct QualityMetrics {

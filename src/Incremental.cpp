@@ -1,0 +1,842 @@
+#include "Incremental.h"
+
+#include "transformable/Geometry.h"
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+#include <tbb/parallel_reduce.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+namespace transformable::internal {
+
+namespace {
+
+constexpr int kBrick = 8;                 // brick edge in voxels
+constexpr size_t kBrickVoxels = 512;      // at most kBrick^3 voxels a brick
+constexpr float kInf = std::numeric_limits<float>::infinity();
+
+inline uint64_t bit(size_t i) { return uint64_t(1) << i; }
+
+template <class F>
+inline void forEachBit(uint64_t m, F&& f) {
+    while (m) {
+        const int i = __builtin_ctzll(m);
+        f(size_t(i));
+        m &= m - 1;
+    }
+}
+
+// The squared distance from the point (sx, sy, sz) to the box [lo, hi], as nearestSites
+// computes a point site's distance: float rounding is monotone, so no voxel of the box lies
+// closer (in float) to the site than this bound.
+inline float boxDistance2(const float* lo, const float* hi, float sx, float sy, float sz) {
+    const float dx = std::max(std::max(lo[0] - sx, sx - hi[0]), 0.0f);
+    const float dy = std::max(std::max(lo[1] - sy, sy - hi[1]), 0.0f);
+    const float dz = std::max(std::max(lo[2] - sz, sz - hi[2]), 0.0f);
+    return dx * dx + dy * dy + dz * dz;
+}
+
+bool sameSite(const FloatSites& a, size_t i, const FloatSites& b) {
+    return a.ax[i] == b.ax[i] && a.ay[i] == b.ay[i] && a.az[i] == b.az[i] && a.dx[i] == b.dx[i] && a.dy[i] == b.dy[i] &&
+           a.dz[i] == b.dz[i] && a.inv[i] == b.inv[i];
+}
+
+bool sameCylinder(const Cylinder& a, const Cylinder& b) { return a.a == b.a && a.b == b.b && a.radius == b.radius; }
+
+bool sameTransform(const RigidTransform& a, const RigidTransform& b) {
+    return a.rotation == b.rotation && a.translation == b.translation;
+}
+
+// Sums of a parallel pass, in occupancy units (integers: the same on any thread count).
+struct Sums {
+    std::vector<uint64_t> inCyl, inTarget, pair;
+    uint64_t probes = 0;
+    explicit Sums(size_t n = 0) : inCyl(n, 0), inTarget(n, 0), pair(n * n, 0) {}
+    void add(const Sums& o) {
+        for (size_t i = 0; i < inCyl.size(); ++i) {
+            inCyl[i] += o.inCyl[i];
+            inTarget[i] += o.inTarget[i];
+        }
+        for (size_t i = 0; i < pair.size(); ++i) pair[i] += o.pair[i];
+        probes += o.probes;
+    }
+};
+
+}  // namespace
+
+// The pending update's undo record.
+struct Incremental::Journal {
+    bool pending = false;
+    std::vector<uint32_t> bricks;  // re-labelled bricks
+    std::vector<Relabel> changes;  // the voxels whose label changed
+    std::vector<uint64_t> mask;
+    std::vector<float> maxd, pbox;
+    std::vector<uint64_t> weight;
+    std::vector<Box3> bounds;
+    FloatSites sites;
+    std::vector<Cylinder> cylinders;
+    std::vector<RigidTransform> transforms;
+    std::vector<uint64_t> inCyl, inTarget, pair;
+    std::vector<char> active;
+    std::vector<std::pair<uint32_t, uint8_t>> surf;  // (brick-order voxel, old flag)
+    std::vector<uint32_t> version;                   // the parts' transform versions
+    std::vector<std::pair<size_t, PointCloud>> clouds;  // (part, old cloud)
+    std::vector<double> h;
+};
+
+Incremental::Incremental(const Config& config) : c_(config), n_(config.parts), j_(std::make_unique<Journal>()) {
+    if (!c_.source) throw std::invalid_argument("Incremental: no source solid");
+    if (n_ == 0 || n_ > 64) throw std::invalid_argument("Incremental: 1 to 64 parts");
+    const Solid& s = *c_.source;
+    const VoxelLattice& l = s.lattice;
+    if (l.count() > size_t(std::numeric_limits<int32_t>::max()) ||
+        (c_.target && c_.target->lattice.count() > size_t(std::numeric_limits<int32_t>::max())))
+        throw std::invalid_argument("Incremental: a lattice has more than 2^31 - 1 voxels");
+    const size_t bnx = size_t(l.nx + kBrick - 1) / kBrick, bny = size_t(l.ny + kBrick - 1) / kBrick,
+                 bnz = size_t(l.nz + kBrick - 1) / kBrick;
+    const size_t N = s.size();
+    std::vector<uint32_t> key(N), count(bnx * bny * bnz + 1, 0);
+    for (size_t v = 0; v < N; ++v) {
+        const auto c = l.ijk(s.voxel[v]);
+        key[v] = uint32_t((size_t(c[2] / kBrick) * bny + size_t(c[1] / kBrick)) * bnx + size_t(c[0] / kBrick));
+        ++count[key[v] + 1];
+    }
+    for (size_t b = 1; b < count.size(); ++b) count[b] += count[b - 1];
+    std::vector<uint32_t> fill(count.begin(), count.end() - 1);
+    bv_.resize(N);
+    for (size_t v = 0; v < N; ++v) bv_[fill[key[v]]++] = uint32_t(v);
+    start_.assign(1, 0);
+    for (size_t b = 0; b + 1 < count.size(); ++b)
+        if (count[b + 1] != count[b]) start_.push_back(count[b + 1]);
+    bx_.resize(N);
+    by_.resize(N);
+    bz_.resize(N);
+    bw_.resize(N);
+    for (size_t p = 0; p < N; ++p) {
+        bx_[p] = s.x[bv_[p]];
+        by_[p] = s.y[bv_[p]];
+        bz_[p] = s.z[bv_[p]];
+        bw_[p] = s.weight[bv_[p]];
+    }
+    const size_t B = bricks();
+    blo_.assign(3 * B, kInf);
+    bhi_.assign(3 * B, -kInf);
+    for (size_t b = 0; b < B; ++b)
+        for (uint32_t p = start_[b]; p < start_[b + 1]; ++p) {
+            const float q[3] = {bx_[p], by_[p], bz_[p]};
+            for (int a = 0; a < 3; ++a) {
+                blo_[3 * b + a] = std::min(blo_[3 * b + a], q[a]);
+                bhi_[3 * b + a] = std::max(bhi_[3 * b + a], q[a]);
+            }
+        }
+    posOf_.resize(N);
+    for (size_t p = 0; p < N; ++p) posOf_[bv_[p]] = uint32_t(p);
+    solidOf_.assign(l.count(), -1);
+    for (size_t v = 0; v < N; ++v) solidOf_[s.voxel[v]] = int32_t(v);
+    stamp_.assign(N, 0);
+    old_.assign(N, 0);
+    if (c_.surfaces) {
+        nearStamp_.assign(N, 0);
+        mx_.assign(N, 0.0f);
+        my_.assign(N, 0.0f);
+        mz_.assign(N, 0.0f);
+        movedVersion_.assign(N, 0);
+        version_.assign(n_, 0);
+    }
+}
+
+Incremental::~Incremental() = default;
+
+void Incremental::brickSummary(size_t b, const float* dist) {
+    uint64_t m = 0;
+    float d = 0.0f;
+    float* box = pbox_.data() + b * n_ * 6;
+    for (size_t i = 0; i < n_; ++i) {
+        box[6 * i + 0] = box[6 * i + 1] = box[6 * i + 2] = kInf;
+        box[6 * i + 3] = box[6 * i + 4] = box[6 * i + 5] = -kInf;
+    }
+    for (uint32_t p = start_[b]; p < start_[b + 1]; ++p) {
+        const size_t i = bl_[p];
+        m |= bit(i);
+        d = std::max(d, dist[p - start_[b]]);
+        float* q = box + 6 * i;
+        q[0] = std::min(q[0], bx_[p]);
+        q[1] = std::min(q[1], by_[p]);
+        q[2] = std::min(q[2], bz_[p]);
+        q[3] = std::max(q[3], bx_[p]);
+        q[4] = std::max(q[4], by_[p]);
+        q[5] = std::max(q[5], bz_[p]);
+    }
+    mask_[b] = m;
+    maxd_[b] = d;
+}
+
+// The boxes of the given labels from the bricks' boxes, as labelVoronoi makes them.
+void Incremental::updateBounds(uint64_t labels) {
+    const double hh = 0.5 * c_.source->lattice.h;
+    forEachBit(labels, [&](size_t i) {
+        lab_.bounds[i] = Box3();
+        if (lab_.weight[i] == 0) return;
+        float lo[3] = {kInf, kInf, kInf}, hi[3] = {-kInf, -kInf, -kInf};
+        for (size_t b = 0; b < bricks(); ++b) {
+            if (!(mask_[b] & bit(i))) continue;
+            const float* q = pbox_.data() + (b * n_ + i) * 6;
+            for (int a = 0; a < 3; ++a) {
+                lo[a] = std::min(lo[a], q[a]);
+                hi[a] = std::max(hi[a], q[3 + a]);
+            }
+        }
+        lab_.bounds[i].extend(Vec3(lo[0] - hh, lo[1] - hh, lo[2] - hh));
+        lab_.bounds[i].extend(Vec3(hi[0] + hh, hi[1] + hh, hi[2] + hh));
+    });
+}
+
+void Incremental::build(const std::vector<Site>& sites, const std::vector<Cylinder>& cylinders,
+                        const std::vector<RigidTransform>& transforms) {
+    const Solid& s = *c_.source;
+    const size_t N = s.size(), B = bricks();
+    sites_ = floatSites(sites);
+    cylinders_ = cylinders;
+    transforms_ = transforms;
+    lab_.label.assign(N, 0);
+    lab_.dense.assign(s.lattice.count(), 0);
+    lab_.weight.assign(n_, 0);
+    lab_.bounds.assign(n_, Box3());
+    bl_.assign(N, 0);
+    mask_.assign(B, 0);
+    maxd_.assign(B, 0.0f);
+    pbox_.assign(B * n_ * 6, 0.0f);
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, B, 8), [&](const tbb::blocked_range<size_t>& r) {
+        uint32_t lab[kBrickVoxels];
+        float best[kBrickVoxels];
+        for (size_t b = r.begin(); b != r.end(); ++b) {
+            const uint32_t p0 = start_[b], m = start_[b + 1] - p0;
+            nearestSites(bx_.data() + p0, by_.data() + p0, bz_.data() + p0, m, sites_, best, lab);
+            for (uint32_t k = 0; k < m; ++k) {
+                const uint32_t v = bv_[p0 + k];
+                bl_[p0 + k] = uint16_t(lab[k]);
+                lab_.label[v] = uint16_t(lab[k]);
+                lab_.dense[s.voxel[v]] = uint16_t(lab[k] + 1);
+            }
+            brickSummary(b, best);
+        }
+    });
+    for (size_t v = 0; v < N; ++v) lab_.weight[lab_.label[v]] += s.weight[v];
+    updateBounds(n_ == 64 ? ~uint64_t(0) : bit(n_) - 1);
+    if (c_.cylinders || c_.transforms) {
+        inCyl_.assign(n_, 0);
+        inTarget_.assign(n_, 0);
+        pair_.assign(n_ * n_, 0);
+        active_.assign(n_ * n_, 0);
+        std::vector<char> part(n_, 1), pair(n_ * n_, 0);
+        if (c_.transforms) {
+            std::vector<Box3> moved(n_);
+            for (size_t i = 0; i < n_; ++i) moved[i] = transformedBox(lab_.bounds[i], transforms_[i]);
+            for (size_t i = 0; i < n_; ++i)
+                for (size_t j = i + 1; j < n_; ++j) pair[i * n_ + j] = active_[i * n_ + j] = boxOverlapVolume(moved[i], moved[j]) > 0.0;
+        }
+        recomputeSums(part, pair);
+    }
+    if (c_.surfaces) {
+        surf_.assign(N, 0);
+        tbb::parallel_for(size_t(0), N, [&](size_t p) { surf_[p] = uint8_t(onPartSurface(bv_[p])); });
+        for (size_t i = 0; i < n_; ++i) version_[i] = ++versions_;
+        clouds_.assign(n_, PointCloud());
+        tbb::parallel_for(size_t(0), n_, [&](size_t i) { clouds_[i] = partCloud(i); });
+        h_.assign(n_ * (n_ - 1) / 2, -1.0);
+        std::vector<std::pair<size_t, size_t>> pairs;
+        for (size_t i = 0; i < n_; ++i)
+            for (size_t j = i + 1; j < n_; ++j) pairs.emplace_back(i, j);
+        tbb::parallel_for(size_t(0), pairs.size(), [&](size_t k) {
+            const PointCloud &a = clouds_[pairs[k].first], &b = clouds_[pairs[k].second];
+            h_[k] = a.x.empty() || b.x.empty() ? -1.0 : hausdorff(a, b);
+        });
+    }
+    built_ = true;
+}
+
+void Incremental::update(const std::vector<Site>& sites, const std::vector<Cylinder>& cylinders,
+                         const std::vector<RigidTransform>& transforms) {
+    if (sites.size() != n_) throw std::invalid_argument("Incremental: one site per part");
+    for (const Site& st : sites)
+        if (!(st.a == st.b)) throw std::invalid_argument("Incremental: point sites only");
+    if (c_.cylinders && cylinders.size() != n_) throw std::invalid_argument("Incremental: one cylinder per part");
+    if ((c_.transforms || c_.surfaces) && transforms.size() != n_)
+        throw std::invalid_argument("Incremental: one transform per part");
+    probes_ = 0;
+    if (!built_) {
+        build(sites, cylinders, transforms);
+        lastBricks_ = bricks();
+        lastRelabelled_ = c_.source->size();
+        return;
+    }
+    rollback();
+    Journal& j = *j_;
+    j.pending = true;
+    j.bricks.clear();
+    j.changes.clear();
+    j.mask.clear();
+    j.maxd.clear();
+    j.pbox.clear();
+    j.surf.clear();
+    j.clouds.clear();
+    j.weight = lab_.weight;
+    j.bounds = lab_.bounds;
+    j.sites = sites_;
+    j.cylinders = cylinders_;
+    j.transforms = transforms_;
+    j.inCyl = inCyl_;
+    j.inTarget = inTarget_;
+    j.pair = pair_;
+    j.active = active_;
+    j.h = h_;
+    j.version = version_;
+
+    const FloatSites fs = floatSites(sites);
+    uint64_t movedSites = 0, changed = 0;
+    for (size_t i = 0; i < n_; ++i) {
+        if (!sameSite(fs, i, sites_)) movedSites |= bit(i);
+        const bool cyl = c_.cylinders && !sameCylinder(cylinders[i], cylinders_[i]);
+        const bool tr = !transforms.empty() && !sameTransform(transforms[i], transforms_[i]);
+        if (cyl || tr) changed |= bit(i);
+    }
+    changed |= movedSites;
+    sites_ = fs;
+    cylinders_ = cylinders;
+    transforms_ = transforms;
+    std::vector<Relabel> changes;
+    ++epoch_;
+    relabel(fs, movedSites, changes);
+    lastRelabelled_ = changes.size();
+    updateSums(changed, changes);
+    updateSurfaces(changed, changes);
+}
+
+void Incremental::accept() {
+    Journal& j = *j_;
+    j.pending = false;
+    j.clouds.clear();
+}
+
+void Incremental::rollback() {
+    Journal& j = *j_;
+    if (!j.pending) return;
+    const Solid& s = *c_.source;
+    for (auto& c : j.clouds) clouds_[c.first] = std::move(c.second);
+    j.clouds.clear();
+    h_ = j.h;
+    for (auto it = j.surf.rbegin(); it != j.surf.rend(); ++it) surf_[it->first] = it->second;
+    inCyl_ = j.inCyl;
+    inTarget_ = j.inTarget;
+    pair_ = j.pair;
+    active_ = j.active;
+    version_ = j.version;
+    for (const Relabel& c : j.changes) {
+        bl_[posOf_[c.v]] = c.from;
+        lab_.label[c.v] = c.from;
+        lab_.dense[s.voxel[c.v]] = uint16_t(c.from + 1);
+    }
+    for (size_t t = 0; t < j.bricks.size(); ++t) {
+        const size_t b = j.bricks[t];
+        mask_[b] = j.mask[t];
+        maxd_[b] = j.maxd[t];
+        std::copy(j.pbox.begin() + long(t * n_ * 6), j.pbox.begin() + long((t + 1) * n_ * 6), pbox_.begin() + long(b * n_ * 6));
+    }
+    lab_.weight = j.weight;
+    lab_.bounds = j.bounds;
+    sites_ = j.sites;
+    cylinders_ = j.cylinders;
+    transforms_ = j.transforms;
+    j.pending = false;
+}
+
+// Re-labels the bricks where an owner can change: those holding a moved site's voxels, and
+// those some moved site's new position may come closer to than the brick's largest distance.
+uint64_t Incremental::relabel(const FloatSites& fs, uint64_t moved, std::vector<Relabel>& changes) {
+    const Solid& s = *c_.source;
+    const size_t B = bricks();
+    std::vector<size_t> movedList;
+    forEachBit(moved, [&](size_t i) { movedList.push_back(i); });
+    if (movedList.empty()) {
+        lastBricks_ = 0;
+        return 0;
+    }
+    std::vector<char> redo(B, 0);
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, B, 64), [&](const tbb::blocked_range<size_t>& r) {
+        for (size_t b = r.begin(); b != r.end(); ++b) {
+            bool again = (mask_[b] & moved) != 0;
+            for (size_t k = 0; !again && k < movedList.size(); ++k) {
+                const size_t m = movedList[k];
+                if (boxDistance2(&blo_[3 * b], &bhi_[3 * b], fs.ax[m], fs.ay[m], fs.az[m]) > maxd_[b]) continue;
+                forEachBit(mask_[b], [&](size_t own) { again = again || !fartherEverywhere(b, fs, m, own); });
+            }
+            redo[b] = again;
+        }
+    });
+    Journal& j = *j_;
+    for (size_t b = 0; b < B; ++b)
+        if (redo[b]) {
+            j.bricks.push_back(uint32_t(b));
+            j.mask.push_back(mask_[b]);
+            j.maxd.push_back(maxd_[b]);
+            j.pbox.insert(j.pbox.end(), pbox_.begin() + long(b * n_ * 6), pbox_.begin() + long((b + 1) * n_ * 6));
+        }
+    lastBricks_ = j.bricks.size();
+    std::vector<std::vector<Relabel>> found(j.bricks.size());
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, j.bricks.size(), 4), [&](const tbb::blocked_range<size_t>& r) {
+        uint32_t lab[kBrickVoxels];
+        float best[kBrickVoxels];
+        for (size_t t = r.begin(); t != r.end(); ++t) {
+            const size_t b = j.bricks[t];
+            const uint32_t p0 = start_[b], m = start_[b + 1] - p0;
+            nearestSites(bx_.data() + p0, by_.data() + p0, bz_.data() + p0, m, fs, best, lab);
+            for (uint32_t k = 0; k < m; ++k) {
+                if (lab[k] == bl_[p0 + k]) continue;
+                const uint32_t v = bv_[p0 + k];
+                found[t].push_back(Relabel{v, bl_[p0 + k], uint16_t(lab[k])});
+                bl_[p0 + k] = uint16_t(lab[k]);
+                lab_.label[v] = uint16_t(lab[k]);
+                lab_.dense[s.voxel[v]] = uint16_t(lab[k] + 1);
+            }
+            brickSummary(b, best);
+        }
+    });
+    uint64_t touched = 0;
+    for (const auto& f : found)
+        for (const Relabel& r : f) {
+            changes.push_back(r);
+            j.changes.push_back(r);
+            stamp_[r.v] = epoch_;
+            old_[r.v] = r.from;
+            lab_.weight[r.from] -= s.weight[r.v];
+            lab_.weight[r.to] += s.weight[r.v];
+            touched |= bit(r.from) | bit(r.to);
+        }
+    updateBounds(touched);
+    return touched;
+}
+
+// Whether every voxel of brick b lies farther (in float, as nearestSites computes it) from
+// site m than from site `own`: d2(v, m) - d2(v, own) is linear in v, so its least value on
+// the brick's box is at a corner; a margin covers float rounding (a few ulps of d2).
+bool Incremental::fartherEverywhere(size_t b, const FloatSites& fs, size_t m, size_t own) const {
+    const double mx = fs.ax[m], my = fs.ay[m], mz = fs.az[m], ox = fs.ax[own], oy = fs.ay[own], oz = fs.az[own];
+    double least = std::numeric_limits<double>::infinity(), largest = 0.0;
+    for (int c = 0; c < 8; ++c) {
+        const double x = c & 1 ? bhi_[3 * b] : blo_[3 * b], y = c & 2 ? bhi_[3 * b + 1] : blo_[3 * b + 1],
+                     z = c & 4 ? bhi_[3 * b + 2] : blo_[3 * b + 2];
+        const double dm = (x - mx) * (x - mx) + (y - my) * (y - my) + (z - mz) * (z - mz);
+        const double d0 = (x - ox) * (x - ox) + (y - oy) * (y - oy) + (z - oz) * (z - oz);
+        least = std::min(least, dm - d0);
+        largest = std::max(largest, std::max(dm, d0));
+    }
+    return least > 1e-5 * largest;
+}
+
+uint16_t Incremental::oldLabel(uint32_t v) const { return stamp_[v] == epoch_ ? old_[v] : lab_.label[v]; }
+
+void Incremental::updateSums(uint64_t changed, const std::vector<Relabel>& changes) {
+    if (!c_.cylinders && !c_.transforms) return;
+    std::vector<char> part(n_, 0), pair(n_ * n_, 0), delta(n_ * n_, 0);
+    for (size_t i = 0; i < n_; ++i) part[i] = (changed & bit(i)) != 0;
+    if (c_.transforms) {
+        std::vector<Box3> moved(n_);
+        for (size_t i = 0; i < n_; ++i) moved[i] = transformedBox(lab_.bounds[i], transforms_[i]);
+        for (size_t i = 0; i < n_; ++i)
+            for (size_t j = i + 1; j < n_; ++j) {
+                const size_t k = i * n_ + j;
+                const bool now = boxOverlapVolume(moved[i], moved[j]) > 0.0;
+                pair[k] = now && (part[i] || part[j] || !active_[k]);
+                delta[k] = now && !pair[k];
+                active_[k] = now;
+                if (!now) pair_[k] = 0;
+            }
+    }
+    deltaSums(part, delta, changes);
+    recomputeSums(part, pair);
+}
+
+// The sums of the flagged parts (cylinder, target) and pairs, from their voxels, as
+// measureParts computes them; the others are left as they are.
+void Incremental::recomputeSums(const std::vector<char>& part, const std::vector<char>& pair) {
+    const Solid& s = *c_.source;
+    const Labeling& lab = lab_;
+    const bool target = c_.target && c_.transforms;
+    std::vector<FloatCylinder> cyl(c_.cylinders ? n_ : 0);
+    for (size_t i = 0; i < cyl.size(); ++i) cyl[i] = floatCylinder(cylinders_[i]);
+    std::vector<LatticeMap> targetMap(target ? n_ : 0), pairMap(n_ * n_);
+    std::vector<IndexBox> partBox(n_);
+    std::vector<std::vector<uint16_t>> partners(n_);
+    uint64_t need = 0;
+    for (size_t i = 0; i < n_; ++i) {
+        partBox[i] = IndexBox::of(s.lattice, lab.bounds[i]);
+        if (target) targetMap[i] = LatticeMap::of(transforms_[i], c_.target->lattice);
+        if (part[i]) {
+            need |= bit(i);
+            if (c_.cylinders) inCyl_[i] = 0;
+            inTarget_[i] = 0;
+        }
+        for (size_t j = i + 1; j < n_; ++j)
+            if (pair[i * n_ + j]) {
+                partners[i].push_back(uint16_t(j));
+                pairMap[i * n_ + j] = LatticeMap::of(transforms_[i].then(transforms_[j].inverse()), s.lattice);
+                pair_[i * n_ + j] = 0;
+                need |= bit(i);
+            }
+    }
+    if (!need) return;
+    const IndexBox targetBox = target ? IndexBox::whole(c_.target->lattice) : IndexBox();
+    const Sums sums = tbb::parallel_reduce(
+        tbb::blocked_range<size_t>(0, bricks(), 16), Sums(n_),
+        [&](const tbb::blocked_range<size_t>& r, Sums acc) {
+            float X[kBrickVoxels], Y[kBrickVoxels], Z[kBrickVoxels];
+            uint16_t W[kBrickVoxels];
+            int32_t hit[kBrickVoxels];
+            for (size_t b = r.begin(); b != r.end(); ++b)
+                forEachBit(mask_[b] & need, [&](size_t i) {
+                    size_t m = 0;
+                    for (uint32_t p = start_[b]; p < start_[b + 1]; ++p) {
+                        if (bl_[p] != i) continue;
+                        X[m] = bx_[p];
+                        Y[m] = by_[p];
+                        Z[m] = bz_[p];
+                        W[m] = bw_[p];
+                        ++m;
+                    }
+                    if (part[i]) {
+                        if (c_.cylinders) acc.inCyl[i] += cylinderWeight(cyl[i], X, Y, Z, W, m);
+                        if (target) {
+                            targetMap[i].voxelsIn(X, Y, Z, m, targetBox, c_.target->lattice, hit);
+                            uint64_t in = 0;
+                            for (size_t v = 0; v < m; ++v)
+                                if (hit[v] >= 0) in += std::min<uint32_t>(W[v], c_.target->occupancy[size_t(hit[v])]);
+                            acc.inTarget[i] += in;
+                            acc.probes += m;
+                        }
+                    }
+                    if (partners[i].empty()) return;
+                    const ChunkBox box = chunkBox(X, Y, Z, m);
+                    for (uint16_t j : partners[i]) {
+                        const LatticeMap& map = pairMap[i * n_ + j];
+                        if (!mayHit(map, box, partBox[j])) continue;
+                        if (map.voxelsIn(X, Y, Z, m, partBox[j], s.lattice, hit) == 0) continue;
+                        uint64_t in = 0;
+                        for (size_t v = 0; v < m; ++v) {
+                            if (hit[v] < 0) continue;
+                            ++acc.probes;
+                            if (lab.dense[size_t(hit[v])] == j + 1) in += std::min<uint32_t>(W[v], s.occupancy[size_t(hit[v])]);
+                        }
+                        acc.pair[i * n_ + j] += in;
+                    }
+                });
+            return acc;
+        },
+        [](Sums a, const Sums& b) {
+            a.add(b);
+            return a;
+        });
+    for (size_t i = 0; i < n_; ++i) {
+        if (part[i]) {
+            if (c_.cylinders) inCyl_[i] = sums.inCyl[i];
+            inTarget_[i] = sums.inTarget[i];
+        }
+        for (size_t j = i + 1; j < n_; ++j)
+            if (pair[i * n_ + j]) pair_[i * n_ + j] = sums.pair[i * n_ + j];
+    }
+    probes_ += sums.probes;
+}
+
+namespace {
+
+// Calls f(X, Y, Z, W, m, first) for the given solid voxels in chunks of at most 2048, their
+// coordinates and weights gathered (first: the chunk's first index into `voxels`).
+template <class F>
+void forChunks(const Solid& s, const std::vector<uint32_t>& voxels, F&& f) {
+    constexpr size_t kChunkVoxels = 2048;
+    float X[kChunkVoxels], Y[kChunkVoxels], Z[kChunkVoxels];
+    uint16_t W[kChunkVoxels];
+    for (size_t c0 = 0; c0 < voxels.size(); c0 += kChunkVoxels) {
+        const size_t m = std::min(kChunkVoxels, voxels.size() - c0);
+        for (size_t k = 0; k < m; ++k) {
+            const uint32_t v = voxels[c0 + k];
+            X[k] = s.x[v];
+            Y[k] = s.y[v];
+            Z[k] = s.z[v];
+            W[k] = s.weight[v];
+        }
+        f(X, Y, Z, W, m, c0);
+    }
+}
+
+}  // namespace
+
+// Over part i's unrelabelled voxels that pair (i, j)'s map takes onto one of the lattice
+// voxels `targets`: the sum of min(weight, the target voxel's occupancy). The candidates
+// lie within a voxel's half diagonal of the target voxel mapped back.
+uint64_t Incremental::preimageSum(size_t i, size_t j, const std::vector<uint32_t>& targets) const {
+    const Solid& s = *c_.source;
+    const VoxelLattice& l = s.lattice;
+    const RigidTransform there = transforms_[i].then(transforms_[j].inverse());
+    const RigidTransform back = there.inverse();
+    const LatticeMap map = LatticeMap::of(there, l);
+    const IndexBox whole = IndexBox::whole(l);
+    const double reach = (0.8661 + 0.01) * l.h;  // a voxel's half diagonal, and room for float rounding
+    const int dim[3] = {l.nx, l.ny, l.nz};
+    // Part i's voxels map into this box (widened by a voxel): targets outside it have none.
+    Box3 reachable = transformedBox(lab_.bounds[i], there);
+    reachable.min -= Vec3(l.h);
+    reachable.max += Vec3(l.h);
+    const uint16_t want = uint16_t(i + 1);
+    std::vector<uint32_t> cand, onto;
+    for (uint32_t v : targets) {
+        const Vec3 q(s.x[v], s.y[v], s.z[v]);
+        if (!reachable.contains(q)) continue;
+        const size_t r = s.voxel[v];
+        const Vec3 p = back.apply(q);
+        int lo[3], hi[3];
+        for (int a = 0; a < 3; ++a) {
+            lo[a] = std::max(0, int(std::ceil((p[a] - reach - l.origin[a]) / l.h)));
+            hi[a] = std::min(dim[a] - 1, int(std::floor((p[a] + reach - l.origin[a]) / l.h)));
+        }
+        for (int z = lo[2]; z <= hi[2]; ++z)
+            for (int y = lo[1]; y <= hi[1]; ++y)
+                for (int x = lo[0]; x <= hi[0]; ++x) {
+                    const size_t idx = l.index(x, y, z);
+                    if (lab_.dense[idx] != want) continue;
+                    const Vec3 d = l.centre(x, y, z) - p;
+                    if (glm::dot(d, d) > reach * reach) continue;
+                    const int32_t sv = solidOf_[idx];
+                    if (stamp_[size_t(sv)] == epoch_) continue;
+                    cand.push_back(uint32_t(sv));
+                    onto.push_back(uint32_t(r));
+                }
+    }
+    uint64_t sum = 0;
+    int32_t hit[2048];
+    forChunks(s, cand, [&](const float* X, const float* Y, const float* Z, const uint16_t* W, size_t m, size_t c0) {
+        map.voxelsIn(X, Y, Z, m, whole, l, hit);
+        for (size_t k = 0; k < m; ++k)
+            if (hit[k] == int32_t(onto[c0 + k])) sum += std::min<uint32_t>(W[k], s.occupancy[onto[c0 + k]]);
+    });
+    return sum;
+}
+
+// The sums of the parts and pairs whose geometry stayed, moved by the relabelled voxels:
+// each relabelled voxel leaves its old part's sums and enters its new part's, and, as the
+// voxel a partner's voxels map onto, it changes that partner's pair sum (the partner's
+// voxels that map onto it are found by mapping it back). One task per part and per pair,
+// in parallel; each sums in integers, so the result is the same on any thread count.
+void Incremental::deltaSums(const std::vector<char>& part, const std::vector<char>& delta,
+                            const std::vector<Relabel>& changes) {
+    if (changes.empty()) return;
+    const Solid& s = *c_.source;
+    const VoxelLattice& l = s.lattice;
+    const bool target = c_.target && c_.transforms;
+    std::vector<std::vector<uint32_t>> left(n_), entered(n_);
+    for (const Relabel& c : changes) {
+        left[c.from].push_back(c.v);
+        entered[c.to].push_back(c.v);
+    }
+    struct Task {
+        size_t i, j;  // j == n_: part i's own sums
+    };
+    std::vector<Task> tasks;
+    for (size_t i = 0; i < n_; ++i) {
+        if (!part[i] && (c_.cylinders || target) && (!left[i].empty() || !entered[i].empty())) tasks.push_back({i, n_});
+        for (size_t j = i + 1; j < n_; ++j)
+            if (delta[i * n_ + j] && (!left[i].empty() || !entered[i].empty() || !left[j].empty() || !entered[j].empty()))
+                tasks.push_back({i, j});
+    }
+    std::vector<uint64_t> addCyl(tasks.size(), 0), subCyl(tasks.size(), 0), add(tasks.size(), 0), sub(tasks.size(), 0);
+    const IndexBox whole = IndexBox::whole(l);
+    tbb::parallel_for(size_t(0), tasks.size(), [&](size_t t) {
+        const size_t i = tasks[t].i, j = tasks[t].j;
+        int32_t hit[2048];
+        if (j == n_) {
+            const FloatCylinder cyl = c_.cylinders ? floatCylinder(cylinders_[i]) : FloatCylinder{};
+            const LatticeMap map = target ? LatticeMap::of(transforms_[i], c_.target->lattice) : LatticeMap();
+            const IndexBox targetBox = target ? IndexBox::whole(c_.target->lattice) : IndexBox();
+            for (int side = 0; side < 2; ++side)
+                forChunks(s, side ? entered[i] : left[i], [&](const float* X, const float* Y, const float* Z, const uint16_t* W, size_t m, size_t) {
+                    if (c_.cylinders) (side ? addCyl[t] : subCyl[t]) += cylinderWeight(cyl, X, Y, Z, W, m);
+                    if (!target) return;
+                    map.voxelsIn(X, Y, Z, m, targetBox, c_.target->lattice, hit);
+                    uint64_t in = 0;
+                    for (size_t k = 0; k < m; ++k)
+                        if (hit[k] >= 0) in += std::min<uint32_t>(W[k], c_.target->occupancy[size_t(hit[k])]);
+                    (side ? add[t] : sub[t]) += in;
+                });
+            return;
+        }
+        // As voxels of part i, mapped into part j (before the move for those that left, after
+        // it for those that entered).
+        const LatticeMap map = LatticeMap::of(transforms_[i].then(transforms_[j].inverse()), l);
+        for (int side = 0; side < 2; ++side)
+            forChunks(s, side ? entered[i] : left[i], [&](const float* X, const float* Y, const float* Z, const uint16_t* W, size_t m, size_t) {
+                map.voxelsIn(X, Y, Z, m, whole, l, hit);
+                uint64_t in = 0;
+                for (size_t k = 0; k < m; ++k) {
+                    if (hit[k] < 0) continue;
+                    const int32_t sv = solidOf_[size_t(hit[k])];
+                    if (sv < 0) continue;
+                    const uint16_t at = side ? lab_.label[size_t(sv)] : oldLabel(uint32_t(sv));
+                    if (at == j) in += std::min<uint32_t>(W[k], s.occupancy[size_t(hit[k])]);
+                }
+                (side ? add[t] : sub[t]) += in;
+            });
+        // As the voxels part i's unrelabelled voxels map onto.
+        sub[t] += preimageSum(i, j, left[j]);
+        add[t] += preimageSum(i, j, entered[j]);
+    });
+    for (size_t t = 0; t < tasks.size(); ++t) {
+        const size_t i = tasks[t].i, j = tasks[t].j;
+        if (j == n_) {
+            if (c_.cylinders) inCyl_[i] = inCyl_[i] + addCyl[t] - subCyl[t];
+            inTarget_[i] = inTarget_[i] + add[t] - sub[t];
+        } else {
+            pair_[i * n_ + j] = pair_[i * n_ + j] + add[t] - sub[t];
+        }
+    }
+}
+
+bool Incremental::onPartSurface(uint32_t v) const {
+    const Solid& s = *c_.source;
+    const VoxelLattice& l = s.lattice;
+    const long long off[6] = {1, -1, l.nx, -(long long)l.nx, (long long)l.nx * l.ny, -(long long)l.nx * l.ny};
+    const uint16_t mine = uint16_t(lab_.label[v] + 1);
+    const long long idx = s.voxel[v];
+    bool surface = false;
+    for (long long o : off) surface = surface || lab_.dense[size_t(idx + o)] != mine;
+    return surface;
+}
+
+// Part i's surface voxels moved by its transform, as the full evaluation makes them (in
+// brick order; the distance does not depend on the order), from the positions kept where the
+// transform did not change.
+PointCloud Incremental::partCloud(size_t i) {
+    std::vector<float> x, y, z;
+    const uint32_t version = version_[i];
+    for (size_t b = 0; b < bricks(); ++b) {
+        if (!(mask_[b] & bit(i))) continue;
+        for (uint32_t p = start_[b]; p < start_[b + 1]; ++p) {
+            if (bl_[p] != i || !surf_[p]) continue;
+            if (movedVersion_[p] != version) {
+                const Vec3 q = transforms_[i].apply(Vec3(bx_[p], by_[p], bz_[p]));
+                mx_[p] = float(q.x);
+                my_[p] = float(q.y);
+                mz_[p] = float(q.z);
+                movedVersion_[p] = version;
+            }
+            x.push_back(mx_[p]);
+            y.push_back(my_[p]);
+            z.push_back(mz_[p]);
+        }
+    }
+    return makePointCloud(x, y, z);
+}
+
+// The surface flags of the relabelled voxels and their neighbours; then the clouds of the
+// parts whose surface or transform changed, and the distances of their pairs.
+void Incremental::updateSurfaces(uint64_t changed, const std::vector<Relabel>& changes) {
+    if (!c_.surfaces) return;
+    const Solid& s = *c_.source;
+    const VoxelLattice& l = s.lattice;
+    const long long off[6] = {1, -1, l.nx, -(long long)l.nx, (long long)l.nx * l.ny, -(long long)l.nx * l.ny};
+    ++nearEpoch_;
+    // A voxel is in its part's surface list when its flag is set; a relabelled voxel leaves
+    // its old part's list and enters its new part's. The flags are found in parallel (the
+    // labels are final, the flags not yet written), the edits applied in order.
+    struct Edit {
+        uint32_t v;
+        uint8_t was, now;
+        uint16_t before, after;
+    };
+    std::vector<uint32_t> near;
+    near.reserve(changes.size() * 3);
+    auto note = [&](uint32_t v) {
+        if (nearStamp_[v] == nearEpoch_) return;
+        nearStamp_[v] = nearEpoch_;
+        near.push_back(v);
+    };
+    for (const Relabel& c : changes) {
+        note(c.v);
+        for (long long o : off) {
+            const int32_t u = solidOf_[size_t((long long)s.voxel[c.v] + o)];
+            if (u >= 0) note(uint32_t(u));
+        }
+    }
+    constexpr size_t kPer = 1024;
+    std::vector<std::vector<Edit>> edits((near.size() + kPer - 1) / kPer);
+    tbb::parallel_for(size_t(0), edits.size(), [&](size_t t) {
+        for (size_t k = t * kPer; k < std::min(near.size(), (t + 1) * kPer); ++k) {
+            const uint32_t v = near[k];
+            const Edit e{v, surf_[posOf_[v]], uint8_t(onPartSurface(v)), oldLabel(v), lab_.label[v]};
+            if (e.was != e.now || (e.before != e.after && (e.was || e.now))) edits[t].push_back(e);
+        }
+    });
+    for (const auto& list : edits)
+        for (const Edit& e : list) {
+            if (e.now != e.was) {
+                j_->surf.emplace_back(posOf_[e.v], e.was);
+                surf_[posOf_[e.v]] = e.now;
+            }
+            if (e.was) changed |= bit(e.before);
+            if (e.now) changed |= bit(e.after);
+        }
+    // Parts whose transform changed get a new version: their kept positions are stale.
+    for (size_t i = 0; i < n_; ++i)
+        if (!sameTransform(transforms_[i], j_->transforms[i])) version_[i] = ++versions_;
+    Journal& j = *j_;
+    std::vector<size_t> parts;
+    forEachBit(changed, [&](size_t i) { parts.push_back(i); });
+    std::vector<PointCloud> fresh(parts.size());
+    tbb::parallel_for(size_t(0), parts.size(), [&](size_t t) { fresh[t] = partCloud(parts[t]); });
+    for (size_t t = 0; t < parts.size(); ++t) {
+        j.clouds.emplace_back(parts[t], std::move(clouds_[parts[t]]));
+        clouds_[parts[t]] = std::move(fresh[t]);
+    }
+    std::vector<std::pair<size_t, size_t>> pairs;
+    std::vector<size_t> index;
+    for (size_t i = 0, k = 0; i < n_; ++i)
+        for (size_t jj = i + 1; jj < n_; ++jj, ++k)
+            if (changed & (bit(i) | bit(jj))) {
+                pairs.emplace_back(i, jj);
+                index.push_back(k);
+            }
+    tbb::parallel_for(size_t(0), pairs.size(), [&](size_t t) {
+        const PointCloud &a = clouds_[pairs[t].first], &b = clouds_[pairs[t].second];
+        h_[index[t]] = a.x.empty() || b.x.empty() ? -1.0 : hausdorff(a, b);
+    });
+}
+
+PartFigures Incremental::figures() const {
+    const Solid& s = *c_.source;
+    const double unit = s.lattice.voxelVolume() / kFullOccupancy;
+    PartFigures f;
+    f.sourceVolume = s.volume();
+    f.volume.assign(n_, 0.0);
+    f.inCylinder.assign(n_, 0.0);
+    f.outCylinder.assign(n_, 0.0);
+    f.inTarget.assign(n_, 0.0);
+    f.overlap.assign(n_ * n_, 0.0);
+    for (size_t i = 0; i < n_; ++i) f.volume[i] = double(lab_.weight[i]) * unit;
+    if (!c_.cylinders && !c_.transforms) return f;
+    for (size_t i = 0; i < n_; ++i) {
+        if (c_.cylinders) {
+            f.inCylinder[i] = double(inCyl_[i]) * unit;
+            f.outCylinder[i] = f.volume[i] - f.inCylinder[i];
+        }
+        f.inTarget[i] = double(inTarget_[i]) * unit;
+    }
+    for (size_t i = 0; i < n_; ++i)
+        for (size_t j = i + 1; j < n_; ++j) f.overlap[i * n_ + j] = f.overlap[j * n_ + i] = double(pair_[i * n_ + j]) * unit;
+    f.probes = probes_;
+    return f;
+}
+
+}  // namespace transformable::internal

@@ -1,0 +1,128 @@
+// Incremental.h (internal): the exact objective's figures, kept across annealer moves
+// (issue 15; docs/design.md, "Incremental evaluation").
+//
+// In: the source solid (and the target model), then per move the parts' point sites,
+// cylinders and transforms. Out: what a full evaluation computes from them — the Voronoi
+// labeling (labelVoronoi), the part figures (measureParts, exact mode) and the Hausdorff
+// distance of each pair of moved part surfaces (Q5) — equal to it bit for bit. A move
+// changes a few parts' geometry; update() re-labels only the 8^3 voxel bricks where an
+// owner can change (a changed site's bound against the brick's largest distance), updates
+// the volumes, boxes and the unchanged parts' and pairs' sums from the relabelled voxels
+// alone, recomputes the sums of the parts whose geometry changed, and rebuilds only the
+// surface clouds that changed. accept() keeps the last update; an update() that follows
+// without accept() first rolls the last one back, so the state is always one accepted
+// state plus at most one candidate. Preconditions: point sites (a == b), at most 64 parts,
+// a lattice of fewer than 2^31 voxels with a one-voxel empty border.
+#pragma once
+
+#include "PartProbes.h"
+#include "transformable/Objective.h"
+#include "transformable/Volume.h"
+
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+namespace transformable::internal {
+
+class Incremental {
+public:
+    struct Config {
+        const Solid* source = nullptr;
+        const Solid* target = nullptr;  // the target model, for the parts' volume in it (may be null)
+        size_t parts = 0;               // labels: one site per part
+        bool cylinders = false;         // keep Q1's sums (per part inside its cylinder)
+        bool transforms = false;        // keep Q2's pair sums and Q3's target sums
+        bool surfaces = false;          // keep Q5's surface clouds and pair distances
+    };
+    explicit Incremental(const Config& config);
+    ~Incremental();
+    Incremental(const Incremental&) = delete;
+    Incremental& operator=(const Incremental&) = delete;
+
+    // Moves the state to these sites, cylinders and transforms (cylinders empty without
+    // Config::cylinders, transforms empty without Config::transforms and Config::surfaces).
+    // The first call builds everything and counts as accepted.
+    void update(const std::vector<Site>& sites, const std::vector<Cylinder>& cylinders,
+                const std::vector<RigidTransform>& transforms);
+    void accept();  // keeps the last update
+
+    const Labeling& labeling() const { return lab_; }
+    // measureParts' figures (exact mode) for the labeling, cylinders, transforms and target;
+    // `probes` counts the probes this update made.
+    PartFigures figures() const;
+    // Per pair i < j, in the order (0, 1), (0, 2), .., (1, 2), ..: the Hausdorff distance of
+    // the two parts' surfaces moved by their transforms, or -1 when either part is empty.
+    const std::vector<double>& pairDistances() const { return h_; }
+    size_t bricks() const { return start_.size() - 1; }
+    size_t bricksRelabelled() const { return lastBricks_; }  // by the last update
+    size_t voxelsRelabelled() const { return lastRelabelled_; }
+
+private:
+    struct Relabel {
+        uint32_t v;     // solid voxel
+        uint16_t from;  // old label
+        uint16_t to;    // new label
+    };
+    struct Journal;
+
+    void build(const std::vector<Site>& sites, const std::vector<Cylinder>& cylinders,
+               const std::vector<RigidTransform>& transforms);
+    void rollback();
+    uint64_t relabel(const FloatSites& sites, uint64_t moved, std::vector<Relabel>& changes);
+    void brickSummary(size_t b, const float* dist);
+    void updateBounds(uint64_t labels);
+    void updateSums(uint64_t changed, const std::vector<Relabel>& changes);
+    void recomputeSums(const std::vector<char>& part, const std::vector<char>& pair);
+    void deltaSums(const std::vector<char>& part, const std::vector<char>& pair, const std::vector<Relabel>& changes);
+    uint64_t preimageSum(size_t i, size_t j, const std::vector<uint32_t>& targets) const;
+    void updateSurfaces(uint64_t changed, const std::vector<Relabel>& changes);
+    bool onPartSurface(uint32_t v) const;
+    PointCloud partCloud(size_t part);
+    uint16_t oldLabel(uint32_t v) const;  // before the pending update
+    bool fartherEverywhere(size_t brick, const FloatSites& sites, size_t moved, size_t own) const;
+
+    Config c_;
+    size_t n_ = 0;
+    // Bricks: the solid's voxels sorted by 8^3 brick (lattice order inside one), with their
+    // coordinates, weights and solid indices; per brick its voxel box.
+    std::vector<uint32_t> start_, bv_;
+    std::vector<float> bx_, by_, bz_;
+    std::vector<uint16_t> bw_;
+    std::vector<float> blo_, bhi_;  // 3 per brick
+    std::vector<int32_t> solidOf_;  // per lattice voxel: its solid voxel, or -1
+    // The state: labels in brick order (and each voxel's place in it), per brick the labels
+    // present, the largest squared site distance and each label's box (6 floats per label,
+    // n per brick).
+    Labeling lab_;
+    std::vector<uint16_t> bl_;
+    std::vector<uint32_t> posOf_;
+    std::vector<uint64_t> mask_;
+    std::vector<float> maxd_, pbox_;
+    FloatSites sites_;
+    std::vector<Cylinder> cylinders_;
+    std::vector<RigidTransform> transforms_;
+    std::vector<uint64_t> inCyl_, inTarget_, pair_;  // occupancy units, pair row-major i < j
+    std::vector<char> active_;                       // pair i < j: moved boxes overlap
+    std::vector<uint8_t> surf_;                      // per voxel (brick order): on its part's surface
+    // Per voxel (in brick order): its position moved by its part's transform, valid when
+    // movedVersion_ equals the part's version_ (a new number whenever that transform changes).
+    std::vector<float> mx_, my_, mz_;
+    std::vector<uint32_t> movedVersion_, version_;
+    uint32_t versions_ = 0;
+    std::vector<PointCloud> clouds_;
+    std::vector<double> h_;
+    // The pending update's undo record, and the relabelled voxels' old labels (valid where
+    // stamp_ equals epoch_).
+    std::unique_ptr<Journal> j_;
+    std::vector<uint32_t> stamp_;
+    std::vector<uint16_t> old_;
+    uint32_t epoch_ = 0;
+    std::vector<uint32_t> nearStamp_;  // voxels whose surface flag this update checked
+    uint32_t nearEpoch_ = 0;
+    bool built_ = false;
+    size_t lastBricks_ = 0, lastRelabelled_ = 0;
+    uint64_t probes_ = 0;
+};
+
+}  // namespace transformable::internal

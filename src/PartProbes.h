@@ -1,0 +1,52 @@
+// PartProbes.h (internal): the exact mode's per-voxel arithmetic (nearest sites, cylinder
+// tests, chunk culling), shared by labelVoronoi / measureParts and the incremental
+// evaluation (Incremental.h), so that both give every voxel the same float results. Every
+// file that calls these is compiled with -ffp-contract=off (CMakeLists.txt).
+#pragma once
+
+#include "LatticeSampling.h"
+#include "transformable/Volume.h"
+
+#include <cstddef>
+#include <cstdint>
+
+namespace transformable::internal {
+
+// The volume of the intersection of two boxes (0 when either is empty).
+double boxOverlapVolume(const Box3& a, const Box3& b);
+
+// Sites as float structure of arrays (a point site has inv = 0; a segment runs from a by d,
+// with inv = 1 / |d|^2).
+struct FloatSites {
+    std::vector<float> ax, ay, az, dx, dy, dz, inv;
+    size_t size() const { return ax.size(); }
+};
+FloatSites floatSites(const std::vector<Site>& sites);
+
+// For m points, the nearest of the sites (the lowest index on ties): its index in lab, the
+// squared distance in best.
+void nearestSites(const float* X, const float* Y, const float* Z, size_t m, const FloatSites& s, float* best,
+                  uint32_t* lab);
+
+// A cylinder in float: start a, axis d, 1/|d|^2, radius^2.
+struct FloatCylinder {
+    float ax, ay, az, dx, dy, dz, inv, r2;
+};
+FloatCylinder floatCylinder(const Cylinder& c);
+
+// The weight of m voxels (X, Y, Z, weights W) inside the cylinder c (m <= 2048).
+uint32_t cylinderWeight(const FloatCylinder& c, const float* X, const float* Y, const float* Z, const uint16_t* W,
+                        size_t m);
+
+constexpr size_t kCullChunk = 128;  // voxels whose joint box is tested before they are mapped
+
+// The box of m > 0 points.
+struct ChunkBox {
+    float lo[3], hi[3];
+};
+ChunkBox chunkBox(const float* X, const float* Y, const float* Z, size_t m);
+
+// Whether a point of `box` can map into the voxel box `to` (never false when one does).
+bool mayHit(const LatticeMap& map, const ChunkBox& box, const IndexBox& to);
+
+}  // namespace transformable::internal
