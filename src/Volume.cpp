@@ -363,6 +363,7 @@ struct ProbePlan {
     std::vector<internal::IndexBox> partBox;
     internal::IndexBox targetBox;
     std::vector<internal::FloatCylinder> cylinders;
+    std::vector<ChunkBox> cylinderBox;  // each cylinder's box, widened by a voxel
 };
 
 // Which pairs can overlap at all. V(Ti(Pi) ∩ Tj(Pj)) is symmetric: probe i < j only,
@@ -390,8 +391,15 @@ ProbePlan planProbes(const PartQuery& q, const std::vector<Box3>& moverBox) {
             }
         }
     plan.cylinders.resize(cyl ? n : 0);
+    plan.cylinderBox.resize(cyl ? n : 0);
     for (size_t i = 0; cyl && i < n; ++i) {
         plan.cylinders[i] = internal::floatCylinder(q.cylinders[i]);
+        const Box3 b = cylinderBox(q.cylinders[i]);
+        ChunkBox& cb = plan.cylinderBox[i];
+        for (int a = 0; a < 3; ++a) {
+            cb.lo[a] = float(b.min[a] - s.lattice.h);
+            cb.hi[a] = float(b.max[a] + s.lattice.h);
+        }
     }
     return plan;
 }
@@ -415,7 +423,6 @@ void probeRun(const PartQuery& q, const ProbePlan& plan, uint16_t i, size_t r0, 
     const float* Y = s.y.data() + r0;
     const float* Z = s.z.data() + r0;
     const uint16_t* W = s.weight.data() + r0;
-    if (cyl) acc.inCyl[i] += cylinderWeight(plan.cylinders[i], X, Y, Z, W, m);
     if (moved && q.target) {
         // Nearest-voxel occupancy: the lattices share their phase (Voxelize alignTo).
         plan.targetMap[i].voxelsIn(X, Y, Z, m, plan.targetBox, q.target->lattice, hit);
@@ -425,12 +432,20 @@ void probeRun(const PartQuery& q, const ProbePlan& plan, uint16_t i, size_t r0, 
         acc.inTarget[i] += in;
         acc.probes += m;
     }
-    if (!moved) return;
-    // In chunks: a chunk whose box maps clear of a partner's voxel box cannot hit it, so
-    // it is not mapped at all (most chunks, as transformed parts overlap little).
+    if (!cyl && !moved) return;
+    // In chunks: a chunk clear of the cylinder's box (widened by a voxel) has no voxel inside
+    // it, and one whose box maps clear of a partner's voxel box cannot hit it, so neither is
+    // tested voxel by voxel (most chunks: cylinders are thin, transformed parts overlap little).
     for (size_t c0 = 0; c0 < m; c0 += kCullChunk) {
         const size_t cm = std::min(kCullChunk, m - c0);
         const ChunkBox box = chunkBox(X + c0, Y + c0, Z + c0, cm);
+        if (cyl) {
+            const ChunkBox& cb = plan.cylinderBox[i];
+            bool clear = false;
+            for (int a = 0; a < 3; ++a) clear = clear || box.hi[a] < cb.lo[a] || box.lo[a] > cb.hi[a];
+            if (!clear) acc.inCyl[i] += cylinderWeight(plan.cylinders[i], X + c0, Y + c0, Z + c0, W + c0, cm);
+        }
+        if (!moved) continue;
         for (uint16_t j : plan.partners[i]) {
             const internal::LatticeMap& map = plan.pairMap[size_t(i) * n + j];
             if (!mayHit(map, box, plan.partBox[j])) continue;
