@@ -506,14 +506,23 @@ double Objective::q5(const Labeling& lab, const std::vector<RigidTransform>& tra
             if (surface) found[b][lab.label[v]].push_back(uint32_t(v));
         }
     });
-    std::vector<std::vector<Vec3>> moved(n);
-    tbb::parallel_for(size_t(0), n, [&](size_t i) {
-        for (size_t b = 0; b < blocks; ++b)
-            for (uint32_t v : found[b][i])
-                moved[i].push_back(transforms[i].apply(Vec3(source_.x[v], source_.y[v], source_.z[v])));
-    });
+    // Each part's surface moved by Ti, as float coordinates (what makePointCloud keeps).
     std::vector<PointCloud> clouds(n);
-    tbb::parallel_for(size_t(0), n, [&](size_t i) { clouds[i] = makePointCloud(moved[i]); });
+    tbb::parallel_for(size_t(0), n, [&](size_t i) {
+        size_t count = 0;
+        for (size_t b = 0; b < blocks; ++b) count += found[b][i].size();
+        std::vector<float> x(count), y(count), z(count);
+        size_t k = 0;
+        for (size_t b = 0; b < blocks; ++b)
+            for (uint32_t v : found[b][i]) {
+                const Vec3 p = transforms[i].apply(Vec3(source_.x[v], source_.y[v], source_.z[v]));
+                x[k] = float(p.x);
+                y[k] = float(p.y);
+                z[k] = float(p.z);
+                ++k;
+            }
+        clouds[i] = makePointCloud(x, y, z);
+    });
     std::vector<std::pair<size_t, size_t>> pairs;
     for (size_t i = 0; i < n; ++i)
         for (size_t j = i + 1; j < n; ++j) pairs.emplace_back(i, j);
