@@ -97,6 +97,7 @@ Incremental::Incremental(const Config& config) : c_(config), n_(config.parts), j
     if (l.count() > size_t(std::numeric_limits<int32_t>::max()) ||
         (c_.target && c_.target->lattice.count() > size_t(std::numeric_limits<int32_t>::max())))
         throw std::invalid_argument("Incremental: a lattice has more than 2^31 - 1 voxels");
+    if (touchesBorder(s)) throw std::invalid_argument("Incremental: the source touches its lattice's border");
     const size_t bnx = size_t(l.nx + kBrick - 1) / kBrick, bny = size_t(l.ny + kBrick - 1) / kBrick,
                  bnz = size_t(l.nz + kBrick - 1) / kBrick;
     const size_t N = s.size();
@@ -245,7 +246,7 @@ void Incremental::build(const std::vector<Site>& sites, const std::vector<Cylind
     if (c_.surfaces) {
         surf_.assign(N, 0);
         tbb::parallel_for(size_t(0), N, [&](size_t p) { surf_[p] = uint8_t(onPartSurface(bv_[p])); });
-        for (size_t i = 0; i < n_; ++i) version_[i] = ++versions_;
+        for (size_t i = 0; i < n_; ++i) version_[i] = nextVersion();
         clouds_.assign(n_, PointCloud());
         tbb::parallel_for(size_t(0), n_, [&](size_t i) { clouds_[i] = partCloud(i); });
         h_.assign(n_ * (n_ - 1) / 2, -1.0);
@@ -310,7 +311,10 @@ void Incremental::update(const std::vector<Site>& sites, const std::vector<Cylin
     cylinders_ = cylinders;
     transforms_ = transforms;
     std::vector<Relabel> changes;
-    ++epoch_;
+    if (++epoch_ == 0) {  // wrapped: no stamp may match an old epoch
+        std::fill(stamp_.begin(), stamp_.end(), 0);
+        epoch_ = 1;
+    }
     relabel(fs, movedSites, changes);
     lastRelabelled_ = changes.size();
     updateSums(changed, changes);
@@ -356,7 +360,8 @@ void Incremental::rollback() {
 }
 
 // Re-labels the bricks where an owner can change: those holding a moved site's voxels, and
-// those some moved site's new position may come closer to than the brick's largest distance.
+// those some moved site's new position may come closer to than the brick's largest distance,
+// unless the brick's corners all lie on each present owner's side of the bisector.
 uint64_t Incremental::relabel(const FloatSites& fs, uint64_t moved, std::vector<Relabel>& changes) {
     const Solid& s = *c_.source;
     const size_t B = bricks();
@@ -438,6 +443,16 @@ bool Incremental::fartherEverywhere(size_t b, const FloatSites& fs, size_t m, si
     return least > 1e-5 * largest;
 }
 
+// A version number no kept position carries (never 0; on wrapping, every kept position is
+// dropped, so no part's old number matches any).
+uint32_t Incremental::nextVersion() {
+    if (++versions_ == 0) {
+        std::fill(movedVersion_.begin(), movedVersion_.end(), 0);
+        versions_ = 1;
+    }
+    return versions_;
+}
+
 uint16_t Incremental::oldLabel(uint32_t v) const { return stamp_[v] == epoch_ ? old_[v] : lab_.label[v]; }
 
 void Incremental::updateSums(uint64_t changed, const std::vector<Relabel>& changes) {
@@ -490,7 +505,6 @@ void Incremental::recomputeSums(const std::vector<char>& part, const std::vector
             }
     }
     if (!need) return;
-    const IndexBox targetBox = target ? IndexBox::whole(c_.target->lattice) : IndexBox();
     const Sums sums = tbb::parallel_reduce(
         tbb::blocked_range<size_t>(0, bricks(), 16), Sums(n_),
         [&](const tbb::blocked_range<size_t>& r, Sums acc) {
@@ -511,11 +525,7 @@ void Incremental::recomputeSums(const std::vector<char>& part, const std::vector
                     if (part[i]) {
                         if (c_.cylinders) acc.inCyl[i] += cylinderWeight(cyl[i], X, Y, Z, W, m);
                         if (target) {
-                            targetMap[i].voxelsIn(X, Y, Z, m, targetBox, c_.target->lattice, hit);
-                            uint64_t in = 0;
-                            for (size_t v = 0; v < m; ++v)
-                                if (hit[v] >= 0) in += std::min<uint32_t>(W[v], c_.target->occupancy[size_t(hit[v])]);
-                            acc.inTarget[i] += in;
+                            acc.inTarget[i] += targetWeight(targetMap[i], X, Y, Z, W, m, *c_.target, hit);
                             acc.probes += m;
                         }
                     }
@@ -524,14 +534,7 @@ void Incremental::recomputeSums(const std::vector<char>& part, const std::vector
                     for (uint16_t j : partners[i]) {
                         const LatticeMap& map = pairMap[i * n_ + j];
                         if (!mayHit(map, box, partBox[j])) continue;
-                        if (map.voxelsIn(X, Y, Z, m, partBox[j], s.lattice, hit) == 0) continue;
-                        uint64_t in = 0;
-                        for (size_t v = 0; v < m; ++v) {
-                            if (hit[v] < 0) continue;
-                            ++acc.probes;
-                            if (lab.dense[size_t(hit[v])] == j + 1) in += std::min<uint32_t>(W[v], s.occupancy[size_t(hit[v])]);
-                        }
-                        acc.pair[i * n_ + j] += in;
+                        acc.pair[i * n_ + j] += pairWeight(map, X, Y, Z, W, m, partBox[j], s, lab, j, hit, acc.probes);
                     }
                 });
             return acc;
@@ -660,16 +663,10 @@ void Incremental::deltaSums(const std::vector<char>& part, const std::vector<cha
         if (j == n_) {
             const FloatCylinder cyl = c_.cylinders ? floatCylinder(cylinders_[i]) : FloatCylinder{};
             const LatticeMap map = target ? LatticeMap::of(transforms_[i], c_.target->lattice) : LatticeMap();
-            const IndexBox targetBox = target ? IndexBox::whole(c_.target->lattice) : IndexBox();
             for (int side = 0; side < 2; ++side)
                 forChunks(s, side ? entered[i] : left[i], [&](const float* X, const float* Y, const float* Z, const uint16_t* W, size_t m, size_t) {
                     if (c_.cylinders) (side ? addCyl[t] : subCyl[t]) += cylinderWeight(cyl, X, Y, Z, W, m);
-                    if (!target) return;
-                    map.voxelsIn(X, Y, Z, m, targetBox, c_.target->lattice, hit);
-                    uint64_t in = 0;
-                    for (size_t k = 0; k < m; ++k)
-                        if (hit[k] >= 0) in += std::min<uint32_t>(W[k], c_.target->occupancy[size_t(hit[k])]);
-                    (side ? add[t] : sub[t]) += in;
+                    if (target) (side ? add[t] : sub[t]) += targetWeight(map, X, Y, Z, W, m, *c_.target, hit);
                 });
             return;
         }
@@ -747,7 +744,10 @@ void Incremental::updateSurfaces(uint64_t changed, const std::vector<Relabel>& c
     const Solid& s = *c_.source;
     const VoxelLattice& l = s.lattice;
     const long long off[6] = {1, -1, l.nx, -(long long)l.nx, (long long)l.nx * l.ny, -(long long)l.nx * l.ny};
-    ++nearEpoch_;
+    if (++nearEpoch_ == 0) {
+        std::fill(nearStamp_.begin(), nearStamp_.end(), 0);
+        nearEpoch_ = 1;
+    }
     // A voxel is in its part's surface list when its flag is set; a relabelled voxel leaves
     // its old part's list and enters its new part's. The flags are found in parallel (the
     // labels are final, the flags not yet written), the edits applied in order.
@@ -790,7 +790,7 @@ void Incremental::updateSurfaces(uint64_t changed, const std::vector<Relabel>& c
         }
     // Parts whose transform changed get a new version: their kept positions are stale.
     for (size_t i = 0; i < n_; ++i)
-        if (!sameTransform(transforms_[i], j_->transforms[i])) version_[i] = ++versions_;
+        if (!sameTransform(transforms_[i], j_->transforms[i])) version_[i] = nextVersion();
     Journal& j = *j_;
     std::vector<size_t> parts;
     forEachBit(changed, [&](size_t i) { parts.push_back(i); });

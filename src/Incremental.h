@@ -49,7 +49,7 @@ public:
 
     const Labeling& labeling() const { return lab_; }
     // measureParts' figures (exact mode) for the labeling, cylinders, transforms and target;
-    // `probes` counts the probes this update made.
+    // `probes` counts the probes of the parts and pairs this update recomputed.
     PartFigures figures() const;
     // Per pair i < j, in the order (0, 1), (0, 2), .., (1, 2), ..: the Hausdorff distance of
     // the two parts' surfaces moved by their transforms, or -1 when either part is empty.
@@ -81,6 +81,7 @@ private:
     PointCloud partCloud(size_t part);
     uint16_t oldLabel(uint32_t v) const;  // before the pending update
     bool fartherEverywhere(size_t brick, const FloatSites& sites, size_t moved, size_t own) const;
+    uint32_t nextVersion();
 
     Config c_;
     size_t n_ = 0;

@@ -97,6 +97,17 @@ inline int forEachFaceNeighbour(const VoxelLattice& l, size_t idx, F&& f) {
     return outside;
 }
 
+// Whether some occupied voxel lies on the lattice's outermost layer (where a face neighbour
+// would fall off the lattice): the surface tests that read neighbours unchecked need none.
+inline bool touchesBorder(const Solid& s) {
+    const VoxelLattice& l = s.lattice;
+    for (size_t v = 0; v < s.size(); ++v) {
+        const auto c = l.ijk(s.voxel[v]);
+        if (c[0] == 0 || c[1] == 0 || c[2] == 0 || c[0] == l.nx - 1 || c[1] == l.ny - 1 || c[2] == l.nz - 1) return true;
+    }
+    return false;
+}
+
 // A surface voxel of a solid: occupied voxel v is less than half inside, or a face neighbour
 // is (or lies off the lattice).
 inline bool onSurface(const Solid& s, size_t v) {

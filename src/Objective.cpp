@@ -53,7 +53,7 @@ size_t scatterStride(size_t n) {
     return s % n == 0 ? 1 : s;
 }
 
-constexpr size_t kChunk = 16;
+constexpr size_t kFirst = 16;  // scattered points of B tried before its cells
 constexpr size_t kSeeds = 32;  // scattered points searched first, to lift the running max early
 
 // The squared distance from p to each cell's box (0 inside), in float. Rounding is monotone,
@@ -91,7 +91,7 @@ float cellNearest(const PointCloud& B, size_t c, float px, float py, float pz, s
 float nearestBelow(const PointCloud& B, float px, float py, float pz, float cmax, float hit[3], float* lb) {
     const size_t nb = B.cx.size();
     float cmin = std::numeric_limits<float>::infinity();
-    for (size_t j = 0; j < std::min(kChunk, B.x.size()); ++j) {
+    for (size_t j = 0; j < std::min(kFirst, B.x.size()); ++j) {
         const float dx = B.x[j] - px, dy = B.y[j] - py, dz = B.z[j] - pz;
         const float d = dx * dx + dy * dy + dz * dz;
         if (d < cmax) {
@@ -102,7 +102,7 @@ float nearestBelow(const PointCloud& B, float px, float py, float pz, float cmax
         }
         cmin = std::min(cmin, d);
     }
-    if (nb <= kChunk) return cmin;
+    if (nb <= kFirst) return cmin;
     const size_t nc = B.lox.size();
     cellBounds(B, px, py, pz, lb);
     constexpr float kSafe = 1.0f - 1e-5f;  // bounds are exact lower bounds; this only widens the search
@@ -161,9 +161,9 @@ float directed2(const PointCloud& A, const PointCloud& B, float floor2) {
     return cmax;
 }
 
-// Sorts the points (px, py, pz) into the non-empty cells of a grid over their box, about
-// eight points a cell along a cube's worth of cells (stable: points keep their order in a
-// cell).
+// Sorts the points (px, py, pz) into the non-empty cells of a grid of cubes over their box,
+// n / 8 cubes if the box were a cube (surfaces fill few of them, so a cell holds more; stable:
+// points keep their order in a cell).
 void makeCells(PointCloud& c, const std::vector<float>& px, const std::vector<float>& py, const std::vector<float>& pz) {
     const size_t n = px.size();
     c.start.assign(1, 0);
@@ -265,6 +265,8 @@ Objective::Objective(const Solid& source, const Solid* target, const Skeleton& t
     : source_(source), targetSolid_(target), target_(targetSkeleton), plane_(plane), ds_(ds), options_(options) {
     bones_ = realBones(target_);
     if (bones_.empty()) throw std::invalid_argument("Objective: the skeleton has no real bone");
+    if ((options_.terms & TermQ5) && internal::touchesBorder(source))
+        throw std::invalid_argument("Objective: the source touches its lattice's border (voxelize with padding)");
     if ((options_.terms & TermQ6) && options_.weights.w6 > 0.0 && bones_.size() < 256) {
         field_ = std::make_shared<internal::TargetField>(
             internal::makeTargetField(source.lattice.h, target, target_, bones_, 0.25));

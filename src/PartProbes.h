@@ -38,6 +38,18 @@ FloatCylinder floatCylinder(const Cylinder& c);
 uint32_t cylinderWeight(const FloatCylinder& c, const float* X, const float* Y, const float* Z, const uint16_t* W,
                         size_t m);
 
+// Q3's probe: m voxels (X, Y, Z, weights W) mapped by `map` into the target's lattice, the
+// sum of min(weight, the target's occupancy at the nearest voxel) (hit: scratch for m).
+uint64_t targetWeight(const LatticeMap& map, const float* X, const float* Y, const float* Z, const uint16_t* W,
+                      size_t m, const Solid& target, int32_t* hit);
+
+// Q2's probe: m voxels of part i mapped by `map` (T_j^-1 T_i into the source lattice, within
+// `box`), the sum of min(weight, occupancy) over those landing on a voxel labelled j; adds
+// the hits to `probes` (hit: scratch for m).
+uint64_t pairWeight(const LatticeMap& map, const float* X, const float* Y, const float* Z, const uint16_t* W,
+                    size_t m, const IndexBox& box, const Solid& source, const Labeling& labeling, size_t j,
+                    int32_t* hit, uint64_t& probes);
+
 constexpr size_t kCullChunk = 128;  // voxels whose joint box is tested before they are mapped
 
 // The box of m > 0 points.

@@ -326,6 +326,29 @@ bool internal::mayHit(const LatticeMap& map, const ChunkBox& box, const IndexBox
     return true;
 }
 
+uint64_t internal::targetWeight(const LatticeMap& map, const float* X, const float* Y, const float* Z, const uint16_t* W,
+                                size_t m, const Solid& target, int32_t* hit) {
+    // Nearest-voxel occupancy: the lattices share their phase (Voxelize alignTo).
+    map.voxelsIn(X, Y, Z, m, IndexBox::whole(target.lattice), target.lattice, hit);
+    uint64_t in = 0;
+    for (size_t v = 0; v < m; ++v)
+        if (hit[v] >= 0) in += std::min<uint32_t>(W[v], target.occupancy[size_t(hit[v])]);
+    return in;
+}
+
+uint64_t internal::pairWeight(const LatticeMap& map, const float* X, const float* Y, const float* Z, const uint16_t* W,
+                              size_t m, const IndexBox& box, const Solid& source, const Labeling& labeling, size_t j,
+                              int32_t* hit, uint64_t& probes) {
+    if (map.voxelsIn(X, Y, Z, m, box, source.lattice, hit) == 0) return 0;
+    uint64_t in = 0;
+    for (size_t v = 0; v < m; ++v) {
+        if (hit[v] < 0) continue;
+        ++probes;
+        if (labeling.dense[size_t(hit[v])] == j + 1) in += std::min<uint32_t>(W[v], source.occupancy[size_t(hit[v])]);
+    }
+    return in;
+}
+
 namespace {
 
 // The bounding-box mode of measureParts: every figure from the parts' boxes (moverBox: the
@@ -361,7 +384,6 @@ struct ProbePlan {
     std::vector<std::vector<uint16_t>> partners;
     std::vector<internal::LatticeMap> pairMap, targetMap;
     std::vector<internal::IndexBox> partBox;
-    internal::IndexBox targetBox;
     std::vector<internal::FloatCylinder> cylinders;
     std::vector<ChunkBox> cylinderBox;  // each cylinder's box, widened by a voxel
 };
@@ -379,7 +401,6 @@ ProbePlan planProbes(const PartQuery& q, const std::vector<Box3>& moverBox) {
     plan.pairMap.resize(moved ? n * n : 0);
     plan.targetMap.resize(moved && q.target ? n : 0);
     plan.partBox.resize(n);
-    plan.targetBox = q.target ? internal::IndexBox::whole(q.target->lattice) : internal::IndexBox();
     for (size_t j = 0; j < n; ++j) plan.partBox[j] = internal::IndexBox::of(s.lattice, lab.bounds[j]);
     if (moved)
         for (size_t i = 0; i < n; ++i) {
@@ -424,12 +445,7 @@ void probeRun(const PartQuery& q, const ProbePlan& plan, uint16_t i, size_t r0, 
     const float* Z = s.z.data() + r0;
     const uint16_t* W = s.weight.data() + r0;
     if (moved && q.target) {
-        // Nearest-voxel occupancy: the lattices share their phase (Voxelize alignTo).
-        plan.targetMap[i].voxelsIn(X, Y, Z, m, plan.targetBox, q.target->lattice, hit);
-        uint64_t in = 0;
-        for (size_t v = 0; v < m; ++v)
-            if (hit[v] >= 0) in += std::min<uint32_t>(W[v], q.target->occupancy[size_t(hit[v])]);
-        acc.inTarget[i] += in;
+        acc.inTarget[i] += internal::targetWeight(plan.targetMap[i], X, Y, Z, W, m, *q.target, hit);
         acc.probes += m;
     }
     if (!cyl && !moved) return;
@@ -449,14 +465,8 @@ void probeRun(const PartQuery& q, const ProbePlan& plan, uint16_t i, size_t r0, 
         for (uint16_t j : plan.partners[i]) {
             const internal::LatticeMap& map = plan.pairMap[size_t(i) * n + j];
             if (!mayHit(map, box, plan.partBox[j])) continue;
-            if (map.voxelsIn(X + c0, Y + c0, Z + c0, cm, plan.partBox[j], s.lattice, hit) == 0) continue;
-            uint64_t in = 0;
-            for (size_t v = 0; v < cm; ++v) {
-                if (hit[v] < 0) continue;
-                ++acc.probes;
-                if (lab.dense[size_t(hit[v])] == j + 1) in += std::min<uint32_t>(W[c0 + v], s.occupancy[size_t(hit[v])]);
-            }
-            acc.pair[size_t(i) * n + j] += in;
+            acc.pair[size_t(i) * n + j] +=
+                internal::pairWeight(map, X + c0, Y + c0, Z + c0, W + c0, cm, plan.partBox[j], s, lab, j, hit, acc.probes);
         }
     }
 }

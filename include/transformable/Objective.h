@@ -61,7 +61,9 @@ PointCloud makePointCloud(const std::vector<Vec3>& points);
 PointCloud makePointCloud(const std::vector<float>& x, const std::vector<float>& y, const std::vector<float>& z);
 
 // The symmetric Hausdorff distance max(h(A, B), h(B, A)); exact (early-break search,
-// Taha and Hanbury 2015, with the previous point's neighbour tried first). Empty sets give 0.
+// Taha and Hanbury 2015, over the clouds' cells: a cell of A within the running max of the
+// point that served its predecessor is passed over, and cells of B too far to hold a
+// nearer point are skipped). Empty sets give 0.
 double hausdorff(const PointCloud& a, const PointCloud& b);
 
 namespace internal {
