@@ -3,9 +3,11 @@
 // BM_Refine/<scene>/<preset> times refineScene for the presets icm, fit and place (hollow 1
 // voxel). Counters: the annealer's seconds for the same scene (anneal_s), and the design's
 // mean front/side silhouette IoU and end-pose overlap (Quality.h), so that a faster variant
-// that designs worse shows.
+// that designs worse shows. BM_RefineSeries/<resolution> times the default preset (place)
+// on car-robot at resolutions 64 to 512, beside the annealer (issue 15's table).
 //
 // Run: build/benchmarks/bench_refine
+//      build/benchmarks/bench_refine --benchmark_filter=BM_RefineSeries   (the series)
 #include "Scenes.h"
 
 #include "transformable/Pipeline.h"
@@ -28,12 +30,12 @@ struct Annealed {
     double annealSeconds = 0.0;
 };
 
-const Annealed& annealed(const std::string& name) {
-    static std::map<std::string, std::unique_ptr<Annealed>> cache;
-    auto& a = cache[name];
+const Annealed& annealed(const std::string& name, int resolution = 128) {
+    static std::map<std::pair<std::string, int>, std::unique_ptr<Annealed>> cache;
+    auto& a = cache[{name, resolution}];
     if (a) return *a;
     a = std::make_unique<Annealed>();
-    a->scene = bench::loadScene(name, 128);
+    a->scene = bench::loadScene(name, resolution);
     // The annealer alone, through the library's pipeline (Pipeline.h): no second level, no meshes.
     PreparedScene oneLevel = a->scene;
     oneLevel.scene.refine = RefinePreset::None;
@@ -47,8 +49,8 @@ const Annealed& annealed(const std::string& name) {
     return *a;
 }
 
-void refineBench(benchmark::State& state, const std::string& name, RefinePreset preset) {
-    const Annealed& a = annealed(name);
+void refineBench(benchmark::State& state, const std::string& name, RefinePreset preset, int resolution = 128) {
+    const Annealed& a = annealed(name, resolution);
     const RefineOptions o = refineOptionsFor(preset, 1.0);
     RefineResult r;
     for (auto _ : state) {
@@ -67,6 +69,8 @@ void refineBench(benchmark::State& state, const std::string& name, RefinePreset 
     state.counters["anneal_s"] = a.annealSeconds;
     state.counters["silhouette"] = 0.5 * (q.silhouette.front + q.silhouette.side);
     state.counters["overlap"] = q.endPoseOverlapFraction;
+    state.counters["anneal_ms_per_iteration"] = 1000.0 * a.segmentation.secondsPerIteration;
+    state.counters["voxels"] = double(a.scene.source.solid.size());
 }
 
 void registerAll() {
@@ -80,6 +84,14 @@ void registerAll() {
                 ->Unit(benchmark::kSecond)
                 ->Iterations(2)
                 ->UseRealTime();
+    for (int resolution : {64, 128, 256, 512})
+        benchmark::RegisterBenchmark(("BM_RefineSeries/" + std::to_string(resolution)).c_str(),
+                                     [resolution](benchmark::State& s) {
+                                         refineBench(s, "car-robot", RefinePreset::Place, resolution);
+                                     })
+            ->Unit(benchmark::kSecond)
+            ->Iterations(1)
+            ->UseRealTime();
 }
 
 }  // namespace

@@ -815,28 +815,7 @@ void Incremental::updateSurfaces(uint64_t changed, const std::vector<Relabel>& c
 }
 
 PartFigures Incremental::figures() const {
-    const Solid& s = *c_.source;
-    const double unit = s.lattice.voxelVolume() / kFullOccupancy;
-    PartFigures f;
-    f.sourceVolume = s.volume();
-    f.volume.assign(n_, 0.0);
-    f.inCylinder.assign(n_, 0.0);
-    f.outCylinder.assign(n_, 0.0);
-    f.inTarget.assign(n_, 0.0);
-    f.overlap.assign(n_ * n_, 0.0);
-    for (size_t i = 0; i < n_; ++i) f.volume[i] = double(lab_.weight[i]) * unit;
-    if (!c_.cylinders && !c_.transforms) return f;
-    for (size_t i = 0; i < n_; ++i) {
-        if (c_.cylinders) {
-            f.inCylinder[i] = double(inCyl_[i]) * unit;
-            f.outCylinder[i] = f.volume[i] - f.inCylinder[i];
-        }
-        f.inTarget[i] = double(inTarget_[i]) * unit;
-    }
-    for (size_t i = 0; i < n_; ++i)
-        for (size_t j = i + 1; j < n_; ++j) f.overlap[i * n_ + j] = f.overlap[j * n_ + i] = double(pair_[i * n_ + j]) * unit;
-    f.probes = probes_;
-    return f;
+    return exactFigures(*c_.source, lab_, c_.cylinders, inCyl_, inTarget_, pair_, probes_);
 }
 
 }  // namespace transformable::internal

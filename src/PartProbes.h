@@ -50,6 +50,13 @@ uint64_t pairWeight(const LatticeMap& map, const float* X, const float* Y, const
                     size_t m, const IndexBox& box, const Solid& source, const Labeling& labeling, size_t j,
                     int32_t* hit, uint64_t& probes);
 
+// measureParts' figures, all zero, for n parts of the solid s.
+PartFigures emptyFigures(const Solid& s, size_t n);
+// The exact mode's figures from its integer sums (occupancy units; per part in its cylinder
+// and in the target, per pair i < j row-major; empty vectors count as zeros).
+PartFigures exactFigures(const Solid& s, const Labeling& labeling, bool cylinders, const std::vector<uint64_t>& inCyl,
+                         const std::vector<uint64_t>& inTarget, const std::vector<uint64_t>& pair, uint64_t probes);
+
 constexpr size_t kCullChunk = 128;  // voxels whose joint box is tested before they are mapped
 
 // The box of m > 0 points.

@@ -509,20 +509,6 @@ ProbeSums sumProbes(const PartQuery& q, const ProbePlan& plan) {
         });
 }
 
-// The exact mode's figures from its sums (unit: the volume of one occupancy unit).
-void storeProbeSums(const ProbeSums& sums, double unit, bool cyl, size_t n, PartFigures& f) {
-    for (size_t i = 0; i < n; ++i) {
-        if (cyl) {
-            f.inCylinder[i] = double(sums.inCyl[i]) * unit;
-            f.outCylinder[i] = f.volume[i] - f.inCylinder[i];
-        }
-        f.inTarget[i] = double(sums.inTarget[i]) * unit;
-    }
-    for (size_t i = 0; i < n; ++i)
-        for (size_t j = i + 1; j < n; ++j) f.overlap[i * n + j] = f.overlap[j * n + i] = double(sums.pair[i * n + j]) * unit;
-    f.probes = sums.probes;
-}
-
 }  // namespace
 
 PartFigures measureParts(const PartQuery& q) {
@@ -532,14 +518,7 @@ PartFigures measureParts(const PartQuery& q) {
     const size_t n = lab.labels();
     if (!q.cylinders.empty() && q.cylinders.size() != n) throw std::invalid_argument("measureParts: one cylinder per part");
     if (!q.transforms.empty() && q.transforms.size() != n) throw std::invalid_argument("measureParts: one transform per part");
-    const double unit = s.lattice.voxelVolume() / kFullOccupancy;
-    PartFigures f;
-    f.sourceVolume = s.volume();
-    f.volume.assign(n, 0.0);
-    f.inCylinder.assign(n, 0.0);
-    f.outCylinder.assign(n, 0.0);
-    f.inTarget.assign(n, 0.0);
-    f.overlap.assign(n * n, 0.0);
+    PartFigures f = internal::emptyFigures(s, n);
     const bool cyl = !q.cylinders.empty(), moved = !q.transforms.empty();
 
     // Transformed part boxes, for the prefilter and the bbox mode.
@@ -552,7 +531,6 @@ PartFigures measureParts(const PartQuery& q) {
         return f;
     }
 
-    for (size_t i = 0; i < n; ++i) f.volume[i] = double(lab.weight[i]) * unit;
     // Lattice indices are 32-bit in the probe loops.
     constexpr size_t kMaxIndexable = size_t(std::numeric_limits<int32_t>::max());
     if (s.lattice.count() > kMaxIndexable || (q.target && q.target->lattice.count() > kMaxIndexable))
@@ -560,7 +538,37 @@ PartFigures measureParts(const PartQuery& q) {
 
     const ProbePlan plan = planProbes(q, moverBox);
     const ProbeSums sums = sumProbes(q, plan);
-    storeProbeSums(sums, unit, cyl, n, f);
+    return internal::exactFigures(s, lab, cyl, sums.inCyl, sums.inTarget, sums.pair, sums.probes);
+}
+
+PartFigures internal::emptyFigures(const Solid& s, size_t n) {
+    PartFigures f;
+    f.sourceVolume = s.volume();
+    f.volume.assign(n, 0.0);
+    f.inCylinder.assign(n, 0.0);
+    f.outCylinder.assign(n, 0.0);
+    f.inTarget.assign(n, 0.0);
+    f.overlap.assign(n * n, 0.0);
+    return f;
+}
+
+PartFigures internal::exactFigures(const Solid& s, const Labeling& lab, bool cylinders, const std::vector<uint64_t>& inCyl,
+                                   const std::vector<uint64_t>& inTarget, const std::vector<uint64_t>& pair, uint64_t probes) {
+    const size_t n = lab.labels();
+    const double unit = s.lattice.voxelVolume() / kFullOccupancy;  // the volume of one occupancy unit
+    PartFigures f = emptyFigures(s, n);
+    for (size_t i = 0; i < n; ++i) {
+        f.volume[i] = double(lab.weight[i]) * unit;
+        if (cylinders && !inCyl.empty()) {
+            f.inCylinder[i] = double(inCyl[i]) * unit;
+            f.outCylinder[i] = f.volume[i] - f.inCylinder[i];
+        }
+        if (!inTarget.empty()) f.inTarget[i] = double(inTarget[i]) * unit;
+    }
+    if (!pair.empty())
+        for (size_t i = 0; i < n; ++i)
+            for (size_t j = i + 1; j < n; ++j) f.overlap[i * n + j] = f.overlap[j * n + i] = double(pair[i * n + j]) * unit;
+    f.probes = probes;
     return f;
 }
 
