@@ -1,3 +1,4 @@
+#include "PartProbes.h"
 #include "Shapes.h"
 #include "transformable/Volume.h"
 
@@ -163,4 +164,62 @@ TEST(Volume, ResultsDoNotDependOnThreadCount) {
     EXPECT_EQ(one.second.overlap, two.second.overlap);
     EXPECT_EQ(one.second.inTarget, two.second.inTarget);
     EXPECT_EQ(one.second.inCylinder, two.second.inCylinder);
+}
+
+// The exact probes skip chunks of voxels that cannot reach a cylinder or a partner (boxes
+// widened by a voxel); every figure must equal the one from probing every voxel, over random
+// sites, cylinders and rotated, shifted transforms that make the parts overlap in many ways.
+TEST(Volume, CulledProbesEqualProbingEveryVoxel) {
+    const Solid s = voxelize(shapes::sphere(Vec3(0.0), 1.0, 64, 32)).solid;
+    const Solid target = like(shapes::box(Vec3(-0.8, -0.6, -0.5), Vec3(0.7, 0.9, 0.6)), s);
+    std::mt19937 rng(9);
+    std::uniform_real_distribution<double> u(-1.0, 1.0);
+    const double unit = s.lattice.voxelVolume() / kFullOccupancy;
+    for (int trial = 0; trial < 6; ++trial) {
+        const size_t n = 3 + size_t(trial) % 4;
+        std::vector<Site> sites;
+        PartQuery q;
+        for (size_t i = 0; i < n; ++i) {
+            const Vec3 c(0.7 * u(rng), 0.7 * u(rng), 0.7 * u(rng));
+            sites.push_back(Site{c, c});
+            q.cylinders.push_back(boneCylinder(c, c + 0.5 * Vec3(u(rng), u(rng), u(rng))));
+            const Vec3 axis = glm::normalize(Vec3(u(rng), u(rng), u(rng)) + Vec3(0, 0, 1e-3));
+            const double angle = kPi * u(rng), sn = std::sin(angle / 2);
+            q.transforms.push_back(RigidTransform::fromQuaternion(std::cos(angle / 2), sn * axis.x, sn * axis.y, sn * axis.z,
+                                                                  0.4 * Vec3(u(rng), u(rng), u(rng))));
+        }
+        Labeling lab;
+        labelVoronoi(s, sites, lab);
+        q.source = &s;
+        q.labeling = &lab;
+        q.target = &target;
+        const PartFigures f = measureParts(q);
+        for (size_t i = 0; i < n; ++i) {
+            std::vector<float> X, Y, Z;
+            std::vector<uint16_t> W;
+            for (size_t v = 0; v < s.size(); ++v)
+                if (lab.label[v] == i) {
+                    X.push_back(s.x[v]);
+                    Y.push_back(s.y[v]);
+                    Z.push_back(s.z[v]);
+                    W.push_back(s.weight[v]);
+                }
+            uint64_t cyl = 0, in = 0, probes = 0;
+            std::vector<uint64_t> pair(n, 0);
+            std::vector<int32_t> hit(2048);
+            for (size_t c0 = 0; c0 < X.size(); c0 += 2048) {
+                const size_t m = std::min<size_t>(2048, X.size() - c0);
+                cyl += internal::cylinderWeight(internal::floatCylinder(q.cylinders[i]), &X[c0], &Y[c0], &Z[c0], &W[c0], m);
+                in += internal::targetWeight(internal::LatticeMap::of(q.transforms[i], target.lattice), &X[c0], &Y[c0], &Z[c0],
+                                             &W[c0], m, target, hit.data());
+                for (size_t j = i + 1; j < n; ++j)
+                    pair[j] += internal::pairWeight(internal::LatticeMap::of(q.transforms[i].then(q.transforms[j].inverse()), s.lattice),
+                                                    &X[c0], &Y[c0], &Z[c0], &W[c0], m, internal::IndexBox::whole(s.lattice), s, lab,
+                                                    j, hit.data(), probes);
+            }
+            EXPECT_EQ(f.inCylinder[i], double(cyl) * unit) << trial << " part " << i;
+            EXPECT_EQ(f.inTarget[i], double(in) * unit) << trial << " part " << i;
+            for (size_t j = i + 1; j < n; ++j) EXPECT_EQ(f.overlap[i * n + j], double(pair[j]) * unit) << trial << " pair " << i << j;
+        }
+    }
 }
