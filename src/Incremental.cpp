@@ -228,35 +228,22 @@ void Incremental::build(const std::vector<Site>& sites, const std::vector<Cylind
         }
     });
     for (size_t v = 0; v < N; ++v) lab_.weight[lab_.label[v]] += s.weight[v];
-    updateBounds(n_ == 64 ? ~uint64_t(0) : bit(n_) - 1);
+    const uint64_t all = n_ == 64 ? ~uint64_t(0) : bit(n_) - 1;
+    updateBounds(all);
     if (c_.cylinders || c_.transforms) {
         inCyl_.assign(n_, 0);
         inTarget_.assign(n_, 0);
         pair_.assign(n_ * n_, 0);
         active_.assign(n_ * n_, 0);
-        std::vector<char> part(n_, 1), pair(n_ * n_, 0);
-        if (c_.transforms) {
-            std::vector<Box3> moved(n_);
-            for (size_t i = 0; i < n_; ++i) moved[i] = transformedBox(lab_.bounds[i], transforms_[i]);
-            for (size_t i = 0; i < n_; ++i)
-                for (size_t j = i + 1; j < n_; ++j) pair[i * n_ + j] = active_[i * n_ + j] = boxOverlapVolume(moved[i], moved[j]) > 0.0;
-        }
-        recomputeSums(part, pair);
+        updateSums(all, {});  // every part changed: every part and every overlapping pair summed
     }
     if (c_.surfaces) {
         surf_.assign(N, 0);
-        tbb::parallel_for(size_t(0), N, [&](size_t p) { surf_[p] = uint8_t(onPartSurface(bv_[p])); });
+        tbb::parallel_for(size_t(0), N, [&](size_t p) { surf_[p] = uint8_t(onPartSurface(s, lab_, bv_[p])); });
         for (size_t i = 0; i < n_; ++i) version_[i] = nextVersion();
         clouds_.assign(n_, PointCloud());
-        tbb::parallel_for(size_t(0), n_, [&](size_t i) { clouds_[i] = partCloud(i); });
         h_.assign(n_ * (n_ - 1) / 2, -1.0);
-        std::vector<std::pair<size_t, size_t>> pairs;
-        for (size_t i = 0; i < n_; ++i)
-            for (size_t j = i + 1; j < n_; ++j) pairs.emplace_back(i, j);
-        tbb::parallel_for(size_t(0), pairs.size(), [&](size_t k) {
-            const PointCloud &a = clouds_[pairs[k].first], &b = clouds_[pairs[k].second];
-            h_[k] = a.x.empty() || b.x.empty() ? -1.0 : hausdorff(a, b);
-        });
+        refreshClouds(all);
     }
     built_ = true;
 }
@@ -299,14 +286,13 @@ void Incremental::update(const std::vector<Site>& sites, const std::vector<Cylin
     j.version = version_;
 
     const FloatSites fs = floatSites(sites);
-    uint64_t movedSites = 0, changed = 0;
+    uint64_t movedSites = 0, movedTransforms = 0, changed = 0;
     for (size_t i = 0; i < n_; ++i) {
         if (!sameSite(fs, i, sites_)) movedSites |= bit(i);
-        const bool cyl = c_.cylinders && !sameCylinder(cylinders[i], cylinders_[i]);
-        const bool tr = !transforms.empty() && !sameTransform(transforms[i], transforms_[i]);
-        if (cyl || tr) changed |= bit(i);
+        if (!transforms.empty() && !sameTransform(transforms[i], transforms_[i])) movedTransforms |= bit(i);
+        if (c_.cylinders && !sameCylinder(cylinders[i], cylinders_[i])) changed |= bit(i);
     }
-    changed |= movedSites;
+    changed |= movedSites | movedTransforms;
     sites_ = fs;
     cylinders_ = cylinders;
     transforms_ = transforms;
@@ -318,7 +304,7 @@ void Incremental::update(const std::vector<Site>& sites, const std::vector<Cylin
     relabel(fs, movedSites, changes);
     lastRelabelled_ = changes.size();
     updateSums(changed, changes);
-    updateSurfaces(changed, changes);
+    updateSurfaces(changed, movedTransforms, changes);
 }
 
 void Incremental::accept() {
@@ -362,14 +348,14 @@ void Incremental::rollback() {
 // Re-labels the bricks where an owner can change: those holding a moved site's voxels, and
 // those some moved site's new position may come closer to than the brick's largest distance,
 // unless the brick's corners all lie on each present owner's side of the bisector.
-uint64_t Incremental::relabel(const FloatSites& fs, uint64_t moved, std::vector<Relabel>& changes) {
+void Incremental::relabel(const FloatSites& fs, uint64_t moved, std::vector<Relabel>& changes) {
     const Solid& s = *c_.source;
     const size_t B = bricks();
     std::vector<size_t> movedList;
     forEachBit(moved, [&](size_t i) { movedList.push_back(i); });
     if (movedList.empty()) {
         lastBricks_ = 0;
-        return 0;
+        return;
     }
     std::vector<char> redo(B, 0);
     tbb::parallel_for(tbb::blocked_range<size_t>(0, B, 64), [&](const tbb::blocked_range<size_t>& r) {
@@ -423,7 +409,6 @@ uint64_t Incremental::relabel(const FloatSites& fs, uint64_t moved, std::vector<
             touched |= bit(r.from) | bit(r.to);
         }
     updateBounds(touched);
-    return touched;
 }
 
 // Whether every voxel of brick b lies farther (in float, as nearestSites computes it) from
@@ -701,17 +686,6 @@ void Incremental::deltaSums(const std::vector<char>& part, const std::vector<cha
     }
 }
 
-bool Incremental::onPartSurface(uint32_t v) const {
-    const Solid& s = *c_.source;
-    const VoxelLattice& l = s.lattice;
-    const long long off[6] = {1, -1, l.nx, -(long long)l.nx, (long long)l.nx * l.ny, -(long long)l.nx * l.ny};
-    const uint16_t mine = uint16_t(lab_.label[v] + 1);
-    const long long idx = s.voxel[v];
-    bool surface = false;
-    for (long long o : off) surface = surface || lab_.dense[size_t(idx + o)] != mine;
-    return surface;
-}
-
 // Part i's surface voxels moved by its transform, as the full evaluation makes them (in
 // brick order; the distance does not depend on the order), from the positions kept where the
 // transform did not change.
@@ -739,7 +713,7 @@ PointCloud Incremental::partCloud(size_t i) {
 
 // The surface flags of the relabelled voxels and their neighbours; then the clouds of the
 // parts whose surface or transform changed, and the distances of their pairs.
-void Incremental::updateSurfaces(uint64_t changed, const std::vector<Relabel>& changes) {
+void Incremental::updateSurfaces(uint64_t changed, uint64_t moved, const std::vector<Relabel>& changes) {
     if (!c_.surfaces) return;
     const Solid& s = *c_.source;
     const VoxelLattice& l = s.lattice;
@@ -775,7 +749,7 @@ void Incremental::updateSurfaces(uint64_t changed, const std::vector<Relabel>& c
     tbb::parallel_for(size_t(0), edits.size(), [&](size_t t) {
         for (size_t k = t * kPer; k < std::min(near.size(), (t + 1) * kPer); ++k) {
             const uint32_t v = near[k];
-            const Edit e{v, surf_[posOf_[v]], uint8_t(onPartSurface(v)), oldLabel(v), lab_.label[v]};
+            const Edit e{v, surf_[posOf_[v]], uint8_t(onPartSurface(*c_.source, lab_, v)), oldLabel(v), lab_.label[v]};
             if (e.was != e.now || (e.before != e.after && (e.was || e.now))) edits[t].push_back(e);
         }
     });
@@ -789,23 +763,27 @@ void Incremental::updateSurfaces(uint64_t changed, const std::vector<Relabel>& c
             if (e.now) changed |= bit(e.after);
         }
     // Parts whose transform changed get a new version: their kept positions are stale.
-    for (size_t i = 0; i < n_; ++i)
-        if (!sameTransform(transforms_[i], j_->transforms[i])) version_[i] = nextVersion();
-    Journal& j = *j_;
-    std::vector<size_t> parts;
-    forEachBit(changed, [&](size_t i) { parts.push_back(i); });
-    std::vector<PointCloud> fresh(parts.size());
-    tbb::parallel_for(size_t(0), parts.size(), [&](size_t t) { fresh[t] = partCloud(parts[t]); });
-    for (size_t t = 0; t < parts.size(); ++t) {
-        j.clouds.emplace_back(parts[t], std::move(clouds_[parts[t]]));
-        clouds_[parts[t]] = std::move(fresh[t]);
+    forEachBit(moved, [&](size_t i) { version_[i] = nextVersion(); });
+    refreshClouds(changed);
+}
+
+// Rebuilds the clouds of the given parts (journalled while an update is pending) and the
+// distances of every pair touching one of them.
+void Incremental::refreshClouds(uint64_t parts) {
+    std::vector<size_t> list;
+    forEachBit(parts, [&](size_t i) { list.push_back(i); });
+    std::vector<PointCloud> fresh(list.size());
+    tbb::parallel_for(size_t(0), list.size(), [&](size_t t) { fresh[t] = partCloud(list[t]); });
+    for (size_t t = 0; t < list.size(); ++t) {
+        if (j_->pending) j_->clouds.emplace_back(list[t], std::move(clouds_[list[t]]));
+        clouds_[list[t]] = std::move(fresh[t]);
     }
     std::vector<std::pair<size_t, size_t>> pairs;
     std::vector<size_t> index;
     for (size_t i = 0, k = 0; i < n_; ++i)
-        for (size_t jj = i + 1; jj < n_; ++jj, ++k)
-            if (changed & (bit(i) | bit(jj))) {
-                pairs.emplace_back(i, jj);
+        for (size_t j = i + 1; j < n_; ++j, ++k)
+            if (parts & (bit(i) | bit(j))) {
+                pairs.emplace_back(i, j);
                 index.push_back(k);
             }
     tbb::parallel_for(size_t(0), pairs.size(), [&](size_t t) {

@@ -69,15 +69,15 @@ private:
     void build(const std::vector<Site>& sites, const std::vector<Cylinder>& cylinders,
                const std::vector<RigidTransform>& transforms);
     void rollback();
-    uint64_t relabel(const FloatSites& sites, uint64_t moved, std::vector<Relabel>& changes);
+    void relabel(const FloatSites& sites, uint64_t moved, std::vector<Relabel>& changes);
     void brickSummary(size_t b, const float* dist);
     void updateBounds(uint64_t labels);
     void updateSums(uint64_t changed, const std::vector<Relabel>& changes);
     void recomputeSums(const std::vector<char>& part, const std::vector<char>& pair);
     void deltaSums(const std::vector<char>& part, const std::vector<char>& pair, const std::vector<Relabel>& changes);
     uint64_t preimageSum(size_t i, size_t j, const std::vector<uint32_t>& targets) const;
-    void updateSurfaces(uint64_t changed, const std::vector<Relabel>& changes);
-    bool onPartSurface(uint32_t v) const;
+    void updateSurfaces(uint64_t changed, uint64_t moved, const std::vector<Relabel>& changes);
+    void refreshClouds(uint64_t parts);
     PointCloud partCloud(size_t part);
     uint16_t oldLabel(uint32_t v) const;  // before the pending update
     bool fartherEverywhere(size_t brick, const FloatSites& sites, size_t moved, size_t own) const;

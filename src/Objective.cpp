@@ -2,6 +2,7 @@
 
 #include "Incremental.h"
 #include "LatticeSampling.h"
+#include "PartProbes.h"
 #include "Simd.h"
 #include "TargetField.h"
 #include "transformable/BoneTransform.h"
@@ -370,6 +371,14 @@ std::vector<Site> Objective::sites(const Skeleton& s) const {
     return r;
 }
 
+std::vector<Cylinder> Objective::cylinders(const Skeleton& s) const {
+    std::vector<Cylinder> r;
+    for (int b : bones_)
+        r.push_back(boneCylinder(s.joints[size_t(s.bones[size_t(b)].from)].position,
+                                 s.joints[size_t(s.bones[size_t(b)].to)].position));
+    return r;
+}
+
 Objective::~Objective() = default;
 
 const Labeling& Objective::labeling() const { return incremental_ ? incremental_->labeling() : labeling_; }
@@ -410,12 +419,8 @@ ObjectiveTerms Objective::evaluateIncremental(const Skeleton& s) {
         c.surfaces = t & TermQ5;
         incremental_ = std::make_unique<internal::Incremental>(c);
     }
-    std::vector<Cylinder> cylinders;
-    if (t & TermQ1)
-        for (int b : bones_)
-            cylinders.push_back(boneCylinder(s.joints[size_t(s.bones[size_t(b)].from)].position,
-                                             s.joints[size_t(s.bones[size_t(b)].to)].position));
-    incremental_->update(sites(s), cylinders, t & (TermQ2 | TermQ3 | TermQ5) ? transforms : std::vector<RigidTransform>());
+    incremental_->update(sites(s), t & TermQ1 ? cylinders(s) : std::vector<Cylinder>(),
+                         t & (TermQ2 | TermQ3 | TermQ5) ? transforms : std::vector<RigidTransform>());
     ObjectiveTerms q = terms(s, incremental_->labeling(), transforms, incremental_->figures());
     if (t & TermQ5)
         for (double d : incremental_->pairDistances()) q.q5 += options_.weights.w5 * 2.0 * (d < 0.0 ? ds_ : d) / ds_;
@@ -432,10 +437,7 @@ ObjectiveTerms Objective::evaluate(const Skeleton& s, const Labeling& lab, const
     pq.source = &source_;
     pq.labeling = &lab;
     pq.mode = options_.volume;
-    if (t & TermQ1)
-        for (int b : bones_)
-            pq.cylinders.push_back(boneCylinder(s.joints[size_t(s.bones[size_t(b)].from)].position,
-                                                s.joints[size_t(s.bones[size_t(b)].to)].position));
+    if (t & TermQ1) pq.cylinders = cylinders(s);
     if (t & (TermQ2 | TermQ3)) pq.transforms = transforms;
     if (useTarget) pq.target = targetSolid_;
     const PartFigures f = measureParts(pq);
@@ -492,21 +494,14 @@ ObjectiveTerms Objective::terms(const Skeleton& s, const Labeling& lab, const st
 double Objective::q5(const Labeling& lab, const std::vector<RigidTransform>& transforms) const {
     const size_t n = bones_.size();
     // Surface voxels of each part (a 6-neighbour outside the part), moved by Ti.
-    const VoxelLattice& l = source_.lattice;
-    const long long off[6] = {1, -1, l.nx, -(long long)l.nx, (long long)l.nx * l.ny, -(long long)l.nx * l.ny};
     // Fixed blocks gathered in block order: the same lists on any thread count.
     constexpr size_t kBlock = 8192;
     const size_t blocks = (source_.size() + kBlock - 1) / kBlock;
     std::vector<std::vector<std::vector<uint32_t>>> found(blocks, std::vector<std::vector<uint32_t>>(n));
     tbb::parallel_for(size_t(0), blocks, [&](size_t b) {
         const size_t end = std::min(source_.size(), (b + 1) * kBlock);
-        for (size_t v = b * kBlock; v < end; ++v) {
-            const uint16_t mine = uint16_t(lab.label[v] + 1);
-            const long long idx = source_.voxel[v];
-            bool surface = false;
-            for (long long o : off) surface = surface || lab.dense[size_t(idx + o)] != mine;
-            if (surface) found[b][lab.label[v]].push_back(uint32_t(v));
-        }
+        for (size_t v = b * kBlock; v < end; ++v)
+            if (internal::onPartSurface(source_, lab, v)) found[b][lab.label[v]].push_back(uint32_t(v));
     });
     // Each part's surface moved by Ti, as float coordinates (what makePointCloud keeps).
     std::vector<PointCloud> clouds(n);

@@ -57,6 +57,18 @@ PartFigures emptyFigures(const Solid& s, size_t n);
 PartFigures exactFigures(const Solid& s, const Labeling& labeling, bool cylinders, const std::vector<uint64_t>& inCyl,
                          const std::vector<uint64_t>& inTarget, const std::vector<uint64_t>& pair, uint64_t probes);
 
+// Whether solid voxel v lies on its part's surface: a face neighbour is labelled otherwise
+// or unoccupied (read unchecked: the solid must not touch its lattice's border).
+inline bool onPartSurface(const Solid& s, const Labeling& labeling, size_t v) {
+    const VoxelLattice& l = s.lattice;
+    const long long off[6] = {1, -1, l.nx, -(long long)l.nx, (long long)l.nx * l.ny, -(long long)l.nx * l.ny};
+    const uint16_t mine = uint16_t(labeling.label[v] + 1);
+    const long long idx = s.voxel[v];
+    bool surface = false;
+    for (long long o : off) surface = surface || labeling.dense[size_t(idx + o)] != mine;
+    return surface;
+}
+
 constexpr size_t kCullChunk = 128;  // voxels whose joint box is tested before they are mapped
 
 // The box of m > 0 points.

@@ -135,6 +135,7 @@ private:
                          const PartFigures& f) const;
     double q5(const Labeling& lab, const std::vector<RigidTransform>& transforms) const;
     ObjectiveTerms evaluateIncremental(const Skeleton& s);
+    std::vector<Cylinder> cylinders(const Skeleton& s) const;  // Q1's, one per part
     std::unique_ptr<internal::Incremental> incremental_;
 };
 
