@@ -448,7 +448,7 @@ void probeRun(const PartQuery& q, const ProbePlan& plan, uint16_t i, size_t r0, 
         acc.inTarget[i] += internal::targetWeight(plan.targetMap[i], X, Y, Z, W, m, *q.target, hit);
         acc.probes += m;
     }
-    if (!cyl && !moved) return;
+    if (!cyl && (!moved || plan.partners[i].empty())) return;  // no chunk to cull
     // In chunks: a chunk clear of the cylinder's box (widened by a voxel) has no voxel inside
     // it, and one whose box maps clear of a partner's voxel box cannot hit it, so neither is
     // tested voxel by voxel (most chunks: cylinders are thin, transformed parts overlap little).
