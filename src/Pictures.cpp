@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <map>
 #include <stdexcept>
+#include <utility>
 
 namespace transformable {
 
@@ -203,6 +204,55 @@ Image previewPicture(const PictureParts& parts, const std::vector<RigidTransform
         label(panels.back(), "target");
     }
     return tile(panels, int(panels.size()), 6);
+}
+
+Image silhouettePicture(const SilhouetteViews& views, int scale) {
+    const SilhouetteView* all[3] = {&views.front, &views.side, &views.top};
+    const char* names[3] = {"front", "side", "top"};
+    int largest = 1;
+    for (const SilhouetteView* v : all) largest = std::max({largest, v->width, v->height});
+    if (scale <= 0) scale = std::max(1, 360 / largest);
+    constexpr int kBand = 30;  // the label band above each view
+    std::vector<Image> panels;
+    for (int a = 0; a < 3; ++a) {
+        const SilhouetteView& v = *all[a];
+        if (v.pixel.size() != size_t(v.width) * size_t(v.height)) throw std::invalid_argument("silhouettePicture: a view's pixels do not match its size");
+        char text[48];
+        std::snprintf(text, sizeof text, "%s iou %.3f", names[a], v.iou());
+        Image im = blank(std::max(v.width * scale, textWidth(text, 2) + 12), kBand + v.height * scale);
+        const int ox = (im.width - v.width * scale) / 2;
+        drawText(im, (im.width - textWidth(text, 2)) / 2, 8, text, 2, {{40, 40, 40}});
+        for (int y = 0; y < v.height; ++y)
+            for (int x = 0; x < v.width; ++x) {
+                const uint8_t p = v.pixel[size_t(y) * size_t(v.width) + size_t(x)];
+                if (!p) continue;
+                const std::array<uint8_t, 3>& c = p == (SilhouetteView::kModel | SilhouetteView::kTarget) ? kSilhouetteBoth
+                                                  : p & SilhouetteView::kModel                             ? kSilhouetteModel
+                                                                                                            : kSilhouetteTarget;
+                for (int sy = 0; sy < scale; ++sy)
+                    for (int sx = 0; sx < scale; ++sx) {
+                        const size_t q = 3 * (size_t(kBand + y * scale + sy) * size_t(im.width) + size_t(ox + x * scale + sx));
+                        for (int k = 0; k < 3; ++k) im.rgb[q + size_t(k)] = c[size_t(k)];
+                    }
+            }
+        panels.push_back(std::move(im));
+    }
+    Image views3 = tile(panels, 3, 6);
+    // The legend under the views, each word in its colour.
+    Image legend = blank(views3.width, kSilhouetteLegendHeight);
+    const std::pair<const char*, std::array<uint8_t, 3>> words[3] = {
+        {"both", kSilhouetteBoth}, {"model only", kSilhouetteModel}, {"target only", kSilhouetteTarget}};
+    int width = 0;
+    for (const auto& w : words) width += textWidth(w.first, 2) + 24;
+    int x = std::max(0, (legend.width - width) / 2);
+    for (const auto& w : words) {
+        drawText(legend, x, 6, w.first, 2, w.second);
+        x += textWidth(w.first, 2) + 24;
+    }
+    Image out = blank(views3.width, views3.height + legend.height);
+    std::copy(views3.rgb.begin(), views3.rgb.end(), out.rgb.begin());
+    std::copy(legend.rgb.begin(), legend.rgb.end(), out.rgb.begin() + std::ptrdiff_t(views3.rgb.size()));
+    return out;
 }
 
 Image framesPicture(const PictureParts& parts, const std::vector<double>& times,

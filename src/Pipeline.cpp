@@ -40,6 +40,18 @@ SegmentInput PreparedScene::segmentInput() const {
     return si;
 }
 
+QualityInput qualityInputFor(const PreparedScene& scene, const RefineResult& design) {
+    QualityInput qi;
+    qi.source = &scene.source.solid;
+    qi.target = scene.hasTarget() ? &scene.target.solid : nullptr;
+    qi.kept = &design.kept;
+    qi.labeling = &design.labeling;
+    qi.transforms = design.transforms;
+    qi.leftRight = scene.prepared.plane.normal;
+    qi.up = upAxis(scene.scene);
+    return qi;
+}
+
 SegmentOptions segmentOptionsFor(const Scene& scene, uint64_t seed) {
     SegmentOptions so;
     so.objective.weights = effectiveWeights(scene);
@@ -444,15 +456,7 @@ private:
                  << " left out, " << c.refined.seconds << " s";
             log(line.str());
         }
-        QualityInput qi;
-        qi.source = &ps_.source.solid;
-        qi.target = si.target;
-        qi.kept = &c.refined.kept;
-        qi.labeling = &c.refined.labeling;
-        qi.transforms = c.refined.transforms;
-        qi.leftRight = ps_.prepared.plane.normal;
-        qi.up = upAxis(ps_.scene);
-        c.quality = measureDesign(qi);
+        c.quality = measureDesign(qualityInputFor(ps_, c.refined));
         c.score = designScore(c.quality, si.target != nullptr);
         return true;
     }

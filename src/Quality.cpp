@@ -38,26 +38,20 @@ double surfaceKept(const Solid& s, const Solid& kept) {
     return surface ? double(held) / double(surface) : 1.0;
 }
 
-}  // namespace
 
-DesignQuality measureDesign(const QualityInput& in) {
-    if (!in.source || !in.kept || !in.labeling) throw std::invalid_argument("measureDesign: source, kept solid and labeling are required");
+// The design and its target sampled on a lattice aligned with the figure's axes (decision 15).
+struct Sampled {
+    enum : uint8_t { kModel = 1, kTarget = 2, kOverlap = 4 };
+    VoxelLattice grid;           // (i, j, k) along left-right, up, front
+    std::vector<uint8_t> cell;   // per grid voxel: kModel, kTarget, kOverlap bits
+    bool empty = true;
+};
+
+Sampled sample(const QualityInput& in) {
     const Solid& kept = *in.kept;
     const Labeling& lab = *in.labeling;
     const size_t n = lab.labels();
-    if (in.transforms.size() != n) throw std::invalid_argument("measureDesign: one transform per part");
-    DesignQuality q;
-    uint64_t partSum = 0, largest = 0;
-    for (uint64_t w : lab.weight) {
-        partSum += w;
-        largest = std::max(largest, w);
-    }
-    q.partsVolumeFraction = in.source->weightSum ? double(partSum) / double(in.source->weightSum) : 0.0;
-    q.largestPartFraction = partSum ? double(largest) / double(partSum) : 0.0;
-    q.componentsPerPart = componentsPerPart(kept, lab);
-    for (int c : q.componentsPerPart) q.maxComponents = std::max(q.maxComponents, c);
-    q.sourceSurfaceKept = surfaceKept(*in.source, kept);
-
+    Sampled out;
     // The figure's frame: left-right, up, front.
     const internal::FigureFrame frame = internal::figureFrame(in.leftRight, in.up);
     const Vec3 &ex = frame.x, &ey = frame.y, &ez = frame.z;
@@ -74,12 +68,13 @@ DesignQuality measureDesign(const QualityInput& in) {
         extendCorners(moved[i]);
     }
     if (in.target && !in.target->bounds.empty()) extendCorners(in.target->bounds);
-    if (all.empty()) return q;
-    const VoxelLattice grid = VoxelLattice::covering(all, kept.lattice.h, 1);
+    if (all.empty()) return out;
+    out.empty = false;
+    out.grid = VoxelLattice::covering(all, kept.lattice.h, 1);
+    const VoxelLattice& grid = out.grid;
     std::vector<RigidTransform> back(n);
     for (size_t i = 0; i < n; ++i) back[i] = in.transforms[i].inverse();
-    enum : uint8_t { kModel = 1, kTarget = 2, kOverlap = 4 };
-    std::vector<uint8_t> cell(grid.count(), 0);
+    out.cell.assign(grid.count(), 0);
     tbb::parallel_for(0, grid.nz, [&](int k) {
         for (int j = 0; j < grid.ny; ++j)
             for (int i = 0; i < grid.nx; ++i) {
@@ -93,31 +88,88 @@ DesignQuality measureDesign(const QualityInput& in) {
                     if (idx < 0 || lab.dense[size_t(idx)] != p + 1 || kept.occupancy[size_t(idx)] < kHalf) continue;
                     ++count;
                 }
-                uint8_t m = count >= 1 ? kModel : 0;
-                if (count >= 2) m |= kOverlap;
-                if (in.target && internal::sampleFixed(*in.target, y.x, y.y, y.z) >= kHalf) m |= kTarget;
-                cell[grid.index(i, j, k)] = m;
+                uint8_t m = count >= 1 ? Sampled::kModel : 0;
+                if (count >= 2) m |= Sampled::kOverlap;
+                if (in.target && internal::sampleFixed(*in.target, y.x, y.y, y.z) >= kHalf) m |= Sampled::kTarget;
+                out.cell[grid.index(i, j, k)] = m;
             }
     });
-    size_t model = 0, target = 0, both = 0, overlap = 0;
-    std::vector<char> fm(size_t(grid.nx) * grid.ny, 0), ft(fm.size(), 0);     // front: (i, j)
-    std::vector<char> sm(size_t(grid.nz) * grid.ny, 0), st(sm.size(), 0);     // side: (k, j)
-    std::vector<char> tm(size_t(grid.nx) * grid.nz, 0), tt(tm.size(), 0);     // top: (i, k)
-    for (int k = 0; k < grid.nz; ++k)
-        for (int j = 0; j < grid.ny; ++j)
-            for (int i = 0; i < grid.nx; ++i) {
-                const uint8_t m = cell[grid.index(i, j, k)];
-                if (!m) continue;
-                const bool a = m & kModel, b = m & kTarget;
-                model += a;
-                target += b;
-                both += a && b;
-                overlap += (m & kOverlap) != 0;
-                const size_t f = size_t(j) * grid.nx + size_t(i), s = size_t(j) * grid.nz + size_t(k),
-                             t = size_t(k) * grid.nx + size_t(i);
-                if (a) fm[f] = sm[s] = tm[t] = 1;
-                if (b) ft[f] = st[s] = tt[t] = 1;
+    return out;
+}
+
+// The three projections of the sampled cells, rows from the top.
+SilhouetteViews project(const Sampled& s) {
+    SilhouetteViews v;
+    if (s.empty) return v;
+    const VoxelLattice& g = s.grid;
+    auto shape = [](SilhouetteView& view, int w, int h) {
+        view.width = w;
+        view.height = h;
+        view.pixel.assign(size_t(w) * size_t(h), 0);
+    };
+    shape(v.front, g.nx, g.ny);
+    shape(v.side, g.nz, g.ny);
+    shape(v.top, g.nx, g.nz);
+    for (int k = 0; k < g.nz; ++k)
+        for (int j = 0; j < g.ny; ++j)
+            for (int i = 0; i < g.nx; ++i) {
+                const uint8_t bits = s.cell[g.index(i, j, k)] & (Sampled::kModel | Sampled::kTarget);
+                if (!bits) continue;
+                v.front.pixel[size_t(g.ny - 1 - j) * size_t(g.nx) + size_t(i)] |= bits;
+                v.side.pixel[size_t(g.ny - 1 - j) * size_t(g.nz) + size_t(k)] |= bits;
+                v.top.pixel[size_t(g.nz - 1 - k) * size_t(g.nx) + size_t(i)] |= bits;
             }
+    return v;
+}
+
+void checkInput(const QualityInput& in) {
+    if (!in.source || !in.kept || !in.labeling) throw std::invalid_argument("measureDesign: source, kept solid and labeling are required");
+    if (in.transforms.size() != in.labeling->labels()) throw std::invalid_argument("measureDesign: one transform per part");
+}
+
+}  // namespace
+
+double SilhouetteView::iou() const {
+    size_t both = 0, either = 0;
+    for (uint8_t p : pixel) {
+        both += p == (kModel | kTarget);
+        either += p != 0;
+    }
+    return either ? double(both) / double(either) : 1.0;
+}
+
+SilhouetteViews silhouetteViews(const QualityInput& in) {
+    checkInput(in);
+    return project(sample(in));
+}
+
+DesignQuality measureDesign(const QualityInput& in) {
+    checkInput(in);
+    const Solid& kept = *in.kept;
+    const Labeling& lab = *in.labeling;
+    DesignQuality q;
+    uint64_t partSum = 0, largest = 0;
+    for (uint64_t w : lab.weight) {
+        partSum += w;
+        largest = std::max(largest, w);
+    }
+    q.partsVolumeFraction = in.source->weightSum ? double(partSum) / double(in.source->weightSum) : 0.0;
+    q.largestPartFraction = partSum ? double(largest) / double(partSum) : 0.0;
+    q.componentsPerPart = componentsPerPart(kept, lab);
+    for (int c : q.componentsPerPart) q.maxComponents = std::max(q.maxComponents, c);
+    q.sourceSurfaceKept = surfaceKept(*in.source, kept);
+
+    const Sampled s = sample(in);
+    if (s.empty) return q;
+    size_t model = 0, target = 0, both = 0, overlap = 0;
+    for (uint8_t m : s.cell) {
+        if (!m) continue;
+        const bool a = m & Sampled::kModel, b = m & Sampled::kTarget;
+        model += a;
+        target += b;
+        both += a && b;
+        overlap += (m & Sampled::kOverlap) != 0;
+    }
     size_t partVoxels = 0;
     for (size_t v = 0; v < kept.size(); ++v) partVoxels += kept.weight[v] >= kHalf;
     q.endPoseOverlapFraction = partVoxels ? double(overlap) / double(partVoxels) : 0.0;
@@ -126,9 +178,10 @@ DesignQuality measureDesign(const QualityInput& in) {
         q.targetRecall = target ? double(both) / double(target) : 0.0;
         const size_t either = model + target - both;
         q.targetIou = either ? double(both) / double(either) : 0.0;
-        q.silhouette.front = maskIou(fm, ft);
-        q.silhouette.side = maskIou(sm, st);
-        q.silhouette.top = maskIou(tm, tt);
+        const SilhouetteViews v = project(s);
+        q.silhouette.front = v.front.iou();
+        q.silhouette.side = v.side.iou();
+        q.silhouette.top = v.top.iou();
     }
     return q;
 }

@@ -2,9 +2,12 @@
 // (Quality.h).
 #include "DistanceTransform.h"
 #include "Shapes.h"
+#include "TestUtil.h"
+#include "transformable/Pictures.h"
 #include "transformable/Pipeline.h"
 #include "transformable/Quality.h"
 #include "transformable/Refine.h"
+#include "transformable/io/ImageIO.h"
 #include "transformable/io/SceneIO.h"
 
 #include <gtest/gtest.h>
@@ -101,6 +104,73 @@ TEST(Quality, HandComputedCases) {
     EXPECT_EQ(c.targetPrecision, 0.0);
     EXPECT_EQ(c.targetIou, 0.0);
     EXPECT_EQ(c.silhouette.side, 0.0);
+}
+
+// The views behind the silhouette IoU (silhouetteViews) and their picture (silhouettes.png):
+// each view's iou() is the figure measureDesign reports; the views are oriented as stated
+// (left-right across the front view, rows from the top); and the picture, written as a PNG
+// and read back, holds each class of pixel scale^2 times in its colour.
+TEST(Quality, SilhouetteViewsAndTheirPicture) {
+    const Halves h = halves();
+    RigidTransform slide;
+    slide.translation = Vec3(-0.25, 0.0, 0.0);
+    const QualityInput in = qualityOf(h, {RigidTransform{}, slide});
+    const DesignQuality q = measureDesign(in);
+    const SilhouetteViews v = silhouetteViews(in);
+    EXPECT_EQ(v.front.iou(), q.silhouette.front);
+    EXPECT_EQ(v.side.iou(), q.silhouette.side);
+    EXPECT_EQ(v.top.iou(), q.silhouette.top);
+    ASSERT_EQ(v.front.pixel.size(), size_t(v.front.width) * size_t(v.front.height));
+    // The model is x in [0, 0.75] of the target's [0, 1]: across the front view, model and
+    // target show together on the left and the target alone on the right.
+    int firstBoth = -1, lastTarget = -1;
+    for (int x = 0; x < v.front.width; ++x)
+        for (int y = 0; y < v.front.height; ++y) {
+            const uint8_t p = v.front.pixel[size_t(y) * size_t(v.front.width) + size_t(x)];
+            if (p == (SilhouetteView::kModel | SilhouetteView::kTarget) && firstBoth < 0) firstBoth = x;
+            if (p == SilhouetteView::kTarget) lastTarget = x;
+        }
+    ASSERT_GE(firstBoth, 0);
+    EXPECT_GT(lastTarget, firstBoth);
+    // Lifted by two cube sizes: the model alone shows above the target alone.
+    RigidTransform lift;
+    lift.translation = Vec3(0.0, 2.0, 0.0);
+    const SilhouetteViews up = silhouetteViews(qualityOf(h, {lift, lift}));
+    int modelRow = -1, targetRow = -1;
+    for (int y = 0; y < up.front.height; ++y)
+        for (int x = 0; x < up.front.width; ++x) {
+            const uint8_t p = up.front.pixel[size_t(y) * size_t(up.front.width) + size_t(x)];
+            if (p == SilhouetteView::kModel && modelRow < 0) modelRow = y;
+            if (p == SilhouetteView::kTarget && targetRow < 0) targetRow = y;
+        }
+    ASSERT_GE(modelRow, 0);
+    EXPECT_LT(modelRow, targetRow);
+    // The picture, one view at a time, through a PNG file.
+    const std::filesystem::path dir = testutil::tempDir("silhouettes");
+    const SilhouetteView* views[3] = {&v.front, &v.side, &v.top};
+    for (int a = 0; a < 3; ++a) {
+        SilhouetteViews one;
+        (a == 0 ? one.front : a == 1 ? one.side : one.top) = *views[a];
+        const int scale = 3;
+        const std::string path = (dir / ("view" + std::to_string(a) + ".png")).string();
+        io::writePng(path, silhouettePicture(one, scale));
+        const Image im = io::readPng(path);
+        size_t counted[4] = {0, 0, 0, 0}, expected[4] = {0, 0, 0, 0};
+        for (uint8_t p : views[a]->pixel) expected[p & 3] += size_t(scale) * size_t(scale);
+        for (int y = 0; y < im.height - kSilhouetteLegendHeight; ++y)
+            for (int x = 0; x < im.width; ++x) {
+                const uint8_t* c = &im.rgb[3 * (size_t(y) * size_t(im.width) + size_t(x))];
+                auto is = [&](const std::array<uint8_t, 3>& k) { return c[0] == k[0] && c[1] == k[1] && c[2] == k[2]; };
+                counted[3] += is(kSilhouetteBoth);
+                counted[1] += is(kSilhouetteModel);
+                counted[2] += is(kSilhouetteTarget);
+            }
+        EXPECT_EQ(counted[3], expected[3]) << "view " << a;
+        EXPECT_EQ(counted[1], expected[1]) << "view " << a;
+        EXPECT_EQ(counted[2], expected[2]) << "view " << a;
+        EXPECT_GT(expected[3], 0u) << "view " << a;
+    }
+    std::filesystem::remove_all(dir);
 }
 
 TEST(Quality, ComponentsAndSurfaceKept) {

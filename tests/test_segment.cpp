@@ -243,7 +243,8 @@ TEST(Cli, SegmentWritesItsOutputsAndRefusesToOverwrite) {
                             " --out " + out + " --iterations 60 --resolution 32 --quiet";
     const testutil::Run r = testutil::run(cmd);
     ASSERT_EQ(r.status, 0) << r.err;
-    for (const char* f : {"report.json", "skeleton.json", "energy.csv", "parts.vdb", "parts/seat.obj", "parts/leg_front.L.obj"})
+    for (const char* f : {"report.json", "skeleton.json", "energy.csv", "parts.vdb", "parts/seat.obj", "parts/leg_front.L.obj",
+                          "silhouettes.png"})
         EXPECT_TRUE(fs::exists(fs::path(out) / f)) << f;
     const auto report = nlohmann::json::parse(testutil::readFile(fs::path(out) / "report.json"));
     for (const char* k : {"Q1", "Q2", "Q3", "Q4", "Q5", "total"}) EXPECT_TRUE(report["objective"].contains(k)) << k;

@@ -11,6 +11,7 @@
 
 #include "transformable/Geometry.h"
 #include "transformable/Mesh.h"
+#include "transformable/Quality.h"
 
 #include <array>
 #include <cstdint>
@@ -56,6 +57,15 @@ Image previewPicture(const PictureParts& parts, const std::vector<RigidTransform
 Image framesPicture(const PictureParts& parts, const std::vector<double>& times,
                     const std::vector<std::vector<RigidTransform>>& poses, const std::vector<Vec3>& pivots,
                     const PicturesOptions& options = {});
+
+// The silhouette views of a design against its target (Quality.h) side by side: front,
+// side and top, each labelled with its IoU, each pixel drawn `scale` x `scale` (0: the
+// largest view about 360 pixels across) below a label band, over a legend: grey where the
+// model and the target both show, red the model alone, blue the target alone.
+Image silhouettePicture(const SilhouetteViews& views, int scale = 0);
+constexpr std::array<uint8_t, 3> kSilhouetteBoth{90, 90, 90}, kSilhouetteModel{230, 40, 40},
+    kSilhouetteTarget{60, 120, 230};
+constexpr int kSilhouetteLegendHeight = 26;  // the legend's rows at the bottom of the picture
 
 // Building blocks, also used by the CLI and tests.
 struct RenderResult;

@@ -103,6 +103,11 @@ struct PrepareSceneOptions {
 // target skeleton's capsules), the parts' transforms, their bone centres in S as sites.
 RefineResult refineScene(const PreparedScene& scene, const SegmentResult& segmentation, const RefineOptions& options);
 
+// What Quality.h measures a refined design of this scene by: the source, the design's kept
+// solid, labels and transforms, the target model (none without one) and the figure's axes.
+// It points into both arguments.
+QualityInput qualityInputFor(const PreparedScene& scene, const RefineResult& design);
+
 // The annealing options a run of this scene uses (its weights, up axis, volume mode, sites
 // and annealing settings), with `seed`; all terms, the annealer, no time limit.
 SegmentOptions segmentOptionsFor(const Scene& scene, uint64_t seed);

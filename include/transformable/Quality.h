@@ -49,6 +49,25 @@ struct QualityInput {
 
 DesignQuality measureDesign(const QualityInput& input);
 
+// One principal view of a design and its target, as measureDesign projects them: one pixel
+// per lattice voxel, rows from the top (the figure's up axis pointing up).
+struct SilhouetteView {
+    enum : uint8_t { kModel = 1, kTarget = 2 };  // bits of a pixel
+    int width = 0, height = 0;
+    std::vector<uint8_t> pixel;  // row-major: kModel where the transformed model shows, kTarget where the target does
+    double iou() const;          // the silhouette IoU measureDesign reports for this view
+};
+
+struct SilhouetteViews {
+    SilhouetteView front;  // along the front axis: left-right across, up upward
+    SilhouetteView side;   // along the left-right axis: the front axis across, up upward
+    SilhouetteView top;    // along the up axis: left-right across, the front axis upward
+};
+
+// The three views measureDesign scores (its silhouette IoU are their iou()); without a
+// target the kTarget bits are all clear. Same preconditions as measureDesign.
+SilhouetteViews silhouetteViews(const QualityInput& input);
+
 // IoU of two silhouettes given as row-major masks of equal size (1 when both are empty).
 double maskIou(const std::vector<char>& a, const std::vector<char>& b);
 

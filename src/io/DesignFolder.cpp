@@ -6,6 +6,7 @@
 
 #include "transformable/Error.h"
 #include "transformable/PaperFigures.h"
+#include "transformable/Pictures.h"
 #include "transformable/Pipeline.h"
 #include "transformable/Render.h"
 #include "transformable/Version.h"
@@ -205,7 +206,7 @@ Provenance provenanceOf(const tf::Scene& scene, tf::SegmentMethod method) {
     return p;
 }
 
-// parts/*.obj, parts.vdb, skeleton.json and energy.csv; returns report.json `parts`.
+// parts/*.obj, parts.vdb, skeleton.json, energy.csv and (with a target model) silhouettes.png; returns report.json `parts`.
 json writeDesignFiles(const OutputFolder& out, const tf::PreparedScene& ps, const tf::RunResult& d,
                       const Provenance& pv, std::vector<std::string>& files) {
     std::filesystem::create_directories(out.path("parts"));
@@ -233,6 +234,11 @@ json writeDesignFiles(const OutputFolder& out, const tf::PreparedScene& ps, cons
                csvNumber(row.temperature) + "," + (row.accepted ? "1" : "0") + "," + csvNumber(row.candidate) + "\n";
     writeText(out.path("energy.csv"), csv);
     files.push_back("energy.csv");
+    if (ps.hasTarget()) {  // the silhouettes report.json `quality` scores, as Quality.h projects them
+        tf::io::writePng(out.path("silhouettes.png"),
+                         tf::silhouettePicture(tf::silhouetteViews(tf::qualityInputFor(ps, d.refined))), pv.image);
+        files.push_back("silhouettes.png");
+    }
     return partList;
 }
 
