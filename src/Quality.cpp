@@ -10,18 +10,9 @@
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
+#include <string>
 
 namespace transformable {
-
-double maskIou(const std::vector<char>& a, const std::vector<char>& b) {
-    if (a.size() != b.size()) throw std::invalid_argument("maskIou: masks of different sizes");
-    size_t both = 0, either = 0;
-    for (size_t i = 0; i < a.size(); ++i) {
-        both += a[i] && b[i];
-        either += a[i] || b[i];
-    }
-    return either ? double(both) / double(either) : 1.0;
-}
 
 namespace {
 
@@ -37,7 +28,6 @@ double surfaceKept(const Solid& s, const Solid& kept) {
     }
     return surface ? double(held) / double(surface) : 1.0;
 }
-
 
 // The design and its target sampled on a lattice aligned with the figure's axes (decision 15).
 struct Sampled {
@@ -122,9 +112,11 @@ SilhouetteViews project(const Sampled& s) {
     return v;
 }
 
-void checkInput(const QualityInput& in) {
-    if (!in.source || !in.kept || !in.labeling) throw std::invalid_argument("measureDesign: source, kept solid and labeling are required");
-    if (in.transforms.size() != in.labeling->labels()) throw std::invalid_argument("measureDesign: one transform per part");
+// `what`: the caller, for the message.
+void checkInput(const QualityInput& in, const char* what) {
+    if (!in.source || !in.kept || !in.labeling)
+        throw std::invalid_argument(std::string(what) + ": source, kept solid and labeling are required");
+    if (in.transforms.size() != in.labeling->labels()) throw std::invalid_argument(std::string(what) + ": one transform per part");
 }
 
 }  // namespace
@@ -139,12 +131,12 @@ double SilhouetteView::iou() const {
 }
 
 SilhouetteViews silhouetteViews(const QualityInput& in) {
-    checkInput(in);
+    checkInput(in, "silhouetteViews");
     return project(sample(in));
 }
 
 DesignQuality measureDesign(const QualityInput& in) {
-    checkInput(in);
+    checkInput(in, "measureDesign");
     const Solid& kept = *in.kept;
     const Labeling& lab = *in.labeling;
     DesignQuality q;

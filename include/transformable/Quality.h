@@ -68,7 +68,4 @@ struct SilhouetteViews {
 // target the kTarget bits are all clear. Same preconditions as measureDesign.
 SilhouetteViews silhouetteViews(const QualityInput& input);
 
-// IoU of two silhouettes given as row-major masks of equal size (1 when both are empty).
-double maskIou(const std::vector<char>& a, const std::vector<char>& b);
-
 }  // namespace transformable
