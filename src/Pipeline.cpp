@@ -19,6 +19,7 @@ namespace transformable {
 PrepareOptions prepareOptionsFor(const Scene& scene) {
     PrepareOptions o;
     o.rotateDeg = scene.target.rotateDeg;
+    o.scale = scene.target.scale;
     o.planeNormalGiven = scene.planeNormalGiven;
     o.planeNormal = scene.planeNormal;
     o.planePointGiven = scene.planePointGiven;

@@ -55,7 +55,9 @@ PrepareResult prepare(const TriangleMesh& source, const Skeleton& target, const 
     r.dt = targetBox.diagonal();
     if (!(r.ds > 0.0)) throw InputError(o.sourceName, "source model has a degenerate bounding box");
     if (!(r.dt > 0.0)) throw InputError(o.targetName, "target has a degenerate bounding box");
-    r.scale = r.ds / r.dt;
+    if (!(o.scale > 0.0) || !std::isfinite(o.scale))
+        throw std::invalid_argument("prepare: the target scale must be a positive finite number");
+    r.scale = r.ds / r.dt * o.scale;
 
     // Scale about the target's centre, rotate about it, then move the rotated box's centre
     // onto the source's.

@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <random>
 
 using namespace transformable;
@@ -141,6 +142,32 @@ TEST(Prepare, ScaleIsDsOverDtAndCentresMeet) {
         if (j.symmetry == Symmetry::Central) {
             EXPECT_NEAR(s.plane.signedDistance(j.position), 0.0, 1e-12);
         }
+    }
+}
+
+TEST(Prepare, TargetScaleSizesTheFigureAboutTheSameCentre) {
+    std::mt19937 rng(13);
+    const TriangleMesh source = box(Vec3(-2, 0, -1), Vec3(2, 1.5, 1));
+    const TriangleMesh targetModel = box(Vec3(10, 10, 10), Vec3(10.4, 12, 10.3));
+    const Skeleton target = lopsided(rng);
+    PrepareOptions o;
+    o.scale = 1.25;
+    const PrepareResult plain = prepare(source, target, &targetModel);
+    const PrepareResult big = prepare(source, target, &targetModel, o);
+    EXPECT_DOUBLE_EQ(big.scale, 1.25 * big.ds / big.dt);
+    EXPECT_NEAR(big.targetModel.bounds().diagonal(), 1.25 * plain.targetModel.bounds().diagonal(), 1e-9);
+    // The figure grows about the source's centre: every model vertex moves 1.25 times as far from it.
+    const Vec3 c = source.bounds().centre();
+    ASSERT_EQ(big.targetModel.vertices.size(), plain.targetModel.vertices.size());
+    for (size_t i = 0; i < big.targetModel.vertices.size(); ++i)
+        EXPECT_LT(glm::length((big.targetModel.vertices[i] - c) - 1.25 * (plain.targetModel.vertices[i] - c)), 1e-9);
+    // The skeleton goes with it (a central bone before symmetrization moves nothing).
+    EXPECT_NEAR(big.target.boneLength(big.target.boneIndex("spine")),
+                1.25 * plain.target.boneLength(plain.target.boneIndex("spine")), 1e-9);
+    for (const auto& j : big.embedded.joints) EXPECT_TRUE(big.sourceBounds.contains(j.position));
+    for (double bad : {0.0, -1.0, std::nan("")}) {
+        o.scale = bad;
+        EXPECT_THROW(prepare(source, target, &targetModel, o), std::invalid_argument);
     }
 }
 

@@ -63,7 +63,8 @@ TEST(Scene, FullDesignExample) {
     json j = json::parse(R"({
       "name": "board-chair",
       "source": "board.obj",
-      "target": {"skeleton": "chair.skeleton.json", "model": "../shared/chair.obj", "rotate_deg": [0, 90, 0]},
+      "target": {"skeleton": "chair.skeleton.json", "model": "../shared/chair.obj", "rotate_deg": [0, 90, 0],
+                 "scale": 1.2},
       "symmetry_plane": {"normal": [2, 0, 0], "point": [0.5, 0, 0]},
       "resolution": 96,
       "volume": "bbox",
@@ -75,6 +76,7 @@ TEST(Scene, FullDesignExample) {
     const Scene s = parse(j);
     EXPECT_EQ(s.target.model, "/scenes/shared/chair.obj");
     EXPECT_EQ(s.target.rotateDeg, Vec3(0, 90, 0));
+    EXPECT_DOUBLE_EQ(s.target.scale, 1.2);
     EXPECT_TRUE(s.planeNormalGiven);
     EXPECT_EQ(s.planeNormal, Vec3(1, 0, 0));
     EXPECT_EQ(s.planePoint, Vec3(0.5, 0, 0));
@@ -93,6 +95,8 @@ TEST(Scene, FullDesignExample) {
     EXPECT_EQ(t.planning.maxExpansions, 500);
     EXPECT_EQ(t.planning.attempts, 3);
     EXPECT_EQ(t.planning.redesigns, 0);
+    EXPECT_DOUBLE_EQ(t.target.scale, 1.2);
+    EXPECT_DOUBLE_EQ(parse(minimal()).target.scale, 1.0);
 }
 
 TEST(Scene, UnknownKeysAndWrongTypesNameTheKeyPath) {
@@ -107,6 +111,12 @@ TEST(Scene, UnknownKeysAndWrongTypesNameTheKeyPath) {
     j = minimal();
     j["target"]["rotate_deg"] = {0, "ninety", 0};
     EXPECT_NE(error(j.dump()).find("target.rotate_deg[1]: expected a number, got string"), std::string::npos);
+
+    for (double bad : {0.0, -1.0, 1000.0}) {
+        j = minimal();
+        j["target"]["scale"] = bad;
+        EXPECT_NE(error(j.dump()).find("target.scale: must be greater than 0 and at most 100"), std::string::npos) << bad;
+    }
 
     j = minimal();
     j["weights"] = {{"w2", "heavy"}};

@@ -269,6 +269,28 @@ TEST(Cli, SegmentWritesItsOutputsAndRefusesToOverwrite) {
     fs::remove_all(dir);
 }
 
+// --target-scale sizes the figure: the report records it, and the scale applied is that many
+// times the one `prepare` gives the scene as written.
+TEST(Cli, TargetScaleSizesTheFigure) {
+    const fs::path dir = testutil::tempDir("target-scale");
+    const std::string scene = (kScenes / "board-chair" / "scene.json").string();
+    const testutil::Run p = testutil::run(std::string(TRANSFORMABLE_CLI) + " prepare " + scene + " --json");
+    ASSERT_EQ(p.status, 0) << p.err;
+    const double plain = nlohmann::json::parse(p.out)["scale"].get<double>();
+    const std::string out = (dir / "out").string();
+    const testutil::Run r = testutil::run(std::string(TRANSFORMABLE_CLI) + " segment " + scene + " --out " + out +
+                                          " --iterations 20 --resolution 32 --refine none --target-scale 1.5 --quiet");
+    ASSERT_EQ(r.status, 0) << r.err;
+    const auto report = nlohmann::json::parse(testutil::readFile(fs::path(out) / "report.json"));
+    EXPECT_DOUBLE_EQ(report["scene"]["target"]["scale"].get<double>(), 1.5);
+    EXPECT_NEAR(report["inputs"]["scale"].get<double>(), 1.5 * plain, 1e-12 * plain);
+    const testutil::Run bad = testutil::run(std::string(TRANSFORMABLE_CLI) + " segment " + scene + " --out " + out +
+                                            "2 --target-scale 0 --quiet");
+    EXPECT_EQ(bad.status, 2);
+    EXPECT_FALSE(fs::exists(out + "2"));
+    fs::remove_all(dir);
+}
+
 // Q7 is 0 where the transformed parts' silhouettes are the target's and grows as they part.
 TEST(Objective, SilhouetteTermSeesTheTarget) {
     VoxelizeOptions vo;

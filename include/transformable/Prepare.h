@@ -1,7 +1,7 @@
 // Prepare.h: preprocessing of the target skeleton (paper 3.2, docs/design.md decisions 1-3).
 //
 // In: the source mesh, the target skeleton T (in the target's coordinates) and optionally
-// the target model. Out: T scaled by Ds/Dt about the target's bounding-box centre, rotated
+// the target model. Out: T scaled by Ds/Dt (times the options' `scale`) about the target's bounding-box centre, rotated
 // by `rotateDeg`, translated so that its bounding-box centre meets the source's, and
 // symmetrized about the sagittal plane; the target model under the same transform; and
 // S0, a copy of T embedded into the source bounding box, the annealer's start.
@@ -19,6 +19,7 @@ namespace transformable {
 
 struct PrepareOptions {
     Vec3 rotateDeg{0.0};        // target rotation in degrees: X, then Y, then Z (fixed axes)
+    double scale = 1.0;         // target size factor on top of Ds/Dt (> 0): 1.2 makes the figure a fifth larger
     bool planeNormalGiven = false;
     Vec3 planeNormal{1.0, 0.0, 0.0};  // sagittal plane normal (used when given)
     bool planePointGiven = false;
@@ -34,7 +35,7 @@ struct PrepareResult {
     Skeleton embedded;          // S0: T embedded into the source bounding box
     TriangleMesh targetModel;   // the target model under the same transform (may be empty)
     Affine targetTransform;     // target coordinates -> source coordinates
-    double scale = 1.0;         // Ds / Dt
+    double scale = 1.0;         // Ds / Dt, times PrepareOptions::scale
     double ds = 0.0;            // source bounding-box diagonal
     double dt = 0.0;            // target bounding-box diagonal
     Box3 sourceBounds;          // source bounding box

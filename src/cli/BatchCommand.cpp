@@ -110,6 +110,11 @@ void applyJobOption(Job& job, const std::string& key, const json& v, const std::
         if (k < 0) throw tf::InputError(manifestPath, at + ": must be 0 or more");
         a.placementVariant = k;
     }
+    else if (key == "target_scale") {
+        if (!v.is_number() || !(v.get<double>() >= 0.01 && v.get<double>() <= 100.0))
+            throw tf::InputError(manifestPath, at + ": expected a number from 0.01 to 100");
+        a.targetScale = v.get<double>();
+    }
     else if (key == "time_limit") {
         if (!v.is_number()) throw tf::InputError(manifestPath, at + ": expected a number");
         a.timeLimit = v.get<double>();

@@ -59,6 +59,7 @@ tf::Scene sceneFromArgs(const SegmentArgs& a) {
     if (!a.refine.empty()) scene.refine = tf::parseRefinePreset(a.refine);
     if (!a.weights.empty()) scene.weightProfile = tf::parseWeightProfile(a.weights);
     if (a.hollow >= -1.0) scene.hollowVoxels = a.hollow;
+    if (a.targetScale > 0.0) scene.target.scale = a.targetScale;
     if (a.redesigns >= 0) scene.planning.redesigns = a.redesigns;
     if (a.placementVariant >= 0) scene.placementVariant = uint64_t(a.placementVariant);
     return scene;

@@ -73,6 +73,10 @@ void addSegmentOptions(CLI::App* c, SegmentArgs& sargs) {
     c->add_option("--hollow", sargs.hollow,
                   "parts may be hollow deeper than this many voxels below the surface; -1: solid (default: the scene's)")
         ->check(CLI::Range(-1.0, 1000.0));
+    c->add_option("--target-scale", sargs.targetScale,
+                  "size of the target figure, times the paper's Ds/Dt (bounding-box diagonals); above 1 gives the "
+                  "parts more room (default: the scene's target.scale)")
+        ->check(CLI::Range(0.01, 100.0));
     c->add_option("--time-limit", sargs.timeLimit,
                   "seconds for the whole run: annealing stops at the limit and planning gets what is left; "
                   "the report says what was reached")

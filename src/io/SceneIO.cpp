@@ -40,11 +40,13 @@ auto choice(const JsonObject& o, const char* key, const char* fallback, Parse pa
 // The "target" object: the target skeleton, model, turn, bone limit and included joints.
 void readTarget(const JsonObject& top, const std::string& baseDir, Scene& s) {
     const JsonObject t = top.object("target");
-    t.allowOnly({"skeleton", "model", "rotate_deg", "max_bones", "include"});
+    t.allowOnly({"skeleton", "model", "rotate_deg", "scale", "max_bones", "include"});
     s.target.skeleton = resolve(t.string("skeleton"), baseDir);
     if (s.target.skeleton.empty()) t.fail(t.keyPath("skeleton"), "must name the target skeleton");
     s.target.model = resolve(t.string("model", ""), baseDir);
     s.target.rotateDeg = t.vec3("rotate_deg", Vec3(0.0));
+    s.target.scale = t.number("scale", 1.0);
+    positive(t, "scale", s.target.scale, 100.0);
     s.target.maxBones = t.integer("max_bones", 0, 0, 64);
     if (t.has("include")) {
         const json& inc = t.at("include");
@@ -190,6 +192,7 @@ json sceneToJson(const Scene& s) {
     j["target"] = {{"skeleton", s.target.skeleton},
                    {"model", s.target.model},
                    {"rotate_deg", {s.target.rotateDeg.x, s.target.rotateDeg.y, s.target.rotateDeg.z}},
+                   {"scale", s.target.scale},
                    {"max_bones", s.target.maxBones},
                    {"include", s.target.include}};
     json plane = {{"normal", {s.planeNormal.x, s.planeNormal.y, s.planeNormal.z}}};
