@@ -534,4 +534,37 @@ RunResult runDesign(const PreparedScene& scene, const RunOptions& options) {
     return DesignRun(scene, options).run();
 }
 
+ScaleSearch searchTargetScale(const Scene& scene, const RunOptions& options, const PrepareSceneOptions& prepareOptions,
+                              const std::vector<double>& scales) {
+    if (scene.target.model.empty()) throw InputError(scene.file, "target.scale \"fit\" needs a target model");
+    if (scales.empty()) throw std::invalid_argument("searchTargetScale: no scales to try");
+    RunOptions o = options;
+    o.plan = false;
+    o.parts = false;
+    ScaleSearch s;
+    for (double f : scales) {
+        Scene sized = scene;
+        sized.target.scale = f;
+        sized.target.scaleFit = false;
+        const PreparedScene ps = prepareScene(sized, prepareOptions);
+        const RunResult r = runDesign(ps, o);
+        if (r.status == RunStatus::Cancelled) {
+            s.cancelled = true;
+            return s;
+        }
+        const double score = designScore(r.quality, true);
+        if (s.scores.empty() || score > *std::max_element(s.scores.begin(), s.scores.end())) s.chosen = f;
+        s.scales.push_back(f);
+        s.scores.push_back(score);
+        if (o.log) {
+            char line[160];
+            std::snprintf(line, sizeof line, "target scale %.2f: mean silhouette IoU %.3f, end-pose overlap %.2f %%", f,
+                          0.5 * (r.quality.silhouette.front + r.quality.silhouette.side),
+                          100.0 * r.quality.endPoseOverlapFraction);
+            o.log(line);
+        }
+    }
+    return s;
+}
+
 }  // namespace transformable

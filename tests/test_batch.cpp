@@ -118,7 +118,7 @@ TEST(Batch, ManifestChoicesAreChecked) {
     for (const auto& [key, value, says] : std::vector<std::tuple<std::string, json, std::string>>{
              {"redesigns", 101, "options.redesigns: must be from 0 to 100"},
              {"redesign", 1, "options.redesign: unknown option"},
-             {"target_scale", 0, "options.target_scale: expected a number from 0.01 to 100"}}) {
+             {"target_scale", 0, "options.target_scale: expected a number from 0.01 to 100 or \"fit\""}}) {
         const json m = {{"jobs", json::array({{{"scene", scene}, {"out", "j"}, {"options", {{key, value}}}}})}};
         testutil::writeFile(dir / "manifest.json", m.dump());
         const testutil::Run r = testutil::run(kCli + " batch " + (dir / "manifest.json").string() + " --out " +

@@ -1,6 +1,7 @@
 // runDesign (Pipeline.h): the pipeline after prepareScene, as `run` and the benchmarks call it.
 // The car-robot at resolution 40 with 400 iterations keeps each design to a few seconds.
 #include "Planners.h"
+#include "transformable/Error.h"
 #include "transformable/Pipeline.h"
 #include "transformable/io/SceneIO.h"
 
@@ -167,4 +168,30 @@ TEST(Pipeline, WithoutPartsTheDesignIsTheSameAndHasNoMeshes) {
     EXPECT_EQ(without.refined.labeling.label, with.refined.labeling.label);
     EXPECT_EQ(without.segmentation.terms.total(), with.segmentation.terms.total());
     EXPECT_EQ(without.quality.silhouette.front, with.quality.silhouette.front);
+}
+
+// target.scale "fit": each size is designed as it would be alone, scored by designScore, and
+// the best-scoring size chosen; a scene without a target model has nothing to fit.
+TEST(Pipeline, TargetScaleSearchChoosesTheBestScoringSize) {
+    Scene sc = io::readScene(std::string(TRANSFORMABLE_SOURCE_DIR) + "/scenes/car-robot/scene.json");
+    sc.resolution = 40;
+    sc.annealing.maxIterations = 100;
+    PrepareSceneOptions po;
+    po.fidelity = false;
+    const std::vector<double> scales = {1.0, 1.3};
+    const ScaleSearch s = searchTargetScale(sc, RunOptions{}, po, scales);
+    ASSERT_FALSE(s.cancelled);
+    ASSERT_EQ(s.scales, scales);
+    ASSERT_EQ(s.scores.size(), 2u);
+    EXPECT_EQ(s.chosen, s.scores[1] > s.scores[0] ? 1.3 : 1.0);
+    for (size_t i = 0; i < scales.size(); ++i) {
+        Scene sized = sc;
+        sized.target.scale = scales[i];
+        const RunResult alone = designOf(prepareScene(sized, po), sc.annealing.seed);
+        EXPECT_DOUBLE_EQ(designScore(alone.quality, true), s.scores[i]) << scales[i];
+    }
+    EXPECT_NE(s.scores[0], s.scores[1]) << "the size changes the design";
+    Scene noModel = io::readScene(std::string(TRANSFORMABLE_SOURCE_DIR) + "/scenes/car-robot/scene.json");
+    noModel.target.model.clear();
+    EXPECT_THROW(searchTargetScale(noModel, RunOptions{}, po, scales), InputError);
 }

@@ -97,6 +97,12 @@ TEST(Scene, FullDesignExample) {
     EXPECT_EQ(t.planning.redesigns, 0);
     EXPECT_DOUBLE_EQ(t.target.scale, 1.2);
     EXPECT_DOUBLE_EQ(parse(minimal()).target.scale, 1.0);
+    EXPECT_FALSE(parse(minimal()).target.scaleFit);
+    // "fit" reads as the search and writes back as itself.
+    j["target"]["scale"] = "fit";
+    const Scene fit = parse(j);
+    EXPECT_TRUE(fit.target.scaleFit);
+    EXPECT_EQ(io::sceneToJson(fit)["target"]["scale"], "fit");
 }
 
 TEST(Scene, UnknownKeysAndWrongTypesNameTheKeyPath) {
@@ -111,6 +117,13 @@ TEST(Scene, UnknownKeysAndWrongTypesNameTheKeyPath) {
     j = minimal();
     j["target"]["rotate_deg"] = {0, "ninety", 0};
     EXPECT_NE(error(j.dump()).find("target.rotate_deg[1]: expected a number, got string"), std::string::npos);
+
+    j = minimal();
+    j["target"]["scale"] = "big";
+    EXPECT_NE(error(j.dump()).find("target.scale: expected a number or \"fit\", got \"big\""), std::string::npos);
+    j = minimal();
+    j["target"]["scale"] = "fit";
+    EXPECT_NE(error(j.dump()).find("target.scale: \"fit\" needs a target model"), std::string::npos);
 
     for (double bad : {0.0, -1.0, 1000.0}) {
         j = minimal();

@@ -288,6 +288,20 @@ TEST(Cli, TargetScaleSizesTheFigure) {
                                             "2 --target-scale 0 --quiet");
     EXPECT_EQ(bad.status, 2);
     EXPECT_FALSE(fs::exists(out + "2"));
+    // fit: every size of the search is in the report, and the best-scoring one is the scene's.
+    const testutil::Run fit = testutil::run(std::string(TRANSFORMABLE_CLI) + " segment " + scene + " --out " + out +
+                                            "3 --iterations 20 --resolution 32 --target-scale fit --quiet");
+    ASSERT_EQ(fit.status, 0) << fit.err;
+    const auto fitted = nlohmann::json::parse(testutil::readFile(fs::path(out + "3") / "report.json"));
+    const auto& tried = fitted["target_scale"]["tried"];
+    ASSERT_EQ(tried.size(), 5u);
+    size_t best = 0;
+    for (size_t i = 0; i < tried.size(); ++i)
+        if (tried[i]["score"].get<double>() > tried[best]["score"].get<double>()) best = i;
+    const double chosen = tried[best]["scale"].get<double>();
+    EXPECT_DOUBLE_EQ(fitted["target_scale"]["chosen"].get<double>(), chosen);
+    EXPECT_DOUBLE_EQ(fitted["scene"]["target"]["scale"].get<double>(), chosen);
+    EXPECT_NEAR(fitted["inputs"]["scale"].get<double>(), chosen * plain, 1e-12 * plain);
     fs::remove_all(dir);
 }
 

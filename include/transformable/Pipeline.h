@@ -197,4 +197,21 @@ uint64_t redesignSeed(uint64_t seed, int k);
 // status Cancelled, the rest of the result unset.
 RunResult runDesign(const PreparedScene& scene, const RunOptions& options = {});
 
+// Sizing the figure for the material (`target.scale: "fit"`, docs/design.md decision 1): the
+// scene is prepared and designed (runDesign without planning or part meshes) at each factor
+// of `scales` times Ds/Dt, and the factor whose design scores best (designScore; the first
+// on ties) is chosen. The parts are rigid, so how much of the figure the material can form
+// depends on its size (docs/results.md, "The target's size"). Needs a target model
+// (InputError otherwise). Cancelled by the options' callbacks: `cancelled` set.
+struct ScaleSearch {
+    std::vector<double> scales;  // the factors tried, in order
+    std::vector<double> scores;  // designScore of each one's design
+    double chosen = 1.0;         // the best-scoring factor
+    bool cancelled = false;
+};
+inline const std::vector<double> kFitScales = {1.0, 1.1, 1.2, 1.3, 1.4};
+ScaleSearch searchTargetScale(const Scene& scene, const RunOptions& options = {},
+                              const PrepareSceneOptions& prepareOptions = {},
+                              const std::vector<double>& scales = kFitScales);
+
 }  // namespace transformable

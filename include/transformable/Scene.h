@@ -49,6 +49,7 @@ struct TargetSettings {
     std::string model;                 // optional target model ("" when none)
     Vec3 rotateDeg{0.0};               // rotation applied to the target, degrees, X then Y then Z
     double scale = 1.0;                // size of the target figure, times the Ds/Dt of docs/design.md decision 1
+    bool scaleFit = false;             // "fit": searchTargetScale chooses the size (needs a target model)
     long long maxBones = 0;            // simplify to at most this many real bones (0: keep)
     std::vector<std::string> include;  // joints whose bones become parts (empty: all)
 };

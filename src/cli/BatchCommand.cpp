@@ -111,9 +111,10 @@ void applyJobOption(Job& job, const std::string& key, const json& v, const std::
         a.placementVariant = k;
     }
     else if (key == "target_scale") {
-        if (!v.is_number() || !(v.get<double>() >= 0.01 && v.get<double>() <= 100.0))
-            throw tf::InputError(manifestPath, at + ": expected a number from 0.01 to 100");
-        a.targetScale = v.get<double>();
+        if (v.is_string() && v.get<std::string>() == "fit") a.targetScaleFit = true;
+        else if (!v.is_number() || !(v.get<double>() >= 0.01 && v.get<double>() <= 100.0))
+            throw tf::InputError(manifestPath, at + ": expected a number from 0.01 to 100 or \"fit\"");
+        else a.targetScale = v.get<double>();
     }
     else if (key == "time_limit") {
         if (!v.is_number()) throw tf::InputError(manifestPath, at + ": expected a number");

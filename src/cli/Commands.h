@@ -40,6 +40,7 @@ struct SegmentArgs {
     bool resolutionAuto = false;  // --resolution auto
     double hollow = -2.0;  // below -1: the scene's
     double targetScale = 0.0;  // 0: the scene's target.scale
+    bool targetScaleFit = false;  // --target-scale fit
     int threads = 0;
     int restarts = 1;  // seeds to try, keeping the best design
     int redesigns = -1;  // below 0: the scene's planning.redesigns

@@ -59,7 +59,14 @@ tf::Scene sceneFromArgs(const SegmentArgs& a) {
     if (!a.refine.empty()) scene.refine = tf::parseRefinePreset(a.refine);
     if (!a.weights.empty()) scene.weightProfile = tf::parseWeightProfile(a.weights);
     if (a.hollow >= -1.0) scene.hollowVoxels = a.hollow;
-    if (a.targetScale > 0.0) scene.target.scale = a.targetScale;
+    if (a.targetScale > 0.0) {
+        scene.target.scale = a.targetScale;
+        scene.target.scaleFit = false;
+    }
+    if (a.targetScaleFit) {
+        if (scene.target.model.empty()) throw tf::InputError(scene.file, "--target-scale fit needs a target model");
+        scene.target.scaleFit = true;
+    }
     if (a.redesigns >= 0) scene.planning.redesigns = a.redesigns;
     if (a.placementVariant >= 0) scene.placementVariant = uint64_t(a.placementVariant);
     return scene;
@@ -110,9 +117,8 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
 
     tf::PrepareSceneOptions pso;
     if (!a.maxMemory.empty()) pso.maxMemoryBytes = parseBytes(a.maxMemory, "--max-memory");
-    const tf::PreparedScene ps = tf::prepareScene(scene, pso);  // bad input fails here, before any output
+    tf::PreparedScene ps = tf::prepareScene(scene, pso);  // bad input fails here, before any output
     printPrepared(ps, a.quiet);
-    out.open();
 
     ProgressLine progress(a.quiet);
     tf::RunOptions ro;
@@ -126,6 +132,20 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
     ro.progress = [&progress](const tf::SegmentProgress& p) { return progress.segment(p); };
     ro.cancelled = [] { return gInterrupted.load(); };
     ro.log = [&progress](const std::string& line) { progress.line(line); };
+    tf::ScaleSearch sizes;
+    if (scene.target.scaleFit) {
+        sizes = tf::searchTargetScale(scene, ro, pso);
+        if (sizes.cancelled || gInterrupted) {
+            progress.line("");
+            std::cerr << "transformable: interrupted; nothing written" << std::endl;
+            return 130;
+        }
+        scene.target.scale = sizes.chosen;
+        scene.target.scaleFit = false;
+        ps = tf::prepareScene(scene, pso);
+        progress.line("target scale: " + std::to_string(sizes.chosen) + " chosen");
+    }
+    out.open();
     const tf::RunResult d = tf::runDesign(ps, ro);
     if (d.status == tf::RunStatus::Cancelled || gInterrupted) {
         progress.line("");
@@ -140,6 +160,7 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
     fo.threads = threadCap;
     fo.firstSeed = scene.annealing.seed;
     fo.restarts = ro.restarts;
+    for (size_t i = 0; i < sizes.scales.size(); ++i) fo.scalesTried.push_back({sizes.scales[i], sizes.scores[i]});
     fo.plan = plan;
     fo.started = t0;
     const tf::io::DesignFolderResult written = tf::io::writeDesignFolder(out, ps, d, fo);

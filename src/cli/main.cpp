@@ -73,10 +73,27 @@ void addSegmentOptions(CLI::App* c, SegmentArgs& sargs) {
     c->add_option("--hollow", sargs.hollow,
                   "parts may be hollow deeper than this many voxels below the surface; -1: solid (default: the scene's)")
         ->check(CLI::Range(-1.0, 1000.0));
-    c->add_option("--target-scale", sargs.targetScale,
-                  "size of the target figure, times the paper's Ds/Dt (bounding-box diagonals); above 1 gives the "
-                  "parts more room (default: the scene's target.scale)")
-        ->check(CLI::Range(0.01, 100.0));
+    c->add_option_function<std::string>(
+         "--target-scale",
+         [&sargs](const std::string& v) {
+             if (v == "fit") {
+                 sargs.targetScaleFit = true;
+                 return;
+             }
+             size_t used = 0;
+             double f = 0.0;
+             try {
+                 f = std::stod(v, &used);
+             } catch (const std::exception&) {
+             }
+             if (used != v.size() || !(f >= 0.01 && f <= 100.0))
+                 throw CLI::ValidationError("--target-scale", "must be a number from 0.01 to 100 or \"fit\", got " + v);
+             sargs.targetScale = f;
+         },
+         "size of the target figure, times the paper's Ds/Dt (bounding-box diagonals); above 1 gives the parts "
+         "more room; fit: the best-scoring of 1, 1.1, 1.2, 1.3 and 1.4, each designed once more (default: the "
+         "scene's target.scale)")
+        ->type_name("F|fit");
     c->add_option("--time-limit", sargs.timeLimit,
                   "seconds for the whole run: annealing stops at the limit and planning gets what is left; "
                   "the report says what was reached")

@@ -450,6 +450,15 @@ void addDesignTries(json& report, const tf::RunResult& d, uint64_t firstSeed, in
         report["restarts"] = {{"count", restarts}, {"first_seed", firstSeed}, {"chosen_seed", d.seed}, {"scores", scores}};
 }
 
+// report.json `target_scale`, with target.scale "fit": every size tried and its design's score;
+// the chosen one is the scene's target.scale.
+void addScaleSearch(json& report, const tf::Scene& scene, const std::vector<std::pair<double, double>>& tried) {
+    if (tried.empty()) return;
+    json list = json::array();
+    for (const auto& [scale, score] : tried) list.push_back({{"scale", scale}, {"score", score}});
+    report["target_scale"] = {{"fit", true}, {"chosen", scene.target.scale}, {"tried", list}};
+}
+
 // report.json, all but `timings` and `files`.
 json reportJson(const tf::Scene& scene, const tf::PreparedScene& ps, const tf::RunResult& d, const DesignFolderOptions& o) {
     const tf::SegmentResult& r = d.segmentation;
@@ -481,6 +490,7 @@ json reportJson(const tf::Scene& scene, const tf::PreparedScene& ps, const tf::R
         report["segmentation"]["paper_seconds_per_iteration"] = paper->secondsPerIteration;
     report["quality"] = qualityJson(d.quality);
     addDesignTries(report, d, o.firstSeed, o.restarts);
+    addScaleSearch(report, scene, o.scalesTried);
     const tf::RefineResult& refined = d.refined;
     report["refinement"] = {{"method", tf::toString(scene.refine)},
                             {"hollow_voxels", tf::refineOptionsFor(scene.refine, scene.hollowVoxels).hollowVoxels},

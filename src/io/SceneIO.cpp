@@ -45,8 +45,14 @@ void readTarget(const JsonObject& top, const std::string& baseDir, Scene& s) {
     if (s.target.skeleton.empty()) t.fail(t.keyPath("skeleton"), "must name the target skeleton");
     s.target.model = resolve(t.string("model", ""), baseDir);
     s.target.rotateDeg = t.vec3("rotate_deg", Vec3(0.0));
-    s.target.scale = t.number("scale", 1.0);
-    positive(t, "scale", s.target.scale, 100.0);
+    if (t.has("scale") && t.at("scale").is_string()) {
+        if (t.string("scale") != "fit") t.fail(t.keyPath("scale"), "expected a number or \"fit\", got \"" + t.string("scale") + "\"");
+        if (s.target.model.empty()) t.fail(t.keyPath("scale"), "\"fit\" needs a target model");
+        s.target.scaleFit = true;
+    } else {
+        s.target.scale = t.number("scale", 1.0);
+        positive(t, "scale", s.target.scale, 100.0);
+    }
     s.target.maxBones = t.integer("max_bones", 0, 0, 64);
     if (t.has("include")) {
         const json& inc = t.at("include");
@@ -192,7 +198,7 @@ json sceneToJson(const Scene& s) {
     j["target"] = {{"skeleton", s.target.skeleton},
                    {"model", s.target.model},
                    {"rotate_deg", {s.target.rotateDeg.x, s.target.rotateDeg.y, s.target.rotateDeg.z}},
-                   {"scale", s.target.scale},
+                   {"scale", s.target.scaleFit ? json("fit") : json(s.target.scale)},
                    {"max_bones", s.target.maxBones},
                    {"include", s.target.include}};
     json plane = {{"normal", {s.planeNormal.x, s.planeNormal.y, s.planeNormal.z}}};

@@ -26,6 +26,7 @@
 #include <cstdint>
 #include <map>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace transformable {
@@ -93,6 +94,7 @@ struct DesignFolderOptions {
     int threads = 0;                      // the thread cap applied (0: all cores)
     uint64_t firstSeed = 0;               // the scene's seed before --restarts and redesigns
     int restarts = 1;                     // RunOptions::restarts
+    std::vector<std::pair<double, double>> scalesTried;  // with target.scale "fit": (factor, score) of each size tried (report.json target_scale)
     bool plan = true;                     // RunOptions::plan: the animation's files too
     std::chrono::steady_clock::time_point started = std::chrono::steady_clock::now();  // for timings.total
 };
