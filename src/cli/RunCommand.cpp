@@ -143,7 +143,9 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
         scene.target.scale = sizes.chosen;
         scene.target.scaleFit = false;
         ps = tf::prepareScene(scene, pso);
-        progress.line("target scale: " + std::to_string(sizes.chosen) + " chosen");
+        std::ostringstream line;
+        line << "target scale: " << sizes.chosen << " chosen";
+        progress.line(line.str());
     }
     out.open();
     const tf::RunResult d = tf::runDesign(ps, ro);
