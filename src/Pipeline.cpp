@@ -542,7 +542,14 @@ ScaleSearch searchTargetScale(const Scene& scene, const RunOptions& options, con
     o.plan = false;
     o.parts = false;
     ScaleSearch s;
+    const auto t0 = Clock::now();
     for (double f : scales) {
+        // A time limit bounds the whole search: each size gets what is left, and once it is
+        // spent the sizes not yet tried are skipped (at least one is designed).
+        if (options.timeLimitSeconds > 0.0) {
+            if (!s.scores.empty() && since(t0) >= options.timeLimitSeconds) break;
+            o.timeLimitSeconds = std::max(1e-3, options.timeLimitSeconds - since(t0));
+        }
         Scene sized = scene;
         sized.target.scale = f;
         sized.target.scaleFit = false;
@@ -564,6 +571,7 @@ ScaleSearch searchTargetScale(const Scene& scene, const RunOptions& options, con
             o.log(line);
         }
     }
+    s.seconds = since(t0);
     return s;
 }
 

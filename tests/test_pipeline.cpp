@@ -191,6 +191,12 @@ TEST(Pipeline, TargetScaleSearchChoosesTheBestScoringSize) {
         EXPECT_DOUBLE_EQ(designScore(alone.quality, true), s.scores[i]) << scales[i];
     }
     EXPECT_NE(s.scores[0], s.scores[1]) << "the size changes the design";
+    // A time limit bounds the whole search: spent by the first size, the second is skipped.
+    RunOptions quick;
+    quick.timeLimitSeconds = 1e-3;
+    const ScaleSearch limited = searchTargetScale(sc, quick, po, scales);
+    EXPECT_EQ(limited.scales, std::vector<double>{1.0});
+    EXPECT_EQ(limited.chosen, 1.0);
     Scene noModel = io::readScene(std::string(TRANSFORMABLE_SOURCE_DIR) + "/scenes/car-robot/scene.json");
     noModel.target.model.clear();
     EXPECT_THROW(searchTargetScale(noModel, RunOptions{}, po, scales), InputError);

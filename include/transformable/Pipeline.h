@@ -202,12 +202,14 @@ RunResult runDesign(const PreparedScene& scene, const RunOptions& options = {});
 // of `scales` times Ds/Dt, and the factor whose design scores best (designScore; the first
 // on ties) is chosen. The parts are rigid, so how much of the figure the material can form
 // depends on its size (docs/results.md, "The target's size"). Needs a target model
-// (InputError otherwise). Cancelled by the options' callbacks: `cancelled` set.
+// (InputError otherwise). Cancelled by the options' callbacks: `cancelled` set. A time limit
+// in the options bounds the whole search.
 struct ScaleSearch {
     std::vector<double> scales;  // the factors tried, in order
     std::vector<double> scores;  // designScore of each one's design
     double chosen = 1.0;         // the best-scoring factor
     bool cancelled = false;
+    double seconds = 0.0;        // the search's time (with options.timeLimitSeconds, the sizes not reached within it are left out)
 };
 inline const std::vector<double> kFitScales = {1.0, 1.1, 1.2, 1.3, 1.4};
 ScaleSearch searchTargetScale(const Scene& scene, const RunOptions& options = {},

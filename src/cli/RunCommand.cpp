@@ -142,6 +142,7 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
         }
         scene.target.scale = sizes.chosen;
         scene.target.scaleFit = false;
+        if (ro.timeLimitSeconds > 0.0) ro.timeLimitSeconds = std::max(1e-3, ro.timeLimitSeconds - sizes.seconds);
         ps = tf::prepareScene(scene, pso);
         std::ostringstream line;
         line << "target scale: " << sizes.chosen << " chosen";
