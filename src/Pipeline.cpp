@@ -542,6 +542,7 @@ ScaleSearch searchTargetScale(const Scene& scene, const RunOptions& options, con
     o.plan = false;
     o.parts = false;
     ScaleSearch s;
+    double best = 0.0;  // the chosen size's score
     const auto t0 = Clock::now();
     for (double f : scales) {
         // A time limit bounds the whole search: each size gets what is left, and once it is
@@ -560,7 +561,10 @@ ScaleSearch searchTargetScale(const Scene& scene, const RunOptions& options, con
             return s;
         }
         const double score = designScore(r.quality, true);
-        if (s.scores.empty() || score > *std::max_element(s.scores.begin(), s.scores.end())) s.chosen = f;
+        if (s.scores.empty() || score > best) {
+            best = score;
+            s.chosen = f;
+        }
         s.scales.push_back(f);
         s.scores.push_back(score);
         if (o.log) {
