@@ -37,7 +37,8 @@ Baked bake(const std::vector<JointState>& path, const JointState& goal, const An
     std::vector<double> edgeTime;
     for (size_t i = 0; i + 1 < path.size(); ++i) {
         const double turn = angleBetween(path[i].rotation, path[i + 1].rotation) / o.angularSpeed;
-        const double slide = std::abs(path[i + 1].length - path[i].length) / (o.linearSpeed * o.ds);
+        const double slide = (std::abs(path[i + 1].length - path[i].length) + glm::length(path[i + 1].slide - path[i].slide)) /
+                             (o.linearSpeed * o.ds);
         edgeTime.push_back(std::max({turn, slide, 1e-6}));
         b.total += edgeTime.back();
     }
@@ -181,6 +182,7 @@ private:
         JointState m;
         m.rotation = mirrored(x.rotation);
         m.length = x.length;
+        m.slide = mirror_ * x.slide;
         glm::dquat toOwn = glm::inverse(mirrored(l.target)) * f.target;
         if (toOwn.w < 0) toOwn = -toOwn;
         const bool sameTurn = 1.0 - toOwn.w < 1e-12;
@@ -286,44 +288,58 @@ private:
         const std::vector<RigidTransform> startPose = tree_.forward(m.statesAt(problem.start));
         auto poseOf = [&](const JointState& x) { return tree_.forward(m.statesAt(x)); };
         JointPlan plan;
-        for (int replan = 0; replan <= kReplans; ++replan) {
-            PlannerOptions po = o_.planner;
-            po.seed = (o_.planner.seed * 1000003ull + uint64_t(move.group)) * 7919ull +
-                      uint64_t(attempts_[size_t(move.group)] - 1) + 104729ull * uint64_t(replan);
-            const double left = o_.timeLimitSeconds - std::chrono::duration<double>(clock::now() - start_).count();
-            if (o_.timeLimitSeconds > 0.0 && left <= 0.0) {
-                plan.status = PlanStatus::Timeout;  // the straight move, unchecked
-                plan.path = {problem.start, problem.goal};
-                anim.timeLimitReached = true;
-            } else {
-                const bool cut = o_.timeLimitSeconds > 0.0 && (po.timeLimitSeconds <= 0.0 || left < po.timeLimitSeconds);
-                if (cut) po.timeLimitSeconds = left;
-                const JointPlan again = o_.planJointWith ? o_.planJointWith(problem, po) : planJoint(problem, po);
-                const long long spent = plan.iterations;
-                const size_t checks = plan.checks;
-                const double seconds = plan.seconds;
-                plan = again;
-                plan.iterations += spent;
-                plan.checks += checks;
-                plan.seconds += seconds;
-                // The clock stopped it, not the expansion budget.
-                if (cut && plan.status != PlanStatus::Solved && again.iterations < po.maxIterations &&
-                    again.seconds >= 0.99 * left)
+        // The rod alone first; a move it does not solve is planned again with the free slide.
+        const double checkRotation = problem.checkRotation, checkLength = problem.checkLength;
+        for (int pass = 0; pass < (o_.maxSlide > 0.0 ? 2 : 1); ++pass) {
+            if (pass == 1) {
+                if (plan.status == PlanStatus::Solved || plan.status == PlanStatus::Timeout || anim.timeLimitReached ||
+                    (o_.planner.cancelled && o_.planner.cancelled()))
+                    break;
+                problem.maxSlide = o_.maxSlide * o_.ds;
+                problem.checkRotation = checkRotation;
+                problem.checkLength = checkLength;
+                gm.slid = true;
+            }
+            for (int replan = 0; replan <= kReplans; ++replan) {
+                PlannerOptions po = o_.planner;
+                po.seed = (o_.planner.seed * 1000003ull + uint64_t(move.group)) * 7919ull +
+                          uint64_t(attempts_[size_t(move.group)] - 1) + 104729ull * uint64_t(replan) +
+                          15485863ull * uint64_t(pass);
+                const double left = o_.timeLimitSeconds - std::chrono::duration<double>(clock::now() - start_).count();
+                if (o_.timeLimitSeconds > 0.0 && left <= 0.0) {
+                    plan.status = PlanStatus::Timeout;  // the straight move, unchecked
+                    plan.path = {problem.start, problem.goal};
                     anim.timeLimitReached = true;
+                } else {
+                    const bool cut = o_.timeLimitSeconds > 0.0 && (po.timeLimitSeconds <= 0.0 || left < po.timeLimitSeconds);
+                    if (cut) po.timeLimitSeconds = left;
+                    const JointPlan again = o_.planJointWith ? o_.planJointWith(problem, po) : planJoint(problem, po);
+                    const long long spent = plan.iterations;
+                    const size_t checks = plan.checks;
+                    const double seconds = plan.seconds;
+                    plan = again;
+                    plan.iterations += spent;
+                    plan.checks += checks;
+                    plan.seconds += seconds;
+                    // The clock stopped it, not the expansion budget.
+                    if (cut && plan.status != PlanStatus::Solved && again.iterations < po.maxIterations &&
+                        again.seconds >= 0.99 * left)
+                        anim.timeLimitReached = true;
+                }
+                gm.replans = replan;
+                if (plan.status != PlanStatus::Solved) break;
+                // A player's interpolation between keyframes strays from the path (a carried part
+                // turns about its own pivot): keyframes twice and four times as dense stray less.
+                bool clear = false;
+                for (double dense : {1.0, 2.0, 4.0}) {
+                    baked = bake(plan.path, problem.goal, o_, o_.fps * dense, poseOf);
+                    if ((clear = !bakedMoveCollides(baked, startPose, tree_, m.tested, checker_))) break;
+                }
+                if (clear) break;
+                // Then finer checks along the next plan's edges.
+                problem.checkRotation *= 0.5;
+                problem.checkLength *= 0.5;
             }
-            gm.replans = replan;
-            if (plan.status != PlanStatus::Solved) break;
-            // A player's interpolation between keyframes strays from the path (a carried part
-            // turns about its own pivot): keyframes twice and four times as dense stray less.
-            bool clear = false;
-            for (double dense : {1.0, 2.0, 4.0}) {
-                baked = bake(plan.path, problem.goal, o_, o_.fps * dense, poseOf);
-                if ((clear = !bakedMoveCollides(baked, startPose, tree_, m.tested, checker_))) break;
-            }
-            if (clear) break;
-            // Then finer checks along the next plan's edges.
-            problem.checkRotation *= 0.5;
-            problem.checkLength *= 0.5;
         }
         if (plan.status != PlanStatus::Solved) baked = bake(plan.path, problem.goal, o_, o_.fps, poseOf);
         return plan;

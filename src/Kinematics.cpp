@@ -15,7 +15,7 @@ glm::dquat toQuat(const glm::dmat3& r) { return glm::normalize(glm::quat_cast(r)
 RigidTransform jointTransform(const Vec3& pivot, const Vec3& direction, const JointState& st) {
     RigidTransform r;
     r.rotation = glm::mat3_cast(glm::normalize(st.rotation));
-    r.translation = pivot - r.rotation * pivot + st.length * direction;
+    r.translation = pivot - r.rotation * pivot + st.length * direction + st.slide;
     return r;
 }
 

@@ -74,6 +74,7 @@ AnimateOptions animateOptionsFor(const PreparedScene& ps, uint64_t seed) {
     ao.fps = p.fps;
     ao.planner.maxIterations = p.maxExpansions;
     ao.attempts = p.attempts;
+    ao.maxSlide = p.maxSlide;
     ao.ds = ps.prepared.ds;
     ao.voxelSize = ps.source.solid.lattice.h;
     ao.sagittalNormal = ps.prepared.plane.normal;

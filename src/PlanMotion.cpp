@@ -54,7 +54,8 @@ struct Tree {
 }  // namespace
 
 double stateDistance(const JointState& a, const JointState& b, const JointProblem& p) {
-    return angleBetween(a.rotation, b.rotation) + std::abs(a.length - b.length) / p.epsLength * p.epsRotation;
+    return angleBetween(a.rotation, b.rotation) +
+           (std::abs(a.length - b.length) + glm::length(a.slide - b.slide)) / p.epsLength * p.epsRotation;
 }
 
 JointState interpolate(const JointState& a, const JointState& b, double u) {
@@ -63,6 +64,7 @@ JointState interpolate(const JointState& a, const JointState& b, double u) {
     JointState r;
     r.rotation = glm::normalize(glm::slerp(a.rotation, qb, u));
     r.length = a.length + u * (b.length - a.length);
+    r.slide = a.slide + u * (b.slide - a.slide);
     return r;
 }
 
@@ -118,7 +120,8 @@ private:
 
     // An edge is valid when its states are, checked at the fine resolution.
     bool edgeValid(const JointState& a, const JointState& b) {
-        const double rot = angleBetween(a.rotation, b.rotation), len = std::abs(a.length - b.length);
+        const double rot = angleBetween(a.rotation, b.rotation),
+                     len = std::max(std::abs(a.length - b.length), glm::length(a.slide - b.slide));
         const int steps = std::max(1, int(std::ceil(std::max(rot / p_.checkRotation, len / p_.checkLength))));
         for (int k = 1; k <= steps; ++k)
             if (!valid(interpolate(a, b, double(k) / steps))) return false;
@@ -167,6 +170,12 @@ private:
             sample.rotation = glm::dquat(std::sqrt(u1) * std::cos(pi2 * u3), std::sqrt(1 - u1) * std::sin(pi2 * u2),
                                          std::sqrt(1 - u1) * std::cos(pi2 * u2), std::sqrt(u1) * std::sin(pi2 * u3));
             sample.length = uniform(rng) * p_.maxLength;
+            if (p_.maxSlide > 0.0) {  // uniform in the ball
+                Vec3 v;
+                do v = Vec3(2 * uniform(rng) - 1, 2 * uniform(rng) - 1, 2 * uniform(rng) - 1);
+                while (glm::dot(v, v) > 1.0);
+                sample.slide = p_.maxSlide * v;
+            }
         }
         return sample;
     }
@@ -185,13 +194,17 @@ private:
                 c.rotation = glm::normalize(axisAngle(axes[k / 2], (k % 2 ? -1.0 : 1.0) * scale * p_.epsRotation) * x.rotation);
             } else if (k == 6) {
                 c = toSample <= scale * p_.epsRotation ? sample : interpolate(x, sample, scale * p_.epsRotation / toSample);
-            } else {
+            } else if (k < 9) {
                 c.length = std::clamp(x.length + (k == 7 ? 1.0 : -1.0) * scale * p_.epsLength, 0.0, p_.maxLength);
+            } else {  // slide along a world axis, kept in the ball
+                c.slide += axes[(k - 9) / 2] * ((k % 2 ? 1.0 : -1.0) * scale * p_.epsLength);
+                const double r = glm::length(c.slide);
+                if (r > p_.maxSlide) c.slide *= p_.maxSlide / r;
             }
             return c;
         };
         std::vector<int> added;
-        for (int k = 0; k < 9; ++k) {
+        for (int k = 0; k < (p_.maxSlide > 0.0 ? 15 : 9); ++k) {
             for (double scale : {1.0, 0.5, 0.25}) {
                 const JointState c = action(k, scale);
                 const double dParent = stateDistance(c, x, p_);

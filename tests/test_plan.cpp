@@ -214,6 +214,48 @@ TEST(Animate, CollidingPlansArePlannedAgainAndTheBestKept) {
     }
 }
 
+// A move that the joint's rod alone does not solve is planned again with the free slide, and
+// only such a move: a planner that fails every problem without a slide stands in for a rod
+// that cannot part the pieces, RRT-Blossom plans the rest.
+TEST(Animate, MovesTheRodDoesNotSolveArePlannedAgainWithTheFreeSlide) {
+    const Segmented s = segmentScene("car-robot");
+    const RefineResult placed = refineScene(s.scene, s.result, refineOptionsFor(RefinePreset::Place, 1.0));
+    const KinematicTree tree = buildKinematics(s.result.skeleton, s.result.bones, placed.transforms);
+    const auto checker = makeCheckChecker(placed.kept, placed.labeling);
+    std::vector<double> slides;
+    AnimateOptions o = animateOptionsFor(s.scene, 1);
+    o.attempts = 1;
+    EXPECT_EQ(o.maxSlide, 0.1);  // the scene's default
+    o.planJointWith = [&](const JointProblem& p, const PlannerOptions& po) {
+        slides.push_back(p.maxSlide);
+        return p.maxSlide > 0.0 ? planJoint(p, po) : testutil::halfTurnDetour(p, po);
+    };
+    const Animation a = animate(tree, *checker, placed.kept, placed.labeling, o);
+    ASSERT_FALSE(a.groups.empty());
+    for (const auto& g : a.groups) EXPECT_TRUE(g.slid) << g.name;  // the rod fails every move here
+    // Every problem with a slide has the scene's slide and follows one without (or its own
+    // plan again, when the keyframes of a solved path collided).
+    for (size_t k = 0; k < slides.size(); ++k)
+        if (slides[k] > 0.0) {
+            EXPECT_DOUBLE_EQ(slides[k], 0.1 * s.scene.prepared.ds);
+            ASSERT_GT(k, 0u);
+            EXPECT_TRUE(slides[k - 1] == 0.0 || slides[k - 1] == slides[k]);
+        }
+    EXPECT_GT(std::count_if(slides.begin(), slides.end(), [](double v) { return v > 0.0; }), 0);
+    // With the slide off, no problem gets one and no move is marked.
+    slides.clear();
+    o.maxSlide = 0.0;
+    const Animation b = animate(tree, *checker, placed.kept, placed.labeling, o);
+    for (double v : slides) EXPECT_EQ(v, 0.0);
+    for (const auto& g : b.groups) EXPECT_FALSE(g.slid) << g.name;
+    // A slide ends at zero: both animations end at the design's transformed pose.
+    const std::vector<RigidTransform> end = tree.pose(~0ull);
+    for (size_t p = 0; p < end.size(); ++p) {
+        EXPECT_LT(glm::length(a.poses.back()[p].translation - end[p].translation), 1e-9);
+        EXPECT_LT(glm::length(b.poses.back()[p].translation - end[p].translation), 1e-9);
+    }
+}
+
 // A mirrored pair whose transforms are not exact mirror images (placed parts snapped to whole
 // voxels about a plane through a row of voxel centres) still ends at the design's pose: the
 // right part follows its leader mirrored and is carried the rest of the way to its own goal.

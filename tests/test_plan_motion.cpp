@@ -97,3 +97,80 @@ TEST(PlanMotion, BudgetIsExpansionsNotSeconds) {
     EXPECT_EQ(a.nodes, b.nodes);
     EXPECT_EQ(a.path.size(), b.path.size());
 }
+
+namespace {
+
+// A 0.2 cube in a pocket open only at the top (+y): a floor, two side walls, a back wall
+// and an end wall, each a gap of 0.01 from the cube. The joint's rod slides along +x, out
+// through the end wall; the goal is 1.6 along it, in the open. The rod and turns alone
+// cannot leave the pocket (the cube can tilt a few degrees at most); lifting it 0.25 can.
+struct CubeInPocket {
+    std::unique_ptr<CollisionChecker> checker, recheck;
+    JointProblem problem;
+    Vec3 pivot{-0.8, 0.0, 0.0}, direction{1.0, 0.0, 0.0};
+
+    CubeInPocket() {
+        const double g = 0.01;
+        const double e = 0.001;  // the boxes stay apart, so that inside tests see one box at a time
+        TriangleMesh pocket = shapes::box(Vec3(-1.0, -0.2, -0.2), Vec3(-0.6, -0.1 - g, 0.2));                   // floor
+        pocket.append(shapes::box(Vec3(-1.0, -0.1 - g + e, 0.1 + g), Vec3(-0.6, 0.15, 0.2)));                  // side
+        pocket.append(shapes::box(Vec3(-1.0, -0.1 - g + e, -0.2), Vec3(-0.6, 0.15, -0.1 - g)));                // side
+        pocket.append(shapes::box(Vec3(-1.0, -0.1 - g + e, -0.1 - g + e), Vec3(-0.9 - g, 0.15, 0.1 + g - e)));  // back
+        pocket.append(shapes::box(Vec3(-0.7 + g, -0.1 - g + e, -0.1 - g + e), Vec3(-0.6, 0.15, 0.1 + g - e)));  // end
+        checker = makeEmbreeChecker({pocket, shapes::box(Vec3(-0.9, -0.1, -0.1), Vec3(-0.7, 0.1, 0.1))});
+        const double d = 0.004;  // the re-check's graze tolerance, below the planner's check steps
+        recheck = makeEmbreeChecker({pocket, shapes::box(Vec3(-0.9 + d, -0.1 + d, -0.1 + d), Vec3(-0.7 - d, 0.1 - d, 0.1 - d))});
+        problem.goal.length = 1.6;
+        problem.maxLength = 1.6;
+        problem.epsLength = 0.1;
+        problem.checkLength = 0.005;
+        problem.valid = [this](const JointState& s) {
+            return !checker->collide(0, RigidTransform{}, 1, jointTransform(pivot, direction, s));
+        };
+    }
+    bool recheckValid(const JointState& s) const {
+        return !recheck->collide(0, RigidTransform{}, 1, jointTransform(pivot, direction, s));
+    }
+};
+
+}  // namespace
+
+TEST(PlanMotion, TheFreeSlideLiftsThePartOutOfItsPocket) {
+    CubeInPocket s;
+    EXPECT_TRUE(s.problem.valid(s.problem.start));
+    EXPECT_TRUE(s.problem.valid(s.problem.goal));
+    JointState lifted = s.problem.start;
+    lifted.slide = Vec3(0.0, 0.26, 0.0);
+    EXPECT_TRUE(s.problem.valid(lifted));  // the slide moves the part: above the walls
+    EXPECT_EQ(jointTransform(s.pivot, s.direction, lifted).translation, Vec3(0.0, 0.26, 0.0));
+    int rodSolved = 0, slideSolved = 0;
+    for (uint64_t seed = 1; seed <= 8; ++seed) {
+        PlannerOptions o;
+        o.seed = seed;
+        o.maxIterations = 600;
+        s.problem.maxSlide = 0.0;
+        const JointPlan rod = planJoint(s.problem, o);
+        rodSolved += rod.status == PlanStatus::Solved;
+        for (const JointState& x : rod.path) EXPECT_EQ(x.slide, Vec3(0.0));  // no slide without one
+        s.problem.maxSlide = 0.3;
+        const JointPlan plan = planJoint(s.problem, o);
+        if (plan.status != PlanStatus::Solved) continue;
+        ++slideSolved;
+        // Checked independently: from the start to the goal, both with no slide, within the
+        // slide's ball, and never colliding between the planner's own check points.
+        ASSERT_GE(plan.path.size(), 3u);
+        EXPECT_LT(stateDistance(plan.path.front(), s.problem.start, s.problem), 1e-9);
+        EXPECT_LT(stateDistance(plan.path.back(), s.problem.goal, s.problem), 1e-9);
+        double highest = 0.0;
+        for (size_t i = 0; i + 1 < plan.path.size(); ++i)
+            for (int k = 0; k <= 50; ++k) {
+                const JointState x = interpolate(plan.path[i], plan.path[i + 1], k / 50.0);
+                EXPECT_TRUE(s.recheckValid(x)) << "seed " << seed << " segment " << i << " at " << k;
+                EXPECT_LE(glm::length(x.slide), 0.3 + 1e-12);
+                highest = std::max(highest, x.slide.y);
+            }
+        EXPECT_GT(highest, 0.24) << "seed " << seed;  // it left over the walls
+    }
+    EXPECT_EQ(rodSolved, 0);
+    EXPECT_GE(slideSolved, 7);
+}

@@ -16,6 +16,11 @@
 // move cannot be kept apart by planning that move, so it is not tested along it; each move
 // lists such pairs with the reason (GroupMotion::allowedContacts). The check excuses none of
 // them: a design whose poses overlap is not collision-free.
+// The free slide: a move whose plan with the joint's rod alone (a turn about the joint and a
+// slide along t) is not solved is planned again, with its budget, in a larger space: the
+// joint may also shift by up to maxSlide * ds in any direction (JointState::slide, zero at
+// both ends, so the move still starts and ends where the rod's would). Parts that leave a
+// tight pocket (a shell between shells) need it; a move the rod solves is unchanged.
 // Attempts: the whole level 2 is planned again with another planner seed, up to
 // AnimateOptions::attempts times, while the check (checkAnimation with `checker`) finds
 // colliding samples; the first attempt it finds none in is kept, else the one with the
@@ -51,6 +56,7 @@ struct AnimateOptions {
     // thread count (only timeLimitSeconds, when set, depends on the clock).
     PlannerOptions planner{1, 1000, 0.0, 0.1, 200, {}};
     int attempts = 4;              // whole level-2 plans at most, each with its own seed, until the check finds no collision
+    double maxSlide = 0.1;         // free slide of a joint, as a fraction of ds, for a move the rod alone does not solve (0: none)
     // The level-2 planner of one joint problem; empty: planJoint (RRT-Blossom). Benchmarks put
     // another planner here to compare them on the same problems with the same checker.
     std::function<JointPlan(const JointProblem&, const PlannerOptions&)> planJointWith;
@@ -78,6 +84,7 @@ struct GroupMotion {
     int attempts = 1;                  // 2 when it was deferred once (see Animation::deferred)
     int part = -1;                     // the one part that moves, when its group was split
     int replans = 0;                   // solved paths planned again: their keyframes collided between checked states
+    bool slid = false;                 // the rod alone did not solve it, so it was planned again with the free slide
 };
 
 // One whole level-2 plan of animate(): its planner seed and what the check found in it.

@@ -26,9 +26,10 @@ namespace transformable {
 struct JointState {
     glm::dquat rotation{1.0, 0.0, 0.0, 0.0};  // unit quaternion (w, x, y, z)
     double length = 0.0;                       // l, from 0 to |t|
+    Vec3 slide{0.0};                           // a free slide on top of the rod, in the parent's rest frame (zero but in a move planned with one)
 };
 
-// The motion x -> R (x - pivot) + pivot + l * direction of a joint in state `s`.
+// The motion x -> R (x - pivot) + pivot + l * direction + slide of a joint in state `s`.
 RigidTransform jointTransform(const Vec3& pivot, const Vec3& direction, const JointState& s);
 
 struct PartJoint {

@@ -29,6 +29,7 @@ struct JointProblem {
     JointState start;                 // usually (1, 0)
     JointState goal;                  // (q, |t|)
     double maxLength = 0.0;           // l stays in [0, maxLength]
+    double maxSlide = 0.0;            // |slide| stays within this (0: the rod's one sliding freedom only)
     double epsRotation = 0.5235987755982988;  // radians (30 degrees)
     double epsLength = 0.05;          // step of l
     double checkRotation = 0.01;      // largest turn between checked states along an edge (radians)

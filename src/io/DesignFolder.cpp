@@ -362,6 +362,7 @@ json planningJson(const tf::PreparedScene& ps, const tf::RunResult& d) {
                             {"seconds", gm.seconds},
                             {"attempts", gm.attempts},
                             {"replans", gm.replans},
+                            {"slide", gm.slid},
                             {"allowed_contacts", allowed}});
     }
     json deferred = json::array(), split = json::array();

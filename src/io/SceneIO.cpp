@@ -148,7 +148,7 @@ void readAnnealing(const JsonObject& top, Scene& s) {
 void readPlanning(const JsonObject& top, Scene& s) {
     if (!top.has("planning")) return;
     const JsonObject p = top.object("planning");
-    p.allowOnly({"eps_rotation_deg", "eps_length", "fps", "max_expansions", "attempts", "redesigns"});
+    p.allowOnly({"eps_rotation_deg", "eps_length", "fps", "max_expansions", "attempts", "redesigns", "max_slide"});
     s.planning.epsRotationDeg = p.number("eps_rotation_deg", s.planning.epsRotationDeg);
     positive(p, "eps_rotation_deg", s.planning.epsRotationDeg, 180.0);
     s.planning.epsLength = p.number("eps_length", s.planning.epsLength);
@@ -158,6 +158,9 @@ void readPlanning(const JsonObject& top, Scene& s) {
     s.planning.maxExpansions = p.integer("max_expansions", s.planning.maxExpansions, 1, 100000000);
     s.planning.attempts = int(p.integer("attempts", s.planning.attempts, 1, 100));
     s.planning.redesigns = int(p.integer("redesigns", s.planning.redesigns, 0, 100));
+    s.planning.maxSlide = p.number("max_slide", s.planning.maxSlide);
+    if (!(s.planning.maxSlide >= 0.0 && s.planning.maxSlide <= 1.0))
+        p.fail(p.keyPath("max_slide"), "must be at least 0 and at most 1");
 }
 
 }  // namespace
@@ -226,7 +229,8 @@ json sceneToJson(const Scene& s) {
                      {"fps", s.planning.fps},
                      {"max_expansions", s.planning.maxExpansions},
                      {"attempts", s.planning.attempts},
-                     {"redesigns", s.planning.redesigns}};
+                     {"redesigns", s.planning.redesigns},
+                     {"max_slide", s.planning.maxSlide}};
     return j;
 }
 
