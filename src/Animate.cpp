@@ -10,7 +10,9 @@
 #include <deque>
 #include <functional>
 #include <cmath>
+#include <limits>
 #include <map>
+#include <random>
 #include <stdexcept>
 
 namespace transformable {
@@ -18,6 +20,7 @@ namespace transformable {
 namespace {
 
 constexpr int kReplans = 3;  // plans again of a solved move that collides between checked states
+constexpr int kParkCandidates = 512;  // draws for a parking state (Animator::parks)
 
 double angleBetween(const glm::dquat& a, const glm::dquat& b) {
     return 2.0 * std::acos(std::min(1.0, std::abs(glm::dot(a, b))));
@@ -88,6 +91,8 @@ struct Move {
     bool split;                // one part of a split group
     bool waited = false;       // it waited once for a later move whose part its goal overlaps
     std::vector<int> merged;   // later groups whose moves joined this one
+    bool park = false;         // a move out of the way, to parkState, not to the goal
+    JointState parkState;      // the leader's state where a park move ends
 };
 
 // A move set up for planning: the leader's joint problem, every part's state along it, the
@@ -125,9 +130,10 @@ public:
         anim.times.push_back(0.0);
         anim.poses.push_back(tree_.forward(current_));
         start_ = clock::now();
-        for (int g : anim.level1.order) queue_.push_back({g, tree_.groups[size_t(g)].parts, false, false, {}});
+        for (int g : anim.level1.order) queue_.push_back({g, tree_.groups[size_t(g)].parts, false, false, {}, false, {}});
         attempts_.assign(tree_.groups.size(), 0);
         partDeferred_.assign(nParts_, 0);
+        parked_.assign(nParts_, 0);
         while (!queue_.empty()) {
             const Move move = queue_.front();
             queue_.pop_front();
@@ -197,8 +203,8 @@ private:
         MoveSetup m;
         const int leader = move.members.front();
         JointProblem& problem = m.problem;
-        problem.start = tree_.stateFor(leader, 0.0);
-        problem.goal = tree_.stateFor(leader, 1.0);
+        problem.start = current_[size_t(leader)];  // at rest, or where a park move left it
+        problem.goal = move.park ? move.parkState : tree_.stateFor(leader, 1.0);
         problem.maxLength = tree_.parts[size_t(leader)].targetLength;
         problem.epsRotation = o_.epsRotationDeg * std::acos(-1.0) / 180.0;
         problem.epsLength = std::max(o_.epsLength * o_.ds, 1e-9);
@@ -245,6 +251,7 @@ private:
         if (!move.waited) {
             next.waited = true;
             queue_.push_back(next);
+        } else if (parks(move, it)) {
         } else {
             for (int p : it->members)
                 if (std::find(next.members.begin(), next.members.end(), p) == next.members.end()) next.members.push_back(p);
@@ -253,6 +260,69 @@ private:
             queue_.push_front(next);
         }
         if (!move.split) --attempts_[size_t(move.group)];
+        return true;
+    }
+
+    // Two moves that block each other (each one's goal overlaps a part of the other at rest,
+    // as a head that ends where the arms were): when one of them moves a single part that
+    // has not been parked yet, that part first moves out of the way, to a state of its joint
+    // free of every part where it is and of the other move's parts at their goals; then the
+    // other move; then the part from there to its goal. The parking state is the one of
+    // kParkCandidates seeded draws (a turn and l between rest and the goal, turned up to
+    // 90 degrees more) with the shortest way through it.
+    bool parks(const Move& move, std::deque<Move>::iterator blocker) {
+        if (!blocker->waited) return false;  // not blocked both ways
+        for (int a : move.members)  // a part and its own child unfold together instead (merged)
+            for (int b : blocker->members)
+                if (carried_[size_t(a)][size_t(b)] || carried_[size_t(b)][size_t(a)]) return false;
+        const bool blockerSingle = blocker->members.size() == 1 && !parked_[size_t(blocker->members.front())];
+        const bool selfSingle = move.members.size() == 1 && !parked_[size_t(move.members.front())];
+        if (!blockerSingle && !selfSingle) return false;
+        const Move single = blockerSingle ? *blocker : move;
+        const Move other = blockerSingle ? move : *blocker;
+        const int q = single.members.front();
+        std::vector<char> carried(nParts_, 0);
+        for (size_t p = 0; p < nParts_; ++p) carried[p] = carried_[size_t(q)][p];
+        std::vector<JointState> otherAtGoal = current_;
+        for (int p : other.members) otherAtGoal[size_t(p)] = tree_.stateFor(p, 1.0);
+        const JointState start = current_[size_t(q)], goal = tree_.stateFor(q, 1.0);
+        JointProblem metric;
+        metric.epsRotation = o_.epsRotationDeg * std::acos(-1.0) / 180.0;
+        metric.epsLength = std::max(o_.epsLength * o_.ds, 1e-9);
+        auto freeAt = [&](std::vector<JointState> states, const JointState& x) {
+            states[size_t(q)] = x;
+            return collidingPairs(checker_, tree_.forward(states), &carried).empty();
+        };
+        std::mt19937_64 rng((o_.planner.seed * 1000003ull + uint64_t(single.group)) * 2654435761ull + 12345ull);
+        auto unit = [&rng]() { return double(rng() >> 11) * (1.0 / 9007199254740992.0); };
+        double best = std::numeric_limits<double>::infinity();
+        JointState park;
+        for (int k = 0; k < kParkCandidates; ++k) {
+            const double u = unit();
+            JointState x = tree_.stateFor(q, u);
+            Vec3 axis(unit() - 0.5, unit() - 0.5, unit() - 0.5);
+            const double turn = unit() * std::acos(-1.0) / 2.0;
+            x.length = unit() * tree_.parts[size_t(q)].targetLength;
+            if (glm::length(axis) < 1e-6) continue;
+            x.rotation = glm::normalize(glm::angleAxis(turn, glm::normalize(axis)) * x.rotation);
+            const double way = stateDistance(start, x, metric) + stateDistance(x, goal, metric);
+            if (way >= best || !freeAt(current_, x) || !freeAt(otherAtGoal, x)) continue;
+            best = way;
+            park = x;
+        }
+        if (!std::isfinite(best)) return false;
+        parked_[size_t(q)] = 1;
+        Move out = single, back = single;
+        out.park = true;
+        out.waited = true;
+        out.parkState = park;
+        back.waited = false;
+        Move then = other;
+        then.waited = true;
+        queue_.erase(blocker);
+        queue_.push_front(back);
+        queue_.push_front(then);
+        queue_.push_front(out);
         return true;
     }
 
@@ -267,6 +337,7 @@ private:
                 gm.name += "&" + tree_.groups[size_t(m)].name;
             }
         if (move.split) gm.part = move.members.front();
+        gm.parked = move.park;
         gm.start = now_;
         return gm;
     }
@@ -349,7 +420,7 @@ private:
     // is split into its parts; true when the move was put back in the queue.
     bool rescheduled(const Move& move, const JointPlan& plan, Animation& anim) {
         const bool unsolved = plan.status != PlanStatus::Solved && plan.status != PlanStatus::Timeout;
-        if (!unsolved) return false;
+        if (!unsolved || move.park) return false;  // a park move is not put off: the others wait for it
         const int g = move.group, leader = move.members.front();
         if (!move.split && !queue_.empty() && attempts_[size_t(g)] == 1) {
             queue_.push_back(move);  // later, from wherever the other groups leave their parts
@@ -363,7 +434,7 @@ private:
         }
         if (!move.split && move.members.size() > 1) {
             for (auto it = move.members.rbegin(); it != move.members.rend(); ++it)
-                queue_.push_front({g, {*it}, true, false, move.merged});
+                queue_.push_front({g, {*it}, true, false, move.merged, false, {}});
             anim.split.push_back(g);
             return true;
         }
@@ -399,6 +470,7 @@ private:
     std::deque<Move> queue_;
     std::vector<int> attempts_;               // per group
     std::vector<char> partDeferred_;          // per part of a split group
+    std::vector<char> parked_;                // per part: it was moved out of the way once
     double now_ = 0.0;                        // animation time
     clock::time_point start_;
 };

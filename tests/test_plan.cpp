@@ -1,4 +1,7 @@
 #include "Planners.h"
+#include "Shapes.h"
+#include "transformable/Collision.h"
+#include "transformable/Voxelize.h"
 #include "transformable/Animate.h"
 #include "transformable/CheckAnimation.h"
 #include "transformable/Kinematics.h"
@@ -253,6 +256,87 @@ TEST(Animate, MovesTheRodDoesNotSolveArePlannedAgainWithTheFreeSlide) {
     for (size_t p = 0; p < end.size(); ++p) {
         EXPECT_LT(glm::length(a.poses.back()[p].translation - end[p].translation), 1e-9);
         EXPECT_LT(glm::length(b.poses.back()[p].translation - end[p].translation), 1e-9);
+    }
+}
+
+// Two cubes that swap places above a base slab, each hanging from its own joint half a unit
+// above it: each one's goal is where the other rests, so the moves block each other, and
+// moving them together (merged) would pass one through the other. One cube moves out of
+// the way, the other goes, then the first: the animation is free, by the planner's voxel
+// test and by an independent Embree test on the boxes, each shrunk by one and a half voxels
+// (the probes peel a voxel off each part, so they let two parts overlap by about two voxels,
+// more where a corner leads; measured: at one voxel each, seed 3 grazes in 30 samples).
+TEST(Animate, CubesThatSwapPlacesParkOneOutOfTheWay) {
+    const Vec3 a0(-0.1, 0.0, -0.4), a1(0.1, 0.2, -0.2), b0(-0.1, 0.0, 0.2), b1(0.1, 0.2, 0.4);
+    const Vec3 base0(-0.1, -1.0, -0.7), base1(0.1, -0.8, 0.7);
+    TriangleMesh mesh = shapes::box(base0, base1);
+    mesh.append(shapes::box(a0, a1));
+    mesh.append(shapes::box(b0, b1));
+    VoxelizeOptions vo;
+    vo.resolution = 56;
+    const Solid solid = voxelize(mesh, vo).solid;
+    Labeling labels;
+    labelVoronoi(solid,
+                 {{Vec3(0, -0.9, -0.7), Vec3(0, -0.9, 0.7)}, {Vec3(0, 0.1, -0.3), Vec3(0, 0.1, -0.3)},
+                  {Vec3(0, 0.1, 0.3), Vec3(0, 0.1, 0.3)}},
+                 labels);
+    ASSERT_EQ(labels.labels(), 3u);
+    for (size_t l = 0; l < 3; ++l) EXPECT_GT(labels.weight[l], 0u);
+
+    Skeleton sk;
+    auto joint = [&](const char* name, Vec3 p) {
+        sk.joints.push_back({name, p, Symmetry::Central, -1});
+        return int(sk.joints.size()) - 1;
+    };
+    const int r = joint("root", Vec3(0, -0.9, -0.7)), e = joint("end", Vec3(0, -0.9, 0.7));
+    const int pa = joint("a_pivot", Vec3(0, 0.6, -0.3)), ta = joint("a_tip", Vec3(0, 0.1, -0.3));
+    const int pb = joint("b_pivot", Vec3(0, 0.6, 0.3)), tb = joint("b_tip", Vec3(0, 0.1, 0.3));
+    sk.root = r;
+    sk.bones = {{"base", r, e, false}, {"to_a", r, pa, true}, {"a", pa, ta, false}, {"to_b", r, pb, true}, {"b", pb, tb, false}};
+    RigidTransform toB, toA;
+    toB.translation = Vec3(0, 0, 0.6);
+    toA.translation = Vec3(0, 0, -0.6);
+    const KinematicTree tree = buildKinematics(sk, {0, 2, 4}, {RigidTransform{}, toB, toA});
+    ASSERT_EQ(tree.groups.size(), 3u);
+
+    const auto checker = makeCheckChecker(solid, labels);
+    // Each cube's goal overlaps the other cube at rest; the transformed pose is free.
+    EXPECT_FALSE(collidingPairs(*checker, tree.pose(1ull << tree.parts[1].group)).empty());
+    EXPECT_FALSE(collidingPairs(*checker, tree.pose(1ull << tree.parts[2].group)).empty());
+    EXPECT_TRUE(collidingPairs(*checker, tree.pose(~0ull)).empty());
+
+    const Vec3 shrink(1.5 * solid.lattice.h);
+    const auto embree = makeEmbreeChecker({shapes::box(base0 + shrink, base1 - shrink), shapes::box(a0 + shrink, a1 - shrink),
+                                           shapes::box(b0 + shrink, b1 - shrink)});
+    std::vector<Vec3> pivots;
+    for (const auto& p : tree.parts) pivots.push_back(p.pivot);
+    const std::vector<RigidTransform> end = tree.pose(~0ull);
+    for (uint64_t seed = 1; seed <= 5; ++seed) {
+        SCOPED_TRACE(seed);
+        AnimateOptions o;
+        o.ds = 1.6;
+        o.voxelSize = solid.lattice.h;
+        o.attempts = 1;
+        o.planner.seed = seed;
+        const Animation a = animate(tree, *checker, solid, labels, o);
+        // The base's move (straight), a cube out of the way, the other cube, the first one home.
+        ASSERT_EQ(a.groups.size(), 4u);
+        size_t parked = 0;
+        for (const auto& g : a.groups) {
+            parked += g.parked;
+            EXPECT_EQ(g.status, PlanStatus::Solved) << g.name;
+        }
+        EXPECT_EQ(parked, 1u);
+        EXPECT_TRUE(a.groups[1].parked);
+        EXPECT_EQ(a.groups[1].group, a.groups[3].group);  // out, then home
+        EXPECT_EQ(a.check.collisions, 0u);
+        for (size_t p = 0; p < end.size(); ++p)
+            EXPECT_LT(glm::length(a.poses.back()[p].translation - end[p].translation), 1e-9) << p;
+        std::vector<std::pair<double, double>> windows;
+        for (const auto& g : a.groups) windows.push_back({g.start, g.end});
+        const CheckResult independent = checkAnimation(a.times, a.poses, pivots, windows, *embree);
+        EXPECT_EQ(independent.collisions, 0u);
+        for (const auto& [t, pr] : independent.first) ADD_FAILURE() << "at " << t << ": parts " << pr.first << " and " << pr.second;
     }
 }
 

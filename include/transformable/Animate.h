@@ -16,6 +16,11 @@
 // move cannot be kept apart by planning that move, so it is not tested along it; each move
 // lists such pairs with the reason (GroupMotion::allowedContacts). The check excuses none of
 // them: a design whose poses overlap is not collision-free.
+// Parking: two moves that block each other, each one's goal overlapping a part of the other
+// at rest (neither part carrying the other), are not merged when one of them moves a single
+// part: that part first moves out of the way, to a seeded state of its joint free of every
+// part where it is and of the other move's parts at their goals, then the other move, then
+// the part on to its goal (GroupMotion::parked marks the first of its two moves).
 // The free slide: a move whose plan with the joint's rod alone (a turn about the joint and a
 // slide along t) is not solved is planned again, with its budget, in a larger space: the
 // joint may also shift by up to maxSlide * ds in any direction (JointState::slide, zero at
@@ -85,6 +90,7 @@ struct GroupMotion {
     int part = -1;                     // the one part that moves, when its group was split
     int replans = 0;                   // solved paths planned again: their keyframes collided between checked states
     bool slid = false;                 // the rod alone did not solve it, so it was planned again with the free slide
+    bool parked = false;               // a move out of the way: its part goes on to its goal in a later move
 };
 
 // One whole level-2 plan of animate(): its planner seed and what the check found in it.

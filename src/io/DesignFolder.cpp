@@ -363,6 +363,7 @@ json planningJson(const tf::PreparedScene& ps, const tf::RunResult& d) {
                             {"attempts", gm.attempts},
                             {"replans", gm.replans},
                             {"slide", gm.slid},
+                            {"parked", gm.parked},
                             {"allowed_contacts", allowed}});
     }
     json deferred = json::array(), split = json::array();
