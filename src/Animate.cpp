@@ -156,7 +156,8 @@ public:
 
 private:
     // Every part's state when the move's leader is at x: its mirror partner mirrored, the
-    // other parts of the move at the same fraction of their way, the rest where they are.
+    // other parts of the move at the same fraction of their way (a parked part's from where it
+    // was parked), the rest where they are.
     std::vector<JointState> statesAt(const std::vector<int>& members, const JointProblem& problem, double whole,
                                      const JointState& x) const {
         std::vector<JointState> st = current_;
@@ -165,6 +166,8 @@ private:
         for (int p : members) {
             if (p == leader) {
                 st[size_t(p)] = x;
+            } else if (parked_[size_t(p)]) {  // from where it was parked, not from rest
+                st[size_t(p)] = interpolate(current_[size_t(p)], tree_.stateFor(p, 1.0), s);
             } else if (tree_.parts[size_t(p)].mirror == leader) {
                 st[size_t(p)] = mirroredState(p, leader, x, s);
             } else {
