@@ -71,7 +71,7 @@ TEST(Scene, FullDesignExample) {
       "weights": {"w1": 1.6, "w1p": 2.0, "w2": 1.0, "w3": 1.7, "w4": 3.2, "w4p": 1.1, "w5": 0.5},
       "annealing": {"max_iterations": 300, "energy_threshold": 0.1, "seed": 7},
       "planning": {"eps_rotation_deg": 20, "eps_length": 0.1, "fps": 24, "max_expansions": 500,
-                   "attempts": 3, "redesigns": 0}
+                   "attempts": 3, "redesigns": 0, "max_slide": 0.25}
     })");
     const Scene s = parse(j);
     EXPECT_EQ(s.target.model, "/scenes/shared/chair.obj");
@@ -95,6 +95,8 @@ TEST(Scene, FullDesignExample) {
     EXPECT_EQ(t.planning.maxExpansions, 500);
     EXPECT_EQ(t.planning.attempts, 3);
     EXPECT_EQ(t.planning.redesigns, 0);
+    EXPECT_DOUBLE_EQ(t.planning.maxSlide, 0.25);
+    EXPECT_DOUBLE_EQ(parse(minimal()).planning.maxSlide, 0.1);
     EXPECT_DOUBLE_EQ(t.target.scale, 1.2);
     EXPECT_DOUBLE_EQ(parse(minimal()).target.scale, 1.0);
     EXPECT_FALSE(parse(minimal()).target.scaleFit);
@@ -124,6 +126,12 @@ TEST(Scene, UnknownKeysAndWrongTypesNameTheKeyPath) {
     j = minimal();
     j["target"]["scale"] = "fit";
     EXPECT_NE(error(j.dump()).find("target.scale: \"fit\" needs a target model"), std::string::npos);
+
+    for (double bad : {-0.1, 1.5}) {
+        j = minimal();
+        j["planning"] = {{"max_slide", bad}};
+        EXPECT_NE(error(j.dump()).find("planning.max_slide: must be at least 0 and at most 1"), std::string::npos) << bad;
+    }
 
     for (double bad : {0.0, -1.0, 1000.0}) {
         j = minimal();
