@@ -196,7 +196,7 @@ private:
                 c = toSample <= scale * p_.epsRotation ? sample : interpolate(x, sample, scale * p_.epsRotation / toSample);
             } else if (k < 9) {
                 c.length = std::clamp(x.length + (k == 7 ? 1.0 : -1.0) * scale * p_.epsLength, 0.0, p_.maxLength);
-            } else {  // slide along a world axis, kept in the ball
+            } else {  // slide along an axis of the parent's rest frame, kept in the ball
                 c.slide += axes[(k - 9) / 2] * ((k % 2 ? 1.0 : -1.0) * scale * p_.epsLength);
                 const double r = glm::length(c.slide);
                 if (r > p_.maxSlide) c.slide *= p_.maxSlide / r;

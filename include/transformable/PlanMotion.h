@@ -1,7 +1,9 @@
 // PlanMotion.h: level 2 of the motion planning, bidirectional RRT-Blossom for one joint
 // (Kalisiak and van de Panne, ICRA 2006; docs/design.md decision 11).
 //
-// In: a joint's start and goal states (unit quaternion, telescopic length l in [0, lMax]),
+// In: a joint's start and goal states (unit quaternion, telescopic length l in [0, lMax],
+// and, when JointProblem::maxSlide > 0, a free slide within that ball, with six more actions:
+// a step of epsLength along each axis of the parent's rest frame, both ways),
 // a thread-safe validity test of a state, and the step sizes. Out: a path of states from
 // start to goal whose every edge was checked at a fine resolution, a status (solved;
 // approximate: the start tree's branch nearest the goal, then straight to the goal; failed:
