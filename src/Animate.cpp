@@ -202,6 +202,12 @@ private:
         return m;
     }
 
+    // The planner's rotation and length steps, which also weigh its distance (stateDistance).
+    void setSteps(JointProblem& p) const {
+        p.epsRotation = o_.epsRotationDeg * std::acos(-1.0) / 180.0;
+        p.epsLength = std::max(o_.epsLength * o_.ds, 1e-9);
+    }
+
     MoveSetup setUp(const Move& move) const {
         MoveSetup m;
         const int leader = move.members.front();
@@ -209,8 +215,7 @@ private:
         problem.start = current_[size_t(leader)];  // at rest, or where a park move left it
         problem.goal = move.park ? move.parkState : tree_.stateFor(leader, 1.0);
         problem.maxLength = tree_.parts[size_t(leader)].targetLength;
-        problem.epsRotation = o_.epsRotationDeg * std::acos(-1.0) / 180.0;
-        problem.epsLength = std::max(o_.epsLength * o_.ds, 1e-9);
+        setSteps(problem);
         // Checked states at most two voxels apart for a part reaching Ds/2 from its joint.
         problem.checkRotation = std::max(1e-4, 4.0 * o_.voxelSize / o_.ds);
         problem.checkLength = std::max(1e-6, o_.voxelSize);
@@ -254,8 +259,7 @@ private:
         if (!move.waited) {
             next.waited = true;
             queue_.push_back(next);
-        } else if (parks(move, it)) {
-        } else {
+        } else if (!parks(move, it)) {
             for (int p : it->members)
                 if (std::find(next.members.begin(), next.members.end(), p) == next.members.end()) next.members.push_back(p);
             next.merged.push_back(it->group);
@@ -284,17 +288,14 @@ private:
         const Move single = blockerSingle ? *blocker : move;
         const Move other = blockerSingle ? move : *blocker;
         const int q = single.members.front();
-        std::vector<char> carried(nParts_, 0);
-        for (size_t p = 0; p < nParts_; ++p) carried[p] = carried_[size_t(q)][p];
         std::vector<JointState> otherAtGoal = current_;
         for (int p : other.members) otherAtGoal[size_t(p)] = tree_.stateFor(p, 1.0);
         const JointState start = current_[size_t(q)], goal = tree_.stateFor(q, 1.0);
         JointProblem metric;
-        metric.epsRotation = o_.epsRotationDeg * std::acos(-1.0) / 180.0;
-        metric.epsLength = std::max(o_.epsLength * o_.ds, 1e-9);
+        setSteps(metric);
         auto freeAt = [&](std::vector<JointState> states, const JointState& x) {
             states[size_t(q)] = x;
-            return collidingPairs(checker_, tree_.forward(states), &carried).empty();
+            return collidingPairs(checker_, tree_.forward(states), &carried_[size_t(q)]).empty();
         };
         std::mt19937_64 rng((o_.planner.seed * 1000003ull + uint64_t(single.group)) * 2654435761ull + 12345ull);
         auto unit = [&rng]() { return double(rng() >> 11) * (1.0 / 9007199254740992.0); };
