@@ -17,6 +17,16 @@
 
 namespace transformable {
 
+std::vector<double> internal::slideSchedule(double maxSlide) {
+    std::vector<double> r;
+    if (!(maxSlide > 0.0)) return r;
+    for (double s = std::min(0.1, maxSlide);; s = std::min(3.0 * s, maxSlide)) {
+        r.push_back(s);
+        if (s >= maxSlide) break;
+    }
+    return r;
+}
+
 namespace {
 
 constexpr int kReplans = 3;  // plans again of a solved move that collides between checked states
@@ -288,33 +298,8 @@ private:
         const Move single = blockerSingle ? *blocker : move;
         const Move other = blockerSingle ? move : *blocker;
         const int q = single.members.front();
-        std::vector<JointState> otherAtGoal = current_;
-        for (int p : other.members) otherAtGoal[size_t(p)] = tree_.stateFor(p, 1.0);
-        const JointState start = current_[size_t(q)], goal = tree_.stateFor(q, 1.0);
-        JointProblem metric;
-        setSteps(metric);
-        auto freeAt = [&](std::vector<JointState> states, const JointState& x) {
-            states[size_t(q)] = x;
-            return collidingPairs(checker_, tree_.forward(states), &carried_[size_t(q)]).empty();
-        };
-        std::mt19937_64 rng((o_.planner.seed * 1000003ull + uint64_t(single.group)) * 2654435761ull + 12345ull);
-        auto unit = [&rng]() { return double(rng() >> 11) * (1.0 / 9007199254740992.0); };
-        double best = std::numeric_limits<double>::infinity();
         JointState park;
-        for (int k = 0; k < kParkCandidates; ++k) {
-            const double u = unit();
-            JointState x = tree_.stateFor(q, u);
-            Vec3 axis(unit() - 0.5, unit() - 0.5, unit() - 0.5);
-            const double turn = unit() * std::acos(-1.0) / 2.0;
-            x.length = unit() * tree_.parts[size_t(q)].targetLength;
-            if (glm::length(axis) < 1e-6) continue;
-            x.rotation = glm::normalize(glm::angleAxis(turn, glm::normalize(axis)) * x.rotation);
-            const double way = stateDistance(start, x, metric) + stateDistance(x, goal, metric);
-            if (way >= best || !freeAt(current_, x) || !freeAt(otherAtGoal, x)) continue;
-            best = way;
-            park = x;
-        }
-        if (!std::isfinite(best)) return false;
+        if (!parkingState(q, single.group, other.members, park)) return false;
         parked_[size_t(q)] = 1;
         Move out = single, back = single;
         out.park = true;
@@ -328,6 +313,39 @@ private:
         queue_.push_front(then);
         queue_.push_front(out);
         return true;
+    }
+
+    // A parking state for part q: of kParkCandidates seeded draws (a turn and l between rest
+    // and the goal, turned up to 90 degrees more), the one with the shortest way from where q
+    // is through it to q's goal that is free of every part where it is and of `others` at
+    // their goals; false when no draw is free.
+    bool parkingState(int q, int seedGroup, const std::vector<int>& others, JointState& park) const {
+        std::vector<JointState> otherAtGoal = current_;
+        for (int p : others) otherAtGoal[size_t(p)] = tree_.stateFor(p, 1.0);
+        const JointState start = current_[size_t(q)], goal = tree_.stateFor(q, 1.0);
+        JointProblem metric;
+        setSteps(metric);
+        auto freeAt = [&](std::vector<JointState> states, const JointState& x) {
+            states[size_t(q)] = x;
+            return collidingPairs(checker_, tree_.forward(states), &carried_[size_t(q)]).empty();
+        };
+        std::mt19937_64 rng((o_.planner.seed * 1000003ull + uint64_t(seedGroup)) * 2654435761ull + 12345ull);
+        auto unit = [&rng]() { return double(rng() >> 11) * (1.0 / 9007199254740992.0); };
+        double best = std::numeric_limits<double>::infinity();
+        for (int k = 0; k < kParkCandidates; ++k) {
+            const double u = unit();
+            JointState x = tree_.stateFor(q, u);
+            Vec3 axis(unit() - 0.5, unit() - 0.5, unit() - 0.5);
+            const double turn = unit() * std::acos(-1.0) / 2.0;
+            x.length = unit() * tree_.parts[size_t(q)].targetLength;
+            if (glm::length(axis) < 1e-6) continue;
+            x.rotation = glm::normalize(glm::angleAxis(turn, glm::normalize(axis)) * x.rotation);
+            const double way = stateDistance(start, x, metric) + stateDistance(x, goal, metric);
+            if (way >= best || !freeAt(current_, x) || !freeAt(otherAtGoal, x)) continue;
+            best = way;
+            park = x;
+        }
+        return std::isfinite(best);
     }
 
     GroupMotion motionOf(const Move& move) const {
@@ -363,14 +381,16 @@ private:
         const std::vector<RigidTransform> startPose = tree_.forward(m.statesAt(problem.start));
         auto poseOf = [&](const JointState& x) { return tree_.forward(m.statesAt(x)); };
         JointPlan plan;
-        // The rod alone first; a move it does not solve is planned again with the free slide.
+        // The rod alone first; a move it does not solve is planned again with the free slide,
+        // wider each pass (internal::slideSchedule).
         const double checkRotation = problem.checkRotation, checkLength = problem.checkLength;
-        for (int pass = 0; pass < (o_.maxSlide > 0.0 ? 2 : 1); ++pass) {
-            if (pass == 1) {
+        const std::vector<double> slides = internal::slideSchedule(o_.maxSlide);
+        for (size_t pass = 0; pass <= slides.size(); ++pass) {
+            if (pass > 0) {
                 if (plan.status == PlanStatus::Solved || plan.status == PlanStatus::Timeout || anim.timeLimitReached ||
                     (o_.planner.cancelled && o_.planner.cancelled()))
                     break;
-                problem.maxSlide = o_.maxSlide * o_.ds;
+                problem.maxSlide = slides[pass - 1] * o_.ds;
                 problem.checkRotation = checkRotation;
                 problem.checkLength = checkLength;
                 gm.slid = true;

@@ -196,15 +196,22 @@ private:
                 c = toSample <= scale * p_.epsRotation ? sample : interpolate(x, sample, scale * p_.epsRotation / toSample);
             } else if (k < 9) {
                 c.length = std::clamp(x.length + (k == 7 ? 1.0 : -1.0) * scale * p_.epsLength, 0.0, p_.maxLength);
-            } else {  // slide along an axis of the parent's rest frame, kept in the ball
+            } else if (k < 15) {  // slide along an axis of the parent's rest frame, kept in the ball
                 c.slide += axes[(k - 9) / 2] * ((k % 2 ? 1.0 : -1.0) * scale * p_.epsLength);
                 const double r = glm::length(c.slide);
                 if (r > p_.maxSlide) c.slide *= p_.maxSlide / r;
+            } else if (k == 15) {  // slide alone towards the sample's slide: a pull in a drawn direction
+                const Vec3 d = sample.slide - x.slide;
+                const double n = glm::length(d);
+                if (n > 1e-12) c.slide += d * (std::min(n, scale * p_.epsLength) / n);
+            } else {  // slide alone further the way it points: a pull that has begun goes on straight
+                const double r = glm::length(x.slide);
+                if (r > 1e-12) c.slide *= std::min(r + scale * p_.epsLength, p_.maxSlide) / r;
             }
             return c;
         };
         std::vector<int> added;
-        for (int k = 0; k < (p_.maxSlide > 0.0 ? 15 : 9); ++k) {
+        for (int k = 0; k < (p_.maxSlide > 0.0 ? 17 : 9); ++k) {
             for (double scale : {1.0, 0.5, 0.25}) {
                 const JointState c = action(k, scale);
                 const double dParent = stateDistance(c, x, p_);

@@ -218,8 +218,9 @@ TEST(Animate, CollidingPlansArePlannedAgainAndTheBestKept) {
 }
 
 // A move that the joint's rod alone does not solve is planned again with the free slide, and
-// only such a move: a planner that fails every problem without a slide stands in for a rod
-// that cannot part the pieces, RRT-Blossom plans the rest.
+// only such a move, first with a slide of 0.1 and then 0.3: a planner that fails every
+// problem with a slide below 0.2 stands in for a rod and a narrow slide that cannot part the
+// pieces, RRT-Blossom plans the rest.
 TEST(Animate, MovesTheRodDoesNotSolveArePlannedAgainWithTheFreeSlide) {
     const Segmented s = segmentScene("car-robot");
     const RefineResult placed = refineScene(s.scene, s.result, refineOptionsFor(RefinePreset::Place, 1.0));
@@ -228,23 +229,34 @@ TEST(Animate, MovesTheRodDoesNotSolveArePlannedAgainWithTheFreeSlide) {
     std::vector<double> slides;
     AnimateOptions o = animateOptionsFor(s.scene, 1);
     o.attempts = 1;
-    EXPECT_EQ(o.maxSlide, 0.1);  // the scene's default
+    EXPECT_EQ(o.maxSlide, 0.3);  // the scene's default: passes with 0.1, then 0.3
     o.planJointWith = [&](const JointProblem& p, const PlannerOptions& po) {
         slides.push_back(p.maxSlide);
-        return p.maxSlide > 0.0 ? planJoint(p, po) : testutil::halfTurnDetour(p, po);
+        return p.maxSlide > 0.2 * s.scene.prepared.ds ? planJoint(p, po) : testutil::halfTurnDetour(p, po);
     };
     const Animation a = animate(tree, *checker, placed.kept, placed.labeling, o);
     ASSERT_FALSE(a.groups.empty());
     for (const auto& g : a.groups) EXPECT_TRUE(g.slid) << g.name;  // the rod fails every move here
-    // Every problem with a slide has the scene's slide and follows one without (or its own
-    // plan again, when the keyframes of a solved path collided).
+    // Every problem with a slide has one of the schedule's slides and follows one with the
+    // schedule's slide before it (none before the first), or its own plan again, when the
+    // keyframes of a solved path collided.
+    const double ds = s.scene.prepared.ds;
+    size_t wide = 0;
     for (size_t k = 0; k < slides.size(); ++k)
         if (slides[k] > 0.0) {
-            EXPECT_DOUBLE_EQ(slides[k], 0.1 * s.scene.prepared.ds);
             ASSERT_GT(k, 0u);
-            EXPECT_TRUE(slides[k - 1] == 0.0 || slides[k - 1] == slides[k]);
+            const bool first = std::abs(slides[k] - 0.1 * ds) < 1e-12, second = std::abs(slides[k] - 0.3 * ds) < 1e-12;
+            EXPECT_TRUE(first || second) << slides[k] / ds;
+            if (first) {
+                EXPECT_TRUE(slides[k - 1] == 0.0 || slides[k - 1] == slides[k]);
+            }
+            if (second) {
+                EXPECT_TRUE(std::abs(slides[k - 1] - 0.1 * ds) < 1e-12 || slides[k - 1] == slides[k]);
+            }
+            wide += second;
         }
     EXPECT_GT(std::count_if(slides.begin(), slides.end(), [](double v) { return v > 0.0; }), 0);
+    EXPECT_GT(wide, 0u);  // the planner here solves nothing below a slide of 0.2
     // With the slide off, no problem gets one and no move is marked.
     slides.clear();
     o.maxSlide = 0.0;
@@ -257,6 +269,26 @@ TEST(Animate, MovesTheRodDoesNotSolveArePlannedAgainWithTheFreeSlide) {
         EXPECT_LT(glm::length(a.poses.back()[p].translation - end[p].translation), 1e-9);
         EXPECT_LT(glm::length(b.poses.back()[p].translation - end[p].translation), 1e-9);
     }
+}
+
+// The slide passes: 0.1 Ds first (or max_slide, when smaller), then three times as wide, up
+// to max_slide; the first pass is exactly 0.1, so its plans do not depend on max_slide.
+TEST(Animate, TheSlideWidensByThreeUpToMaxSlide) {
+    using internal::slideSchedule;
+    EXPECT_TRUE(slideSchedule(0.0).empty());
+    EXPECT_EQ(slideSchedule(0.05), std::vector<double>({0.05}));
+    EXPECT_EQ(slideSchedule(0.1), std::vector<double>({0.1}));
+    const std::vector<double> d = slideSchedule(0.3);
+    ASSERT_EQ(d.size(), 2u);
+    EXPECT_EQ(d[0], 0.1);
+    EXPECT_EQ(d[1], 0.3);
+    const std::vector<double> w = slideSchedule(1.0);
+    ASSERT_EQ(w.size(), 4u);
+    EXPECT_EQ(w[0], 0.1);
+    EXPECT_DOUBLE_EQ(w[1], 0.3);
+    EXPECT_DOUBLE_EQ(w[2], 0.9);
+    EXPECT_EQ(w[3], 1.0);
+    EXPECT_EQ(slideSchedule(0.25), std::vector<double>({0.1, 0.25}));
 }
 
 // Two cubes that swap places above a base slab, each hanging from its own joint half a unit

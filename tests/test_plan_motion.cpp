@@ -104,12 +104,25 @@ namespace {
 // and an end wall, each a gap of 0.01 from the cube. The joint's rod slides along +x, out
 // through the end wall; the goal is 1.6 along it, in the open. The rod and turns alone
 // cannot leave the pocket (the cube can tilt a few degrees at most); lifting it 0.25 can.
+// `turn` turns the whole scene (pocket, cube, joint) about the origin, so that the way out,
+// `up`, need not lie along an axis of the slide's steps.
 struct CubeInPocket {
     std::unique_ptr<CollisionChecker> checker, recheck;
     JointProblem problem;
-    Vec3 pivot{-0.8, 0.0, 0.0}, direction{1.0, 0.0, 0.0};
+    glm::dmat3 turn{1.0};
+    Vec3 pivot{-0.8, 0.0, 0.0}, direction{1.0, 0.0, 0.0}, up{0.0, 1.0, 0.0};
 
-    CubeInPocket() {
+    explicit CubeInPocket(const glm::dmat3& sceneTurn = glm::dmat3(1.0)) : turn(sceneTurn) {
+        pivot = turn * pivot;
+        direction = turn * direction;
+        up = turn * up;
+        Affine a;
+        for (int r = 0; r < 3; ++r)
+            for (int c = 0; c < 3; ++c) a.linear[size_t(r)][size_t(c)] = turn[c][r];
+        auto turned = [&a](TriangleMesh m) {
+            m.transform(a);
+            return m;
+        };
         const double g = 0.01;
         const double e = 0.001;  // the boxes stay apart, so that inside tests see one box at a time
         TriangleMesh pocket = shapes::box(Vec3(-1.0, -0.2, -0.2), Vec3(-0.6, -0.1 - g, 0.2));                   // floor
@@ -117,9 +130,10 @@ struct CubeInPocket {
         pocket.append(shapes::box(Vec3(-1.0, -0.1 - g + e, -0.2), Vec3(-0.6, 0.15, -0.1 - g)));                // side
         pocket.append(shapes::box(Vec3(-1.0, -0.1 - g + e, -0.1 - g + e), Vec3(-0.9 - g, 0.15, 0.1 + g - e)));  // back
         pocket.append(shapes::box(Vec3(-0.7 + g, -0.1 - g + e, -0.1 - g + e), Vec3(-0.6, 0.15, 0.1 + g - e)));  // end
-        checker = makeEmbreeChecker({pocket, shapes::box(Vec3(-0.9, -0.1, -0.1), Vec3(-0.7, 0.1, 0.1))});
+        checker = makeEmbreeChecker({turned(pocket), turned(shapes::box(Vec3(-0.9, -0.1, -0.1), Vec3(-0.7, 0.1, 0.1)))});
         const double d = 0.004;  // the re-check's graze tolerance, below the planner's check steps
-        recheck = makeEmbreeChecker({pocket, shapes::box(Vec3(-0.9 + d, -0.1 + d, -0.1 + d), Vec3(-0.7 - d, 0.1 - d, 0.1 - d))});
+        recheck = makeEmbreeChecker(
+            {turned(pocket), turned(shapes::box(Vec3(-0.9 + d, -0.1 + d, -0.1 + d), Vec3(-0.7 - d, 0.1 - d, 0.1 - d)))});
         problem.goal.length = 1.6;
         problem.maxLength = 1.6;
         problem.epsLength = 0.1;
@@ -173,4 +187,50 @@ TEST(PlanMotion, TheFreeSlideLiftsThePartOutOfItsPocket) {
     }
     EXPECT_EQ(rodSolved, 0);
     EXPECT_GE(slideSolved, 7);
+}
+
+// The same pocket turned so that its way out is the diagonal (1, 1, 1)/sqrt(3): every step
+// of the slide along an axis (0.1, or 0.05 or 0.025 retried) strays 0.02 or more across it,
+// twice the gap, so only a slide along a drawn direction (the pull towards the sample's
+// slide), carried on straight (the push), leaves the pocket. Measured at this budget: axis
+// steps alone solve it on 0 of the 8 seeds, with the pull on 4, with the pull and the push
+// on 7.
+TEST(PlanMotion, TheFreeSlidePullsThePartOutOfASlantedPocket) {
+    const Vec3 diagonal = glm::normalize(Vec3(1.0, 1.0, 1.0));
+    const Vec3 axis = glm::normalize(glm::cross(Vec3(0.0, 1.0, 0.0), diagonal));
+    CubeInPocket s(glm::mat3_cast(glm::angleAxis(std::acos(diagonal.y), axis)));
+    EXPECT_LT(glm::length(s.up - diagonal), 1e-12);
+    EXPECT_TRUE(s.problem.valid(s.problem.start));
+    EXPECT_TRUE(s.problem.valid(s.problem.goal));
+    JointState lifted = s.problem.start;
+    lifted.slide = 0.26 * s.up;
+    EXPECT_TRUE(s.problem.valid(lifted));
+    for (int k = 0; k < 3; ++k)
+        for (double step : {0.1, 0.05, 0.025}) {  // an axis step from the start collides
+            JointState x = s.problem.start;
+            x.slide[k] = step;
+            EXPECT_FALSE(s.problem.valid(x)) << k << " " << step;
+        }
+    int solved = 0;
+    for (uint64_t seed = 1; seed <= 8; ++seed) {
+        PlannerOptions o;
+        o.seed = seed;
+        o.maxIterations = 2000;
+        s.problem.maxSlide = 0.3;
+        const JointPlan plan = planJoint(s.problem, o);
+        if (plan.status != PlanStatus::Solved) continue;
+        ++solved;
+        ASSERT_GE(plan.path.size(), 3u);
+        EXPECT_LT(stateDistance(plan.path.front(), s.problem.start, s.problem), 1e-9);
+        EXPECT_LT(stateDistance(plan.path.back(), s.problem.goal, s.problem), 1e-9);
+        double highest = 0.0;
+        for (size_t i = 0; i + 1 < plan.path.size(); ++i)
+            for (int k = 0; k <= 50; ++k) {
+                const JointState x = interpolate(plan.path[i], plan.path[i + 1], k / 50.0);
+                EXPECT_TRUE(s.recheckValid(x)) << "seed " << seed << " segment " << i << " at " << k;
+                highest = std::max(highest, glm::dot(x.slide, s.up));
+            }
+        EXPECT_GT(highest, 0.24) << "seed " << seed;
+    }
+    EXPECT_GE(solved, 6);
 }

@@ -96,7 +96,7 @@ TEST(Scene, FullDesignExample) {
     EXPECT_EQ(t.planning.attempts, 3);
     EXPECT_EQ(t.planning.redesigns, 0);
     EXPECT_DOUBLE_EQ(t.planning.maxSlide, 0.25);
-    EXPECT_DOUBLE_EQ(parse(minimal()).planning.maxSlide, 0.1);
+    EXPECT_DOUBLE_EQ(parse(minimal()).planning.maxSlide, 0.3);
     EXPECT_DOUBLE_EQ(t.target.scale, 1.2);
     EXPECT_DOUBLE_EQ(parse(minimal()).target.scale, 1.0);
     EXPECT_FALSE(parse(minimal()).target.scaleFit);

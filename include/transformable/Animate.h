@@ -23,8 +23,9 @@
 // the part on to its goal (GroupMotion::parked marks the first of its two moves).
 // The free slide: a move whose plan with the joint's rod alone (a turn about the joint and a
 // slide along t) is not solved is planned again, with its budget, in a larger space: the
-// joint may also shift by up to maxSlide * ds in any direction (JointState::slide, zero at
-// both ends, so the move still starts and ends where the rod's would). Parts that leave a
+// joint may also shift in any direction (JointState::slide, zero at both ends, so the move
+// still starts and ends where the rod's would), by up to 0.1 ds, and when that fails too, by
+// up to three times as much, until maxSlide (internal::slideSchedule). Parts that leave a
 // tight pocket (a shell between shells) need it; a move the rod solves is unchanged.
 // Attempts: the whole level 2 is planned again with another planner seed, up to
 // AnimateOptions::attempts times, while the check (checkAnimation with `checker`) finds
@@ -61,7 +62,7 @@ struct AnimateOptions {
     // thread count (only timeLimitSeconds, when set, depends on the clock).
     PlannerOptions planner{1, 1000, 0.0, 0.1, 200, {}};
     int attempts = 4;              // whole level-2 plans at most, each with its own seed, until the check finds no collision
-    double maxSlide = 0.1;         // free slide of a joint, as a fraction of ds, for a move the rod alone does not solve (0: none)
+    double maxSlide = 0.3;         // widest free slide of a joint, as a fraction of ds, for a move the rod alone does not solve (0: none; passes: internal::slideSchedule)
     // The level-2 planner of one joint problem; empty: planJoint (RRT-Blossom). Benchmarks put
     // another planner here to compare them on the same problems with the same checker.
     std::function<JointPlan(const JointProblem&, const PlannerOptions&)> planJointWith;
@@ -118,5 +119,12 @@ struct Animation {
 
 Animation animate(const KinematicTree& tree, const CollisionChecker& checker, const Solid& source,
                   const Labeling& labeling, const AnimateOptions& options);
+
+namespace internal {
+// The slides of the passes after the rod's, as fractions of ds: 0.1 (or maxSlide, when
+// smaller), then three times the last, at most maxSlide, until maxSlide is reached.
+// maxSlide 0: none; 0.1: {0.1}; 0.3: {0.1, 0.3}; 1: {0.1, 0.3, 0.9, 1}.
+std::vector<double> slideSchedule(double maxSlide);
+}  // namespace internal
 
 }  // namespace transformable

@@ -2,8 +2,10 @@
 // (Kalisiak and van de Panne, ICRA 2006; docs/design.md decision 11).
 //
 // In: a joint's start and goal states (unit quaternion, telescopic length l in [0, lMax],
-// and, when JointProblem::maxSlide > 0, a free slide within that ball, with six more actions:
-// a step of epsLength along each axis of the parent's rest frame, both ways),
+// and, when JointProblem::maxSlide > 0, a free slide within that ball, with eight more
+// actions: a step of epsLength along each axis of the parent's rest frame, both ways; the
+// slide alone a step towards the sample's slide (a pull in a drawn direction); and the slide
+// alone a step further the way it points, so that a pull once begun goes on straight),
 // a thread-safe validity test of a state, and the step sizes. Out: a path of states from
 // start to goal whose every edge was checked at a fine resolution, a status (solved;
 // approximate: the start tree's branch nearest the goal, then straight to the goal; failed:

@@ -42,7 +42,7 @@ struct PlanningSettings {
     long long maxExpansions = 1000;  // RRT-Blossom expansions per joint group: the search's budget
     int attempts = 4;                // whole plans at most, each with its own seed, until the check finds no collision
     int redesigns = 2;               // then, while no plan is collision-free, designs made again from another seed, at most
-    double maxSlide = 0.1;           // free slide of a joint, as a fraction of Ds, for moves the rod alone does not solve (0: none)
+    double maxSlide = 0.3;           // widest free slide of a joint, as a fraction of Ds, for moves the rod alone does not solve (0: none; 0.1 first)
 };
 
 struct TargetSettings {
