@@ -145,6 +145,23 @@ struct CubeInPocket {
     bool recheckValid(const JointState& s) const {
         return !recheck->collide(0, RigidTransform{}, 1, jointTransform(pivot, direction, s));
     }
+    // A solved plan checked independently: from the start to the goal, both with no slide,
+    // within the slide's ball, and never colliding between the planner's own check points.
+    // Returns how far along `up` it went (above 0.25: over the walls).
+    double checkedRise(const JointPlan& plan, uint64_t seed) const {
+        EXPECT_GE(plan.path.size(), 3u);
+        EXPECT_LT(stateDistance(plan.path.front(), problem.start, problem), 1e-9);
+        EXPECT_LT(stateDistance(plan.path.back(), problem.goal, problem), 1e-9);
+        double highest = 0.0;
+        for (size_t i = 0; i + 1 < plan.path.size(); ++i)
+            for (int k = 0; k <= 50; ++k) {
+                const JointState x = interpolate(plan.path[i], plan.path[i + 1], k / 50.0);
+                EXPECT_TRUE(recheckValid(x)) << "seed " << seed << " segment " << i << " at " << k;
+                EXPECT_LE(glm::length(x.slide), problem.maxSlide + 1e-12);
+                highest = std::max(highest, glm::dot(x.slide, up));
+            }
+        return highest;
+    }
 };
 
 }  // namespace
@@ -170,20 +187,7 @@ TEST(PlanMotion, TheFreeSlideLiftsThePartOutOfItsPocket) {
         const JointPlan plan = planJoint(s.problem, o);
         if (plan.status != PlanStatus::Solved) continue;
         ++slideSolved;
-        // Checked independently: from the start to the goal, both with no slide, within the
-        // slide's ball, and never colliding between the planner's own check points.
-        ASSERT_GE(plan.path.size(), 3u);
-        EXPECT_LT(stateDistance(plan.path.front(), s.problem.start, s.problem), 1e-9);
-        EXPECT_LT(stateDistance(plan.path.back(), s.problem.goal, s.problem), 1e-9);
-        double highest = 0.0;
-        for (size_t i = 0; i + 1 < plan.path.size(); ++i)
-            for (int k = 0; k <= 50; ++k) {
-                const JointState x = interpolate(plan.path[i], plan.path[i + 1], k / 50.0);
-                EXPECT_TRUE(s.recheckValid(x)) << "seed " << seed << " segment " << i << " at " << k;
-                EXPECT_LE(glm::length(x.slide), 0.3 + 1e-12);
-                highest = std::max(highest, x.slide.y);
-            }
-        EXPECT_GT(highest, 0.24) << "seed " << seed;  // it left over the walls
+        EXPECT_GT(s.checkedRise(plan, seed), 0.24) << "seed " << seed;  // it left over the walls
     }
     EXPECT_EQ(rodSolved, 0);
     EXPECT_GE(slideSolved, 7);
@@ -220,17 +224,7 @@ TEST(PlanMotion, TheFreeSlidePullsThePartOutOfASlantedPocket) {
         const JointPlan plan = planJoint(s.problem, o);
         if (plan.status != PlanStatus::Solved) continue;
         ++solved;
-        ASSERT_GE(plan.path.size(), 3u);
-        EXPECT_LT(stateDistance(plan.path.front(), s.problem.start, s.problem), 1e-9);
-        EXPECT_LT(stateDistance(plan.path.back(), s.problem.goal, s.problem), 1e-9);
-        double highest = 0.0;
-        for (size_t i = 0; i + 1 < plan.path.size(); ++i)
-            for (int k = 0; k <= 50; ++k) {
-                const JointState x = interpolate(plan.path[i], plan.path[i + 1], k / 50.0);
-                EXPECT_TRUE(s.recheckValid(x)) << "seed " << seed << " segment " << i << " at " << k;
-                highest = std::max(highest, glm::dot(x.slide, s.up));
-            }
-        EXPECT_GT(highest, 0.24) << "seed " << seed;
+        EXPECT_GT(s.checkedRise(plan, seed), 0.24) << "seed " << seed;
     }
     EXPECT_GE(solved, 6);
 }
