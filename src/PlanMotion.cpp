@@ -18,6 +18,12 @@ const char* toString(PlanStatus s) {
 
 namespace {
 
+// Blossom actions, in order: 0-5 turns, 6 towards the sample, 7-8 l; with a slide, 9-14 the
+// slide along the axes, kPull the pull, then the push.
+constexpr int kRodActions = 9;
+constexpr int kPull = 15;
+constexpr int kSlideActions = 17;
+
 double angleBetween(const glm::dquat& a, const glm::dquat& b) {
     const double d = std::min(1.0, std::abs(glm::dot(a, b)));
     return 2.0 * std::acos(d);
@@ -196,11 +202,11 @@ private:
                 c = toSample <= scale * p_.epsRotation ? sample : interpolate(x, sample, scale * p_.epsRotation / toSample);
             } else if (k < 9) {
                 c.length = std::clamp(x.length + (k == 7 ? 1.0 : -1.0) * scale * p_.epsLength, 0.0, p_.maxLength);
-            } else if (k < 15) {  // slide along an axis of the parent's rest frame, kept in the ball
+            } else if (k < kPull) {  // slide along an axis of the parent's rest frame, kept in the ball
                 c.slide += axes[(k - 9) / 2] * ((k % 2 ? 1.0 : -1.0) * scale * p_.epsLength);
                 const double r = glm::length(c.slide);
                 if (r > p_.maxSlide) c.slide *= p_.maxSlide / r;
-            } else if (k == 15) {  // slide alone towards the sample's slide: a pull in a drawn direction
+            } else if (k == kPull) {  // slide alone towards the sample's slide: a pull in a drawn direction
                 const Vec3 d = sample.slide - x.slide;
                 const double n = glm::length(d);
                 if (n > 1e-12) c.slide += d * (std::min(n, scale * p_.epsLength) / n);
@@ -211,7 +217,7 @@ private:
             return c;
         };
         std::vector<int> added;
-        for (int k = 0; k < (p_.maxSlide > 0.0 ? 17 : 9); ++k) {
+        for (int k = 0; k < (p_.maxSlide > 0.0 ? kSlideActions : kRodActions); ++k) {
             for (double scale : {1.0, 0.5, 0.25}) {
                 const JointState c = action(k, scale);
                 const double dParent = stateDistance(c, x, p_);

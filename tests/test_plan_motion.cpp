@@ -109,10 +109,9 @@ namespace {
 struct CubeInPocket {
     std::unique_ptr<CollisionChecker> checker, recheck;
     JointProblem problem;
-    glm::dmat3 turn{1.0};
     Vec3 pivot{-0.8, 0.0, 0.0}, direction{1.0, 0.0, 0.0}, up{0.0, 1.0, 0.0};
 
-    explicit CubeInPocket(const glm::dmat3& sceneTurn = glm::dmat3(1.0)) : turn(sceneTurn) {
+    explicit CubeInPocket(const glm::dmat3& turn = glm::dmat3(1.0)) {
         pivot = turn * pivot;
         direction = turn * direction;
         up = turn * up;
@@ -150,6 +149,7 @@ struct CubeInPocket {
     // Returns how far along `up` it went (above 0.25: over the walls).
     double checkedRise(const JointPlan& plan, uint64_t seed) const {
         EXPECT_GE(plan.path.size(), 3u);
+        if (plan.path.size() < 3) return 0.0;  // failed above; nothing to walk
         EXPECT_LT(stateDistance(plan.path.front(), problem.start, problem), 1e-9);
         EXPECT_LT(stateDistance(plan.path.back(), problem.goal, problem), 1e-9);
         double highest = 0.0;
