@@ -200,10 +200,10 @@ private:
                 c.rotation = glm::normalize(axisAngle(axes[k / 2], (k % 2 ? -1.0 : 1.0) * scale * p_.epsRotation) * x.rotation);
             } else if (k == 6) {
                 c = toSample <= scale * p_.epsRotation ? sample : interpolate(x, sample, scale * p_.epsRotation / toSample);
-            } else if (k < 9) {
+            } else if (k < kRodActions) {
                 c.length = std::clamp(x.length + (k == 7 ? 1.0 : -1.0) * scale * p_.epsLength, 0.0, p_.maxLength);
             } else if (k < kPull) {  // slide along an axis of the parent's rest frame, kept in the ball
-                c.slide += axes[(k - 9) / 2] * ((k % 2 ? 1.0 : -1.0) * scale * p_.epsLength);
+                c.slide += axes[(k - kRodActions) / 2] * ((k % 2 ? 1.0 : -1.0) * scale * p_.epsLength);
                 const double r = glm::length(c.slide);
                 if (r > p_.maxSlide) c.slide *= p_.maxSlide / r;
             } else if (k == kPull) {  // slide alone towards the sample's slide: a pull in a drawn direction
