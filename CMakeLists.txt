@@ -71,6 +71,7 @@ add_library(transformable_lib STATIC
   src/Kinematics.cpp
   src/PlanOrder.cpp
   src/Collision.cpp
+  src/Disassemble.cpp
   src/PlanMotion.cpp
   src/Animate.cpp
   src/CheckAnimation.cpp

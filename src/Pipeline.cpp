@@ -1,5 +1,6 @@
 #include "transformable/Pipeline.h"
 
+#include "transformable/Disassemble.h"
 #include "transformable/Error.h"
 #include "transformable/Kinematics.h"
 #include "transformable/Objective.h"
@@ -10,6 +11,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <algorithm>
 #include <cstdio>
 #include <sstream>
@@ -361,7 +363,7 @@ public:
             Candidate c;
             if (!design(ps_.scene.annealing.seed + uint64_t(k), ps_.scene.placementVariant + uint64_t(k), c))
                 return cancelled();
-            tries_.push_back({c.seed, c.variant, c.score, false, false, 0, false});
+            tries_.push_back({c.seed, c.variant, c.score, false, c.quality.lockedGroups, false, 0, false});
             if (!have || c.score > best.score) {
                 best = std::move(c);
                 keptTry_ = tries_.size() - 1;
@@ -375,17 +377,38 @@ public:
             // pose collides (the one-level method's) is kept as it is, as animate() keeps it.
             // Redesign k places the parts by the kept design's variant plus k / 2: the odd ones
             // plan the last placement again from a new seed, the even ones try the next one.
-            const uint64_t firstVariant = best.variant;
+            // With unlocking, a redesign whose design has a locked group is not planned: the
+            // next variant is designed in its place (unlock_tries of them in the whole run), and
+            // the odd ones plan the last placement again only when it was not locked.
+            uint64_t variant = best.variant;
+            bool lastLocked = unlocking() && !best.quality.lockedGroups.empty();
+            int skips = 0;
             for (int k = 1; k <= ps_.scene.planning.redesigns && !best.animation.check.collisionFree &&
                             best.endPose.collisionFree() && timeLeft();
                  ++k) {
+                if (k % 2 == 0 || lastLocked) ++variant;
+                const uint64_t seed = redesignSeed(ps_.scene.annealing.seed, k);
                 Candidate c;
-                if (!design(redesignSeed(ps_.scene.annealing.seed, k), firstVariant + uint64_t(k / 2), c)) return cancelled();
-                tries_.push_back({c.seed, c.variant, c.score, true, false, 0, false});
+                if (!design(seed, variant, c)) return cancelled();
+                tries_.push_back({c.seed, c.variant, c.score, true, c.quality.lockedGroups, false, 0, false});
+                while (unlocking() && !c.quality.lockedGroups.empty() && skips < ps_.scene.unlockTries && timeLeft()) {
+                    log("redesign " + std::to_string(k) + ": variant " + std::to_string(variant) + " is locked, not planned");
+                    ++skips;
+                    ++variant;
+                    const SegmentResult annealed = std::move(c.segmentation);  // the same seed's
+                    c = Candidate{};
+                    if (!design(seed, variant, c, &annealed)) return cancelled();
+                    tries_.push_back({c.seed, c.variant, c.score, true, c.quality.lockedGroups, false, 0, false});
+                }
+                lastLocked = unlocking() && !c.quality.lockedGroups.empty();
+                if (lastLocked) {
+                    log("redesign " + std::to_string(k) + ": variant " + std::to_string(variant) + " is locked, not planned");
+                    continue;
+                }
                 extract(c);
                 if (!plan(c, tries_.size() - 1)) return cancelled();
-                log("redesign " + std::to_string(k) + ": seed " + std::to_string(c.seed) + ", " +
-                    std::to_string(c.animation.check.collisions) + " colliding samples");
+                log("redesign " + std::to_string(k) + ": seed " + std::to_string(c.seed) + ", variant " +
+                    std::to_string(c.variant) + ", " + std::to_string(c.animation.check.collisions) + " colliding samples");
                 if (c.animation.check.collisions < best.animation.check.collisions) {
                     best = std::move(c);
                     keptTry_ = tries_.size() - 1;
@@ -424,6 +447,9 @@ private:
     void log(const std::string& line) const {
         if (o_.log) o_.log(line);
     }
+    // The placement variant makes the design (refine "place"), so a redesign can try another
+    // one in place of a locked design; unlock_tries 0 turns this off (locked ones are planned).
+    bool unlocking() const { return ps_.scene.refine == RefinePreset::Place && ps_.scene.unlockTries > 0; }
     double remaining() const { return std::max(1e-3, o_.timeLimitSeconds - since(t0_)); }
     bool timeLeft() const { return o_.timeLimitSeconds <= 0.0 || since(t0_) < o_.timeLimitSeconds; }
 
@@ -436,12 +462,12 @@ private:
         return so;
     }
 
-    // Segments, refines (with placement variant `variant`) and measures the design of `seed`;
-    // false when cancelled.
-    bool design(uint64_t seed, uint64_t variant, Candidate& c) const {
+    // Segments (or takes `annealed`, the segmentation of the same seed), refines (with
+    // placement variant `variant`) and measures the design of `seed`; false when cancelled.
+    bool design(uint64_t seed, uint64_t variant, Candidate& c, const SegmentResult* annealed = nullptr) const {
         c.seed = seed;
         const SegmentInput si = ps_.segmentInput();
-        c.segmentation = segment(si, segmentOptions(seed));
+        c.segmentation = annealed ? *annealed : segment(si, segmentOptions(seed));
         if (c.segmentation.status == SegmentStatus::Cancelled) return false;
         c.names.clear();
         for (int b : c.segmentation.bones) c.names.push_back(c.segmentation.skeleton.bones[size_t(b)].name);
@@ -459,8 +485,47 @@ private:
             log(line.str());
         }
         c.quality = measureDesign(qualityInputFor(ps_, c.refined));
+        c.quality.lockedGroups = lockedGroups(c);
         c.score = designScore(c.quality, si.target != nullptr);
         return true;
+    }
+
+    // The joint groups locked in the candidate's transformed pose, tested with the check's
+    // voxel test on its labels (the part meshes come later, and only for the design planned).
+    std::vector<std::string> lockedGroups(const Candidate& c) const {
+        if (o_.lockedGroupsWith) return o_.lockedGroupsWith(c.variant);
+        const KinematicTree tree = buildKinematics(c.segmentation.skeleton, c.segmentation.bones, c.refined.transforms);
+        const auto checker = makeCheckChecker(c.refined.kept, c.refined.labeling);
+        std::vector<Box3> boxes = c.refined.labeling.bounds;
+        boxes.resize(tree.parts.size());
+        DisassembleOptions dopt;
+        dopt.step = ps_.source.solid.lattice.h;
+        const DisassembleResult d =
+            disassembleGroups(tree, *checker, boxes, animateOptionsFor(ps_, c.seed).sagittalNormal, dopt);
+        std::vector<std::string> names;
+        std::vector<char> present(tree.parts.size(), 0);  // what is left once the free units are out
+        for (size_t u = 0; u < d.units.size(); ++u)
+            if (std::find(d.order.begin(), d.order.end(), int(u)) == d.order.end())
+                for (int p : d.units[u].parts) present[size_t(p)] = 1;
+        for (int u : d.stuck) {
+            names.push_back(tree.groups[size_t(u)].name);
+            // Its clearest way: the one running into the fewest parts still there.
+            std::vector<std::string> by;
+            size_t fewest = std::numeric_limits<size_t>::max();
+            for (size_t w = 0; w < d.blockers[size_t(u)].size(); ++w) {
+                std::vector<std::string> on;
+                for (int b : d.blockers[size_t(u)][w])
+                    if (present[size_t(b)]) on.push_back(c.names[size_t(b)]);
+                if (on.size() < fewest) {
+                    fewest = on.size();
+                    by = on;
+                }
+            }
+            std::string line = "design: joint group " + names.back() + " is locked in the transformed pose; its clearest way runs into";
+            for (const auto& b : by) line += " " + b;
+            log(line);
+        }
+        return names;
     }
 
     // The part meshes: Voronoi labels keep their exact bisector cuts; refined labels and the

@@ -1,12 +1,15 @@
 // runDesign (Pipeline.h): the pipeline after prepareScene, as `run` and the benchmarks call it.
 // The car-robot at resolution 40 with 400 iterations keeps each design to a few seconds.
 #include "Planners.h"
+#include "transformable/CheckAnimation.h"
+#include "transformable/Disassemble.h"
 #include "transformable/Error.h"
 #include "transformable/Pipeline.h"
 #include "transformable/io/SceneIO.h"
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <set>
 #include <string>
 
@@ -14,11 +17,14 @@ using namespace transformable;
 
 namespace {
 
-PreparedScene carAt40(int redesigns) {
+// Unlocking off unless asked: the restarts and redesigns are tested as they come.
+PreparedScene carAt40(int redesigns, int unlockTries = 0, double targetScale = 1.0) {
     Scene sc = io::readScene(std::string(TRANSFORMABLE_SOURCE_DIR) + "/scenes/car-robot/scene.json");
     sc.resolution = 40;
     sc.annealing.maxIterations = 400;
     sc.planning.redesigns = redesigns;
+    sc.unlockTries = unlockTries;
+    sc.target.scale = targetScale;
     PrepareSceneOptions po;
     po.fidelity = false;
     return prepareScene(sc, po);
@@ -154,6 +160,67 @@ TEST(Pipeline, DesignsThatCannotBeAnimatedAreMadeAgain) {
     }
 }
 
+// unlock_tries: a redesign whose design has a locked joint group is not planned; the next
+// placement variant is designed in its place. Every plan detours here, so every redesign is
+// made; variants 1 to 3 are taken as locked.
+TEST(Pipeline, RedesignsSkipLockedDesignsForTheNextVariant) {
+    auto locked = [](uint64_t v) { return v >= 1 && v <= 3; };
+    RunOptions o;
+    o.planJointWith = testutil::halfTurnDetour;
+    o.lockedGroupsWith = [&](uint64_t v) { return locked(v) ? std::vector<std::string>{"chest"} : std::vector<std::string>{}; };
+    const RunResult r = runDesign(carAt40(2, 8), o);
+    ASSERT_EQ(r.status, RunStatus::Done);
+    // The first design (variant 0) planned; redesign 1 plans it again from a new seed; redesign
+    // 2 tries variant 1, locked like 2 and 3, and plans variant 4.
+    std::vector<uint64_t> variants;
+    std::vector<bool> planned;
+    for (const DesignTry& t : r.tries) {
+        variants.push_back(t.variant);
+        planned.push_back(t.planned);
+        EXPECT_EQ(t.lockedGroups.empty(), !locked(t.variant));
+    }
+    EXPECT_EQ(variants, (std::vector<uint64_t>{0, 0, 1, 2, 3, 4}));
+    EXPECT_EQ(planned, (std::vector<bool>{true, true, false, false, false, true}));
+    EXPECT_EQ(r.tries[5].seed, redesignSeed(1, 2));
+    // A budget of one skip: variant 1 is skipped, variant 2 is locked too and not planned.
+    const RunResult one = runDesign(carAt40(2, 1), o);
+    std::vector<uint64_t> v1;
+    for (const DesignTry& t : one.tries) v1.push_back(t.variant);
+    EXPECT_EQ(v1, (std::vector<uint64_t>{0, 0, 1, 2}));
+    EXPECT_FALSE(one.tries.back().planned);
+    // A locked first design: the odd redesign does not plan it again, it moves on.
+    o.lockedGroupsWith = [](uint64_t v) { return v == 0 ? std::vector<std::string>{"chest"} : std::vector<std::string>{}; };
+    const RunResult first = runDesign(carAt40(2, 8), o);
+    std::vector<uint64_t> vf;
+    for (const DesignTry& t : first.tries) vf.push_back(t.variant);
+    EXPECT_EQ(vf, (std::vector<uint64_t>{0, 1, 2}));
+    EXPECT_TRUE(first.tries[0].planned) << "the first design is planned, locked or not";
+    // With unlocking off the schedule is the old one: variants 0, 0, 1, each planned.
+    const RunResult plain = runDesign(carAt40(2, 0), o);
+    ASSERT_EQ(plain.tries.size(), 3u);
+    for (size_t k = 0; k < 3; ++k) {
+        EXPECT_EQ(plain.tries[k].variant, k / 2);
+        EXPECT_TRUE(plain.tries[k].planned);
+    }
+}
+
+// The locked groups a run reports are disassembleGroups' on its design: measured again here
+// from the kept design's labels.
+TEST(Pipeline, TheLockedGroupsAreThoseOfTheDesignsTransformedPose) {
+    const PreparedScene ps = carAt40(0, 0, 1.4);
+    const RunResult r = designOf(ps, 1, 1);
+    const KinematicTree tree = buildKinematics(r.segmentation.skeleton, r.segmentation.bones, r.refined.transforms);
+    const auto checker = makeCheckChecker(r.refined.kept, r.refined.labeling);
+    std::vector<Box3> boxes = r.refined.labeling.bounds;
+    boxes.resize(tree.parts.size());
+    DisassembleOptions o;
+    o.step = ps.source.solid.lattice.h;
+    const DisassembleResult d = disassembleGroups(tree, *checker, boxes, animateOptionsFor(ps, 1).sagittalNormal, o);
+    std::vector<std::string> names;
+    for (int u : d.stuck) names.push_back(tree.groups[size_t(u)].name);
+    EXPECT_EQ(r.quality.lockedGroups, names);
+    EXPECT_EQ(d.order.size() + d.stuck.size() + 1, tree.groups.size()) << "every group but the base's out or stuck";
+}
 
 TEST(Pipeline, WithoutPartsTheDesignIsTheSameAndHasNoMeshes) {
     const PreparedScene ps = carAt40(0);

@@ -138,6 +138,7 @@ struct RunOptions {
     std::function<bool()> cancelled;               // polled by the planner; true cancels
     std::function<void(const std::string&)> log;   // one line per stage for the CLI's stderr (none: silent)
     std::function<JointPlan(const JointProblem&, const PlannerOptions&)> planJointWith;  // the joint planner (empty: planJoint)
+    std::function<std::vector<std::string>(uint64_t variant)> lockedGroupsWith;  // a design's locked groups by its variant (empty: disassembleGroups)
 };
 
 // One design tried: by --restarts (scored before planning), or again after planning failed.
@@ -146,6 +147,7 @@ struct DesignTry {
     uint64_t variant = 0;        // RefineOptions::placeVariant it was refined with (restart k: the scene's + k; redesign k: the first design's + k / 2)
     double score = 0.0;          // designScore of its quality
     bool redesign = false;       // made because the designs before it could not be animated
+    std::vector<std::string> lockedGroups;  // its DesignQuality::lockedGroups (none: it can be put together)
     bool planned = false;        // its animation was planned
     size_t collidingSamples = 0; // ... and the check's colliding samples in it
     bool kept = false;
@@ -180,7 +182,8 @@ constexpr double kEndPoseOverlapGoal = 0.005;
 // A design's score for --restarts: the mean of its front and side silhouette IoU less twice
 // its end-pose overlap; without a target model, minus the overlap; less 1 when the overlap
 // exceeds kEndPoseOverlapGoal, so that such a design ranks below every design within it.
-// Higher is better.
+// Higher is better. (A locked group, DesignQuality::lockedGroups, does not count: the lock is
+// a sign, not a proof, that planning will fail; see runDesign.)
 double designScore(const DesignQuality& quality, bool hasTarget);
 
 // The seed of redesign k (1, 2, ...) after a run from `seed`: mixed, so that it is no other
@@ -193,7 +196,10 @@ uint64_t redesignSeed(uint64_t seed, int k);
 // is (it penetrates nowhere deeper than the kerf; a design that overlaps there is kept as it
 // is) and the scene's planning.redesigns are not used up, a design is made again from
 // redesignSeed and planned; the first collision-free one is kept, else the
-// one with the fewest colliding samples (the first on ties). Cancelled by the callbacks:
+// one with the fewest colliding samples (the first on ties). With refine "place" and the
+// scene's unlock_tries > 0, a redesign whose design has a locked joint group
+// (DesignQuality::lockedGroups) is not planned: the next placement variant is designed in its
+// place, up to unlock_tries times in the run (docs/design.md decision 19). Cancelled by the callbacks:
 // status Cancelled, the rest of the result unset.
 RunResult runDesign(const PreparedScene& scene, const RunOptions& options = {});
 

@@ -110,6 +110,11 @@ void applyJobOption(Job& job, const std::string& key, const json& v, const std::
         if (k < 0) throw tf::InputError(manifestPath, at + ": must be 0 or more");
         a.placementVariant = k;
     }
+    else if (key == "unlock_tries") {
+        const long long n = integer();
+        if (n < 0 || n > 1000) throw tf::InputError(manifestPath, at + ": must be from 0 to 1000");
+        a.unlockTries = int(n);
+    }
     else if (key == "target_scale") {
         if (v.is_string() && v.get<std::string>() == "fit") a.targetScaleFit = true;
         else if (!v.is_number() || !(v.get<double>() >= 0.01 && v.get<double>() <= 100.0))
@@ -274,6 +279,7 @@ int runSummarize(const std::vector<std::string>& dirs, const std::string& format
         {"source_surface_kept", {"quality", "source_surface_kept"}},
         {"largest_part_fraction", {"quality", "largest_part_fraction"}},
         {"components_per_part", {"quality", "components_per_part"}},
+        {"assemblable", {"quality", "assemblable"}},
         {"source_area_lost", {"inputs", "source", "fidelity", "area_lost_fraction"}},
         {"source_thin_lost", {"inputs", "source", "fidelity", "thin_lost_fraction"}},
         {"target_thin_lost", {"inputs", "target", "fidelity", "thin_lost_fraction"}},

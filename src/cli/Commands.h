@@ -45,6 +45,7 @@ struct SegmentArgs {
     int restarts = 1;  // seeds to try, keeping the best design
     int redesigns = -1;  // below 0: the scene's planning.redesigns
     long long placementVariant = -1;  // below 0: the scene's placement_variant
+    int unlockTries = -1;             // below 0: the scene's unlock_tries
     double timeLimit = 0.0;
     bool quiet = false, force = false;
 };

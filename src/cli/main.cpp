@@ -70,6 +70,11 @@ void addSegmentOptions(CLI::App* c, SegmentArgs& sargs) {
                   "with refine place: 0 places each part by its best-scoring map, K > 0 a near-best variant; "
                   "restarts and redesigns try the next ones (default: the scene's placement_variant)")
         ->check(CLI::Range(0LL, 9007199254740991LL));
+    c->add_option("--unlock-tries", sargs.unlockTries,
+                  "with run and refine place: a redesign with a joint group locked in its transformed pose (no "
+                  "straight way or turn takes it out) is not planned, the next placement variant is designed "
+                  "instead, this many times at most (default: the scene's unlock_tries)")
+        ->check(CLI::Range(0, 1000));
     c->add_option("--hollow", sargs.hollow,
                   "parts may be hollow deeper than this many voxels below the surface; -1: solid (default: the scene's)")
         ->check(CLI::Range(-1.0, 1000.0));

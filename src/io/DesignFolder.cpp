@@ -434,6 +434,8 @@ json qualityJson(const tf::DesignQuality& q) {
             {"largest_part_fraction", q.largestPartFraction},
             {"components_per_part", q.maxComponents},
             {"components", q.componentsPerPart},
+            {"assemblable", q.lockedGroups.empty()},
+            {"locked_groups", q.lockedGroups},
             {"self_collision_fraction", q.endPoseOverlapFraction * q.partsVolumeFraction}};
 }
 
@@ -444,6 +446,7 @@ void addDesignTries(json& report, const tf::RunResult& d, uint64_t firstSeed, in
         json j = {{"seed", t.seed}, {"placement_variant", t.variant}, {"score", t.score}, {"redesign", t.redesign},
                   {"kept", t.kept}};
         if (t.planned) j["colliding_samples"] = t.collidingSamples;
+        j["locked_groups"] = t.lockedGroups;
         tries.push_back(j);
         if (!t.redesign) scores.push_back({{"seed", t.seed}, {"score", t.score}});
     }

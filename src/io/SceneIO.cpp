@@ -107,6 +107,7 @@ void readSettings(const JsonObject& top, Scene& s) {
     s.hollowVoxels = top.number("hollow", 1.0);
     if (s.hollowVoxels < -1.0 || s.hollowVoxels > 1000.0) top.fail("hollow", "must be between -1 (solid parts) and 1000 voxels");
     s.placementVariant = uint64_t(top.integer("placement_variant", 0, 0, 9007199254740991LL));
+    s.unlockTries = int(top.integer("unlock_tries", s.unlockTries, 0, 1000));
 }
 
 // The optional "weights": a profile's name, or an object of a profile and weights that
@@ -169,7 +170,7 @@ Scene readScene(std::istream& in, const std::string& file, const std::string& ba
     const json doc = internal::parseJson(in, file);
     const JsonObject top(doc, "", file);
     top.allowOnly({"name", "source", "target", "symmetry_plane", "resolution", "voxel_size", "volume", "sites",
-                   "kerf", "up", "refine", "hollow", "placement_variant", "weights", "annealing", "planning"});
+                   "kerf", "up", "refine", "hollow", "placement_variant", "unlock_tries", "weights", "annealing", "planning"});
     Scene s;
     s.file = file;
     s.name = top.string("name", fs::path(baseDir).filename().string());
@@ -216,6 +217,7 @@ json sceneToJson(const Scene& s) {
     j["refine"] = toString(s.refine);
     j["hollow"] = s.hollowVoxels;
     j["placement_variant"] = s.placementVariant;
+    j["unlock_tries"] = s.unlockTries;
     j["up"] = s.up;
     const ObjectiveWeights w = effectiveWeights(s);
     j["weights"] = {{"profile", toString(s.weightProfile)}, {"w1", w.w1}, {"w1p", w.w1p}, {"w2", w.w2}, {"w3", w.w3},
