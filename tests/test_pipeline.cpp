@@ -204,22 +204,27 @@ TEST(Pipeline, RedesignsSkipLockedDesignsForTheNextVariant) {
     }
 }
 
-// The locked groups a run reports are disassembleGroups' on its design: measured again here
-// from the kept design's labels.
-TEST(Pipeline, TheLockedGroupsAreThoseOfTheDesignsTransformedPose) {
+// The locked groups a run reports come from the design's labels; the planner probes the
+// voxelized part meshes instead. Both lock the same groups, on every variant tried.
+TEST(Pipeline, TheLockedGroupsOfTheLabelsAreThoseOfThePartMeshes) {
     const PreparedScene ps = carAt40(0, 0, 1.4);
-    const RunResult r = designOf(ps, 1, 1);
-    const KinematicTree tree = buildKinematics(r.segmentation.skeleton, r.segmentation.bones, r.refined.transforms);
-    const auto checker = makeCheckChecker(r.refined.kept, r.refined.labeling);
-    std::vector<Box3> boxes = r.refined.labeling.bounds;
-    boxes.resize(tree.parts.size());
-    DisassembleOptions o;
-    o.step = ps.source.solid.lattice.h;
-    const DisassembleResult d = disassembleGroups(tree, *checker, boxes, animateOptionsFor(ps, 1).sagittalNormal, o);
-    std::vector<std::string> names;
-    for (int u : d.stuck) names.push_back(tree.groups[size_t(u)].name);
-    EXPECT_EQ(r.quality.lockedGroups, names);
-    EXPECT_EQ(d.order.size() + d.stuck.size() + 1, tree.groups.size()) << "every group but the base's out or stuck";
+    for (uint64_t v = 0; v < 4; ++v) {
+        const RunResult r = designOf(ps, 1, v);
+        const KinematicTree tree = buildKinematics(r.segmentation.skeleton, r.segmentation.bones, r.refined.transforms);
+        const CheckSolids solids = voxelizeParts(r.parts.meshes, ps.source.solid.lattice, r.refined.leftOut > 0, r.names);
+        std::vector<Box3> boxes;
+        for (const Solid& s : solids.solids) boxes.push_back(s.bounds);
+        DisassembleOptions o;
+        o.step = ps.source.solid.lattice.h;
+        const DisassembleResult d =
+            disassembleGroups(tree, *makeCheckChecker(solids.solids), boxes, animateOptionsFor(ps, 1).sagittalNormal, o);
+        std::vector<std::string> names;
+        for (int u : d.stuck) names.push_back(tree.groups[size_t(u)].name);
+        EXPECT_EQ(r.quality.lockedGroups, names) << "variant " << v;
+        EXPECT_EQ(d.order.size() + d.stuck.size() + 1, tree.groups.size()) << "every group but the base's out or stuck";
+        EXPECT_EQ(d.blockers.size(), tree.groups.size());
+        EXPECT_TRUE(d.turns);
+    }
 }
 
 TEST(Pipeline, WithoutPartsTheDesignIsTheSameAndHasNoMeshes) {
