@@ -372,7 +372,12 @@ public:
         }
         if (o_.parts || o_.plan) extract(best);
         if (o_.plan) {
-            if (!plan(best, keptTry_)) return cancelled();
+            // A locked first design gets one planning attempt when a redesign can follow: more
+            // attempts did not free one where it was measured (docs/design.md decision 19).
+            const bool oneAttempt =
+                unlocking() && !best.quality.lockedGroups.empty() && ps_.scene.planning.redesigns > 0;
+            if (oneAttempt) log("plan: the design is locked, one attempt before redesigning");
+            if (!plan(best, keptTry_, oneAttempt)) return cancelled();
             // Only a design that cannot be animated is made again: one whose own transformed
             // pose collides (the one-level method's) is kept as it is, as animate() keeps it.
             // Redesign k places the parts by the kept design's variant plus k / 2: the odd ones
@@ -549,7 +554,7 @@ private:
     }
 
     // Plans and checks the candidate's animation, recorded in tries_[tryIndex]; false when cancelled.
-    bool plan(Candidate& c, size_t tryIndex) {
+    bool plan(Candidate& c, size_t tryIndex, bool oneAttempt = false) {
         const auto t = Clock::now();
         c.tree = buildKinematics(c.segmentation.skeleton, c.segmentation.bones, c.refined.transforms);
         // The planner plans with the check's own test on the exported part meshes (decision 12).
@@ -558,6 +563,7 @@ private:
             log("check: note: part " + c.names[size_t(i)] + " is thinner than a voxel; it is not probed");
         const auto checker = makeCheckChecker(c.checkParts.solids);
         AnimateOptions ao = animateOptionsFor(ps_, c.seed);
+        if (oneAttempt) ao.attempts = 1;
         ao.planner.cancelled = o_.cancelled;
         if (o_.planJointWith) ao.planJointWith = o_.planJointWith;
         if (o_.timeLimitSeconds > 0.0) ao.timeLimitSeconds = remaining();

@@ -188,13 +188,23 @@ TEST(Pipeline, RedesignsSkipLockedDesignsForTheNextVariant) {
     for (const DesignTry& t : one.tries) v1.push_back(t.variant);
     EXPECT_EQ(v1, (std::vector<uint64_t>{0, 0, 1, 2}));
     EXPECT_FALSE(one.tries.back().planned);
-    // A locked first design: the odd redesign does not plan it again, it moves on.
+    // A locked first design: planned with one attempt (the scene's are 4), and the odd redesign
+    // does not plan it again, it moves on.
     o.lockedGroupsWith = [](uint64_t v) { return v == 0 ? std::vector<std::string>{"chest"} : std::vector<std::string>{}; };
+    std::vector<std::string> lines;
+    o.log = [&lines](const std::string& line) {
+        if (line.rfind("plan: ", 0) == 0) lines.push_back(line);
+    };
     const RunResult first = runDesign(carAt40(2, 8), o);
     std::vector<uint64_t> vf;
     for (const DesignTry& t : first.tries) vf.push_back(t.variant);
     EXPECT_EQ(vf, (std::vector<uint64_t>{0, 1, 2}));
     EXPECT_TRUE(first.tries[0].planned) << "the first design is planned, locked or not";
+    ASSERT_GE(lines.size(), 3u);
+    EXPECT_EQ(lines[0], "plan: the design is locked, one attempt before redesigning");
+    EXPECT_NE(lines[1].find("joint groups"), std::string::npos);
+    EXPECT_NE(lines[2].find("joint groups"), std::string::npos) << "no further attempts of the first design: " << lines[2];
+    o.log = nullptr;
     // With unlocking off the schedule is the old one: variants 0, 0, 1, each planned.
     const RunResult plain = runDesign(carAt40(2, 0), o);
     ASSERT_EQ(plain.tries.size(), 3u);

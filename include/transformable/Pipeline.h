@@ -199,7 +199,8 @@ uint64_t redesignSeed(uint64_t seed, int k);
 // one with the fewest colliding samples (the first on ties). With refine "place" and the
 // scene's unlock_tries > 0, a redesign whose design has a locked joint group
 // (DesignQuality::lockedGroups) is not planned: the next placement variant is designed in its
-// place, up to unlock_tries times in the run (docs/design.md decision 19). Cancelled by the callbacks:
+// place, up to unlock_tries times in the run, and a locked first design is planned with one
+// attempt rather than the scene's planning.attempts (docs/design.md decision 19). Cancelled by the callbacks:
 // status Cancelled, the rest of the result unset.
 RunResult runDesign(const PreparedScene& scene, const RunOptions& options = {});
 
