@@ -374,10 +374,9 @@ public:
         if (o_.plan) {
             // A locked first design gets one planning attempt when a redesign can follow: more
             // attempts did not free one where it was measured (docs/design.md decision 19).
-            const bool oneAttempt =
+            const bool lockedFirst =
                 unlocking() && !best.quality.lockedGroups.empty() && ps_.scene.planning.redesigns > 0;
-            if (oneAttempt) log("plan: the design is locked, one attempt before redesigning");
-            if (!plan(best, keptTry_, oneAttempt)) return cancelled();
+            if (!plan(best, keptTry_, lockedFirst)) return cancelled();
             // Only a design that cannot be animated is made again: one whose own transformed
             // pose collides (the one-level method's) is kept as it is, as animate() keeps it.
             // Redesign k places the parts by the kept design's variant plus k / 2: the odd ones
@@ -553,8 +552,10 @@ private:
         c.extractSeconds = since(t);
     }
 
-    // Plans and checks the candidate's animation, recorded in tries_[tryIndex]; false when cancelled.
-    bool plan(Candidate& c, size_t tryIndex, bool oneAttempt = false) {
+    // Plans and checks the candidate's animation, recorded in tries_[tryIndex]; false when
+    // cancelled. `lockedFirst`: one attempt, if a redesign can follow (its transformed pose is
+    // free: a design overlapping there is not made again).
+    bool plan(Candidate& c, size_t tryIndex, bool lockedFirst = false) {
         const auto t = Clock::now();
         c.tree = buildKinematics(c.segmentation.skeleton, c.segmentation.bones, c.refined.transforms);
         // The planner plans with the check's own test on the exported part meshes (decision 12).
@@ -563,7 +564,11 @@ private:
             log("check: note: part " + c.names[size_t(i)] + " is thinner than a voxel; it is not probed");
         const auto checker = makeCheckChecker(c.checkParts.solids);
         AnimateOptions ao = animateOptionsFor(ps_, c.seed);
-        if (oneAttempt) ao.attempts = 1;
+        if (lockedFirst &&
+            measurePoseOverlap(c.checkParts.solids, c.tree.pose((1ull << c.tree.groups.size()) - 1)).collisionFree()) {
+            ao.attempts = 1;
+            log("plan: the design is locked, one attempt before redesigning");
+        }
         ao.planner.cancelled = o_.cancelled;
         if (o_.planJointWith) ao.planJointWith = o_.planJointWith;
         if (o_.timeLimitSeconds > 0.0) ao.timeLimitSeconds = remaining();
