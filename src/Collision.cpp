@@ -40,11 +40,6 @@ void peel(std::vector<T>& mark, const Solid& s, int layers) {
     }
 }
 
-bool boxesOverlap(const Box3& a, const Box3& b) {
-    return !(a.empty() || b.empty() || a.max.x < b.min.x || b.max.x < a.min.x || a.max.y < b.min.y ||
-             b.max.y < a.min.y || a.max.z < b.min.z || b.max.z < a.min.z);
-}
-
 class EmbreeChecker final : public CollisionChecker {
 public:
     explicit EmbreeChecker(const std::vector<TriangleMesh>& meshes) {

@@ -39,11 +39,6 @@ bool overlapInterval(const Box3& a, const Box3& b, const Vec3& d, double& s0, do
     return s0 <= s1;
 }
 
-bool boxesMeet(const Box3& a, const Box3& b) {
-    return a.min.x <= b.max.x && b.min.x <= a.max.x && a.min.y <= b.max.y && b.min.y <= a.max.y && a.min.z <= b.max.z &&
-           b.min.z <= a.max.z;
-}
-
 // The farthest corner of `b` from `c`.
 double reach(const Box3& b, const Vec3& c) {
     double r = 0.0;
@@ -54,15 +49,15 @@ double reach(const Box3& b, const Vec3& c) {
 
 }  // namespace
 
-bool DisassembleResult::leaves(int unit, const std::vector<char>& present) const {
+int DisassembleResult::clearWay(int unit, const std::vector<char>& present) const {
     const auto& own = units[size_t(unit)].parts;
-    for (const auto& way : blockers[size_t(unit)]) {
+    for (size_t w = 0; w < blockers[size_t(unit)].size(); ++w) {
         bool clear = true;
-        for (int b : way)
+        for (int b : blockers[size_t(unit)][w])
             clear = clear && !present[size_t(b)] && std::find(own.begin(), own.end(), b) == own.end();
-        if (clear) return true;
+        if (clear) return int(w);
     }
-    return false;
+    return -1;
 }
 
 DisassembleResult disassemble(const CollisionChecker& checker, const std::vector<RigidTransform>& pose,
@@ -168,7 +163,7 @@ DisassembleResult disassemble(const CollisionChecker& checker, const std::vector
                         Box3 sweep;  // the ball the part's turn stays in
                         sweep.extend(unit.pivot[a] - Vec3(rad));
                         sweep.extend(unit.pivot[a] + Vec3(rad));
-                        if (!boxesMeet(sweep, world[j])) continue;
+                        if (!boxesOverlap(sweep, world[j])) continue;
                     }
                     const double dt = o.step / rad;
                     const long long steps = std::max(1ll, (long long)std::ceil(maxTurn / dt));
@@ -193,17 +188,13 @@ DisassembleResult disassemble(const CollisionChecker& checker, const std::vector
         progress = false;
         for (size_t u = 0; u < nu; ++u) {
             if (gone[u] || (!o.fixed.empty() && o.fixed[u])) continue;
-            for (size_t w = 0; w < nw; ++w) {
-                bool clear = true;
-                for (int b : r.blockers[u][w]) clear = clear && !present[size_t(b)] && unitOf[size_t(b)] != int(u);
-                if (!clear) continue;
-                gone[u] = 1;
-                for (int p : r.units[u].parts) present[size_t(p)] = 0;
-                r.order.push_back(int(u));
-                r.way.push_back(int(w));
-                progress = true;
-                break;
-            }
+            const int w = r.clearWay(int(u), present);
+            if (w < 0) continue;
+            gone[u] = 1;
+            for (int p : r.units[u].parts) present[size_t(p)] = 0;
+            r.order.push_back(int(u));
+            r.way.push_back(w);
+            progress = true;
         }
     }
     for (size_t u = 0; u < nu; ++u)

@@ -395,8 +395,9 @@ public:
                 Candidate c;
                 if (!design(seed, variant, c)) return cancelled();
                 tries_.push_back({c.seed, c.variant, c.score, true, c.quality.lockedGroups, false, 0, false});
-                while (unlocking() && !c.quality.lockedGroups.empty() && skips < ps_.scene.unlockTries && timeLeft()) {
+                while (unlocking() && !c.quality.lockedGroups.empty()) {
                     log("redesign " + std::to_string(k) + ": variant " + std::to_string(variant) + " is locked, not planned");
+                    if (skips >= ps_.scene.unlockTries || !timeLeft()) break;
                     ++skips;
                     ++variant;
                     const SegmentResult annealed = std::move(c.segmentation);  // the same seed's
@@ -405,10 +406,7 @@ public:
                     tries_.push_back({c.seed, c.variant, c.score, true, c.quality.lockedGroups, false, 0, false});
                 }
                 lastLocked = unlocking() && !c.quality.lockedGroups.empty();
-                if (lastLocked) {
-                    log("redesign " + std::to_string(k) + ": variant " + std::to_string(variant) + " is locked, not planned");
-                    continue;
-                }
+                if (lastLocked) continue;
                 extract(c);
                 if (!plan(c, tries_.size() - 1)) return cancelled();
                 log("redesign " + std::to_string(k) + ": seed " + std::to_string(c.seed) + ", variant " +
@@ -505,7 +503,7 @@ private:
         DisassembleOptions dopt;
         dopt.step = ps_.source.solid.lattice.h;
         const DisassembleResult d =
-            disassembleGroups(tree, *checker, boxes, animateOptionsFor(ps_, c.seed).sagittalNormal, dopt);
+            disassembleGroups(tree, *checker, boxes, ps_.prepared.plane.normal, dopt);
         std::vector<std::string> names;
         std::vector<char> present(tree.parts.size(), 0);  // what is left once the free units are out
         for (size_t u = 0; u < d.units.size(); ++u)

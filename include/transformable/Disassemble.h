@@ -57,9 +57,10 @@ struct DisassembleResult {
     double seconds = 0.0;
 
     bool free() const { return stuck.empty(); }
-    // Can `unit` leave by some way while the parts marked in `present` are there (its own
-    // parts count as there)?
-    bool leaves(int unit, const std::vector<char>& present) const;
+    // The first way by which `unit` leaves while the parts marked in `present` are there (its
+    // own parts count as there), or -1.
+    int clearWay(int unit, const std::vector<char>& present) const;
+    bool leaves(int unit, const std::vector<char>& present) const { return clearWay(unit, present) >= 0; }
 };
 
 // Throws std::invalid_argument when the sizes do not match, a part is in no unit or in two,

@@ -93,6 +93,12 @@ struct RigidTransform {
     }
 };
 
+// Do boxes a and b share a point (touching counts; an empty box meets nothing)?
+inline bool boxesOverlap(const Box3& a, const Box3& b) {
+    return !(a.empty() || b.empty() || a.max.x < b.min.x || b.max.x < a.min.x || a.max.y < b.min.y ||
+             b.max.y < a.min.y || a.max.z < b.min.z || b.max.z < a.min.z);
+}
+
 // The axis-aligned box around box `b` moved by `t` (empty stays empty).
 inline Box3 transformedBox(const Box3& b, const RigidTransform& t) {
     Box3 r;

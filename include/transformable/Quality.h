@@ -36,10 +36,11 @@ struct DesignQuality {
     double largestPartFraction = 0.0;     // V(largest part) / Σ V(Pi)
     std::vector<int> componentsPerPart;   // 6-connected pieces of each part
     int maxComponents = 0;                // the largest of those
-    // Joint groups that no straight way takes out of the transformed pose, with the base's
-    // group in place (Disassemble.h): left unmeasured here, the pipeline sets it, since it
-    // knows the groups. A design with any cannot be put together one group at a time along
-    // straight lines, which is where the planner fails (docs/design.md decision 19).
+    // Joint groups that no straight way and no turn about their joint take out of the
+    // transformed pose, with the base's group in place (Disassemble.h): left unmeasured here,
+    // the pipeline sets it, since it knows the groups. A design with any cannot be put
+    // together one group at a time that way, which is where the planner fails
+    // (docs/design.md decision 19).
     std::vector<std::string> lockedGroups;
 };
 
