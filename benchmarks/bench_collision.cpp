@@ -1,6 +1,8 @@
 // Collision queries per second between car-robot part meshes (resolution 128, kerf 1): our
 // Embree checker (Collision.h) beside FCL (libfcl-dev, OBBRSS bounding-volume trees, the
-// benchmark's only use of FCL) on the same meshes and the same poses. The poses are the
+// benchmark's only use of FCL) on the same meshes and the same poses, and the voxel tests on
+// the part meshes voxelized as the check voxelizes them: the check's separation test and the
+// peeled probes it replaced (docs/design.md decision 12). The poses are the
 // animation's: every pair of parts at keyframes of the planned car-robot animation, and the
 // same pairs nudged by a random small motion (so that many queries are near contact).
 // Counters: queries per second; `agree`, the fraction of queries where FCL's answer equals
@@ -9,6 +11,7 @@
 // Run: build/benchmarks/bench_collision
 #include "Design.h"
 
+#include "transformable/CheckAnimation.h"
 #include "transformable/Collision.h"
 
 #include <benchmark/benchmark.h>
@@ -119,8 +122,29 @@ void BM_Collide_FCL(benchmark::State& state) {
     state.counters["agree"] = double(agree) / double(total);
 }
 
+// The voxel tests: `peeled` false for the check's separation test, true for the probes with
+// one layer peeled off each part.
+void collideVoxels(benchmark::State& state, bool peeled) {
+    const bench::PlanningProblem& d = bench::carRobot(128);
+    const auto& q = queries();
+    const CheckSolids solids = voxelizeParts(d.design.parts.meshes, d.ps.source.solid.lattice,
+                                             d.design.refined.leftOut > 0, d.design.names);
+    const auto checker = peeled ? makeVoxelChecker(solids.solids, 1) : makeSeparationChecker(solids.solids);
+    size_t hits = 0, done = 0;
+    for (auto _ : state) {
+        for (const Query& x : q) hits += checker->collide(x.a, x.ta, x.b, x.tb);
+        done += q.size();
+    }
+    state.counters["queries_per_s"] = benchmark::Counter(double(done), benchmark::Counter::kIsRate);
+    state.counters["colliding"] = double(hits) / double(done);
+}
+void BM_Collide_Separation(benchmark::State& state) { collideVoxels(state, false); }
+void BM_Collide_Peeled(benchmark::State& state) { collideVoxels(state, true); }
+
 }  // namespace
 
+BENCHMARK(BM_Collide_Separation)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Collide_Peeled)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Collide_Embree)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Collide_FCL)->Unit(benchmark::kMillisecond);
 BENCHMARK_MAIN();

@@ -61,11 +61,11 @@ CheckSolids voxelizeParts(const std::vector<TriangleMesh>& meshes, const VoxelLa
 }
 
 std::unique_ptr<CollisionChecker> makeCheckChecker(const Solid& source, const Labeling& labeling) {
-    return makeVoxelChecker(source, labeling, kCheckSettings.peeledLayers);
+    return makeSeparationChecker(partSolids(source, labeling));
 }
 
 std::unique_ptr<CollisionChecker> makeCheckChecker(const std::vector<Solid>& parts) {
-    return makeVoxelChecker(parts, kCheckSettings.peeledLayers);
+    return makeSeparationChecker(parts);
 }
 
 std::vector<double> checkSampleTimes(const std::vector<double>& times, int factor) {

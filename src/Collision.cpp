@@ -10,6 +10,7 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <set>
@@ -349,11 +350,168 @@ private:
     std::vector<Part> parts_;
 };
 
+// The check's test (docs/design.md decision 13): the parts' voxels overlap and no shift of one
+// voxel along any of the 26 lattice directions takes them apart. Each part keeps its voxel
+// centres at least half inside and a code per voxel of a lattice one voxel wider than they
+// are: 2 on such a voxel, 1 next to one (26-neighbourhood), 0 elsewhere. A shift of at most a
+// voxel moves a point's voxel by at most one along each axis, so only the points coded 1 or 2
+// in the other part can land inside it after one: the shifts are tried on those alone.
+class SeparationChecker final : public CollisionChecker {
+public:
+    explicit SeparationChecker(const std::vector<Solid>& parts) {
+        const uint16_t half = uint16_t((kFullOccupancy + 1) / 2);
+        for (const Solid& s : parts) {
+            Part p;
+            int lo[3] = {s.lattice.nx, s.lattice.ny, s.lattice.nz}, hi[3] = {-1, -1, -1};
+            for (size_t v = 0; v < s.size(); ++v) {
+                if (s.weight[v] < half) continue;
+                const auto ijk = s.lattice.ijk(s.voxel[v]);
+                for (int c = 0; c < 3; ++c) lo[c] = std::min(lo[c], ijk[size_t(c)]), hi[c] = std::max(hi[c], ijk[size_t(c)]);
+            }
+            if (hi[0] >= 0) {
+                p.lattice.h = s.lattice.h;
+                p.lattice.origin = s.lattice.centre(lo[0] - 1, lo[1] - 1, lo[2] - 1);
+                p.lattice.nx = hi[0] - lo[0] + 3;
+                p.lattice.ny = hi[1] - lo[1] + 3;
+                p.lattice.nz = hi[2] - lo[2] + 3;
+                p.code.assign(p.lattice.count(), 0);
+                for (size_t v = 0; v < s.size(); ++v) {
+                    if (s.weight[v] < half) continue;
+                    const auto ijk = s.lattice.ijk(s.voxel[v]);
+                    const int i = ijk[0] - lo[0] + 1, j = ijk[1] - lo[1] + 1, k = ijk[2] - lo[2] + 1;
+                    for (int dz = -1; dz <= 1; ++dz)
+                        for (int dy = -1; dy <= 1; ++dy)
+                            for (int dx = -1; dx <= 1; ++dx) {
+                                uint8_t& c = p.code[p.lattice.index(i + dx, j + dy, k + dz)];
+                                c = std::max<uint8_t>(c, 1);
+                            }
+                    const Vec3 c(s.x[v], s.y[v], s.z[v]);
+                    p.points.push_back(c);
+                    p.box.extend(c - Vec3(0.5 * s.lattice.h));
+                    p.box.extend(c + Vec3(0.5 * s.lattice.h));
+                }
+                for (size_t v = 0; v < s.size(); ++v) {
+                    if (s.weight[v] < half) continue;
+                    const auto ijk = s.lattice.ijk(s.voxel[v]);
+                    p.code[p.lattice.index(ijk[0] - lo[0] + 1, ijk[1] - lo[1] + 1, ijk[2] - lo[2] + 1)] = 2;
+                }
+                p.grown = p.box;
+                p.grown.min -= Vec3(s.lattice.h);
+                p.grown.max += Vec3(s.lattice.h);
+            }
+            parts_.push_back(std::move(p));
+        }
+        for (int z = -1; z <= 1; ++z)
+            for (int y = -1; y <= 1; ++y)
+                for (int x = -1; x <= 1; ++x)
+                    if (x || y || z) shifts_.push_back(Vec3(x, y, z) * (1.0 / std::sqrt(double(x * x + y * y + z * z))));
+    }
+    size_t parts() const override { return parts_.size(); }
+
+    bool collide(int a, const RigidTransform& ta, int b, const RigidTransform& tb) const override {
+        // The part with fewer points probes the other, so that the answer does not depend on
+        // the order of a and b.
+        if (parts_[size_t(b)].points.size() < parts_[size_t(a)].points.size() ||
+            (parts_[size_t(b)].points.size() == parts_[size_t(a)].points.size() && b < a))
+            return collide(b, tb, a, ta);
+        const Part& A = parts_[size_t(a)];
+        const Part& B = parts_[size_t(b)];
+        if (A.points.empty() || B.points.empty()) return false;
+        const RigidTransform aToB = ta.then(tb.inverse());
+        if (!boxesOverlap(transformedBox(A.box, aToB), B.box)) return false;
+        // A's points near B, in B's frame (those inside B: `inside`), and B's near A, in B's
+        // frame and in A's.
+        thread_local std::vector<Vec3> nearA, inside, nearBinB, nearB;
+        nearA.clear();
+        inside.clear();
+        for (const Vec3& p : A.points) {
+            const Vec3 q = aToB.apply(p);
+            if (!B.grown.contains(q)) continue;
+            const uint8_t c = at(B, q);
+            if (!c) continue;
+            nearA.push_back(q);
+            if (c == 2) inside.push_back(q);
+        }
+        if (inside.empty()) return false;
+        const RigidTransform bToA = aToB.inverse();
+        nearB.clear();
+        nearBinB.clear();
+        for (const Vec3& p : B.points) {
+            const Vec3 q = bToA.apply(p);
+            if (A.grown.contains(q) && at(A, q)) {
+                nearB.push_back(q);
+                nearBinB.push_back(p);
+            }
+        }
+        // The likeliest way apart first: from B's points near A towards A's near B.
+        Vec3 ca(0.0), cb(0.0);
+        for (const Vec3& q : nearA) ca += q;
+        for (const Vec3& p : nearBinB) cb += p;
+        ca = ca / double(nearA.size());
+        cb = nearBinB.empty() ? ca : cb / double(nearBinB.size());
+        const Vec3 guess = ca - cb;
+        std::array<std::pair<double, int>, 26> order;
+        for (size_t k = 0; k < shifts_.size(); ++k) order[k] = {-glm::dot(guess, shifts_[k]), int(k)};
+        std::sort(order.begin(), order.end());
+        const double h = B.lattice.h;
+        const Vec3 o = bToA.apply(Vec3(0.0));
+        // Whether one of the shifts parts the two parts' points within `window` (B's frame).
+        auto parted = [&](const Box3* window) {
+            for (const auto& [_, k] : order) {
+                const Vec3 d = shifts_[size_t(k)] * h;  // A moved by d in B's frame
+                bool apart = true;
+                for (size_t i = 0; i < nearA.size() && apart; ++i)
+                    apart = (window && !window->contains(nearA[i])) || at(B, nearA[i] + d) != 2;
+                if (!apart) continue;
+                const Vec3 dA = bToA.apply(d) - o;  // so B moved by -dA in A's frame
+                for (size_t i = 0; i < nearB.size() && apart; ++i)
+                    apart = (window && !window->contains(nearBinB[i])) || at(A, nearB[i] - dA) != 2;
+                if (apart) return true;
+            }
+            return false;
+        };
+        if (parted(nullptr)) return false;
+        // No shift parts them as a whole. They collide where they penetrate deeper than a
+        // voxel: around some point of A inside B, no shift parts the points within two voxels
+        // (a part wedged between two walls of the other, inside one of them by a voxel, does
+        // not; two sheets crossing do).
+        for (const Vec3& c : inside) {
+            Box3 window;
+            window.extend(c - Vec3(kWindow * h));
+            window.extend(c + Vec3(kWindow * h));
+            if (!parted(&window)) return true;
+        }
+        return false;
+    }
+
+private:
+    struct Part {
+        VoxelLattice lattice;       // one voxel wider than the part's voxels
+        std::vector<uint8_t> code;  // 2 on the part, 1 next to it, 0 elsewhere
+        std::vector<Vec3> points;   // voxel centres
+        Box3 box, grown;            // of the voxels; grown by a voxel
+    };
+    static uint8_t at(const Part& p, const Vec3& q) {
+        const Vec3 f = (q - p.lattice.origin) / p.lattice.h + Vec3(0.5);
+        if (!(f.x >= 0 && f.y >= 0 && f.z >= 0)) return 0;
+        const int i = int(f.x), j = int(f.y), k = int(f.z);
+        if (i >= p.lattice.nx || j >= p.lattice.ny || k >= p.lattice.nz) return 0;
+        return p.code[p.lattice.index(i, j, k)];
+    }
+    static constexpr double kWindow = 2.5;  // the local test's half width, voxels: the 5 x 5 x 5 voxels about a point
+    std::vector<Part> parts_;
+    std::vector<Vec3> shifts_;  // the 26 lattice directions, unit length
+};
+
 }  // namespace
 
 std::unique_ptr<CollisionChecker> makeVoxelChecker(const std::vector<Solid>& parts, int layers) {
     if (layers < 0) throw std::invalid_argument("makeVoxelChecker: layers must be 0 or more");
     return std::make_unique<PartSolidsChecker>(parts, layers);
+}
+
+std::unique_ptr<CollisionChecker> makeSeparationChecker(const std::vector<Solid>& parts) {
+    return std::make_unique<SeparationChecker>(parts);
 }
 
 std::unique_ptr<CollisionChecker> makeEmbreeChecker(const std::vector<TriangleMesh>& meshes) {
@@ -453,6 +611,12 @@ PoseOverlap measurePoseOverlap(const std::vector<Solid>& parts, const std::vecto
         o.maxPenetrationVoxels = std::max(o.maxPenetrationVoxels, double(r.deepest));
     }
     o.overlapFraction = all ? 0.5 * double(inside) / double(all) : 0.0;
+    if (o.overlappingPairs) {
+        const SeparationChecker separation(parts);
+        for (size_t a = 0; a < n; ++a)
+            for (size_t b = a + 1; b < n; ++b)
+                o.inseparablePairs += separation.collide(int(a), pose[a], int(b), pose[b]);
+    }
     return o;
 }
 

@@ -124,3 +124,104 @@ TEST(Collision, PoseOverlapIsMeasuredOnTheEndPose) {
     const double h = s.source.lattice.h;
     EXPECT_NEAR(o.maxPenetrationVoxels, 0.25 / h - 0.5, 1.0);
 }
+
+namespace {
+
+// A box voxelized on the lattice of voxel size 1/32 whose voxel faces lie on multiples of 1/32.
+Solid boxSolid(const Vec3& lo, const Vec3& hi) {
+    VoxelizeOptions o;
+    o.voxelSize = 1.0 / 32;
+    o.alignToGiven = true;
+    o.alignTo = Vec3(0.5 / 32);
+    return voxelize(shapes::box(lo, hi), o).solid;
+}
+
+}  // namespace
+
+// The check's test: two sheets two voxels thick that cross collide, though neither has a
+// voxel deeper than one below its surface (the peeled probes see nothing of either); two that
+// only touch, or overlap by less than a voxel, do not.
+TEST(Collision, SeparationCheckerSeesThinSheetsCross) {
+    const double h = 1.0 / 32;
+    const std::vector<Solid> parts = {
+        boxSolid(Vec3(0, 0, 0.5 - h), Vec3(1, 1, 0.5 + h)),           // 0: a sheet across z = 0.5
+        boxSolid(Vec3(0.5 - h, 0, -0.5), Vec3(0.5 + h, 1, 1.5)),      // 1: a sheet across x = 0.5, through 0
+        boxSolid(Vec3(0, 0, 0.5 + h), Vec3(1, 1, 0.5 + 3 * h)),       // 2: a sheet lying on 0
+        boxSolid(Vec3(2, 0, 0), Vec3(2.5, 0.5, 0.5)),                 // 3: a solid cube
+        boxSolid(Vec3(2.5, 0, 0), Vec3(3, 0.5, 0.5)),                 // 4: the cube beside it
+    };
+    const auto separation = makeSeparationChecker(parts);
+    const auto peeled = makeVoxelChecker(parts, 1);
+    const RigidTransform id;
+    EXPECT_TRUE(separation->collide(0, id, 1, id));
+    EXPECT_TRUE(separation->collide(1, id, 0, id));
+    EXPECT_FALSE(peeled->collide(0, id, 1, id) || peeled->collide(1, id, 0, id)) << "the peeled probes are blind to sheets";
+    // Lying on it, pushed into it by 0.6 of a voxel: contact; by 1.6 voxels: a collision.
+    EXPECT_FALSE(separation->collide(0, id, 2, id));
+    EXPECT_FALSE(separation->collide(0, id, 2, shift(0, 0, -0.6 * h)));
+    EXPECT_TRUE(separation->collide(0, id, 2, shift(0, 0, -1.6 * h)));
+    EXPECT_TRUE(separation->collide(2, shift(0, 0, -1.6 * h), 0, id));
+    // Crossed sheets a quarter of the way out of each other still cross.
+    EXPECT_TRUE(separation->collide(0, id, 1, shift(0.25, 0, 0.3)));
+    EXPECT_FALSE(separation->collide(0, id, 1, shift(0, 2, 0)));
+    // Solid cubes: touching, then pushed in by 0.6 and by 3 voxels, and turned into each other.
+    EXPECT_FALSE(separation->collide(3, id, 4, id));
+    EXPECT_FALSE(separation->collide(3, id, 4, shift(-0.6 * h)));
+    EXPECT_TRUE(separation->collide(3, id, 4, shift(-3 * h)));
+    EXPECT_TRUE(peeled->collide(3, id, 4, shift(-3 * h)));
+    const double a = 0.3;  // turned about the cubes' shared edge at (2.5, y, 0)
+    const RigidTransform turn = shift(-2.5, 0, 0)
+                                    .then(RigidTransform::fromQuaternion(std::cos(a / 2), 0, std::sin(a / 2), 0, Vec3(0.0)))
+                                    .then(shift(2.5, 0, 0));
+    EXPECT_TRUE(separation->collide(3, id, 4, turn) || separation->collide(3, id, 4, turn.inverse()));
+
+    // The end pose: the crossed sheets are nowhere deeper than a voxel, and still collide.
+    const std::vector<Solid> crossed = {parts[0], parts[1]};
+    const PoseOverlap o = measurePoseOverlap(crossed, {id, id});
+    EXPECT_EQ(o.overlappingPairs, 1u);
+    EXPECT_LE(o.maxPenetrationVoxels, 1.0);
+    EXPECT_EQ(o.inseparablePairs, 1u);
+    EXPECT_FALSE(o.collisionFree());
+    const std::vector<Solid> stacked = {parts[0], parts[2]};
+    EXPECT_TRUE(measurePoseOverlap(stacked, {id, shift(0, 0, -0.6 * h)}).collisionFree());
+}
+
+// A part wedged between two walls of another, inside one of them by a voxel, only touches it:
+// no shift parts them as a whole, but one does about every point where they overlap. Inside
+// by two voxels, it collides.
+TEST(Collision, SeparationCheckerLetsAWedgedPartTouch) {
+    const double h = 1.0 / 32;
+    Box3 all;
+    all.extend(Vec3(-4 * h, 0, 0));
+    all.extend(Vec3(14 * h, 0.5, 0.5));
+    auto on = [&](const Vec3& lo, const Vec3& hi) {
+        VoxelizeOptions o;
+        o.voxelSize = h;
+        o.alignToGiven = true;
+        o.alignTo = Vec3(0.5 * h);
+        o.domain = all;
+        return voxelize(shapes::box(lo, hi), o).solid;
+    };
+    // Two walls, x in [0, 2] and [10, 12] voxels, as one part: the second's voxels appended.
+    Solid walls = on(Vec3(0, 0, 0), Vec3(2 * h, 0.5, 0.5));
+    const Solid second = on(Vec3(10 * h, 0, 0), Vec3(12 * h, 0.5, 0.5));
+    ASSERT_EQ(walls.lattice.count(), second.lattice.count());
+    for (size_t v = 0; v < second.size(); ++v) {
+        walls.x.push_back(second.x[v]);
+        walls.y.push_back(second.y[v]);
+        walls.z.push_back(second.z[v]);
+        walls.weight.push_back(second.weight[v]);
+        walls.voxel.push_back(second.voxel[v]);
+    }
+    const std::vector<Solid> parts = {
+        walls,
+        on(Vec3(1 * h, 0.1, 0.1), Vec3(10 * h, 0.4, 0.4)),  // touches the second wall, a voxel inside the first
+        on(Vec3(0 * h, 0.1, 0.1), Vec3(10 * h, 0.4, 0.4)),  // two voxels inside the first
+    };
+    const auto separation = makeSeparationChecker(parts);
+    const RigidTransform id;
+    EXPECT_FALSE(separation->collide(0, id, 1, id));
+    EXPECT_FALSE(separation->collide(1, id, 0, id));
+    EXPECT_TRUE(separation->collide(0, id, 2, id));
+    EXPECT_TRUE(separation->collide(2, id, 0, id));
+}

@@ -153,12 +153,28 @@ TEST(Animate, CollidingPlansArePlannedAgainAndTheBestKept) {
         EXPECT_EQ(a.attempts.size(), 1u);
         EXPECT_GT(a.check.collisions, 0u);
     }
-    // The placed design (refine place), whose transformed pose is free.
-    const RefineResult placed = refineScene(s.scene, s.result, refineOptionsFor(RefinePreset::Place, 1.0));
-    const KinematicTree tree = buildKinematics(s.result.skeleton, s.result.bones, placed.transforms);
-    const auto checker = makeCheckChecker(placed.kept, placed.labeling);
-    const Solid& kept = placed.kept;
-    const Labeling& labels = placed.labeling;
+    // A placed design (refine place) whose transformed pose is free by the check's test: the
+    // figure 1.6 times the paper's size, placement variant 2 (measured), probed as the
+    // pipeline probes it (its part meshes voxelized again).
+    Scene fsc = s.scene.scene;
+    fsc.target.scale = 1.6;
+    fsc.placementVariant = 2;
+    fsc.unlockTries = 0;
+    fsc.annealing.maxIterations = 400;
+    PrepareSceneOptions fpo;
+    fpo.fidelity = false;
+    const PreparedScene free = prepareScene(fsc, fpo);
+    RunOptions fro;
+    fro.plan = false;
+    fro.parts = true;
+    const RunResult design = runDesign(free, fro);
+    const KinematicTree tree =
+        buildKinematics(design.segmentation.skeleton, design.segmentation.bones, design.refined.transforms);
+    const CheckSolids solids =
+        voxelizeParts(design.parts.meshes, free.source.solid.lattice, design.refined.leftOut > 0, design.names);
+    const auto checker = makeCheckChecker(solids.solids);
+    const Solid& kept = design.refined.kept;
+    const Labeling& labels = design.refined.labeling;
     std::vector<Vec3> pivots;
     for (const auto& p : tree.parts) pivots.push_back(p.pivot);
     auto independent = [&](const Animation& a) {
@@ -167,28 +183,34 @@ TEST(Animate, CollidingPlansArePlannedAgainAndTheBestKept) {
         return checkAnimation(a.times, a.poses, pivots, windows, *checker).collisions;
     };
     // A detour through a half turn about each joint, whatever the seed: every part swings
-    // through its neighbours, every attempt alike, so all are planned and the first is kept.
+    // through its neighbours in every attempt, so all are planned and the one with the fewest
+    // colliding samples is kept (the attempts differ where a move is slid or parked).
     const auto straight = testutil::halfTurnDetour;
-    AnimateOptions ao = animateOptionsFor(s.scene, 1);
+    AnimateOptions ao = animateOptionsFor(free, 1);
     ao.planJointWith = straight;
     const Animation a = animate(tree, *checker, kept, labels, ao);
     ASSERT_TRUE(collidingPairs(*checker, a.poses.back()).empty()) << "the placed car's transformed pose is free";
     ASSERT_GT(a.attempts[0].collidingSamples, 0u) << "the straight moves collide";
     ASSERT_EQ(a.attempts.size(), size_t(ao.attempts));
-    for (const auto& at : a.attempts) EXPECT_EQ(at.collidingSamples, a.attempts[0].collidingSamples);
-    EXPECT_EQ(a.kept, 0);
+    size_t fewestDetour = 0;
+    for (size_t k = 0; k < a.attempts.size(); ++k) {
+        EXPECT_GT(a.attempts[k].collidingSamples, 0u);
+        if (a.attempts[k].collidingSamples < a.attempts[fewestDetour].collidingSamples) fewestDetour = k;
+    }
+    EXPECT_EQ(a.kept, int(fewestDetour));
+    EXPECT_EQ(a.check.collisions, a.attempts[fewestDetour].collidingSamples);
     EXPECT_EQ(a.attempts[0].seed, 1u);
     EXPECT_NE(a.attempts[1].seed, a.attempts[0].seed);
     EXPECT_EQ(a.check.collisions, independent(a));
 
-    // A planner that detours for half of its seeds: the attempts differ (measured: seed 1 free
-    // at the first attempt; seed 2 colliding in all four, 32, 80, 18 and 112 samples, the third kept).
+    // A planner that detours for half of its seeds: the attempts differ, and the run plans on
+    // only after a colliding attempt.
     auto sometimes = [&](const JointProblem& p, const PlannerOptions& po) {
         return (po.seed >> 7) % 2 ? straight(p, po) : planJoint(p, po);
     };
     for (uint64_t seed : {1, 2}) {
         SCOPED_TRACE(seed);
-        AnimateOptions o = animateOptionsFor(s.scene, seed);
+        AnimateOptions o = animateOptionsFor(free, seed);
         o.planJointWith = sometimes;
         const Animation b = animate(tree, *checker, kept, labels, o);
         ASSERT_FALSE(b.attempts.empty());

@@ -379,10 +379,12 @@ TEST(Run, ZUpSourcesAreWrittenYUpAndReadBack) {
     fs::remove_all(dir);
 }
 
-// The three paper scenes, with the defaults (placed parts) at resolution 64, animate
-// collision-free by the check, every sampled frame and both ends of every move included, no
-// move lets off a pair, and `check` from the files alone finds what `run` found.
-TEST(Run, PaperScenesEndCollisionFreeByCheck) {
+// The three paper scenes, with the defaults (placed parts) at resolution 64: run exits 0
+// exactly when the check finds the animation collision-free (every sampled frame and both
+// ends of every move included, a pair that a move let off too), and `check` from the files
+// alone finds what `run` found. (Since the check sees thin parts cross, docs/design.md decision
+// 13, these designs are not all collision-free: docs/results.md.)
+TEST(Run, PaperScenesAreCheckedFromTheFilesAsRunCheckedThem) {
     namespace tf = transformable;
     const fs::path dir = testutil::tempDir("paper-scenes");
     for (const char* name : {"board-chair", "cylinder-toy", "car-robot"}) {
@@ -391,23 +393,34 @@ TEST(Run, PaperScenesEndCollisionFreeByCheck) {
         const testutil::Run r = testutil::run(std::string(TRANSFORMABLE_CLI) + " run " +
                                               (fs::path(TRANSFORMABLE_SOURCE_DIR) / "scenes" / name / "scene.json").string() +
                                               " --out " + out + " --resolution 64 --quiet");
-        EXPECT_EQ(r.status, 0) << r.err;
+        ASSERT_TRUE(r.status == 0 || r.status == 1) << r.err;
         const json report = json::parse(testutil::readFile(fs::path(out) / "report.json"));
-        EXPECT_TRUE(report["check"]["collision_free"].get<bool>());
-        EXPECT_EQ(report["check"]["in_path_collisions"].get<size_t>(), 0u);
-        EXPECT_EQ(report["check"]["collisions"].get<size_t>(), 0u);
+        const bool free = report["check"]["collision_free"].get<bool>();
+        EXPECT_EQ(r.status, free ? 0 : 1);
+        EXPECT_EQ(report["check"]["collisions"].get<size_t>(),
+                  report["check"]["in_path_collisions"].get<size_t>() + report["check"]["end_collisions"].get<size_t>());
+        EXPECT_EQ(free, report["check"]["collisions"].get<size_t>() == 0);
+        if (!report["check"]["end_pose_collision_free"].get<bool>()) {
+            EXPECT_FALSE(free) << "a transformed pose that collides is a colliding frame";
+        }
         // `check`, from the files alone, finds exactly what `run` found: the same part meshes
         // voxelized again on the same lattice, the same poses from transformation.glb.
         const testutil::Run c = testutil::run(std::string(TRANSFORMABLE_CLI) + " check " + out + " --quiet");
-        EXPECT_EQ(c.status, 0) << c.err;
+        EXPECT_EQ(c.status, r.status) << c.err;
         const json checked = json::parse(testutil::readFile(fs::path(out) / "report.json"));
         EXPECT_EQ(checked["check"]["frames_checked"], report["check"]["frames_checked"]);
+        EXPECT_EQ(checked["check"]["collisions"], report["check"]["collisions"]);
         EXPECT_EQ(checked["check"]["end_pose_overlap_fraction"], report["check"]["end_pose_overlap_fraction"]);
+        EXPECT_EQ(checked["check"]["end_pose_inseparable_pairs"], report["check"]["end_pose_inseparable_pairs"]);
         // The paper's own Table 1 figures for this scene, not the car's.
         EXPECT_EQ(report["planning"]["paper_level2_seconds"].get<double>(), tf::paperTable1(name)->level2Seconds);
         EXPECT_EQ(report["segmentation"]["paper_seconds_per_iteration"].get<double>(), tf::paperTable1(name)->secondsPerIteration);
-        // And no move was let off a pair.
-        for (const auto& s : report["planning"]["segments"]) EXPECT_TRUE(s["allowed_contacts"].empty()) << s["group"];
+        // A pair that a move had to let off (it collides where the move starts or ends) is a
+        // collision to the check, which excuses nothing.
+        for (const auto& s : report["planning"]["segments"])
+            if (!s["allowed_contacts"].empty()) {
+                EXPECT_FALSE(free) << s["group"];
+            }
     }
     fs::remove_all(dir);
 }

@@ -5,10 +5,11 @@
 // Out: whether any pair of parts collides at any sampled time, the two ends of every move
 // (the source pose and the transformed pose among them) included, with the colliding samples
 // counted. Nothing is excused: a pair that overlaps in the transformed pose is a collision.
-// The check's own test is voxel probes with one voxel layer peeled off each part (a contact
-// within the kerf, the cut between two parts, is not a collision). The pipeline's planner
-// plans with the same test (Animate.h), so what it solves the check finds free up to the
-// states between the planner's checked ones (at most two voxels of motion apart).
+// The check's own test is the separation checker (Collision.h): two parts collide when their
+// voxels overlap and no shift of one voxel, the kerf, takes them apart (a contact within the
+// kerf is not a collision; two thin sheets crossing are). The pipeline's planner plans with
+// the same test (Animate.h), so what it solves the check finds free up to the states between
+// the planner's checked ones (at most two voxels of motion apart).
 #pragma once
 
 #include "transformable/Collision.h"
@@ -22,7 +23,7 @@ namespace transformable {
 
 // The check's settings, in one place.
 struct CheckSettings {
-    int peeledLayers = 1;    // voxel layers peeled off each part: penetrations within them are contact
+    int contactVoxels = 1;   // the shift that parts which only touch are taken apart by (the kerf; fixed)
     int resampleFactor = 4;  // samples per keyframe interval
 };
 inline constexpr CheckSettings kCheckSettings{};
@@ -56,7 +57,7 @@ struct CheckSolids {
 CheckSolids voxelizeParts(const std::vector<TriangleMesh>& meshes, const VoxelLattice& lattice, bool hollow,
                           const std::vector<std::string>& names);
 
-// The check's voxel test, built with kCheckSettings, from a labeled solid or one solid per part.
+// The check's test (the separation checker), from a labeled solid or one solid per part.
 std::unique_ptr<CollisionChecker> makeCheckChecker(const Solid& source, const Labeling& labeling);
 std::unique_ptr<CollisionChecker> makeCheckChecker(const std::vector<Solid>& parts);
 

@@ -6,10 +6,15 @@
 //    frame (instancing by the relative transform); the parts collide when an edge of one
 //    hits the other's triangles (edge rays both ways) or one lies inside the other (ray
 //    parity of one vertex); their bounding boxes prefilter;
+//  - the separation checker, the check's test (docs/design.md decision 13): two parts collide
+//    when their voxels overlap and no shift of one voxel (the kerf) along any of the 26
+//    lattice directions takes them apart, so that two parts that only touch do not collide
+//    and two sheets a voxel or two thick that cross each other do;
 //  - the voxel checker: probes of one part's voxel centres against the other's voxels on
 //    the source lattice, after peeling `layers` voxel layers off each part (so that it
-//    reports penetrations deeper than that), or (makeNearContactChecker) against the part
-//    grown by one voxel, so that it also reports near contact.
+//    reports penetrations deeper than that; blind to parts thinner than 2 * layers + 1
+//    voxels), or (makeNearContactChecker) against the part grown by one voxel, so that it
+//    also reports near contact.
 #pragma once
 
 #include "transformable/Geometry.h"
@@ -32,6 +37,9 @@ public:
 };
 
 std::unique_ptr<CollisionChecker> makeEmbreeChecker(const std::vector<TriangleMesh>& partMeshes);
+// One solid per part (each on its own lattice, in phase with the others'); a voxel counts
+// when at least half inside.
+std::unique_ptr<CollisionChecker> makeSeparationChecker(const std::vector<Solid>& parts);
 // `layers`: voxel layers peeled off each part, 0 or more.
 std::unique_ptr<CollisionChecker> makeVoxelChecker(const Solid& source, const Labeling& labeling, int layers = 1);
 // The voxel checker with each part grown by one voxel instead of peeled, so that parts within
@@ -46,9 +54,12 @@ struct PoseOverlap {
     double overlapFraction = 0.0;       // (voxels inside another part) / 2 / (all part voxels)
     double maxPenetrationVoxels = 0.0;  // deepest such voxel below the other part's surface, in voxels
     size_t overlappingPairs = 0;        // pairs with at least one voxel inside the other
-    // No voxel deeper than the kerf (one voxel) inside another part: report.json
-    // `end_pose_collision_free`, and what a redesign asks of a design (Pipeline.h).
-    bool collisionFree() const { return maxPenetrationVoxels <= 1.0; }
+    size_t inseparablePairs = 0;        // of those, the pairs the separation checker calls colliding
+    // No pair that a shift of one voxel does not take apart (the separation checker's test):
+    // report.json `end_pose_collision_free`, and what a redesign asks of a design
+    // (Pipeline.h). Depth alone cannot say it: a sheet two voxels thick is nowhere deeper
+    // than a voxel, yet two such sheets can cross.
+    bool collisionFree() const { return inseparablePairs == 0; }
 };
 PoseOverlap measurePoseOverlap(const std::vector<Solid>& parts, const std::vector<RigidTransform>& pose);
 

@@ -168,7 +168,7 @@ json checkJson(const tf::CheckResult& c, const std::vector<std::string>& names, 
             {"end_collisions", c.endCollisions},
             {"frames_checked", c.framesChecked},
             {"resample_factor", tf::kCheckSettings.resampleFactor},
-            {"peeled_layers", tf::kCheckSettings.peeledLayers},
+            {"contact_voxels", tf::kCheckSettings.contactVoxels},
             {"method", method},
             {"first_collisions", first}};
 }
@@ -178,6 +178,7 @@ void addEndPose(json& check, const tf::PoseOverlap& p) {
     check["end_pose_overlap_fraction"] = p.overlapFraction;
     check["max_penetration_voxels"] = p.maxPenetrationVoxels;
     check["end_pose_overlapping_pairs"] = p.overlappingPairs;
+    check["end_pose_inseparable_pairs"] = p.inseparablePairs;
     check["end_pose_collision_free"] = p.collisionFree();
 }
 
@@ -536,7 +537,8 @@ DesignFolderResult writeDesignFolder(OutputFolder& out, const PreparedScene& ps,
         // animate's own check of the animation it kept; the end pose with no pair excused
         // (decision 12).
         json check = checkJson(d.animation.check, d.names,
-                               "voxel probes of the part meshes voxelized again, one voxel layer peeled off each part");
+                               "the part meshes voxelized again; a pair collides when its voxels overlap and no shift of "
+                               "one voxel takes them apart");
         addEndPose(check, d.endPose);
         report["check"] = check;
     }
@@ -631,8 +633,8 @@ FolderCheck checkDesignFolder(const std::string& dir) {
     result.endPose = dc.endPose;
     for (int i : dc.parts.thin) result.thin.push_back(objs[size_t(i)]);
     report["check"] = checkJson(dc.check, anim.names,
-                                "voxel probes of the part meshes re-voxelized from parts/*.obj, one voxel layer peeled off "
-                                "each part; poses from transformation.glb");
+                                "the part meshes re-voxelized from parts/*.obj; a pair collides when its voxels overlap and "
+                                "no shift of one voxel takes them apart; poses from transformation.glb");
     addEndPose(report["check"], dc.endPose);
     const std::string tmp = reportPath + ".partial";
     writeText(tmp, report.dump(2) + "\n");
