@@ -85,17 +85,21 @@ std::vector<std::shared_ptr<Model>> fclModels() {
     return models;
 }
 
-void BM_Collide_Embree(benchmark::State& state) {
-    const bench::PlanningProblem& d = bench::carRobot(128);
+// Times `checker` on every query; counters: queries per second, the fraction colliding.
+void timeQueries(benchmark::State& state, const CollisionChecker& checker) {
     const auto& q = queries();
-    const auto checker = makeEmbreeChecker(d.design.parts.meshes);
     size_t hits = 0, done = 0;
     for (auto _ : state) {
-        for (const Query& x : q) hits += checker->collide(x.a, x.ta, x.b, x.tb);
+        for (const Query& x : q) hits += checker.collide(x.a, x.ta, x.b, x.tb);
         done += q.size();
     }
     state.counters["queries_per_s"] = benchmark::Counter(double(done), benchmark::Counter::kIsRate);
     state.counters["colliding"] = double(hits) / double(done);
+}
+
+void BM_Collide_Embree(benchmark::State& state) {
+    const bench::PlanningProblem& d = bench::carRobot(128);
+    timeQueries(state, *makeEmbreeChecker(d.design.parts.meshes));
     state.counters["triangles"] = double([&] { size_t t = 0; for (const auto& m : d.design.parts.meshes) t += m.triangles.size(); return t; }());
 }
 
@@ -126,17 +130,9 @@ void BM_Collide_FCL(benchmark::State& state) {
 // one layer peeled off each part.
 void collideVoxels(benchmark::State& state, bool peeled) {
     const bench::PlanningProblem& d = bench::carRobot(128);
-    const auto& q = queries();
     const CheckSolids solids = voxelizeParts(d.design.parts.meshes, d.ps.source.solid.lattice,
                                              d.design.refined.leftOut > 0, d.design.names);
-    const auto checker = peeled ? makeVoxelChecker(solids.solids, 1) : makeSeparationChecker(solids.solids);
-    size_t hits = 0, done = 0;
-    for (auto _ : state) {
-        for (const Query& x : q) hits += checker->collide(x.a, x.ta, x.b, x.tb);
-        done += q.size();
-    }
-    state.counters["queries_per_s"] = benchmark::Counter(double(done), benchmark::Counter::kIsRate);
-    state.counters["colliding"] = double(hits) / double(done);
+    timeQueries(state, peeled ? *makeVoxelChecker(solids.solids, 1) : *makeSeparationChecker(solids.solids));
 }
 void BM_Collide_Separation(benchmark::State& state) { collideVoxels(state, false); }
 void BM_Collide_Peeled(benchmark::State& state) { collideVoxels(state, true); }

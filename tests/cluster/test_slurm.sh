@@ -5,7 +5,7 @@
 # Starts munged, slurmctld and slurmd (Debian's munge and slurm-wlm; nothing read from
 # /etc/slurm or /etc/munge: a fresh key, slurm.conf, state, spool, logs and pid files, all in
 # one mktemp -d folder, and ports of their own), submits a 5-job manifest (one job made to
-# fail) with tools/slurm/submit.sh as 4 array tasks and a summary job, waits for them, runs the
+# fail, one not collision-free) with tools/slurm/submit.sh as 4 array tasks and a summary job, waits for them, runs the
 # same manifest locally with `transformable batch`, and checks each task's state, that every
 # job's report.json is the same on both but for the clocks, the command line and the thread cap
 # (and every other file byte for byte), and that summary.md lists every job that did not fail.
@@ -187,22 +187,23 @@ for d in munged:0 slurmctld:1 slurmd:2; do
 done
 say "cluster up after $((SECONDS - started)) s (pids ${pids[*]})"
 
-# The manifest beside copies of two of the repo's scenes (its paths are relative to it): four
-# jobs with seeds whose runs are collision-free at resolution 48, and one that fails at once
-# (over its memory budget, no report.json) in shard 0, so that task 0 fails and the summary
-# must still run (afterany) and list the four others.
+# The manifest beside copies of two of the repo's scenes (its paths are relative to it): three
+# chair jobs with seeds whose runs are collision-free at resolution 48 (tasks 1 to 3), and in
+# shard 0 a car job, which writes its results but is not collision-free (exit 1), and one that
+# fails at once (over its memory budget, no report.json), so that task 0 fails and the summary
+# must still run (afterany) and list the four that wrote their reports.
 mkdir -p "$T/work/scenes"
 cp -r "$src/scenes/car-robot" "$src/scenes/board-chair" "$T/work/scenes/"
 cat >"$T/work/manifest.json" <<'EOF'
 {"jobs": [
   {"scene": "scenes/car-robot/scene.json", "out": "car-s1", "options": {"seed": 1, "resolution": 48}},
-  {"scene": "scenes/car-robot/scene.json", "out": "car-s2", "options": {"seed": 2, "resolution": 48}},
   {"scene": "scenes/board-chair/scene.json", "out": "chair-s1", "options": {"seed": 1, "resolution": 48}},
   {"scene": "scenes/board-chair/scene.json", "out": "chair-s2", "options": {"seed": 2, "resolution": 48}},
+  {"scene": "scenes/board-chair/scene.json", "out": "chair-s3", "options": {"seed": 3, "resolution": 48}},
   {"scene": "scenes/board-chair/scene.json", "out": "over-budget", "options": {"resolution": 48, "max_memory": "1K"}}
 ]}
 EOF
-names=(car-s1 car-s2 chair-s1 chair-s2)
+names=(car-s1 chair-s1 chair-s2 chair-s3)
 
 ids=$(env "$marker" TRANSFORMABLE="$bin" "$src/tools/slurm/submit.sh" "$T/work/manifest.json" 4 "$T/cluster" --cpus-per-task=1)
 read -r array summary <<<"$ids"
@@ -213,8 +214,8 @@ wait_for "$limit" done_all || fail "the jobs were not done after $limit s"
 say "cluster jobs done after $((SECONDS - started)) s"
 alive "$ctld_pid" || fail "slurmctld died"
 
-# Array tasks 1 to 3 completed with exit status 0, task 0 failed with 1 (its over-budget job),
-# and the summary job ran anyway and completed.
+# Array tasks 1 to 3 completed with exit status 0, task 0 failed with 1 (its over-budget job,
+# and its car job not collision-free), and the summary job ran anyway and completed.
 tasks=$(scontrol -o show job "$array")
 [ "$(grep -c 'ArrayTaskId=' <<<"$tasks")" -eq 4 ] || fail "expected 4 array tasks: $tasks"
 for i in 0 1 2 3; do
@@ -255,7 +256,9 @@ for n in "${names[@]}"; do
   [ "$(jq '.options.threads' "$c/report.json")" = 1 ] ||
     fail "$n: the cluster's options.threads is $(jq '.options.threads' "$c/report.json"), not SLURM_CPUS_PER_TASK=1"
   [ "$(jq '.options.threads' "$l/report.json")" = 0 ] || fail "$n: SLURM_CPUS_PER_TASK=two was not ignored"
-  [ "$(jq '.check.collision_free' "$c/report.json")" = true ] || fail "$n: not collision-free"
+  want=true
+  [ "$n" != car-s1 ] || want=false
+  [ "$(jq '.check.collision_free' "$c/report.json")" = "$want" ] || fail "$n: collision_free is not $want"
   if ! diff <(jq -S "$strip" "$c/report.json") <(jq -S "$strip" "$l/report.json") >"$T/diff.txt"; then
     head -n 40 "$T/diff.txt" >&2
     fail "$n: report.json differs between the cluster and the local run"
