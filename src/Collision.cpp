@@ -383,17 +383,13 @@ public:
                         for (int dy = -1; dy <= 1; ++dy)
                             for (int dx = -1; dx <= 1; ++dx) {
                                 uint8_t& c = p.code[p.lattice.index(i + dx, j + dy, k + dz)];
-                                c = std::max<uint8_t>(c, 1);
+                                c = std::max<uint8_t>(c, 1);  // never lowers a 2
                             }
+                    p.code[p.lattice.index(i, j, k)] = 2;
                     const Vec3 c(s.x[v], s.y[v], s.z[v]);
                     p.points.push_back(c);
                     p.box.extend(c - Vec3(0.5 * s.lattice.h));
                     p.box.extend(c + Vec3(0.5 * s.lattice.h));
-                }
-                for (size_t v = 0; v < s.size(); ++v) {
-                    if (s.weight[v] < half) continue;
-                    const auto ijk = s.lattice.ijk(s.voxel[v]);
-                    p.code[p.lattice.index(ijk[0] - lo[0] + 1, ijk[1] - lo[1] + 1, ijk[2] - lo[2] + 1)] = 2;
                 }
                 p.grown = p.box;
                 p.grown.min -= Vec3(s.lattice.h);
