@@ -474,6 +474,7 @@ private:
         c.names.clear();
         for (int b : c.segmentation.bones) c.names.push_back(c.segmentation.skeleton.bones[size_t(b)].name);
         RefineOptions ro = refineOptionsFor(ps_.scene.refine, ps_.scene.hollowVoxels);
+        ro.confineCost = ps_.scene.confineCost;
         // The placement does not depend on the annealed skeleton: the variant is what makes a
         // restart or a redesign another placed design (docs/design.md decision 16).
         c.variant = variant;

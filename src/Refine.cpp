@@ -300,9 +300,17 @@ private:
     }
 
     // (a) for an image in target voxel c (-1: off the grid) of part i; `region` adds the cost
-    // of landing nearer another target bone.
+    // of landing inside the target nearer another target bone. With confineCost, landing
+    // nearer another bone costs that, inside the target or out, region or not (the fits too).
     // `byPixel`: the views a voxel shows in are priced by the pixel term (pixelCost), not here.
     double targetCost(long long c, size_t i, bool region, bool byPixel = false) const {
+        const bool foreign = c >= 0 && field_.region[size_t(c)] != i;
+        if (o_.confineCost >= 0.0) return baseCost(c, byPixel) + (foreign ? o_.confineCost : 0.0);
+        const bool inside = c >= 0 && field_.outside[size_t(c)] <= 0.0f;
+        return baseCost(c, byPixel) + (region && inside && foreign ? o_.regionCost : 0.0);
+    }
+    // (a) without the region costs.
+    double baseCost(long long c, bool byPixel) const {
         if (c < 0) {
             const VoxelLattice& G = field_.grid;
             return o_.outsideCost + o_.outsideSlope * 2.0 * double(std::max({G.nx, G.ny, G.nz}));
@@ -314,7 +322,7 @@ private:
             const int missed = field_.missed[size_t(c)];
             return (missed && !byPixel ? o_.outsideCost * missed : o_.hullCost) + o_.outsideSlope * double(d);
         }
-        return -o_.coverReward + (region && field_.region[size_t(c)] != i ? o_.regionCost : 0.0);
+        return -o_.coverReward;
     }
 
     // Of the voxels u with in(u), the one nearest to p among those that must be kept (on the

@@ -65,10 +65,8 @@ TargetField makeTargetField(double h, const Solid* target, const Skeleton& T, co
                 }
                 if (target) inside = internal::sampleFixed(*target, p.x, p.y, p.z) >= (kFullOccupancy + 1) / 2;
                 const size_t c = G.index(i, j, k);
-                if (inside) {
-                    feature[c] = 0.0f;
-                    f.region[c] = uint8_t(nearest);
-                }
+                f.region[c] = uint8_t(nearest);
+                if (inside) feature[c] = 0.0f;
             }
     });
     internal::squaredDistanceTransform(feature, G.nx, G.ny, G.nz);

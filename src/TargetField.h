@@ -16,7 +16,7 @@ namespace transformable::internal {
 struct TargetField {
     VoxelLattice grid;
     std::vector<float> outside;    // distance to the target, voxels (0 inside)
-    std::vector<uint8_t> region;   // inside: the part whose target bone is nearest
+    std::vector<uint8_t> region;   // the part whose target bone is nearest (inside the target and out)
     std::vector<uint8_t> missed;   // after addSilhouettes: of the front and side silhouettes, how many miss the voxel (0..2)
     std::vector<int32_t> pixel[2];     // after addSilhouettes: per voxel, its pixel of the front (0) and side (1) view
     std::vector<char> silhouette[2];   // ... per pixel, whether the target's silhouette holds it

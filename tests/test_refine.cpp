@@ -13,7 +13,9 @@
 #include <gtest/gtest.h>
 #include <tbb/global_control.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <limits>
 #include <random>
@@ -559,6 +561,57 @@ TEST(Refine, PlacementVariantsDifferAndAreDeterministic) {
     o.placeVariant = 2;
     o.placeSlack = 0.0;
     EXPECT_EQ(refineScene(r.scene, r.segmentation, o).labeling.label, best.labeling.label);
+}
+
+// With confineCost, each part keeps to its target bone's region of space: the kept voxels
+// whose image lies nearer another target bone (by more than half a voxel, measured here with
+// the bones' segments) are fewer than a quarter of what the placed design leaves there, and at
+// most 3 % of the kept voxels; the same labels on 1 and 2 threads, every part one piece, the
+// outer surface kept, and no more of the part volume inside another part at the end.
+TEST(Refine, ConfinedPartsKeepToTheirBonesRegions) {
+    const Refined r = segmented("car-robot", 64);
+    const RefineOptions placed = refineOptionsFor(RefinePreset::Place, 1.0);
+    RefineOptions confined = placed;
+    confined.confineCost = 20.0;
+    const RefineResult a = refineScene(r.scene, r.segmentation, placed);
+    const RefineResult one = refineOnThreads(r, confined, 1), two = refineOnThreads(r, confined, 2);
+    EXPECT_EQ(one.labeling.label, two.labeling.label);
+    EXPECT_EQ(one.kept.voxel, two.kept.voxel);
+    const Skeleton& T = r.scene.prepared.target;
+    auto segmentDistance = [](const Vec3& p, const Vec3& a0, const Vec3& b0) {
+        const Vec3 d = b0 - a0;
+        const double t = std::clamp(glm::dot(p - a0, d) / std::max(1e-300, glm::dot(d, d)), 0.0, 1.0);
+        return glm::length(p - (a0 + t * d));
+    };
+    auto foreign = [&](const RefineResult& x) {
+        size_t n = 0;
+        const double h = r.scene.source.solid.lattice.h;
+        for (size_t v = 0; v < x.kept.size(); ++v) {
+            const size_t part = x.labeling.label[v];
+            const Vec3 y = x.transforms[part].apply(Vec3(x.kept.x[v], x.kept.y[v], x.kept.z[v]));
+            auto distanceTo = [&](size_t i) {
+                const Bone& b = T.bones[size_t(r.segmentation.bones[i])];
+                return segmentDistance(y, T.joints[size_t(b.from)].position, T.joints[size_t(b.to)].position);
+            };
+            const double own = distanceTo(part);
+            for (size_t i = 0; i < x.transforms.size(); ++i)
+                if (i != part && distanceTo(i) < own - 0.5 * h) {
+                    ++n;
+                    break;
+                }
+        }
+        return n;
+    };
+    const size_t before = foreign(a), after = foreign(one);
+    EXPECT_LT(4 * after, before) << after << " of " << one.kept.size() << " kept voxels nearer another bone, against " << before;
+    EXPECT_LE(double(after), 0.03 * double(one.kept.size()));
+    const DesignQuality qa = quality(r, a), qc = quality(r, one);
+    EXPECT_EQ(qc.sourceSurfaceKept, 1.0);
+    EXPECT_EQ(qc.maxComponents, 1);
+    EXPECT_LE(qc.endPoseOverlapFraction, qa.endPoseOverlapFraction);
+    std::printf("confined at 64: %zu -> %zu of %zu voxels nearer another bone; end-pose overlap %.4f -> %.4f; silhouettes %.3f -> %.3f\n",
+                before, after, one.kept.size(), qa.endPoseOverlapFraction, qc.endPoseOverlapFraction,
+                0.5 * (qa.silhouette.front + qa.silhouette.side), 0.5 * (qc.silhouette.front + qc.silhouette.side));
 }
 
 TEST(Refine, PresetsParse) {

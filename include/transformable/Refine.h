@@ -62,6 +62,7 @@ struct RefineOptions {
     double hollowVoxels = 1.0;   // interior voxels deeper than this below the surface may be left out (< 0: never)
     double coverReward = 1.0;    // (a) a voxel whose image lies inside the target
     double regionCost = 0.5;     // (a) ... but nearer another target bone
+    double confineCost = -1.0;   // (a) >= 0: an image nearer another target bone than its part's costs this instead, outside the target too and in the transform fits (each part kept to its bone's region)
     double outsideCost = 1.0;    // (a) a voxel whose image lies outside the target
     double outsideSlope = 0.25;  // (a) ... per voxel of distance to the target
     double hullCost = -1.0;      // (a) >= 0: outside the target costs this where the front and side silhouettes hide it, outsideCost per silhouette it shows in

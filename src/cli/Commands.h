@@ -39,6 +39,7 @@ struct SegmentArgs {
     long long seed = -1, iterations = -1, resolution = -1;
     bool resolutionAuto = false;  // --resolution auto
     double hollow = -2.0;  // below -1: the scene's
+    double confine = -2.0;  // below -1: the scene's
     double targetScale = 0.0;  // 0: the scene's target.scale
     bool targetScaleFit = false;  // --target-scale fit
     int threads = 0;

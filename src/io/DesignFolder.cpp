@@ -500,6 +500,7 @@ json reportJson(const tf::Scene& scene, const tf::PreparedScene& ps, const tf::R
     const tf::RefineResult& refined = d.refined;
     report["refinement"] = {{"method", tf::toString(scene.refine)},
                             {"hollow_voxels", tf::refineOptionsFor(scene.refine, scene.hollowVoxels).hollowVoxels},
+                            {"confine_cost", scene.confineCost},
                             {"energy_start", refined.energyStart},
                             {"energy_end", refined.energyEnd},
                             {"sweeps", refined.sweeps},
