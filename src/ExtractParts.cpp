@@ -11,7 +11,9 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <map>
 
 namespace transformable {
 
@@ -203,6 +205,84 @@ void cutAtLabels(openvdb::FloatGrid& grid, const openvdb::FloatGrid& solid, cons
             }
 }
 
+// The volume a closed mesh encloses (0 for an empty one).
+double enclosedVolume(const TriangleMesh& m) {
+    double v = 0.0;
+    for (const auto& t : m.triangles)
+        v += glm::dot(m.vertices[t[0]], glm::cross(m.vertices[t[1]], m.vertices[t[2]]));
+    return v / 6.0;
+}
+
+// The outer faces of part p's voxels: two triangles for each face that no voxel of the part
+// shares, counter-clockwise seen from outside, the corners shared.
+TriangleMesh voxelFaces(const Labeling& lab, const VoxelLattice& l, size_t p, const VoxelBox& box) {
+    const uint16_t me = uint16_t(p + 1);
+    auto own = [&](int i, int j, int k) {
+        return i >= 0 && j >= 0 && k >= 0 && i < l.nx && j < l.ny && k < l.nz && lab.dense[l.index(i, j, k)] == me;
+    };
+    TriangleMesh m;
+    std::map<std::array<int, 3>, uint32_t> corners;  // corner (2i + 1, ...) -> vertex
+    auto corner = [&](const std::array<int, 3>& c) {
+        const auto [it, added] = corners.emplace(c, uint32_t(m.vertices.size()));
+        if (added) m.vertices.push_back(l.origin + 0.5 * l.h * Vec3(c[0] - 1, c[1] - 1, c[2] - 1));
+        return it->second;
+    };
+    static const int sq[4][2] = {{-1, -1}, {1, -1}, {1, 1}, {-1, 1}};
+    for (int k = box.k0; k <= box.k1; ++k)
+        for (int j = box.j0; j <= box.j1; ++j)
+            for (int i = box.i0; i <= box.i1; ++i) {
+                if (!own(i, j, k)) continue;
+                const int at[3] = {i, j, k};
+                for (int a = 0; a < 3; ++a)
+                    for (int side = -1; side <= 1; side += 2) {
+                        int n[3] = {i, j, k};
+                        n[a] += side;
+                        if (own(n[0], n[1], n[2])) continue;
+                        const int b = (a + 1) % 3, c = (a + 2) % 3;
+                        uint32_t q[4];
+                        for (int r = 0; r < 4; ++r) {
+                            std::array<int, 3> x;
+                            x[size_t(a)] = 2 * at[a] + 1 + side;
+                            x[size_t(b)] = 2 * at[b] + 1 + sq[r][0];
+                            x[size_t(c)] = 2 * at[c] + 1 + sq[r][1];
+                            q[r] = corner(x);
+                        }
+                        if (side > 0) {
+                            m.triangles.push_back({q[0], q[1], q[2]});
+                            m.triangles.push_back({q[0], q[2], q[3]});
+                        } else {
+                            m.triangles.push_back({q[0], q[2], q[1]});
+                            m.triangles.push_back({q[0], q[3], q[2]});
+                        }
+                    }
+            }
+    return m;
+}
+
+// Part p's voxels as cubes: -h/2 at their centres, +h/2 at the centres of the voxels around
+// them, so that the zero level runs along their outer faces.
+void voxelCubes(openvdb::FloatGrid& grid, const Labeling& lab, const VoxelLattice& l, size_t p, const VoxelBox& box,
+                float background) {
+    const uint16_t me = uint16_t(p + 1);
+    const float half = float(0.5 * l.h);
+    auto acc = grid.getAccessor();
+    for (int k = box.k0; k <= box.k1; ++k)
+        for (int j = box.j0; j <= box.j1; ++j)
+            for (int i = box.i0; i <= box.i1; ++i) {
+                if (lab.dense[l.index(i, j, k)] != me) continue;
+                for (int dk = -1; dk <= 1; ++dk)
+                    for (int dj = -1; dj <= 1; ++dj)
+                        for (int di = -1; di <= 1; ++di) {
+                            const openvdb::Coord c(i + di, j + dj, k + dk);
+                            if (acc.getValue(c) >= background) acc.setValue(c, half);
+                        }
+            }
+    for (int k = box.k0; k <= box.k1; ++k)
+        for (int j = box.j0; j <= box.j1; ++j)
+            for (int i = box.i0; i <= box.i1; ++i)
+                if (lab.dense[l.index(i, j, k)] == me) acc.setValue(openvdb::Coord(i, j, k), -half);
+}
+
 }  // namespace
 
 PartExtraction extractParts(const Solid& s, const Labeling& lab, const std::vector<Site>* sites, const ExtractOptions& o) {
@@ -231,6 +311,15 @@ PartExtraction extractParts(const Solid& s, const Labeling& lab, const std::vect
         if (sites) cutAtBisectors(*grid, *solid, s, lab, *sites, p, box, o, background);
         else cutAtLabels(*grid, *solid, s, lab, p, box, o, background);
         out.meshes[p] = zeroLevel(*grid);
+        if (enclosedVolume(out.meshes[p]) < 0.05 * l.voxelVolume()) {
+            // A part thinner than the kerf everywhere, or a voxel the solid's surface passes
+            // by (a few partial voxels between others), would vanish or be a sliver of no
+            // volume: it is meshed as its voxels' cubes instead, touching its neighbours.
+            const VoxelBox cubes = paddedBox(l, lab.bounds[p], 1);
+            grid->clear();
+            voxelCubes(*grid, lab, l, p, cubes, background);
+            out.meshes[p] = voxelFaces(lab, l, p, cubes);
+        }
     });
     out.fields = fields;
     return out;

@@ -1416,6 +1416,7 @@ RefineOptions refineOptionsFor(RefinePreset preset, double hollowVoxels) {
         // rise, and the pixel reward above the cost serves the car best
         o.pixelCost = 5.0;
         o.pixelReward = 10.0;
+        o.confineCost = 20.0;  // measured: the transformed poses free and no joint group locked (docs/results.md, "Confined")
         o.resite = true;  // measured: without it the pixel term cut the chair's front leg off its site, and the leg was lost (docs/results.md, "Pixels")
     }
     return o;

@@ -494,6 +494,9 @@ TEST(Refine, SeparationMovesPartsOutOfEachOther) {
         const Refined r = segmented(name, 64);
         RefineOptions o = refineOptionsFor(RefinePreset::Place, 1.0);
         ASSERT_GE(o.separateRounds, 1);
+        // Measured without confinement: with it, the car's parts at 64 end apart before the
+        // separation (ConfinedPartsKeepToTheirBonesRegions).
+        o.confineCost = -1.0;
         const RefineResult with = refineScene(r.scene, r.segmentation, o);
         o.separateRounds = 0;
         const RefineResult without = refineScene(r.scene, r.segmentation, o);
@@ -516,6 +519,8 @@ TEST(Refine, PixelTermRaisesTheSilhouettesAndLosesNoPart) {
     RefineOptions o = refineOptionsFor(RefinePreset::Place, 1.0);
     ASSERT_GE(o.pixelCost, 0.0);
     ASSERT_TRUE(o.resite);
+    // Measured without confinement, which keeps the leg's voxels to the leg by itself.
+    o.confineCost = -1.0;
     auto leastPart = [](const RefineResult& x) {
         double total = 0.0, least = std::numeric_limits<double>::infinity();
         for (size_t i = 0; i < x.labeling.labels(); ++i) total += double(x.labeling.weight[i]);
@@ -563,16 +568,18 @@ TEST(Refine, PlacementVariantsDifferAndAreDeterministic) {
     EXPECT_EQ(refineScene(r.scene, r.segmentation, o).labeling.label, best.labeling.label);
 }
 
-// With confineCost, each part keeps to its target bone's region of space: the kept voxels
-// whose image lies nearer another target bone (by more than half a voxel, measured here with
-// the bones' segments) are fewer than a quarter of what the placed design leaves there, and at
+// With confineCost (the place preset's), each part keeps to its target bone's region of space:
+// the kept voxels whose image lies nearer another target bone (by more than half a voxel,
+// measured here with the bones' segments) are fewer than a quarter of what the placed design
+// without it leaves there, and at
 // most 3 % of the kept voxels; the same labels on 1 and 2 threads, every part one piece, the
 // outer surface kept, and no more of the part volume inside another part at the end.
 TEST(Refine, ConfinedPartsKeepToTheirBonesRegions) {
     const Refined r = segmented("car-robot", 64);
-    const RefineOptions placed = refineOptionsFor(RefinePreset::Place, 1.0);
-    RefineOptions confined = placed;
-    confined.confineCost = 20.0;
+    const RefineOptions confined = refineOptionsFor(RefinePreset::Place, 1.0);
+    ASSERT_EQ(confined.confineCost, 20.0);  // the place preset confines
+    RefineOptions placed = confined;
+    placed.confineCost = -1.0;
     const RefineResult a = refineScene(r.scene, r.segmentation, placed);
     const RefineResult one = refineOnThreads(r, confined, 1), two = refineOnThreads(r, confined, 2);
     EXPECT_EQ(one.labeling.label, two.labeling.label);

@@ -218,9 +218,11 @@ TEST(Scene, RefineHollowAndWeightProfiles) {
 
     EXPECT_NE(error(R"({"source": "a.obj", "target": {"skeleton": "b.json"}, "refine": "graphcut"})").find("refine"), std::string::npos);
     EXPECT_NE(error(R"({"source": "a.obj", "target": {"skeleton": "b.json"}, "hollow": -3})").find("hollow"), std::string::npos);
-    EXPECT_LT(d.confineCost, 0.0);  // off unless asked
-    j["confine"] = 20;
-    EXPECT_EQ(parse(io::sceneToJson(parse(j))).confineCost, 20.0);
+    EXPECT_EQ(d.confineCost, 20.0);
+    j["confine"] = -1;  // off
+    EXPECT_EQ(parse(io::sceneToJson(parse(j))).confineCost, -1.0);
+    j["confine"] = 50;
+    EXPECT_EQ(parse(io::sceneToJson(parse(j))).confineCost, 50.0);
     EXPECT_NE(error(R"({"source": "a.obj", "target": {"skeleton": "b.json"}, "confine": -2})").find("confine"), std::string::npos);
     EXPECT_NE(error(R"({"source": "a.obj", "target": {"skeleton": "b.json"}, "weights": "fancy"})").find("weights"), std::string::npos);
 }

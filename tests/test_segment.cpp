@@ -3,6 +3,7 @@
 #include "transformable/Error.h"
 #include "transformable/ExtractParts.h"
 #include "transformable/Pipeline.h"
+#include "transformable/Refine.h"
 #include "transformable/Segment.h"
 #include "transformable/io/SceneIO.h"
 
@@ -234,6 +235,46 @@ TEST(ExtractParts, ClosedMeshesAKerfApart) {
     for (size_t i = 0; i < solids.size(); ++i)
         for (size_t j = i + 1; j < solids.size(); ++j)
             EXPECT_LT(overlap(solids[i], solids[j]).intersection, 1e-3 * solids[i].volume()) << i << " " << j;
+}
+
+// A part of one voxel on the surface, between the voxels of another part: cut a kerf short of
+// them, a sliver of no volume is left, so it is meshed as its voxel's cube: a closed mesh of
+// the voxel's volume, inside that voxel. The other part keeps its cut surface.
+TEST(ExtractParts, APartThinnerThanTheKerfKeepsItsVoxelsCube) {
+    VoxelizeOptions vo;
+    vo.voxelSize = 0.1;
+    vo.alignToGiven = true;
+    vo.alignTo = Vec3(0.05);  // voxel centres at 0.05 + 0.1 k: the box is 8 x 4 x 4 whole voxels
+    const Solid s = voxelize(shapes::box(Vec3(0.0), Vec3(0.8, 0.4, 0.4)), vo).solid;
+    Labeling lab;
+    lab.label.assign(s.size(), 0);
+    const Vec3 single(0.45, 0.35, 0.25);  // a voxel centre on the box's top face
+    size_t marked = 0;
+    for (size_t v = 0; v < s.size(); ++v)
+        if (glm::length(Vec3(s.x[v], s.y[v], s.z[v]) - single) < 0.01) {
+            lab.label[v] = 1;
+            ++marked;
+        }
+    ASSERT_EQ(marked, 1u);
+    recountLabeling(s, lab, 2);
+    const PartExtraction parts = extractParts(s, lab, ExtractOptions{1.0, 3});
+    ASSERT_EQ(parts.meshes.size(), 2u);
+    for (size_t p = 0; p < 2; ++p) {
+        SCOPED_TRACE("part " + std::to_string(p));
+        const MeshDiagnostics d = diagnose(parts.meshes[p]);
+        EXPECT_TRUE(d.closed);
+        EXPECT_TRUE(d.consistentlyOriented);
+        EXPECT_GT(d.signedVolume, 0.0);
+    }
+    const double voxel = 0.1 * 0.1 * 0.1;
+    const MeshDiagnostics one = diagnose(parts.meshes[1]);
+    EXPECT_NEAR(one.signedVolume, voxel, 1e-6 * voxel) << parts.meshes[1].triangles.size() << " triangles";
+    const Box3 b = parts.meshes[1].bounds();
+    EXPECT_GE(b.min.x, single.x - 0.0501);
+    EXPECT_LE(b.max.x, single.x + 0.0501);
+    EXPECT_GE(b.min.y, single.y - 0.0501);
+    EXPECT_LE(b.max.y, single.y + 0.0501);
+    EXPECT_GT(diagnose(parts.meshes[0]).signedVolume, 0.6 * s.volume());
 }
 
 TEST(Cli, SegmentWritesItsOutputsAndRefusesToOverwrite) {

@@ -6,7 +6,9 @@
 // part's Voronoi cell (exact bisector planes for point sites) pulled back by kerf/2 from
 // each cut; and a closed triangle mesh of each part at its zero level. Neighbouring parts
 // are a kerf apart and do not touch in the source pose (docs/design.md decision 8); the outer
-// surface stays where the source's is.
+// surface stays where the source's is. A part whose cut surface would be empty (thinner than
+// the kerf everywhere, or voxels the solid's surface passes by) is meshed as its voxels' cubes,
+// touching its neighbours, so that only a part without voxels has an empty mesh.
 #pragma once
 
 #include "transformable/Mesh.h"

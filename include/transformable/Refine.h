@@ -132,7 +132,8 @@ RefineResult refine(const RefineInput& input, const RefineOptions& options = {})
 //  place: each part first placed globally (placeParts), then fitted globally and locally
 //         with whole-voxel, axis-aligned transforms (latticeAligned), the target's silhouettes
 //         in the energy (hullCost, and with a target model the pixel term), and a last
-//         settling that leaves no part inside another.
+//         settling that leaves no part inside another; each part confined to its bone's
+//         region (confineCost 20).
 RefineOptions refineOptionsFor(RefinePreset preset, double hollowVoxels);  // RefinePreset: Choices.h
 
 // The same solid and labels with nothing refined (RefineMethod::None): a copy.

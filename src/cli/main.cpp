@@ -81,7 +81,7 @@ void addSegmentOptions(CLI::App* c, SegmentArgs& sargs) {
     c->add_option("--confine", sargs.confine,
                   "with a refined second level: keep each part to its target bone's region of space (outside "
                   "the target too), at this cost per voxel of its image nearer another bone; -1: off (default: "
-                  "the scene's confine)")
+                  "the scene's confine, 20)")
         ->check(CLI::Range(-1.0, 1000.0));
     c->add_option_function<std::string>(
          "--target-scale",

@@ -106,7 +106,7 @@ void readSettings(const JsonObject& top, Scene& s) {
     s.refine = choice(top, "refine", "place", parseRefinePreset);
     s.hollowVoxels = top.number("hollow", 1.0);
     if (s.hollowVoxels < -1.0 || s.hollowVoxels > 1000.0) top.fail("hollow", "must be between -1 (solid parts) and 1000 voxels");
-    s.confineCost = top.number("confine", -1.0);
+    s.confineCost = top.number("confine", s.confineCost);
     if (s.confineCost < -1.0 || s.confineCost > 1000.0) top.fail("confine", "must be between -1 (off) and 1000 per voxel");
     s.placementVariant = uint64_t(top.integer("placement_variant", 0, 0, 9007199254740991LL));
     s.unlockTries = int(top.integer("unlock_tries", s.unlockTries, 0, 1000));
