@@ -253,6 +253,41 @@ TEST(Pipeline, TheLockedGroupsOfTheLabelsAreThoseOfThePartMeshes) {
     }
 }
 
+// Confinement (the default, confine 20) makes designs that can be put together: at 64, the
+// toy's and the car's first two placement variants have a transformed pose that is free by
+// the check's test on their part meshes and no joint group locked. Unconfined, the car's
+// variant 0 keeps parts through each other and locked groups (measured: 6 pairs, 3 groups).
+TEST(Pipeline, ConfinedDesignsCanBeTakenApart) {
+    for (const char* name : {"cylinder-toy", "car-robot"}) {
+        Scene sc = io::readScene(std::string(TRANSFORMABLE_SOURCE_DIR) + "/scenes/" + name + "/scene.json");
+        sc.resolution = 64;
+        sc.annealing.maxIterations = 400;
+        ASSERT_EQ(sc.confineCost, 20.0) << "the default";
+        PrepareSceneOptions po;
+        po.fidelity = false;
+        PreparedScene ps = prepareScene(sc, po);
+        auto endPose = [&](const RunResult& r) {
+            const KinematicTree tree = buildKinematics(r.segmentation.skeleton, r.segmentation.bones, r.refined.transforms);
+            const CheckSolids cs = voxelizeParts(r.parts.meshes, ps.source.solid.lattice, r.refined.leftOut > 0, r.names);
+            return measurePoseOverlap(cs.solids, tree.pose((1ull << tree.groups.size()) - 1));
+        };
+        for (uint64_t v = 0; v < 2; ++v) {
+            SCOPED_TRACE(std::string(name) + ", variant " + std::to_string(v));
+            const RunResult r = designOf(ps, 1, v);
+            EXPECT_EQ(endPose(r).inseparablePairs, 0u);
+            EXPECT_TRUE(r.quality.lockedGroups.empty()) << r.quality.lockedGroups.size() << " groups locked";
+            EXPECT_EQ(r.quality.maxComponents, 1);
+            EXPECT_EQ(r.quality.sourceSurfaceKept, 1.0);
+        }
+        if (std::string(name) == "car-robot") {
+            ps.scene.confineCost = -1.0;
+            const RunResult r = designOf(ps, 1, 0);
+            EXPECT_GT(endPose(r).inseparablePairs, 0u) << "unconfined";
+            EXPECT_FALSE(r.quality.lockedGroups.empty()) << "unconfined";
+        }
+    }
+}
+
 TEST(Pipeline, WithoutPartsTheDesignIsTheSameAndHasNoMeshes) {
     const PreparedScene ps = carAt40(0);
     RunOptions o;
