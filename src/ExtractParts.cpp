@@ -259,8 +259,8 @@ TriangleMesh voxelFaces(const Labeling& lab, const VoxelLattice& l, size_t p, co
     return m;
 }
 
-// Part p's voxels as cubes: -h/2 at their centres, +h/2 at the centres of the voxels around
-// them, so that the zero level runs along their outer faces.
+// Part p's field for its voxels' cubes (the mesh is voxelFaces): -h/2 at their centres, +h/2
+// at the centres of the voxels around them, so that the zero level passes half way between.
 void voxelCubes(openvdb::FloatGrid& grid, const Labeling& lab, const VoxelLattice& l, size_t p, const VoxelBox& box,
                 float background) {
     const uint16_t me = uint16_t(p + 1);
