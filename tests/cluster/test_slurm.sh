@@ -188,10 +188,10 @@ done
 say "cluster up after $((SECONDS - started)) s (pids ${pids[*]})"
 
 # The manifest beside copies of two of the repo's scenes (its paths are relative to it): three
-# chair jobs with seeds whose runs are collision-free at resolution 48 (tasks 1 to 3), and in
-# shard 0 a car job, which writes its results but is not collision-free (exit 1), and one that
-# fails at once (over its memory budget, no report.json), so that task 0 fails and the summary
-# must still run (afterany) and list the four that wrote their reports.
+# chair jobs (tasks 1 to 3), and in shard 0 a car job and one that fails at once (over its
+# memory budget, no report.json), so that task 0 fails and the summary must still run
+# (afterany) and list the four that wrote their reports. The four runs are collision-free at
+# resolution 48 (measured: the car's since its parts are confined to their bones' regions).
 mkdir -p "$T/work/scenes"
 cp -r "$src/scenes/car-robot" "$src/scenes/board-chair" "$T/work/scenes/"
 cat >"$T/work/manifest.json" <<'EOF'
@@ -214,8 +214,8 @@ wait_for "$limit" done_all || fail "the jobs were not done after $limit s"
 say "cluster jobs done after $((SECONDS - started)) s"
 alive "$ctld_pid" || fail "slurmctld died"
 
-# Array tasks 1 to 3 completed with exit status 0, task 0 failed with 1 (its over-budget job,
-# and its car job not collision-free), and the summary job ran anyway and completed.
+# Array tasks 1 to 3 completed with exit status 0, task 0 failed with 1 (its over-budget job),
+# and the summary job ran anyway and completed.
 tasks=$(scontrol -o show job "$array")
 [ "$(grep -c 'ArrayTaskId=' <<<"$tasks")" -eq 4 ] || fail "expected 4 array tasks: $tasks"
 for i in 0 1 2 3; do
@@ -256,9 +256,7 @@ for n in "${names[@]}"; do
   [ "$(jq '.options.threads' "$c/report.json")" = 1 ] ||
     fail "$n: the cluster's options.threads is $(jq '.options.threads' "$c/report.json"), not SLURM_CPUS_PER_TASK=1"
   [ "$(jq '.options.threads' "$l/report.json")" = 0 ] || fail "$n: SLURM_CPUS_PER_TASK=two was not ignored"
-  want=true
-  [ "$n" != car-s1 ] || want=false
-  [ "$(jq '.check.collision_free' "$c/report.json")" = "$want" ] || fail "$n: collision_free is not $want"
+  [ "$(jq '.check.collision_free' "$c/report.json")" = true ] || fail "$n: collision_free is not true"
   if ! diff <(jq -S "$strip" "$c/report.json") <(jq -S "$strip" "$l/report.json") >"$T/diff.txt"; then
     head -n 40 "$T/diff.txt" >&2
     fail "$n: report.json differs between the cluster and the local run"
