@@ -205,14 +205,6 @@ void cutAtLabels(openvdb::FloatGrid& grid, const openvdb::FloatGrid& solid, cons
             }
 }
 
-// The volume a closed mesh encloses (0 for an empty one).
-double enclosedVolume(const TriangleMesh& m) {
-    double v = 0.0;
-    for (const auto& t : m.triangles)
-        v += glm::dot(m.vertices[t[0]], glm::cross(m.vertices[t[1]], m.vertices[t[2]]));
-    return v / 6.0;
-}
-
 // The outer faces of part p's voxels: two triangles for each face that no voxel of the part
 // shares, counter-clockwise seen from outside, the corners shared.
 TriangleMesh voxelFaces(const Labeling& lab, const VoxelLattice& l, size_t p, const VoxelBox& box) {
@@ -311,7 +303,7 @@ PartExtraction extractParts(const Solid& s, const Labeling& lab, const std::vect
         if (sites) cutAtBisectors(*grid, *solid, s, lab, *sites, p, box, o, background);
         else cutAtLabels(*grid, *solid, s, lab, p, box, o, background);
         out.meshes[p] = zeroLevel(*grid);
-        if (enclosedVolume(out.meshes[p]) < 0.05 * l.voxelVolume()) {
+        if (signedVolume(out.meshes[p]) < 0.05 * l.voxelVolume()) {
             // A part thinner than the kerf everywhere, or a voxel the solid's surface passes
             // by (a few partial voxels between others), would vanish or be a sliver of no
             // volume: it is meshed as its voxels' cubes instead, touching its neighbours.

@@ -75,8 +75,16 @@ struct UnionFind {
 
 }  // namespace
 
+double signedVolume(const TriangleMesh& mesh) {
+    double v = 0.0;
+    for (const auto& t : mesh.triangles)
+        v += glm::dot(mesh.vertices[t[0]], glm::cross(mesh.vertices[t[1]], mesh.vertices[t[2]]));
+    return v / 6.0;
+}
+
 MeshDiagnostics diagnose(const TriangleMesh& mesh) {
     MeshDiagnostics d;
+    d.signedVolume = signedVolume(mesh);
     d.vertices = mesh.vertices.size();
     d.triangles = mesh.triangles.size();
     d.bounds = mesh.bounds();
@@ -101,7 +109,6 @@ MeshDiagnostics diagnose(const TriangleMesh& mesh) {
             ++d.degenerateTriangles;
         }
         d.area += 0.5 * area2;
-        d.signedVolume += glm::dot(a, glm::cross(b, c)) / 6.0;
         for (uint32_t v : t) used[v] = 1;
         for (int k = 0; k < 3; ++k) {
             uint32_t u = t[k], v = t[(k + 1) % 3];

@@ -60,4 +60,7 @@ struct MeshDiagnostics {
 
 MeshDiagnostics diagnose(const TriangleMesh& mesh);
 
+// The divergence-theorem volume a mesh encloses (negative: inside out; 0 for an empty mesh).
+double signedVolume(const TriangleMesh& mesh);
+
 }  // namespace transformable
