@@ -1135,6 +1135,46 @@ private:
         return mapOf(R, p);
     }
 
+    // A part whose placement claimed nothing would end with no voxel (its region lies where the
+    // source has nothing left to give, as a chair's leg once the seat and the back have taken
+    // a board too small for the figure). It claims one voxel, so that the settling grows it
+    // from there like any part: the source voxel whose image lies nearest its region's centre
+    // (with no region, the voxel nearest its site), unclaimed first, else one taken from a part
+    // that keeps others.
+    void claimForEmptyParts(std::vector<int16_t>& claim, const std::vector<std::vector<Vec3>>& region) const {
+        const size_t V = s_.size();
+        std::vector<size_t> claimed(n_, 0);
+        for (size_t v = 0; v < V; ++v)
+            if (claim[v] >= 0) ++claimed[size_t(claim[v])];
+        for (size_t i = 0; i < n_; ++i) {
+            if (claimed[i] > 0) continue;
+            Vec3 aim = sitePoints_[i];
+            if (!region[i].empty()) {
+                aim = Vec3(0.0);
+                for (const Vec3& y : region[i]) aim += y;
+                aim /= double(region[i].size());
+            }
+            long long pick = -1;
+            int pickRank = 2;
+            double pickDistance = std::numeric_limits<double>::infinity();
+            for (size_t v = 0; v < V; ++v) {
+                const int rank = claim[v] == kNone ? 0 : claimed[size_t(claim[v])] > 1 ? 1 : 2;
+                if (rank == 2) continue;
+                const Vec3 x(s_.x[v], s_.y[v], s_.z[v]);
+                const double d = glm::length((region[i].empty() ? x : transforms_[i].apply(x)) - aim);
+                if (rank < pickRank || (rank == pickRank && d < pickDistance)) {
+                    pick = (long long)v;
+                    pickRank = rank;
+                    pickDistance = d;
+                }
+            }
+            if (pick < 0) continue;  // fewer voxels than parts: nothing to give
+            if (claim[size_t(pick)] >= 0) --claimed[size_t(claim[size_t(pick)])];
+            claim[size_t(pick)] = int16_t(i);
+            ++claimed[i];
+        }
+    }
+
     // Global placement (docs/design.md decision 16): each part's target region, the target
     // voxels nearest its bone, is pulled back into the source by a rigid map chosen among the
     // 24 axis-aligned turns (and, unless latticeAligned, the part's own) and every position on a coarse grid,
@@ -1195,6 +1235,7 @@ private:
                 }
             }
         }
+        claimForEmptyParts(claim, region);
         // The labels: claimed voxels their part's; the rest the nearest claimed voxel's (breadth first).
         std::deque<size_t> queue;
         std::vector<Vec3> centre(n_, Vec3(0.0));

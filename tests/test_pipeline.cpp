@@ -4,6 +4,7 @@
 #include "transformable/CheckAnimation.h"
 #include "transformable/Disassemble.h"
 #include "transformable/Error.h"
+#include "transformable/Mesh.h"
 #include "transformable/Pipeline.h"
 #include "transformable/io/SceneIO.h"
 
@@ -286,6 +287,29 @@ TEST(Pipeline, ConfinedDesignsCanBeTakenApart) {
             EXPECT_FALSE(r.quality.lockedGroups.empty()) << "unconfined";
         }
     }
+}
+
+// A figure larger than the source can fill: at target.scale 1.5 the chair's seat and back
+// claim all of the board, and a leg's placement claimed nothing, so the leg had no voxel and
+// its mesh no triangle (run stopped: "leg_front.L: mesh has no triangles"). Every part keeps
+// at least one voxel and a closed mesh that the check can voxelize.
+TEST(Pipeline, EveryPartKeepsVoxelsWhenTheFigureOutgrowsTheSource) {
+    Scene sc = io::readScene(std::string(TRANSFORMABLE_SOURCE_DIR) + "/scenes/board-chair/scene.json");
+    sc.resolution = 64;
+    sc.annealing.maxIterations = 400;
+    sc.target.scale = 1.5;
+    PrepareSceneOptions po;
+    po.fidelity = false;
+    const PreparedScene ps = prepareScene(sc, po);
+    const RunResult r = designOf(ps, 1, 0);
+    ASSERT_EQ(r.parts.meshes.size(), r.names.size());
+    for (size_t p = 0; p < r.names.size(); ++p) {
+        SCOPED_TRACE(r.names[p]);
+        EXPECT_GT(r.refined.labeling.weight[p], 0u);
+        EXPECT_GT(signedVolume(r.parts.meshes[p]), 0.0);
+    }
+    EXPECT_EQ(r.quality.maxComponents, 1);
+    EXPECT_NO_THROW(voxelizeParts(r.parts.meshes, ps.source.solid.lattice, r.refined.leftOut > 0, r.names));
 }
 
 TEST(Pipeline, WithoutPartsTheDesignIsTheSameAndHasNoMeshes) {
