@@ -377,20 +377,25 @@ public:
             const bool lockedFirst =
                 unlocking() && !best.quality.lockedGroups.empty() && ps_.scene.planning.redesigns > 0;
             if (!plan(best, keptTry_, lockedFirst)) return cancelled();
-            // Only a design that cannot be animated is made again: one whose own transformed
-            // pose collides (the one-level method's) is kept as it is, as animate() keeps it.
+            // Only a design that cannot be animated is made again. A one-level design whose own
+            // transformed pose collides is kept as it is, as animate() keeps it: a new seed
+            // would not part what the method overlaps. A placed one is not, since the next
+            // placement variant is another design.
             // Redesign k places the parts by the kept design's variant plus k / 2: the odd ones
             // plan the last placement again from a new seed, the even ones try the next one.
             // With unlocking, a redesign whose design has a locked group is not planned: the
             // next variant is designed in its place (unlock_tries of them in the whole run), and
-            // the odd ones plan the last placement again only when it was not locked.
+            // the odd ones plan the last placement again only when it was not locked. Nor is a
+            // placement whose transformed pose collides planned again: the next variant follows.
+            const bool placed = ps_.scene.refine == RefinePreset::Place;
             uint64_t variant = best.variant;
             bool lastLocked = unlocking() && !best.quality.lockedGroups.empty();
+            bool lastOverlaps = !best.endPose.collisionFree();
             int skips = 0;
             for (int k = 1; k <= ps_.scene.planning.redesigns && !best.animation.check.collisionFree &&
-                            best.endPose.collisionFree() && timeLeft();
+                            (placed || best.endPose.collisionFree()) && timeLeft();
                  ++k) {
-                if (k % 2 == 0 || lastLocked) ++variant;
+                if (k % 2 == 0 || lastLocked || lastOverlaps) ++variant;
                 const uint64_t seed = redesignSeed(ps_.scene.annealing.seed, k);
                 Candidate c;
                 if (!design(seed, variant, c)) return cancelled();
@@ -409,6 +414,7 @@ public:
                 if (lastLocked) continue;
                 extract(c);
                 if (!plan(c, tries_.size() - 1)) return cancelled();
+                lastOverlaps = !c.endPose.collisionFree();
                 log("redesign " + std::to_string(k) + ": seed " + std::to_string(c.seed) + ", variant " +
                     std::to_string(c.variant) + ", " + std::to_string(c.animation.check.collisions) + " colliding samples");
                 if (c.animation.check.collisions < best.animation.check.collisions) {
@@ -602,6 +608,11 @@ double designScore(const DesignQuality& q, bool hasTarget) {
                      : -q.endPoseOverlapFraction - over;
 }
 
+double sizeScore(const DesignQuality& q) {
+    const double over = q.endPoseOverlapFraction > kEndPoseOverlapGoal ? 1.0 : 0.0;
+    return 0.5 * (0.5 * (q.silhouette.front + q.silhouette.side) + q.targetIou) - 2.0 * q.endPoseOverlapFraction - over;
+}
+
 uint64_t redesignSeed(uint64_t seed, int k) {
     return internal::mix64(seed + uint64_t(k) * internal::kGolden64) & ((uint64_t(1) << 53) - 1);
 }
@@ -636,7 +647,7 @@ ScaleSearch searchTargetScale(const Scene& scene, const RunOptions& options, con
             s.cancelled = true;
             return s;
         }
-        const double score = designScore(r.quality, true);
+        const double score = sizeScore(r.quality);
         if (s.scores.empty() || score > best) {
             best = score;
             s.chosen = f;
@@ -645,8 +656,8 @@ ScaleSearch searchTargetScale(const Scene& scene, const RunOptions& options, con
         s.scores.push_back(score);
         if (o.log) {
             char line[160];
-            std::snprintf(line, sizeof line, "target scale %.2f: mean silhouette IoU %.3f, end-pose overlap %.2f %%", f,
-                          0.5 * (r.quality.silhouette.front + r.quality.silhouette.side),
+            std::snprintf(line, sizeof line, "target scale %.2f: mean silhouette IoU %.3f, target IoU %.3f, end-pose overlap %.2f %%", f,
+                          0.5 * (r.quality.silhouette.front + r.quality.silhouette.side), r.quality.targetIou,
                           100.0 * r.quality.endPoseOverlapFraction);
             o.log(line);
         }

@@ -145,6 +145,22 @@ TEST(Pipeline, DesignsThatCannotBeAnimatedAreMadeAgain) {
         EXPECT_FALSE(r.collisionFree());
         EXPECT_EQ(r.tries.size(), 1u);
     }
+    // A placed design whose own transformed pose collides is made again, by the next
+    // placement variant (a new seed alone does not change a placed design); the one-level
+    // rule above would keep it.
+    {
+        PreparedScene ps = carAt40(1);
+        ps.scene.confineCost = -1.0;  // unconfined, the car's parts at 40 cross (docs/results.md, "Confined")
+        RunOptions o;
+        o.planJointWith = testutil::halfTurnDetour;
+        const RunResult r = runDesign(ps, o);
+        ASSERT_EQ(r.tries.size(), 2u);
+        EXPECT_TRUE(r.tries[1].planned);
+        EXPECT_EQ(r.tries[1].variant, 1u) << "redesign 1 plans the same placement only after a free transformed pose";
+        if (r.tries[0].kept) {
+            EXPECT_FALSE(r.endPose.collisionFree()) << "the first placement crosses";
+        }
+    }
     // Only the first design detours (the log says when a design's planning starts): the
     // redesigns plan with our planner, and stop at the first collision-free design.
     {
@@ -327,7 +343,7 @@ TEST(Pipeline, WithoutPartsTheDesignIsTheSameAndHasNoMeshes) {
     EXPECT_EQ(without.quality.silhouette.front, with.quality.silhouette.front);
 }
 
-// target.scale "fit": each size is designed as it would be alone, scored by designScore, and
+// target.scale "fit": each size is designed as it would be alone, scored by sizeScore, and
 // the best-scoring size chosen; a scene without a target model has nothing to fit.
 TEST(Pipeline, TargetScaleSearchChoosesTheBestScoringSize) {
     Scene sc = io::readScene(std::string(TRANSFORMABLE_SOURCE_DIR) + "/scenes/car-robot/scene.json");
@@ -345,7 +361,7 @@ TEST(Pipeline, TargetScaleSearchChoosesTheBestScoringSize) {
         Scene sized = sc;
         sized.target.scale = scales[i];
         const RunResult alone = designOf(prepareScene(sized, po), sc.annealing.seed);
-        EXPECT_DOUBLE_EQ(designScore(alone.quality, true), s.scores[i]) << scales[i];
+        EXPECT_DOUBLE_EQ(sizeScore(alone.quality), s.scores[i]) << scales[i];
     }
     EXPECT_NE(s.scores[0], s.scores[1]) << "the size changes the design";
     // A time limit bounds the whole search: spent by the first size, the second is skipped.

@@ -193,9 +193,10 @@ uint64_t redesignSeed(uint64_t seed, int k);
 // The pipeline after prepareScene: `options.restarts` designs (segment, refine, measure), the
 // best kept; then with planning its animation (Animate.h, with the scene's planning
 // attempts). While that animation is not collision-free, the design's own transformed pose
-// is (it penetrates nowhere deeper than the kerf; a design that overlaps there is kept as it
-// is) and the scene's planning.redesigns are not used up, a design is made again from
-// redesignSeed and planned; the first collision-free one is kept, else the
+// is (it penetrates nowhere deeper than the kerf; a one-level design that overlaps there is
+// kept as it is, a placed one is not) and the scene's planning.redesigns are not used up, a
+// design is made again from redesignSeed and planned (with refine "place", after a placement
+// whose transformed pose collides, by the next placement variant); the first collision-free one is kept, else the
 // one with the fewest colliding samples (the first on ties). With refine "place" and the
 // scene's unlock_tries > 0, a redesign whose design has a locked joint group
 // (DesignQuality::lockedGroups) is not planned: the next placement variant is designed in its
@@ -206,19 +207,24 @@ RunResult runDesign(const PreparedScene& scene, const RunOptions& options = {});
 
 // Sizing the figure for the material (`target.scale: "fit"`, docs/design.md decision 1): the
 // scene is prepared and designed (runDesign without planning or part meshes) at each factor
-// of `scales` times Ds/Dt, and the factor whose design scores best (designScore; the first
+// of `scales` times Ds/Dt, and the factor whose design scores best (sizeScore; the first
 // on ties) is chosen. The parts are rigid, so how much of the figure the material can form
 // depends on its size (docs/results.md, "The target's size"). Needs a target model
 // (InputError otherwise). Cancelled by the options' callbacks: `cancelled` set. A time limit
 // in the options bounds the whole search.
 struct ScaleSearch {
     std::vector<double> scales;  // the factors tried, in order
-    std::vector<double> scores;  // designScore of each one's design
+    std::vector<double> scores;  // sizeScore of each one's design
     double chosen = 1.0;         // the best-scoring factor
     bool cancelled = false;
     double seconds = 0.0;        // the search's time (with options.timeLimitSeconds, the sizes not reached within it are left out)
 };
-inline const std::vector<double> kFitScales = {1.0, 1.1, 1.2, 1.3, 1.4};
+// A design's score among sizes: the mean of its mean front and side silhouette IoU and its
+// target IoU (volume), less the end-pose overlap as in designScore. The silhouettes alone
+// grow with the figure past the size the material fills (a shell spread thin still covers
+// the projections, docs/results.md "Sized and confined"); the volume IoU falls there.
+double sizeScore(const DesignQuality& quality);
+inline const std::vector<double> kFitScales = {1.0, 1.1, 1.2, 1.3, 1.4, 1.5, 1.6};
 ScaleSearch searchTargetScale(const Scene& scene, const RunOptions& options = {},
                               const PrepareSceneOptions& prepareOptions = {},
                               const std::vector<double>& scales = kFitScales);
