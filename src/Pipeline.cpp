@@ -364,7 +364,10 @@ public:
             if (!design(ps_.scene.annealing.seed + uint64_t(k), ps_.scene.placementVariant + uint64_t(k), c))
                 return cancelled();
             tries_.push_back({c.seed, c.variant, c.score, false, c.quality.lockedGroups, false, 0, false});
-            if (!have || c.score > best.score) {
+            // With unlocking, a design that can be put together ranks above every locked one.
+            const bool free = !unlocking() || c.quality.lockedGroups.empty();
+            const bool bestFree = have && (!unlocking() || best.quality.lockedGroups.empty());
+            if (!have || (free && !bestFree) || (free == bestFree && c.score > best.score)) {
                 best = std::move(c);
                 keptTry_ = tries_.size() - 1;
                 have = true;
@@ -379,15 +382,17 @@ public:
             if (!plan(best, keptTry_, lockedFirst)) return cancelled();
             // Only a design that cannot be animated is made again. A one-level design whose own
             // transformed pose collides is kept as it is, as animate() keeps it: a new seed
-            // would not part what the method overlaps. A placed one is not, since the next
-            // placement variant is another design.
+            // would not part what the method overlaps. A placed one with a target model is not,
+            // since the next placement variant is another design, judged by its silhouettes;
+            // without a target model (the asset scenes) the rule stays, as a free redesign may
+            // be one part holding nearly all (docs/design.md decision 12).
             // Redesign k places the parts by the kept design's variant plus k / 2: the odd ones
             // plan the last placement again from a new seed, the even ones try the next one.
             // With unlocking, a redesign whose design has a locked group is not planned: the
             // next variant is designed in its place (unlock_tries of them in the whole run), and
             // the odd ones plan the last placement again only when it was not locked. Nor is a
             // placement whose transformed pose collides planned again: the next variant follows.
-            const bool placed = ps_.scene.refine == RefinePreset::Place;
+            const bool placed = ps_.scene.refine == RefinePreset::Place && ps_.segmentInput().target != nullptr;
             uint64_t variant = best.variant;
             bool lastLocked = unlocking() && !best.quality.lockedGroups.empty();
             bool lastOverlaps = !best.endPose.collisionFree();

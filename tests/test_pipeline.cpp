@@ -187,6 +187,26 @@ TEST(Pipeline, DesignsThatCannotBeAnimatedAreMadeAgain) {
     }
 }
 
+// With unlocking, --restarts keeps the best-scoring design among those with no locked group:
+// here the better-scoring of two placements is declared locked, and the other is kept.
+TEST(Pipeline, RestartsPreferADesignThatCanBePutTogether) {
+    const PreparedScene ps = carAt40(0, 8);
+    const double s0 = designOf(ps, 1, 0).tries[0].score, s1 = designOf(ps, 2, 1).tries[0].score;
+    ASSERT_NE(s0, s1);
+    const uint64_t better = s1 > s0 ? 1 : 0;
+    RunOptions o;
+    o.plan = false;
+    o.restarts = 2;
+    o.lockedGroupsWith = [better](uint64_t v) { return v == better ? std::vector<std::string>{"chest"} : std::vector<std::string>{}; };
+    const RunResult r = runDesign(ps, o);
+    ASSERT_EQ(r.tries.size(), 2u);
+    EXPECT_EQ(r.placementVariant, 1 - better);
+    EXPECT_TRUE(r.quality.lockedGroups.empty());
+    // Both locked: the better-scoring, as without unlocking.
+    o.lockedGroupsWith = [](uint64_t) { return std::vector<std::string>{"chest"}; };
+    EXPECT_EQ(runDesign(ps, o).placementVariant, better);
+}
+
 // unlock_tries: a redesign whose design has a locked joint group is not planned; the next
 // placement variant is designed in its place. Every plan detours here, so every redesign is
 // made; variants 1 to 3 are taken as locked.

@@ -191,12 +191,13 @@ double designScore(const DesignQuality& quality, bool hasTarget);
 uint64_t redesignSeed(uint64_t seed, int k);
 
 // The pipeline after prepareScene: `options.restarts` designs (segment, refine, measure), the
-// best kept; then with planning its animation (Animate.h, with the scene's planning
+// best-scoring kept (with unlocking, see below, the best of those with no locked group, if
+// any has none); then with planning its animation (Animate.h, with the scene's planning
 // attempts). While that animation is not collision-free, the design's own transformed pose
-// is (it penetrates nowhere deeper than the kerf; a one-level design that overlaps there is
-// kept as it is, a placed one is not) and the scene's planning.redesigns are not used up, a
-// design is made again from redesignSeed and planned (with refine "place", after a placement
-// whose transformed pose collides, by the next placement variant); the first collision-free one is kept, else the
+// is (it penetrates nowhere deeper than the kerf; a design that overlaps there is kept as it
+// is, unless it was placed, refine "place", for a target model) and the scene's
+// planning.redesigns are not used up, a design is made again from redesignSeed and planned
+// (after a placement whose transformed pose collides, by the next placement variant); the first collision-free one is kept, else the
 // one with the fewest colliding samples (the first on ties). With refine "place" and the
 // scene's unlock_tries > 0, a redesign whose design has a locked joint group
 // (DesignQuality::lockedGroups) is not planned: the next placement variant is designed in its
