@@ -335,7 +335,7 @@ TEST(Cli, TargetScaleSizesTheFigure) {
     ASSERT_EQ(fit.status, 0) << fit.err;
     const auto fitted = nlohmann::json::parse(testutil::readFile(fs::path(out + "3") / "report.json"));
     const auto& tried = fitted["target_scale"]["tried"];
-    ASSERT_EQ(tried.size(), 5u);
+    ASSERT_EQ(tried.size(), kFitScales.size());
     size_t best = 0;
     for (size_t i = 0; i < tried.size(); ++i)
         if (tried[i]["score"].get<double>() > tried[best]["score"].get<double>()) best = i;

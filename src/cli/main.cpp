@@ -101,7 +101,7 @@ void addSegmentOptions(CLI::App* c, SegmentArgs& sargs) {
              sargs.targetScale = f;
          },
          "size of the target figure, times the paper's Ds/Dt (bounding-box diagonals); above 1 gives the parts "
-         "more room; fit: the best-scoring of 1, 1.1, 1.2, 1.3 and 1.4, each designed once more (default: the "
+         "more room; fit: the best of 1, 1.1, ... 1.6 by silhouettes and volume, each designed once more (default: the "
          "scene's target.scale)")
         ->type_name("F|fit");
     c->add_option("--time-limit", sargs.timeLimit,
