@@ -365,9 +365,9 @@ public:
                 return cancelled();
             tries_.push_back({c.seed, c.variant, c.score, false, c.quality.lockedGroups, false, 0, false});
             // With unlocking, a design that can be put together ranks above every locked one.
-            const bool free = !unlocking() || c.quality.lockedGroups.empty();
-            const bool bestFree = have && (!unlocking() || best.quality.lockedGroups.empty());
-            if (!have || (free && !bestFree) || (free == bestFree && c.score > best.score)) {
+            const bool assembles = !unlocking() || c.quality.lockedGroups.empty();
+            const bool bestAssembles = have && (!unlocking() || best.quality.lockedGroups.empty());
+            if (!have || (assembles && !bestAssembles) || (assembles == bestAssembles && c.score > best.score)) {
                 best = std::move(c);
                 keptTry_ = tries_.size() - 1;
                 have = true;
@@ -392,7 +392,7 @@ public:
             // next variant is designed in its place (unlock_tries of them in the whole run), and
             // the odd ones plan the last placement again only when it was not locked. Nor is a
             // placement whose transformed pose collides planned again: the next variant follows.
-            const bool placed = ps_.scene.refine == RefinePreset::Place && ps_.segmentInput().target != nullptr;
+            const bool placed = ps_.scene.refine == RefinePreset::Place && ps_.hasTarget();
             uint64_t variant = best.variant;
             bool lastLocked = unlocking() && !best.quality.lockedGroups.empty();
             bool lastOverlaps = !best.endPose.collisionFree();
@@ -606,16 +606,22 @@ private:
 
 }  // namespace
 
+namespace {
+
+// 1 for a design over the overlap goal, so that it ranks below every design within it.
+double overGoal(const DesignQuality& q) { return q.endPoseOverlapFraction > kEndPoseOverlapGoal ? 1.0 : 0.0; }
+
+double meanSilhouette(const DesignQuality& q) { return 0.5 * (q.silhouette.front + q.silhouette.side); }
+
+}  // namespace
+
 double designScore(const DesignQuality& q, bool hasTarget) {
-    // A design over the overlap goal ranks below every design within it.
-    const double over = q.endPoseOverlapFraction > kEndPoseOverlapGoal ? 1.0 : 0.0;
-    return hasTarget ? 0.5 * (q.silhouette.front + q.silhouette.side) - 2.0 * q.endPoseOverlapFraction - over
-                     : -q.endPoseOverlapFraction - over;
+    return hasTarget ? meanSilhouette(q) - 2.0 * q.endPoseOverlapFraction - overGoal(q)
+                     : -q.endPoseOverlapFraction - overGoal(q);
 }
 
 double sizeScore(const DesignQuality& q) {
-    const double over = q.endPoseOverlapFraction > kEndPoseOverlapGoal ? 1.0 : 0.0;
-    return 0.5 * (0.5 * (q.silhouette.front + q.silhouette.side) + q.targetIou) - 2.0 * q.endPoseOverlapFraction - over;
+    return 0.5 * (meanSilhouette(q) + q.targetIou) - 2.0 * q.endPoseOverlapFraction - overGoal(q);
 }
 
 uint64_t redesignSeed(uint64_t seed, int k) {
@@ -662,7 +668,7 @@ ScaleSearch searchTargetScale(const Scene& scene, const RunOptions& options, con
         if (o.log) {
             char line[160];
             std::snprintf(line, sizeof line, "target scale %.2f: mean silhouette IoU %.3f, target IoU %.3f, end-pose overlap %.2f %%", f,
-                          0.5 * (r.quality.silhouette.front + r.quality.silhouette.side), r.quality.targetIou,
+                          meanSilhouette(r.quality), r.quality.targetIou,
                           100.0 * r.quality.endPoseOverlapFraction);
             o.log(line);
         }

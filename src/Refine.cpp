@@ -72,6 +72,13 @@ namespace {
 constexpr int16_t kNone = -1;     // left out (hollow)
 constexpr int16_t kOrphan = -2;   // cut off from its part, waiting for a new one
 
+// The mean of a non-empty set of points.
+Vec3 centreOf(const std::vector<Vec3>& points) {
+    Vec3 c(0.0);
+    for (const Vec3& y : points) c += y;
+    return c / double(points.size());
+}
+
 // Depth of every source voxel below the surface: distance in voxels to the nearest voxel
 // centre that is less than half inside.
 std::vector<float> depthBelowSurface(const Solid& s) {
@@ -1068,9 +1075,7 @@ private:
                                  const std::vector<float>& worth, const RigidTransform& M) const {
         const bool paired = m >= 0;
         const Vec3 nrm = glm::normalize(in_.plane.normal);
-        Vec3 c(0.0);
-        for (const Vec3& y : region[i]) c += y;
-        c /= double(region[i].size());
+        Vec3 c = centreOf(region[i]);
         if (central) c = in_.plane.project(c);
         std::vector<glm::dmat3> rotations;
         for (const glm::dmat3& R : axisTurns())
@@ -1148,12 +1153,7 @@ private:
             if (claim[v] >= 0) ++claimed[size_t(claim[v])];
         for (size_t i = 0; i < n_; ++i) {
             if (claimed[i] > 0) continue;
-            Vec3 aim = sitePoints_[i];
-            if (!region[i].empty()) {
-                aim = Vec3(0.0);
-                for (const Vec3& y : region[i]) aim += y;
-                aim /= double(region[i].size());
-            }
+            const Vec3 aim = region[i].empty() ? sitePoints_[i] : centreOf(region[i]);
             long long pick = -1;
             int pickRank = 2;
             double pickDistance = std::numeric_limits<double>::infinity();
