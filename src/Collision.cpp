@@ -375,6 +375,8 @@ public:
                 p.lattice.ny = hi[1] - lo[1] + 3;
                 p.lattice.nz = hi[2] - lo[2] + 3;
                 p.code.assign(p.lattice.count(), 0);
+                std::vector<std::pair<int, Vec3>> byBlock;  // block index, voxel centre
+                const int bx = (p.lattice.nx + kBlock - 1) / kBlock, by = (p.lattice.ny + kBlock - 1) / kBlock;
                 for (size_t v = 0; v < s.size(); ++v) {
                     if (s.weight[v] < half) continue;
                     const auto ijk = s.lattice.ijk(s.voxel[v]);
@@ -386,7 +388,16 @@ public:
                                 c = std::max<uint8_t>(c, 1);  // never lowers a 2
                             }
                     p.code[p.lattice.index(i, j, k)] = 2;
-                    const Vec3 c(s.x[v], s.y[v], s.z[v]);
+                    byBlock.emplace_back(i / kBlock + bx * (j / kBlock + by * (k / kBlock)), Vec3(s.x[v], s.y[v], s.z[v]));
+                }
+                std::stable_sort(byBlock.begin(), byBlock.end(), [](const auto& x, const auto& y) { return x.first < y.first; });
+                for (size_t n = 0; n < byBlock.size(); ++n) {
+                    const Vec3& c = byBlock[n].second;
+                    if (n == 0 || byBlock[n].first != byBlock[n - 1].first) p.blocks.push_back({Box3{}, uint32_t(n), uint32_t(n)});
+                    Block& b = p.blocks.back();
+                    b.box.extend(c - Vec3(0.5 * s.lattice.h));
+                    b.box.extend(c + Vec3(0.5 * s.lattice.h));
+                    ++b.end;
                     p.points.push_back(c);
                     p.box.extend(c - Vec3(0.5 * s.lattice.h));
                     p.box.extend(c + Vec3(0.5 * s.lattice.h));
@@ -420,23 +431,32 @@ public:
         thread_local std::vector<Vec3> nearA, inside, nearBinB, nearB;
         nearA.clear();
         inside.clear();
-        for (const Vec3& p : A.points) {
-            const Vec3 q = aToB.apply(p);
-            if (!B.grown.contains(q)) continue;
-            const uint8_t c = at(B, q);
-            if (!c) continue;
-            nearA.push_back(q);
-            if (c == 2) inside.push_back(q);
+        // A block whose voxels' box, moved, misses the other part's grown box holds no point
+        // that could be near it.
+        for (const Block& k : A.blocks) {
+            if (!boxesOverlap(transformedBox(k.box, aToB), B.grown)) continue;
+            for (uint32_t n = k.begin; n < k.end; ++n) {
+                const Vec3 q = aToB.apply(A.points[n]);
+                if (!B.grown.contains(q)) continue;
+                const uint8_t c = at(B, q);
+                if (!c) continue;
+                nearA.push_back(q);
+                if (c == 2) inside.push_back(q);
+            }
         }
         if (inside.empty()) return false;
         const RigidTransform bToA = aToB.inverse();
         nearB.clear();
         nearBinB.clear();
-        for (const Vec3& p : B.points) {
-            const Vec3 q = bToA.apply(p);
-            if (A.grown.contains(q) && at(A, q)) {
-                nearB.push_back(q);
-                nearBinB.push_back(p);
+        for (const Block& k : B.blocks) {
+            if (!boxesOverlap(transformedBox(k.box, bToA), A.grown)) continue;
+            for (uint32_t n = k.begin; n < k.end; ++n) {
+                const Vec3& p = B.points[n];
+                const Vec3 q = bToA.apply(p);
+                if (A.grown.contains(q) && at(A, q)) {
+                    nearB.push_back(q);
+                    nearBinB.push_back(p);
+                }
             }
         }
         // The likeliest way apart first: from B's points near A towards A's near B.
@@ -451,40 +471,101 @@ public:
         std::sort(order.begin(), order.end());
         const double h = B.lattice.h;
         const Vec3 o = bToA.apply(Vec3(0.0));
-        // Whether one of the shifts parts the two parts' points within `window` (B's frame).
-        auto parted = [&](const Box3* window) {
+        // Whether one of the shifts parts the two parts' points.
+        auto parted = [&] {
             for (const auto& [_, k] : order) {
                 const Vec3 d = shifts_[size_t(k)] * h;  // A moved by d in B's frame
                 bool apart = true;
                 for (size_t i = 0; i < nearA.size() && apart; ++i)
-                    apart = (window && !window->contains(nearA[i])) || at(B, nearA[i] + d) != 2;
+                    apart = at(B, nearA[i] + d) != 2;
                 if (!apart) continue;
                 const Vec3 dA = bToA.apply(d) - o;  // so B moved by -dA in A's frame
                 for (size_t i = 0; i < nearB.size() && apart; ++i)
-                    apart = (window && !window->contains(nearBinB[i])) || at(A, nearB[i] - dA) != 2;
+                    apart = at(A, nearB[i] - dA) != 2;
                 if (apart) return true;
             }
             return false;
         };
-        if (parted(nullptr)) return false;
+        if (parted()) return false;
         // No shift parts them as a whole. They collide where they penetrate deeper than a
         // voxel: around some point of A inside B, no shift parts the points within two voxels
         // (a part wedged between two walls of the other, inside one of them by a voxel, does
         // not; two sheets crossing do).
+        // Testing each window point by point costs the points near the other part times 26 per
+        // point inside, which is what a large contact (a face lying on a face) made of
+        // planning. The same answer, faster: each point near the other part gets a mask of the
+        // shifts it blocks (the same test as parted's: it lands inside the other part after
+        // the shift); a window stays unparted when the masks of the points within it cover
+        // every shift. The points go into cells as wide as a window, so that a window meets
+        // at most 2 x 2 x 2 of them.
+        thread_local std::vector<Vec3> where;     // B's frame: A's points near B, then B's near A
+        thread_local std::vector<uint32_t> mask;  // bit k: the shift k lands the point inside the other part
+        where.clear();
+        mask.clear();
+        std::array<Vec3, 26> dA;
+        for (size_t k = 0; k < shifts_.size(); ++k) dA[k] = bToA.apply(shifts_[k] * h) - o;
+        for (const Vec3& q : nearA) {
+            uint32_t m = 0;
+            for (size_t k = 0; k < shifts_.size(); ++k)
+                if (at(B, q + shifts_[k] * h) == 2) m |= 1u << k;
+            if (m) where.push_back(q), mask.push_back(m);
+        }
+        for (size_t i = 0; i < nearB.size(); ++i) {
+            uint32_t m = 0;
+            for (size_t k = 0; k < shifts_.size(); ++k)
+                if (at(A, nearB[i] - dA[k]) == 2) m |= 1u << k;
+            if (m) where.push_back(nearBinB[i]), mask.push_back(m);
+        }
+        const uint32_t every = (1u << shifts_.size()) - 1;
+        const double cell = 2.0 * kWindow * h;
+        const Vec3 g0 = B.grown.min;
+        std::array<int, 3> cells;
+        for (int c = 0; c < 3; ++c) cells[size_t(c)] = std::max(1, int((B.grown.max[c] - g0[c]) / cell) + 1);
+        auto cellOf = [&](const Vec3& p) {  // clamped, monotone in p
+            std::array<int, 3> ijk;
+            for (int c = 0; c < 3; ++c)
+                ijk[size_t(c)] = std::clamp(int(std::floor((p[c] - g0[c]) / cell)), 0, cells[size_t(c)] - 1);
+            return ijk;
+        };
+        auto flat = [&](const std::array<int, 3>& ijk) { return size_t(ijk[0]) + size_t(cells[0]) * (size_t(ijk[1]) + size_t(cells[1]) * size_t(ijk[2])); };
+        thread_local std::vector<uint32_t> start, byCell;  // the points by cell (a counting sort)
+        start.assign(size_t(cells[0]) * size_t(cells[1]) * size_t(cells[2]) + 1, 0);
+        for (const Vec3& p : where) ++start[flat(cellOf(p)) + 1];
+        for (size_t c = 1; c < start.size(); ++c) start[c] += start[c - 1];
+        byCell.resize(where.size());
+        {
+            thread_local std::vector<uint32_t> fill;
+            fill.assign(start.begin(), start.end() - 1);
+            for (size_t i = 0; i < where.size(); ++i) byCell[fill[flat(cellOf(where[i]))]++] = uint32_t(i);
+        }
         for (const Vec3& c : inside) {
             Box3 window;
             window.extend(c - Vec3(kWindow * h));
             window.extend(c + Vec3(kWindow * h));
-            if (!parted(&window)) return true;
+            const auto lo = cellOf(window.min), hi = cellOf(window.max);
+            uint32_t blocked = 0;
+            for (int z = lo[2]; z <= hi[2]; ++z)
+                for (int y = lo[1]; y <= hi[1]; ++y)
+                    for (int x = lo[0]; x <= hi[0]; ++x) {
+                        const size_t f = flat({x, y, z});
+                        for (uint32_t n = start[f]; n < start[f + 1]; ++n)
+                            if (window.contains(where[byCell[n]])) blocked |= mask[byCell[n]];
+                    }
+            if (blocked == every) return true;
         }
         return false;
     }
 
 private:
+    struct Block {
+        Box3 box;                   // of its voxels
+        uint32_t begin, end;        // its points
+    };
     struct Part {
         VoxelLattice lattice;       // one voxel wider than the part's voxels
         std::vector<uint8_t> code;  // 2 on the part, 1 next to it, 0 elsewhere
-        std::vector<Vec3> points;   // voxel centres
+        std::vector<Vec3> points;   // voxel centres, by block
+        std::vector<Block> blocks;  // kBlock^3 voxels of the lattice each, those holding points
         Box3 box, grown;            // of the voxels; grown by a voxel
     };
     static uint8_t at(const Part& p, const Vec3& q) {
@@ -495,6 +576,7 @@ private:
         return p.code[p.lattice.index(i, j, k)];
     }
     static constexpr double kWindow = 2.5;  // the local test's half width, voxels: the 5 x 5 x 5 voxels about a point
+    static constexpr int kBlock = 8;        // voxels along a block's edge
     std::vector<Part> parts_;
     std::vector<Vec3> shifts_;  // the 26 lattice directions, unit length
 };

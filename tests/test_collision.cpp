@@ -8,7 +8,9 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
 #include <random>
+#include <set>
 
 using namespace transformable;
 
@@ -186,10 +188,11 @@ TEST(Collision, SeparationCheckerSeesThinSheetsCross) {
     EXPECT_TRUE(measurePoseOverlap(stacked, {id, shift(0, 0, -0.6 * h)}).collisionFree());
 }
 
-// A part wedged between two walls of another, inside one of them by a voxel, only touches it:
-// no shift parts them as a whole, but one does about every point where they overlap. Inside
-// by two voxels, it collides.
-TEST(Collision, SeparationCheckerLetsAWedgedPartTouch) {
+namespace {
+
+// Two walls, x in [0, 2] and [10, 12] voxels (1/32), as part 0; a slab between them that
+// touches the second wall and lies a voxel inside the first (1); one two voxels inside (2).
+std::vector<Solid> wedgedParts() {
     const double h = 1.0 / 32;
     Box3 all;
     all.extend(Vec3(-4 * h, 0, 0));
@@ -202,10 +205,10 @@ TEST(Collision, SeparationCheckerLetsAWedgedPartTouch) {
         o.domain = all;
         return voxelize(shapes::box(lo, hi), o).solid;
     };
-    // Two walls, x in [0, 2] and [10, 12] voxels, as one part: the second's voxels appended.
+    // The walls as one part: the second's voxels appended.
     Solid walls = on(Vec3(0, 0, 0), Vec3(2 * h, 0.5, 0.5));
     const Solid second = on(Vec3(10 * h, 0, 0), Vec3(12 * h, 0.5, 0.5));
-    ASSERT_EQ(walls.lattice.count(), second.lattice.count());
+    EXPECT_EQ(walls.lattice.count(), second.lattice.count());
     for (size_t v = 0; v < second.size(); ++v) {
         walls.x.push_back(second.x[v]);
         walls.y.push_back(second.y[v]);
@@ -213,15 +216,185 @@ TEST(Collision, SeparationCheckerLetsAWedgedPartTouch) {
         walls.weight.push_back(second.weight[v]);
         walls.voxel.push_back(second.voxel[v]);
     }
-    const std::vector<Solid> parts = {
+    return {
         walls,
         on(Vec3(1 * h, 0.1, 0.1), Vec3(10 * h, 0.4, 0.4)),  // touches the second wall, a voxel inside the first
         on(Vec3(0 * h, 0.1, 0.1), Vec3(10 * h, 0.4, 0.4)),  // two voxels inside the first
     };
+}
+
+}  // namespace
+
+// A part wedged between two walls of another, inside one of them by a voxel, only touches it:
+// no shift parts them as a whole, but one does about every point where they overlap. Inside
+// by two voxels, it collides.
+TEST(Collision, SeparationCheckerLetsAWedgedPartTouch) {
+    const std::vector<Solid> parts = wedgedParts();
     const auto separation = makeSeparationChecker(parts);
     const RigidTransform id;
     EXPECT_FALSE(separation->collide(0, id, 1, id));
     EXPECT_FALSE(separation->collide(1, id, 0, id));
     EXPECT_TRUE(separation->collide(0, id, 2, id));
     EXPECT_TRUE(separation->collide(2, id, 0, id));
+}
+
+namespace {
+
+// The check's test (docs/design.md decision 13) as it reads, without the checker's shortcuts:
+// a point blocks a shift when the shift lands it inside the other part; two parts collide
+// when A has points inside B, no shift is blocked by none of their points, and about some
+// point of A inside B, every shift is blocked by a point within kWindow voxels. A is the part
+// with fewer voxels (the lower index on ties), as in the checker.
+class PlainSeparation {
+public:
+    explicit PlainSeparation(const std::vector<Solid>& parts) {
+        for (const Solid& s : parts) {
+            Part p;
+            p.origin = s.lattice.origin;
+            p.h = s.lattice.h;
+            for (size_t v = 0; v < s.size(); ++v)
+                if (s.weight[v] >= (kFullOccupancy + 1) / 2) {
+                    p.voxels.insert(s.lattice.ijk(s.voxel[v]));
+                    p.points.push_back(Vec3(s.x[v], s.y[v], s.z[v]));
+                }
+            parts_.push_back(std::move(p));
+        }
+        for (int z = -1; z <= 1; ++z)
+            for (int y = -1; y <= 1; ++y)
+                for (int x = -1; x <= 1; ++x)
+                    if (x || y || z) shifts_.push_back(Vec3(x, y, z) * (1.0 / std::sqrt(double(x * x + y * y + z * z))));
+    }
+    // `decidedByWindows`: set when no shift parts the two as a whole (the windows decide).
+    bool collide(int a, const RigidTransform& ta, int b, const RigidTransform& tb, bool& decidedByWindows) const {
+        decidedByWindows = false;
+        const size_t na = parts_[size_t(a)].points.size(), nb = parts_[size_t(b)].points.size();
+        if (nb < na || (nb == na && b < a)) return collide(b, tb, a, ta, decidedByWindows);
+        const Part& A = parts_[size_t(a)];
+        const Part& B = parts_[size_t(b)];
+        const RigidTransform aToB = ta.then(tb.inverse()), bToA = aToB.inverse();
+        const double h = B.h;
+        std::vector<Vec3> where;      // B's frame
+        std::vector<uint32_t> masks;  // the shifts each point blocks
+        std::vector<Vec3> inside;
+        for (const Vec3& p : A.points) {
+            const Vec3 q = aToB.apply(p);
+            if (in(B, q)) inside.push_back(q);
+            uint32_t m = 0;
+            for (size_t k = 0; k < shifts_.size(); ++k) m |= uint32_t(in(B, q + shifts_[k] * h)) << k;
+            where.push_back(q);
+            masks.push_back(m);
+        }
+        if (inside.empty()) return false;
+        for (const Vec3& p : B.points) {
+            uint32_t m = 0;
+            for (size_t k = 0; k < shifts_.size(); ++k) {
+                const Vec3 dA = bToA.apply(shifts_[k] * h) - bToA.apply(Vec3(0.0));
+                m |= uint32_t(in(A, bToA.apply(p) - dA)) << k;
+            }
+            where.push_back(p);
+            masks.push_back(m);
+        }
+        const uint32_t every = (1u << shifts_.size()) - 1;
+        uint32_t all = 0;
+        for (uint32_t m : masks) all |= m;
+        if (all != every) return false;
+        decidedByWindows = true;
+        for (const Vec3& c : inside) {
+            Box3 window;
+            window.extend(c - Vec3(2.5 * h));
+            window.extend(c + Vec3(2.5 * h));
+            uint32_t blocked = 0;
+            for (size_t i = 0; i < where.size(); ++i)
+                if (window.contains(where[i])) blocked |= masks[i];
+            if (blocked == every) return true;
+        }
+        return false;
+    }
+
+private:
+    struct Part {
+        Vec3 origin{0.0};
+        double h = 1.0;
+        std::set<std::array<int, 3>> voxels;
+        std::vector<Vec3> points;
+    };
+    static bool in(const Part& p, const Vec3& q) {
+        const Vec3 f = glm::floor((q - p.origin) / p.h + Vec3(0.5));
+        return p.voxels.count({int(f.x), int(f.y), int(f.z)}) > 0;
+    }
+    std::vector<Part> parts_;
+    std::vector<Vec3> shifts_;
+};
+
+// Counts of random small motions of one part against another, each answered alike by the
+// separation checker (both ways round) and the plain test.
+struct Agreement {
+    int trials = 0, collisions = 0, byWindows = 0, collisionsByWindows = 0;
+};
+
+// Part b of each trial (a random pair of `parts` other than `fixedPair`'s, or that pair) turned
+// about its centre by up to `turn` radians and moved by up to `reach` voxels.
+Agreement agreeOnRandomMotions(const std::vector<Solid>& parts, int trials, double turn, double reach,
+                               std::array<int, 2> fixedPair = {-1, -1}) {
+    const auto checker = makeSeparationChecker(parts);
+    const PlainSeparation plain(parts);
+    std::mt19937 rng(5);
+    std::uniform_real_distribution<double> u(-1, 1);
+    const int n = int(parts.size());
+    const double h = parts[0].lattice.h;
+    Agreement g;
+    for (int trial = 0; trial < trials; ++trial) {
+        int a = fixedPair[0], b = fixedPair[1];
+        if (a < 0) {
+            a = int((u(rng) + 1) * 0.5 * n) % n;
+            b = int((u(rng) + 1) * 0.5 * n) % n;
+            if (a == b) b = (a + 1) % n;
+        }
+        Box3 box;
+        for (size_t v = 0; v < parts[size_t(b)].size(); ++v) box.extend(Vec3(parts[size_t(b)].x[v], parts[size_t(b)].y[v], parts[size_t(b)].z[v]));
+        const Vec3 c = box.centre();
+        const Vec3 axis = glm::normalize(Vec3(u(rng), u(rng), u(rng)) + Vec3(1e-9));
+        const double angle = turn * u(rng);
+        const RigidTransform rot = RigidTransform::fromQuaternion(std::cos(angle / 2), std::sin(angle / 2) * axis.x,
+                                                                  std::sin(angle / 2) * axis.y, std::sin(angle / 2) * axis.z, Vec3(0.0));
+        const RigidTransform tb = shift(-c.x, -c.y, -c.z).then(rot).then(
+            shift(c.x + reach * h * u(rng), c.y + reach * h * u(rng), c.z + reach * h * u(rng)));
+        const RigidTransform ta;
+        bool windows = false;
+        const bool expected = plain.collide(a, ta, b, tb, windows);
+        EXPECT_EQ(checker->collide(a, ta, b, tb), expected) << "trial " << trial << ", parts " << a << " and " << b;
+        EXPECT_EQ(checker->collide(b, tb, a, ta), expected) << "trial " << trial << ", swapped";
+        ++g.trials;
+        g.collisions += expected;
+        g.byWindows += windows;
+        g.collisionsByWindows += windows && expected;
+    }
+    return g;
+}
+
+}  // namespace
+
+// The separation checker against the test as it reads, on the car's parts moved out of their
+// places and pushed into each other, and on a part wedged between two walls of another moved
+// a little (where the windows decide both ways).
+TEST(Collision, SeparationCheckerAnswersAsThePlainTest) {
+    Scene sc = io::readScene(std::string(TRANSFORMABLE_SOURCE_DIR) + "/scenes/car-robot/scene.json");
+    sc.resolution = 40;
+    const PreparedScene ps = prepareScene(sc);
+    SegmentInput si = ps.segmentInput();
+    si.target = nullptr;
+    SegmentOptions so;
+    so.maxIterations = 100;
+    const SegmentResult r = segment(si, so);
+    const Agreement car = agreeOnRandomMotions(partSolids(ps.source.solid, r.labeling), 400, 0.1, 4.0);
+    EXPECT_GT(car.collisions, 30);
+    EXPECT_LT(car.collisions, 370);
+    const Agreement wedged = agreeOnRandomMotions(wedgedParts(), 300, 0.02, 1.2, {0, 1});
+    EXPECT_GT(wedged.collisionsByWindows, 20);
+    EXPECT_GT(wedged.byWindows - wedged.collisionsByWindows, 20);
+    // Two sheets two voxels thick crossing: nowhere a voxel deeper than one inside the other.
+    const double h = 1.0 / 32;
+    const std::vector<Solid> sheets = {boxSolid(Vec3(0, 0, 0.5 - h), Vec3(1, 1, 0.5 + h)), boxSolid(Vec3(0.5 - h, 0, -0.5), Vec3(0.5 + h, 1, 1.5))};
+    const Agreement crossed = agreeOnRandomMotions(sheets, 300, 0.6, 1.5, {0, 1});
+    EXPECT_GT(crossed.collisionsByWindows, 20);
 }

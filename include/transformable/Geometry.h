@@ -37,7 +37,7 @@ struct Box3 {
     }
     // Inside or on the boundary, with a relative tolerance of `eps` of the diagonal.
     bool contains(const Vec3& p, double eps = 0.0) const {
-        const double t = eps * diagonal();
+        const double t = eps == 0.0 ? 0.0 : eps * diagonal();  // (the diagonal's root is costly in hot loops)
         return p.x >= min.x - t && p.x <= max.x + t && p.y >= min.y - t && p.y <= max.y + t &&
                p.z >= min.z - t && p.z <= max.z + t;
     }
