@@ -9,10 +9,12 @@
 #include <chrono>
 #include <deque>
 #include <functional>
+#include <iomanip>
 #include <cmath>
 #include <limits>
 #include <map>
 #include <random>
+#include <sstream>
 #include <stdexcept>
 
 namespace transformable {
@@ -158,6 +160,14 @@ public:
             GroupMotion gm = motionOf(move);
             Baked baked;
             const JointPlan plan = planMove(move, m, gm, baked, anim);
+            if (o_.log) {
+                std::ostringstream line;
+                line << "plan: " << gm.name << (move.split ? " (part " + std::to_string(move.members.front()) + " alone)" : "")
+                     << (move.park ? " out of the way" : "") << ": " << toString(plan.status) << ", " << plan.iterations
+                     << " expansions, " << plan.checks << " checks, " << std::fixed << std::setprecision(1) << plan.seconds << " s"
+                     << (gm.slid ? ", with the free slide" : "");
+                o_.log(line.str());
+            }
             if (rescheduled(move, plan, anim)) continue;
             record(gm, plan, m, baked, anim);
         }
@@ -544,6 +554,10 @@ Animation animate(const KinematicTree& tree, const CollisionChecker& checker, co
             at.collidingSamples = anim.check.collisions;
         }
         attempts.push_back(at);
+        if (o.log && !anim.cancelled)
+            o.log("plan: attempt " + std::to_string(k + 1) + " of " + std::to_string(std::max(1, o.attempts)) + ": " +
+                  std::to_string(at.collidingSamples) + " colliding samples, " + std::to_string(at.unsolvedMoves) +
+                  " moves not solved");
         // Cut short by the clock or the caller: no attempt after it.
         const bool stop = anim.cancelled || anim.timeLimitReached;
         if (k == 0 || anim.cancelled || at.collidingSamples < attempts[size_t(best.kept)].collidingSamples) {

@@ -580,6 +580,7 @@ private:
             log("plan: the design is locked, one attempt before redesigning");
         }
         ao.planner.cancelled = o_.cancelled;
+        ao.log = o_.log;
         if (o_.planJointWith) ao.planJointWith = o_.planJointWith;
         if (o_.timeLimitSeconds > 0.0) ao.timeLimitSeconds = remaining();
         log("plan: " + std::to_string(c.tree.groups.size()) + " joint groups");

@@ -251,7 +251,14 @@ TEST(Pipeline, RedesignsSkipLockedDesignsForTheNextVariant) {
     ASSERT_GE(lines.size(), 3u);
     EXPECT_EQ(lines[0], "plan: the design is locked, one attempt before redesigning");
     EXPECT_NE(lines[1].find("joint groups"), std::string::npos);
-    EXPECT_NE(lines[2].find("joint groups"), std::string::npos) << "no further attempts of the first design: " << lines[2];
+    // Its moves, one attempt checked, and no further attempt before the next design's groups.
+    std::vector<std::string> attempts;
+    size_t next = 2;
+    for (; next < lines.size() && lines[next].find("joint groups") == std::string::npos; ++next)
+        if (lines[next].rfind("plan: attempt ", 0) == 0) attempts.push_back(lines[next]);
+    EXPECT_LT(next, lines.size()) << "the next design is planned";
+    ASSERT_EQ(attempts.size(), 1u) << "no further attempts of the first design";
+    EXPECT_EQ(attempts[0].rfind("plan: attempt 1 of 1: ", 0), 0u) << attempts[0];
     o.log = nullptr;
     // With unlocking off the schedule is the old one: variants b, b, b + 1, each planned.
     const RunResult plain = runDesign(freeCarAt40(2, 0), o);

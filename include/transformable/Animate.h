@@ -66,6 +66,7 @@ struct AnimateOptions {
     // The level-2 planner of one joint problem; empty: planJoint (RRT-Blossom). Benchmarks put
     // another planner here to compare them on the same problems with the same checker.
     std::function<JointPlan(const JointProblem&, const PlannerOptions&)> planJointWith;
+    std::function<void(const std::string&)> log;  // a line per move planned and per attempt checked (none: silent)
 };
 
 // A pair of parts the planner does not test along one move: `checker` finds it colliding at
