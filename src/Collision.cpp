@@ -471,17 +471,19 @@ public:
         std::sort(order.begin(), order.end());
         const double h = B.lattice.h;
         const Vec3 o = bToA.apply(Vec3(0.0));
+        // Shift k moves A by shifts_[k] * h in B's frame, so B by -dA[k] in A's frame.
+        std::array<Vec3, 26> dA;
+        for (size_t k = 0; k < shifts_.size(); ++k) dA[k] = bToA.apply(shifts_[k] * h) - o;
         // Whether one of the shifts parts the two parts' points.
         auto parted = [&] {
             for (const auto& [_, k] : order) {
-                const Vec3 d = shifts_[size_t(k)] * h;  // A moved by d in B's frame
+                const Vec3 d = shifts_[size_t(k)] * h;
                 bool apart = true;
                 for (size_t i = 0; i < nearA.size() && apart; ++i)
                     apart = at(B, nearA[i] + d) != 2;
                 if (!apart) continue;
-                const Vec3 dA = bToA.apply(d) - o;  // so B moved by -dA in A's frame
                 for (size_t i = 0; i < nearB.size() && apart; ++i)
-                    apart = at(A, nearB[i] - dA) != 2;
+                    apart = at(A, nearB[i] - dA[size_t(k)]) != 2;
                 if (apart) return true;
             }
             return false;
@@ -502,8 +504,6 @@ public:
         thread_local std::vector<uint32_t> mask;  // bit k: the shift k lands the point inside the other part
         where.clear();
         mask.clear();
-        std::array<Vec3, 26> dA;
-        for (size_t k = 0; k < shifts_.size(); ++k) dA[k] = bToA.apply(shifts_[k] * h) - o;
         for (const Vec3& q : nearA) {
             uint32_t m = 0;
             for (size_t k = 0; k < shifts_.size(); ++k)
@@ -528,16 +528,19 @@ public:
             return ijk;
         };
         auto flat = [&](const std::array<int, 3>& ijk) { return size_t(ijk[0]) + size_t(cells[0]) * (size_t(ijk[1]) + size_t(cells[1]) * size_t(ijk[2])); };
-        thread_local std::vector<uint32_t> start, byCell;  // the points by cell (a counting sort)
+        // The points by cell, a counting sort: cellAt[i] is point i's cell, start[c] the first
+        // of cell c's points in byCell.
+        thread_local std::vector<uint32_t> cellAt, start, fill, byCell;
         start.assign(size_t(cells[0]) * size_t(cells[1]) * size_t(cells[2]) + 1, 0);
-        for (const Vec3& p : where) ++start[flat(cellOf(p)) + 1];
-        for (size_t c = 1; c < start.size(); ++c) start[c] += start[c - 1];
-        byCell.resize(where.size());
-        {
-            thread_local std::vector<uint32_t> fill;
-            fill.assign(start.begin(), start.end() - 1);
-            for (size_t i = 0; i < where.size(); ++i) byCell[fill[flat(cellOf(where[i]))]++] = uint32_t(i);
+        cellAt.resize(where.size());
+        for (size_t i = 0; i < where.size(); ++i) {
+            cellAt[i] = uint32_t(flat(cellOf(where[i])));
+            ++start[cellAt[i] + 1];
         }
+        for (size_t c = 1; c < start.size(); ++c) start[c] += start[c - 1];
+        fill.assign(start.begin(), start.end() - 1);
+        byCell.resize(where.size());
+        for (size_t i = 0; i < where.size(); ++i) byCell[fill[cellAt[i]]++] = uint32_t(i);
         for (const Vec3& c : inside) {
             Box3 window;
             window.extend(c - Vec3(kWindow * h));

@@ -18,6 +18,17 @@ namespace {
 
 RigidTransform shift(double x, double y = 0, double z = 0) { return RigidTransform::fromQuaternion(1, 0, 0, 0, Vec3(x, y, z)); }
 
+// A random small motion about `c`: a turn of up to `turn` radians, then a move of up to
+// `reach` along each axis (u draws from [-1, 1]).
+template <class Draw>
+RigidTransform nudge(const Vec3& c, double turn, double reach, Draw& u) {
+    const Vec3 axis = glm::normalize(Vec3(u(), u(), u()) + Vec3(1e-9));
+    const double angle = turn * u();
+    const RigidTransform rot = RigidTransform::fromQuaternion(std::cos(angle / 2), std::sin(angle / 2) * axis.x,
+                                                              std::sin(angle / 2) * axis.y, std::sin(angle / 2) * axis.z, Vec3(0.0));
+    return shift(-c.x, -c.y, -c.z).then(rot).then(shift(c.x + reach * u(), c.y + reach * u(), c.z + reach * u()));
+}
+
 struct Split {
     Solid source;
     Labeling labeling;
@@ -85,12 +96,8 @@ TEST(Collision, EmbreeAndVoxelCheckersAgreeOnRandomPoses) {
         int a = int((u(rng) + 1) * 0.5 * n) % n, b = int((u(rng) + 1) * 0.5 * n) % n;
         if (a == b) b = (a + 1) % n;
         // A small random motion of b about its own centre, up to 30 degrees and 6 voxels.
-        const Vec3 c = r.labeling.bounds[size_t(b)].centre();
-        const Vec3 axis = glm::normalize(Vec3(u(rng), u(rng), u(rng)) + Vec3(1e-9));
-        const double angle = 0.5 * u(rng);
-        const RigidTransform rot = RigidTransform::fromQuaternion(std::cos(angle / 2), std::sin(angle / 2) * axis.x,
-                                                                  std::sin(angle / 2) * axis.y, std::sin(angle / 2) * axis.z, Vec3(0.0));
-        const RigidTransform tb = shift(-c.x, -c.y, -c.z).then(rot).then(shift(c.x + 6 * h * u(rng), c.y + 6 * h * u(rng), c.z + 6 * h * u(rng)));
+        auto draw = [&] { return u(rng); };
+        const RigidTransform tb = nudge(r.labeling.bounds[size_t(b)].centre(), 0.5, 6 * h, draw);
         const RigidTransform ta;
         const bool e = embree->collide(a, ta, b, tb);
         const bool d = deep->collide(a, ta, b, tb) || deep->collide(b, tb, a, ta);
@@ -350,15 +357,8 @@ Agreement agreeOnRandomMotions(const std::vector<Solid>& parts, int trials, doub
             b = int((u(rng) + 1) * 0.5 * n) % n;
             if (a == b) b = (a + 1) % n;
         }
-        Box3 box;
-        for (size_t v = 0; v < parts[size_t(b)].size(); ++v) box.extend(Vec3(parts[size_t(b)].x[v], parts[size_t(b)].y[v], parts[size_t(b)].z[v]));
-        const Vec3 c = box.centre();
-        const Vec3 axis = glm::normalize(Vec3(u(rng), u(rng), u(rng)) + Vec3(1e-9));
-        const double angle = turn * u(rng);
-        const RigidTransform rot = RigidTransform::fromQuaternion(std::cos(angle / 2), std::sin(angle / 2) * axis.x,
-                                                                  std::sin(angle / 2) * axis.y, std::sin(angle / 2) * axis.z, Vec3(0.0));
-        const RigidTransform tb = shift(-c.x, -c.y, -c.z).then(rot).then(
-            shift(c.x + reach * h * u(rng), c.y + reach * h * u(rng), c.z + reach * h * u(rng)));
+        auto draw = [&] { return u(rng); };
+        const RigidTransform tb = nudge(parts[size_t(b)].bounds.centre(), turn, reach * h, draw);
         const RigidTransform ta;
         bool windows = false;
         const bool expected = plain.collide(a, ta, b, tb, windows);
