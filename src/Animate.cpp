@@ -395,10 +395,15 @@ private:
         // wider each pass (internal::slideSchedule).
         const double checkRotation = problem.checkRotation, checkLength = problem.checkLength;
         const std::vector<double> slides = internal::slideSchedule(o_.maxSlide);
+        // A group's move of several parts that the rod does not solve gets no slide: it is put
+        // off or split into its parts (rescheduled), since its parts, a mirror pair most
+        // often, run into each other where they move together, and alone the rod or the
+        // slide solves each (docs/results.md, session 25: the same answers in half the time).
+        const bool splits = !move.split && move.members.size() > 1;
         for (size_t pass = 0; pass <= slides.size(); ++pass) {
             if (pass > 0) {
                 if (plan.status == PlanStatus::Solved || plan.status == PlanStatus::Timeout || anim.timeLimitReached ||
-                    (o_.planner.cancelled && o_.planner.cancelled()))
+                    splits || (o_.planner.cancelled && o_.planner.cancelled()))
                     break;
                 problem.maxSlide = slides[pass - 1] * o_.ds;
                 problem.checkRotation = checkRotation;

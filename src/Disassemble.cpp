@@ -226,4 +226,17 @@ DisassembleResult disassembleGroups(const KinematicTree& tree, const CollisionCh
     return disassemble(checker, pose, partBoxes, o);
 }
 
+DisassembleResult disassembleParts(const KinematicTree& tree, const CollisionChecker& checker,
+                                   const std::vector<Box3>& partBoxes, const DisassembleOptions& options) {
+    const std::vector<RigidTransform> rest = tree.pose(0);
+    DisassembleOptions o = options;
+    o.units.clear();
+    o.fixed.clear();
+    for (size_t p = 0; p < tree.parts.size(); ++p) {
+        o.units.push_back({{int(p)}, {glm::dmat3(1.0)}, {rest[p].apply(tree.parts[p].pivot)}});
+        o.fixed.push_back(int(p) == tree.basePart);
+    }
+    return disassemble(checker, rest, partBoxes, o);
+}
+
 }  // namespace transformable

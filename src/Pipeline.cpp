@@ -363,10 +363,10 @@ public:
             Candidate c;
             if (!design(ps_.scene.annealing.seed + uint64_t(k), ps_.scene.placementVariant + uint64_t(k), c))
                 return cancelled();
-            tries_.push_back({c.seed, c.variant, c.score, false, c.quality.lockedGroups, false, 0, false});
+            tries_.push_back(tryOf(c, false));
             // With unlocking, a design that can be put together ranks above every locked one.
-            const bool assembles = !unlocking() || c.quality.lockedGroups.empty();
-            const bool bestAssembles = have && (!unlocking() || best.quality.lockedGroups.empty());
+            const bool assembles = !unlocking() || c.quality.assemblable();
+            const bool bestAssembles = have && (!unlocking() || best.quality.assemblable());
             if (!have || (assembles && !bestAssembles) || (assembles == bestAssembles && c.score > best.score)) {
                 best = std::move(c);
                 keptTry_ = tries_.size() - 1;
@@ -378,7 +378,7 @@ public:
             // A locked first design gets one planning attempt when a redesign can follow: more
             // attempts did not free one where it was measured (docs/design.md decision 19).
             const bool lockedFirst =
-                unlocking() && !best.quality.lockedGroups.empty() && ps_.scene.planning.redesigns > 0;
+                unlocking() && !best.quality.assemblable() && ps_.scene.planning.redesigns > 0;
             if (!plan(best, keptTry_, lockedFirst)) return cancelled();
             // Only a design that cannot be animated is made again. A one-level design whose own
             // transformed pose collides is kept as it is, as animate() keeps it: a new seed
@@ -394,7 +394,7 @@ public:
             // placement whose transformed pose collides planned again: the next variant follows.
             const bool placed = ps_.scene.refine == RefinePreset::Place && ps_.hasTarget();
             uint64_t variant = best.variant;
-            bool lastLocked = unlocking() && !best.quality.lockedGroups.empty();
+            bool lastLocked = unlocking() && !best.quality.assemblable();
             bool lastOverlaps = !best.endPose.collisionFree();
             int skips = 0;
             for (int k = 1; k <= ps_.scene.planning.redesigns && !best.animation.check.collisionFree &&
@@ -404,8 +404,8 @@ public:
                 const uint64_t seed = redesignSeed(ps_.scene.annealing.seed, k);
                 Candidate c;
                 if (!design(seed, variant, c)) return cancelled();
-                tries_.push_back({c.seed, c.variant, c.score, true, c.quality.lockedGroups, false, 0, false});
-                while (unlocking() && !c.quality.lockedGroups.empty()) {
+                tries_.push_back(tryOf(c, true));
+                while (unlocking() && !c.quality.assemblable()) {
                     log("redesign " + std::to_string(k) + ": variant " + std::to_string(variant) + " is locked, not planned");
                     if (skips >= ps_.scene.unlockTries || !timeLeft()) break;
                     ++skips;
@@ -413,9 +413,9 @@ public:
                     const SegmentResult annealed = std::move(c.segmentation);  // the same seed's
                     c = Candidate{};
                     if (!design(seed, variant, c, &annealed)) return cancelled();
-                    tries_.push_back({c.seed, c.variant, c.score, true, c.quality.lockedGroups, false, 0, false});
+                    tries_.push_back(tryOf(c, true));
                 }
-                lastLocked = unlocking() && !c.quality.lockedGroups.empty();
+                lastLocked = unlocking() && !c.quality.assemblable();
                 if (lastLocked) continue;
                 extract(c);
                 if (!plan(c, tries_.size() - 1)) return cancelled();
@@ -460,6 +460,16 @@ private:
     void log(const std::string& line) const {
         if (o_.log) o_.log(line);
     }
+    static DesignTry tryOf(const Candidate& c, bool redesign) {
+        DesignTry t;
+        t.seed = c.seed;
+        t.variant = c.variant;
+        t.score = c.score;
+        t.redesign = redesign;
+        t.lockedGroups = c.quality.lockedGroups;
+        t.lockedAtRest = c.quality.lockedAtRest;
+        return t;
+    }
     // The placement variant makes the design (refine "place"), so a redesign can try another
     // one in place of a locked design; unlock_tries 0 turns this off (locked ones are planned).
     bool unlocking() const { return ps_.scene.refine == RefinePreset::Place && ps_.scene.unlockTries > 0; }
@@ -499,31 +509,46 @@ private:
             log(line.str());
         }
         c.quality = measureDesign(qualityInputFor(ps_, c.refined));
-        c.quality.lockedGroups = lockedGroups(c);
+        locks(c);
         c.score = designScore(c.quality, si.target != nullptr);
         return true;
     }
 
-    // The joint groups locked in the candidate's transformed pose, tested with the check's
-    // voxel test on its labels (the part meshes come later, and only for the design planned).
-    std::vector<std::string> lockedGroups(const Candidate& c) const {
-        if (o_.lockedGroupsWith) return o_.lockedGroupsWith(c.variant);
+    // The candidate's locks, tested with the check's voxel test on its labels (the part
+    // meshes come later, and only for the design planned): the joint groups locked in its
+    // transformed pose and the parts locked in the source pose, each logged with the parts
+    // its clearest way runs into.
+    void locks(Candidate& c) const {
+        if (o_.lockedGroupsWith) {
+            c.quality.lockedGroups = o_.lockedGroupsWith(c.variant);
+            return;
+        }
         const KinematicTree tree = buildKinematics(c.segmentation.skeleton, c.segmentation.bones, c.refined.transforms);
         const auto checker = makeCheckChecker(c.refined.kept, c.refined.labeling);
         std::vector<Box3> boxes = c.refined.labeling.bounds;
         boxes.resize(tree.parts.size());
         DisassembleOptions dopt;
         dopt.step = ps_.source.solid.lattice.h;
-        const DisassembleResult d =
-            disassembleGroups(tree, *checker, boxes, ps_.prepared.plane.normal, dopt);
+        c.quality.lockedGroups = stuck(disassembleGroups(tree, *checker, boxes, ps_.prepared.plane.normal, dopt), c,
+                                       [&](int u) { return "joint group " + tree.groups[size_t(u)].name; },
+                                       [&](int u) { return tree.groups[size_t(u)].name; }, "the transformed pose");
+        c.quality.lockedAtRest = stuck(disassembleParts(tree, *checker, boxes, dopt), c,
+                                       [&](int u) { return "part " + c.names[size_t(u)]; },
+                                       [&](int u) { return c.names[size_t(u)]; }, "the source pose");
+    }
+
+    // The names of the units stuck in `d`, each logged as "<what> is locked in <pose>; its
+    // clearest way (the one running into the fewest parts still there) runs into ...".
+    template <class What, class Name>
+    std::vector<std::string> stuck(const DisassembleResult& d, const Candidate& c, What what, Name name,
+                                   const std::string& pose) const {
         std::vector<std::string> names;
-        std::vector<char> present(tree.parts.size(), 0);  // what is left once the free units are out
+        std::vector<char> present(c.names.size(), 0);  // what is left once the free units are out
         for (size_t u = 0; u < d.units.size(); ++u)
             if (std::find(d.order.begin(), d.order.end(), int(u)) == d.order.end())
                 for (int p : d.units[u].parts) present[size_t(p)] = 1;
         for (int u : d.stuck) {
-            names.push_back(tree.groups[size_t(u)].name);
-            // Its clearest way: the one running into the fewest parts still there.
+            names.push_back(name(u));
             std::vector<std::string> by;
             size_t fewest = std::numeric_limits<size_t>::max();
             for (size_t w = 0; w < d.blockers[size_t(u)].size(); ++w) {
@@ -535,7 +560,7 @@ private:
                     by = on;
                 }
             }
-            std::string line = "design: joint group " + names.back() + " is locked in the transformed pose; its clearest way runs into";
+            std::string line = "design: " + what(u) + " is locked in " + pose + "; its clearest way runs into";
             for (const auto& b : by) line += " " + b;
             log(line);
         }

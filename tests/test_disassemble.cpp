@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 #include <tbb/global_control.h>
 
+#include <algorithm>
 #include <stdexcept>
 
 using namespace transformable;
@@ -109,6 +110,52 @@ TEST(Disassemble, ACubeInAClosedBoxIsLocked) {
     const DisassembleResult withBox = disassemble(*checker, p.pose, p.bounds, o);
     EXPECT_EQ(withBox.stuck, std::vector<int>{1});
     for (const auto& way : withBox.blockers[1]) EXPECT_EQ(way, std::vector<int>{0});
+}
+
+// disassembleParts asks the tree's rest pose, disassembleGroups its transformed pose: a cube
+// shut in a box at rest is locked there with the box, one part at a time, and both are free
+// where the cube's transform takes it out above the box. A cube beside the box at rest leaves.
+TEST(Disassemble, PartsLockedAtRestAreFreeWhereTheirTransformsTakeThem) {
+    std::vector<std::pair<Vec3, Vec3>> closed = cupBoxes();
+    closed.push_back(kLid);
+    const std::pair<Vec3, Vec3> base{Vec3(0, 0, -2), Vec3(1, 1, -1.9)};
+    Skeleton sk;
+    auto joint = [&](const char* name, Vec3 p) {
+        sk.joints.push_back({name, p, Symmetry::Central, -1});
+        return int(sk.joints.size()) - 1;
+    };
+    const int r = joint("root", Vec3(0.5, 0.5, -1.95)), e = joint("end", Vec3(0.9, 0.5, -1.95));
+    const int pb = joint("box_pivot", Vec3(0.5, 0.5, -0.5)), tb = joint("box_tip", Vec3(0.5, 0.5, 0.5));
+    const int pc = joint("cube_pivot", Vec3(0.5, 0.5, 0.3)), tc = joint("cube_tip", Vec3(0.5, 0.5, 0.5));
+    sk.root = r;
+    sk.bones = {{"base", r, e, false},   {"to_box", r, pb, true}, {"box", pb, tb, false},
+                {"to_cube", r, pc, true}, {"cube", pc, tc, false}};
+    RigidTransform up;
+    up.translation = Vec3(0, 0, 2);
+    const KinematicTree tree = buildKinematics(sk, {0, 2, 4}, {RigidTransform{}, RigidTransform{}, up});
+    ASSERT_EQ(tree.parts.size(), 3u);
+    ASSERT_EQ(tree.basePart, 0);
+    DisassembleOptions o;
+    o.step = 0.05;
+    for (const bool inside : {true, false}) {
+        SCOPED_TRACE(inside ? "in the box" : "beside it");
+        const std::pair<Vec3, Vec3> cube =
+            inside ? kCube : std::pair<Vec3, Vec3>{kCube.first + Vec3(2, 0, 0), kCube.second + Vec3(2, 0, 0)};
+        const Parts p({boxes({base}), boxes(closed), boxes({cube})});
+        const auto checker = makeEmbreeChecker(p.meshes);
+        const DisassembleResult rest = disassembleParts(tree, *checker, p.bounds, o);
+        ASSERT_EQ(rest.units.size(), 3u);
+        EXPECT_TRUE(rest.turns);
+        if (inside) {
+            EXPECT_EQ(rest.stuck, (std::vector<int>{1, 2}));
+            for (const auto& way : rest.blockers[2]) EXPECT_NE(std::find(way.begin(), way.end(), 1), way.end());
+        } else {
+            EXPECT_TRUE(rest.free());
+            EXPECT_EQ(rest.order.size(), 2u);  // the base stays
+        }
+        const DisassembleResult transformed = disassembleGroups(tree, *checker, p.bounds, Vec3(1, 0, 0), o);
+        EXPECT_TRUE(transformed.free());
+    }
 }
 
 TEST(Disassemble, AMirrorPairLeavesAlongMirroredWays) {

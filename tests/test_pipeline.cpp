@@ -271,9 +271,11 @@ TEST(Pipeline, RedesignsSkipLockedDesignsForTheNextVariant) {
 
 // The locked groups a run reports come from the design's labels; the planner probes the
 // voxelized part meshes instead, cut a kerf apart. What the meshes lock, the labels lock too
-// (measured: on one variant of four the labels lock one group more).
+// (measured: on one variant of four the labels lock one group more), in the transformed pose
+// and, part by part, in the source pose.
 TEST(Pipeline, TheLockedGroupsOfTheLabelsAreThoseOfThePartMeshes) {
     const PreparedScene ps = carAt40(0, 0, 1.4);
+    size_t lockedAtRest = 0;  // parts, over the variants
     for (uint64_t v = 0; v < 4; ++v) {
         const RunResult r = designOf(ps, 1, v);
         const KinematicTree tree = buildKinematics(r.segmentation.skeleton, r.segmentation.bones, r.refined.transforms);
@@ -282,8 +284,8 @@ TEST(Pipeline, TheLockedGroupsOfTheLabelsAreThoseOfThePartMeshes) {
         for (const Solid& s : solids.solids) boxes.push_back(s.bounds);
         DisassembleOptions o;
         o.step = ps.source.solid.lattice.h;
-        const DisassembleResult d =
-            disassembleGroups(tree, *makeCheckChecker(solids.solids), boxes, animateOptionsFor(ps, 1).sagittalNormal, o);
+        const auto meshes = makeCheckChecker(solids.solids);
+        const DisassembleResult d = disassembleGroups(tree, *meshes, boxes, animateOptionsFor(ps, 1).sagittalNormal, o);
         std::vector<std::string> names;
         for (int u : d.stuck) names.push_back(tree.groups[size_t(u)].name);
         for (const std::string& g : names)
@@ -291,15 +293,26 @@ TEST(Pipeline, TheLockedGroupsOfTheLabelsAreThoseOfThePartMeshes) {
                       r.quality.lockedGroups.end())
                 << "variant " << v << ": " << g << " is locked by the meshes, not by the labels";
         EXPECT_LE(r.quality.lockedGroups.size(), names.size() + 1) << "variant " << v;
+        // The same of the parts locked in the source pose.
+        const DisassembleResult rest = disassembleParts(tree, *meshes, boxes, o);
+        for (int u : rest.stuck)
+            EXPECT_NE(std::find(r.quality.lockedAtRest.begin(), r.quality.lockedAtRest.end(), r.names[size_t(u)]),
+                      r.quality.lockedAtRest.end())
+                << "variant " << v << ": " << r.names[size_t(u)] << " is locked at rest by the meshes, not by the labels";
+        EXPECT_LE(r.quality.lockedAtRest.size(), rest.stuck.size() + 1) << "variant " << v;
+        EXPECT_EQ(rest.order.size() + rest.stuck.size() + 1, tree.parts.size()) << "every part but the base out or stuck";
+        lockedAtRest += rest.stuck.size();
         EXPECT_EQ(d.order.size() + d.stuck.size() + 1, tree.groups.size()) << "every group but the base's out or stuck";
         EXPECT_EQ(d.blockers.size(), tree.groups.size());
         EXPECT_TRUE(d.turns);
     }
+    EXPECT_GT(lockedAtRest, 0u) << "the sized car at 40 has parts locked at rest (measured: both upper arms, each variant)";
 }
 
 // Confinement (the default, confine 20) makes designs that can be put together: at 64, the
 // toy's and the car's first two placement variants have a transformed pose that is free by
-// the check's test on their part meshes and no joint group locked. Unconfined, the car's
+// the check's test on their part meshes, no joint group locked and no part locked at rest
+// (that comes with the sized figures, above). Unconfined, the car's
 // variant 0 keeps parts through each other and locked groups (measured: 6 pairs, 3 groups).
 TEST(Pipeline, ConfinedDesignsCanBeTakenApart) {
     for (const char* name : {"cylinder-toy", "car-robot"}) {
@@ -320,6 +333,7 @@ TEST(Pipeline, ConfinedDesignsCanBeTakenApart) {
             const RunResult r = designOf(ps, 1, v);
             EXPECT_EQ(endPose(r).inseparablePairs, 0u);
             EXPECT_TRUE(r.quality.lockedGroups.empty()) << r.quality.lockedGroups.size() << " groups locked";
+            EXPECT_TRUE(r.quality.lockedAtRest.empty()) << r.quality.lockedAtRest.size() << " parts locked at rest";
             EXPECT_EQ(r.quality.maxComponents, 1);
             EXPECT_EQ(r.quality.sourceSurfaceKept, 1.0);
         }

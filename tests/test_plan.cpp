@@ -242,7 +242,8 @@ TEST(Animate, CollidingPlansArePlannedAgainAndTheBestKept) {
 // A move that the joint's rod alone does not solve is planned again with the free slide, and
 // only such a move, first with a slide of 0.1 and then 0.3: a planner that fails every
 // problem with a slide below 0.2 stands in for a rod and a narrow slide that cannot part the
-// pieces, RRT-Blossom plans the rest.
+// pieces, RRT-Blossom plans the rest. A group of several parts is split into its parts
+// instead, each of them slid.
 TEST(Animate, MovesTheRodDoesNotSolveArePlannedAgainWithTheFreeSlide) {
     const Segmented s = segmentScene("car-robot");
     const RefineResult placed = refineScene(s.scene, s.result, refineOptionsFor(RefinePreset::Place, 1.0));
@@ -258,7 +259,11 @@ TEST(Animate, MovesTheRodDoesNotSolveArePlannedAgainWithTheFreeSlide) {
     };
     const Animation a = animate(tree, *checker, placed.kept, placed.labeling, o);
     ASSERT_FALSE(a.groups.empty());
-    for (const auto& g : a.groups) EXPECT_TRUE(g.slid) << g.name;  // the rod fails every move here
+    for (const auto& g : a.groups) {
+        EXPECT_TRUE(g.slid) << g.name;  // the rod fails every move here
+        EXPECT_TRUE(g.part >= 0 || tree.groups[size_t(g.group)].parts.size() == 1) << g.name << " slid together";
+    }
+    EXPECT_FALSE(a.split.empty());
     // Every problem with a slide has one of the schedule's slides and follows one with the
     // schedule's slide before it (none before the first), or its own plan again, when the
     // keyframes of a solved path collided.

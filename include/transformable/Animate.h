@@ -26,7 +26,10 @@
 // joint may also shift in any direction (JointState::slide, zero at both ends, so the move
 // still starts and ends where the rod's would), by up to 0.1 ds, and when that fails too, by
 // up to three times as much, until maxSlide (internal::slideSchedule). Parts that leave a
-// tight pocket (a shell between shells) need it; a move the rod solves is unchanged.
+// tight pocket (a shell between shells) need it; a move the rod solves is unchanged. A
+// group's move of several parts is not slid: one that the rod does not solve is put off or
+// split into its parts at once (above), and each part's move may slide (the parts of a
+// mirror pair mostly run into each other where they move together).
 // Attempts: the whole level 2 is planned again with another planner seed, up to
 // AnimateOptions::attempts times, while the check (checkAnimation with `checker`) finds
 // colliding samples; the first attempt it finds none in is kept, else the one with the

@@ -78,4 +78,12 @@ DisassembleResult disassembleGroups(const KinematicTree& tree, const CollisionCh
                                     const std::vector<Box3>& partBoxes, const Vec3& sagittalNormal,
                                     const DisassembleOptions& options);
 
+// The parts of `tree` one at a time, taken out of its rest pose (the source, every group at
+// rest), each turning about its joint; the base part stays. The planner's first moves start
+// here, and it moves a group's parts one at a time when they fail together, so a part stuck
+// here (two arms whose cut interlocks) is where its planning fails. `partBoxes` and
+// `options` as for disassembleGroups.
+DisassembleResult disassembleParts(const KinematicTree& tree, const CollisionChecker& checker,
+                                   const std::vector<Box3>& partBoxes, const DisassembleOptions& options);
+
 }  // namespace transformable

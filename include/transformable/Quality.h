@@ -42,6 +42,13 @@ struct DesignQuality {
     // together one group at a time that way, which is where the planner fails
     // (docs/design.md decision 19).
     std::vector<std::string> lockedGroups;
+    // Parts that no straight way and no turn about their joint take out of the source pose,
+    // one at a time, with the base part in place (Disassemble.h, disassembleParts): the
+    // planner's moves start there, so such a part cannot begin its way (two arms whose cut
+    // interlocks). Set by the pipeline, as lockedGroups.
+    std::vector<std::string> lockedAtRest;
+    // Neither: the design can be taken apart at rest and put together in its transformed pose.
+    bool assemblable() const { return lockedGroups.empty() && lockedAtRest.empty(); }
 };
 
 struct QualityInput {

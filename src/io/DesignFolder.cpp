@@ -435,8 +435,9 @@ json qualityJson(const tf::DesignQuality& q) {
             {"largest_part_fraction", q.largestPartFraction},
             {"components_per_part", q.maxComponents},
             {"components", q.componentsPerPart},
-            {"assemblable", q.lockedGroups.empty()},
+            {"assemblable", q.assemblable()},
             {"locked_groups", q.lockedGroups},
+            {"locked_at_rest", q.lockedAtRest},
             {"self_collision_fraction", q.endPoseOverlapFraction * q.partsVolumeFraction}};
 }
 
@@ -448,6 +449,7 @@ void addDesignTries(json& report, const tf::RunResult& d, uint64_t firstSeed, in
                   {"kept", t.kept}};
         if (t.planned) j["colliding_samples"] = t.collidingSamples;
         j["locked_groups"] = t.lockedGroups;
+        j["locked_at_rest"] = t.lockedAtRest;
         tries.push_back(j);
         if (!t.redesign) scores.push_back({{"seed", t.seed}, {"score", t.score}});
     }
