@@ -365,8 +365,8 @@ public:
                 return cancelled();
             tries_.push_back(tryOf(c, false));
             // With unlocking, a design that can be put together ranks above every locked one.
-            const bool assembles = !unlocking() || c.quality.assemblable();
-            const bool bestAssembles = have && (!unlocking() || best.quality.assemblable());
+            const bool assembles = !unlocking() || c.quality.lockedGroups.empty();
+            const bool bestAssembles = have && (!unlocking() || best.quality.lockedGroups.empty());
             if (!have || (assembles && !bestAssembles) || (assembles == bestAssembles && c.score > best.score)) {
                 best = std::move(c);
                 keptTry_ = tries_.size() - 1;
@@ -378,7 +378,7 @@ public:
             // A locked first design gets one planning attempt when a redesign can follow: more
             // attempts did not free one where it was measured (docs/design.md decision 19).
             const bool lockedFirst =
-                unlocking() && !best.quality.assemblable() && ps_.scene.planning.redesigns > 0;
+                unlocking() && !best.quality.lockedGroups.empty() && ps_.scene.planning.redesigns > 0;
             if (!plan(best, keptTry_, lockedFirst)) return cancelled();
             // Only a design that cannot be animated is made again. A one-level design whose own
             // transformed pose collides is kept as it is, as animate() keeps it: a new seed
@@ -394,7 +394,7 @@ public:
             // placement whose transformed pose collides planned again: the next variant follows.
             const bool placed = ps_.scene.refine == RefinePreset::Place && ps_.hasTarget();
             uint64_t variant = best.variant;
-            bool lastLocked = unlocking() && !best.quality.assemblable();
+            bool lastLocked = unlocking() && !best.quality.lockedGroups.empty();
             bool lastOverlaps = !best.endPose.collisionFree();
             int skips = 0;
             for (int k = 1; k <= ps_.scene.planning.redesigns && !best.animation.check.collisionFree &&
@@ -405,7 +405,7 @@ public:
                 Candidate c;
                 if (!design(seed, variant, c)) return cancelled();
                 tries_.push_back(tryOf(c, true));
-                while (unlocking() && !c.quality.assemblable()) {
+                while (unlocking() && !c.quality.lockedGroups.empty()) {
                     log("redesign " + std::to_string(k) + ": variant " + std::to_string(variant) + " is locked, not planned");
                     if (skips >= ps_.scene.unlockTries || !timeLeft()) break;
                     ++skips;
@@ -415,7 +415,7 @@ public:
                     if (!design(seed, variant, c, &annealed)) return cancelled();
                     tries_.push_back(tryOf(c, true));
                 }
-                lastLocked = unlocking() && !c.quality.assemblable();
+                lastLocked = unlocking() && !c.quality.lockedGroups.empty();
                 if (lastLocked) continue;
                 extract(c);
                 if (!plan(c, tries_.size() - 1)) return cancelled();

@@ -435,7 +435,7 @@ json qualityJson(const tf::DesignQuality& q) {
             {"largest_part_fraction", q.largestPartFraction},
             {"components_per_part", q.maxComponents},
             {"components", q.componentsPerPart},
-            {"assemblable", q.assemblable()},
+            {"assemblable", q.lockedGroups.empty()},
             {"locked_groups", q.lockedGroups},
             {"locked_at_rest", q.lockedAtRest},
             {"self_collision_fraction", q.endPoseOverlapFraction * q.partsVolumeFraction}};
