@@ -529,26 +529,25 @@ private:
         boxes.resize(tree.parts.size());
         DisassembleOptions dopt;
         dopt.step = ps_.source.solid.lattice.h;
+        std::vector<std::string> groups;
+        for (const JointGroup& g : tree.groups) groups.push_back(g.name);
         c.quality.lockedGroups = stuck(disassembleGroups(tree, *checker, boxes, ps_.prepared.plane.normal, dopt), c,
-                                       [&](int u) { return "joint group " + tree.groups[size_t(u)].name; },
-                                       [&](int u) { return tree.groups[size_t(u)].name; }, "the transformed pose");
-        c.quality.lockedAtRest = stuck(disassembleParts(tree, *checker, boxes, dopt), c,
-                                       [&](int u) { return "part " + c.names[size_t(u)]; },
-                                       [&](int u) { return c.names[size_t(u)]; }, "the source pose");
+                                       "joint group", groups, "the transformed pose");
+        c.quality.lockedAtRest = stuck(disassembleParts(tree, *checker, boxes, dopt), c, "part", c.names, "the source pose");
     }
 
-    // The names of the units stuck in `d`, each logged as "<what> is locked in <pose>; its
-    // clearest way (the one running into the fewest parts still there) runs into ...".
-    template <class What, class Name>
-    std::vector<std::string> stuck(const DisassembleResult& d, const Candidate& c, What what, Name name,
-                                   const std::string& pose) const {
+    // The names (`unitNames`) of the units stuck in `d`, each logged as "<unit> <name> is
+    // locked in <pose>; its clearest way (the one running into the fewest parts still there)
+    // runs into ...".
+    std::vector<std::string> stuck(const DisassembleResult& d, const Candidate& c, const std::string& unit,
+                                   const std::vector<std::string>& unitNames, const std::string& pose) const {
         std::vector<std::string> names;
         std::vector<char> present(c.names.size(), 0);  // what is left once the free units are out
         for (size_t u = 0; u < d.units.size(); ++u)
             if (std::find(d.order.begin(), d.order.end(), int(u)) == d.order.end())
                 for (int p : d.units[u].parts) present[size_t(p)] = 1;
         for (int u : d.stuck) {
-            names.push_back(name(u));
+            names.push_back(unitNames[size_t(u)]);
             std::vector<std::string> by;
             size_t fewest = std::numeric_limits<size_t>::max();
             for (size_t w = 0; w < d.blockers[size_t(u)].size(); ++w) {
@@ -560,7 +559,7 @@ private:
                     by = on;
                 }
             }
-            std::string line = "design: " + what(u) + " is locked in " + pose + "; its clearest way runs into";
+            std::string line = "design: " + unit + " " + names.back() + " is locked in " + pose + "; its clearest way runs into";
             for (const auto& b : by) line += " " + b;
             log(line);
         }
