@@ -33,6 +33,7 @@ namespace {
 
 constexpr int kReplans = 3;  // plans again of a solved move that collides between checked states
 constexpr int kParkCandidates = 512;  // draws for a parking state (Animator::parks)
+constexpr int kClears = 3;  // parts parked off the model, one after another, to free one part's way out (Animator::clearsTheWay)
 
 double angleBetween(const glm::dquat& a, const glm::dquat& b) {
     return 2.0 * std::acos(std::min(1.0, std::abs(glm::dot(a, b))));
@@ -105,6 +106,8 @@ struct Move {
     std::vector<int> merged;   // later groups whose moves joined this one
     bool park = false;         // a move out of the way, to parkState, not to the goal
     JointState parkState;      // the leader's state where a park move ends
+    bool offModel = false;     // to or from a parking state off the model: detached, not planned on the joint
+    int cleared = 0;           // times planned again after a part in its way out was parked off the model (kClears at most)
 };
 
 // A move set up for planning: the leader's joint problem, every part's state along it, the
@@ -159,16 +162,22 @@ public:
             if (waitsOrMerges(move, m)) continue;
             GroupMotion gm = motionOf(move);
             Baked baked;
-            const JointPlan plan = planMove(move, m, gm, baked, anim);
+            JointPlan plan = planMove(move, m, gm, baked, anim);
+            if (move.offModel) detach(move, m, gm, plan, baked);
             if (o_.log) {
                 std::ostringstream line;
                 line << "plan: " << gm.name << (move.split ? " (part " + std::to_string(move.members.front()) + " alone)" : "")
-                     << (move.park ? " out of the way" : "") << ": " << toString(plan.status) << ", " << plan.iterations
+                     << (move.park ? (move.offModel ? " off the model" : " out of the way") : "") << ": " << toString(plan.status) << ", " << plan.iterations
                      << " expansions, " << plan.checks << " checks, " << std::fixed << std::setprecision(1) << plan.seconds << " s"
                      << (gm.slid ? ", with the free slide" : "");
                 o_.log(line.str());
             }
             if (rescheduled(move, plan, anim)) continue;
+            if (!move.offModel && plan.status != PlanStatus::Solved && plan.status != PlanStatus::Timeout) {
+                std::vector<int> blockers;
+                detach(move, m, gm, plan, baked, &blockers);
+                if (!gm.detached && move.cleared < kClears && clearsTheWay(move, blockers, anim)) continue;
+            }
             record(gm, plan, m, baked, anim);
         }
         anim.level2Seconds = std::chrono::duration<double>(clock::now() - start_).count();
@@ -275,6 +284,10 @@ private:
         };
         const auto it = blocker();
         if (it == queue_.end()) return false;
+        if (move.offModel && !move.park) {  // a part coming back from off the model waits there, unmerged
+            queue_.push_back(move);
+            return true;
+        }
         Move next = move;
         if (!move.waited) {
             next.waited = true;
@@ -309,12 +322,18 @@ private:
         const Move other = blockerSingle ? move : *blocker;
         const int q = single.members.front();
         JointState park;
-        if (!parkingState(q, single.group, other.members, park)) return false;
+        bool off = false;
+        if (!parkingState(q, single.group, other.members, park)) {
+            if (!canDetach(q)) return false;
+            park = offModelState(q);  // no joint state is free: off the model, detached
+            off = true;
+        }
         parked_[size_t(q)] = 1;
         Move out = single, back = single;
         out.park = true;
         out.waited = true;
         out.parkState = park;
+        out.offModel = back.offModel = off;
         back.waited = false;
         Move then = other;
         then.waited = true;
@@ -358,6 +377,74 @@ private:
         return std::isfinite(best);
     }
 
+    // A part that no way takes out of where it is (shut in by its neighbours, as a forearm
+    // in a pocket of the thigh) is tried again once one of the parts its ways run into is out
+    // of its way, up to kClears times: the first such part that a detached way takes off the model goes there
+    // now (recorded), then the move is planned again, then that part comes back to its goal,
+    // no longer moving with its group. True when it was so.
+    bool clearsTheWay(const Move& move, const std::vector<int>& blockers, Animation& anim) {
+        const int q = move.members.front();
+        for (int b : blockers) {
+            if (parked_[size_t(b)] || !canDetach(b) || carried_[size_t(b)][size_t(q)] || carried_[size_t(q)][size_t(b)]) continue;
+            Move out{tree_.parts[size_t(b)].group, {b}, true, true, {}, true, offModelState(b), true, 0};
+            MoveSetup m = setUp(out);
+            GroupMotion gm = motionOf(out);
+            Baked baked;
+            JointPlan plan = planMove(out, m, gm, baked, anim);
+            detach(out, m, gm, plan, baked);
+            if (!gm.detached) continue;
+            if (o_.log) o_.log("plan: " + gm.name + " (part " + std::to_string(b) + " alone): off the model, out of the way of part " +
+                               std::to_string(q) + ", detached");
+            record(gm, plan, m, baked, anim);
+            parked_[size_t(b)] = 1;
+            // It comes home on its own: out of every move still queued.
+            for (auto it = queue_.begin(); it != queue_.end();) {
+                it->members.erase(std::remove(it->members.begin(), it->members.end(), b), it->members.end());
+                it = it->members.empty() ? queue_.erase(it) : std::next(it);
+            }
+            Move back{out.group, {b}, true, false, {}, false, {}, true, 0};
+            Move again = move;
+            ++again.cleared;
+            queue_.push_front(back);
+            queue_.push_front(again);
+            return true;
+        }
+        return false;
+    }
+
+    bool canDetach(int q) const {
+        return o_.detach && o_.partBoxes.size() == nParts_ && tree_.parts[size_t(q)].parent >= 0;
+    }
+
+    // Part q's state off the model: its turn and rod where it is, slid straight away from the
+    // centre of every part's box at rest and at its goal until the ball around them all, a
+    // third of Ds wider (the joints' free slides), leaves room for it.
+    JointState offModelState(int q) const {
+        const int parent = tree_.parts[size_t(q)].parent;
+        const std::vector<RigidTransform> now = tree_.forward(current_), end = tree_.pose(~0ull), rest = tree_.pose(0);
+        Box3 all, unit;
+        for (size_t p = 0; p < nParts_; ++p)
+            for (const auto* pose : {&now, &end, &rest}) {
+                const Box3 b = transformedBox(o_.partBoxes[p], (*pose)[p]);
+                if (b.empty()) continue;
+                all.extend(b.min);
+                all.extend(b.max);
+                if (carried_[size_t(q)][p] && pose == &now) {
+                    unit.extend(b.min);
+                    unit.extend(b.max);
+                }
+            }
+        const Vec3 c = all.centre();
+        Vec3 away = unit.centre() - c;
+        if (glm::length(away) < 1e-9) away = Vec3(0.0, 0.0, 1.0);
+        away = glm::normalize(away);
+        const double reach = 0.5 * all.diagonal() + 0.5 * unit.diagonal() + o_.maxSlide * o_.ds + 2.0 * o_.voxelSize;
+        const RigidTransform pw = now[size_t(parent)];
+        JointState x = current_[size_t(q)];
+        x.slide += glm::transpose(pw.rotation) * ((reach - glm::dot(unit.centre() - c, away)) * away);
+        return x;
+    }
+
     GroupMotion motionOf(const Move& move) const {
         GroupMotion gm;
         gm.group = move.group;
@@ -391,6 +478,11 @@ private:
         const std::vector<RigidTransform> startPose = tree_.forward(m.statesAt(problem.start));
         auto poseOf = [&](const JointState& x) { return tree_.forward(m.statesAt(x)); };
         JointPlan plan;
+        if (move.offModel) {  // no joint plan reaches off the model or back: detach() makes the way
+            plan.path = {problem.start, problem.goal};
+            baked = bake(plan.path, problem.goal, o_, o_.fps, poseOf);
+            return plan;
+        }
         // The rod alone first; a move it does not solve is planned again with the free slide,
         // wider each pass (internal::slideSchedule).
         const double checkRotation = problem.checkRotation, checkLength = problem.checkLength;
@@ -453,6 +545,311 @@ private:
         }
         if (plan.status != PlanStatus::Solved) baked = bake(plan.path, problem.goal, o_, o_.fps, poseOf);
         return plan;
+    }
+
+    // The detached way of a single part's unsolved move (the header says the rule): replaces
+    // `plan` and `baked` with it when it is found and its baked keyframes are free.
+    void detach(const Move& move, MoveSetup& m, GroupMotion& gm, JointPlan& plan, Baked& baked,
+                std::vector<int>* blockers = nullptr) const {
+        if (move.members.size() != 1 || !canDetach(move.members.front())) return;
+        if (o_.planner.cancelled && o_.planner.cancelled()) return;
+        const int q = move.members.front();
+        const int parent = tree_.parts[size_t(q)].parent;
+        if (parent < 0) return;  // the base carries every part: nothing to come off
+        const auto t0 = clock::now();
+        const JointProblem& problem = m.problem;
+        // An unsolved plan whose baked keyframes are free where the check samples them is kept
+        // on its joint (its last straight piece happens to be free).
+        if (!move.offModel &&
+            !bakedMoveCollides(baked, tree_.forward(m.statesAt(problem.start)), tree_, m.tested, checker_))
+            return;
+        const std::vector<char>& unit = carried_[size_t(q)];
+        const RigidTransform pw = tree_.forward(current_)[size_t(parent)];  // still during the move
+        const double h = o_.voxelSize;
+        size_t checks = 0;
+        auto boxesAt = [&](const JointState& x) {
+            const std::vector<RigidTransform> pose = tree_.forward(m.statesAt(x));
+            std::vector<Box3> b(nParts_);
+            for (size_t p = 0; p < nParts_; ++p) b[p] = transformedBox(o_.partBoxes[p], pose[p]);
+            return b;
+        };
+        // The other parts' boxes, a voxel wider, and the ball around them all.
+        const std::vector<Box3> still = boxesAt(problem.start);
+        Box3 all;
+        std::vector<Box3> others;
+        for (size_t p = 0; p < nParts_; ++p)
+            if (!unit[p] && !still[p].empty()) {
+                Box3 b = still[p];
+                b.min -= Vec3(h);
+                b.max += Vec3(h);
+                others.push_back(b);
+                all.extend(b.min);
+                all.extend(b.max);
+            }
+        // The unit's centre and radius (about its centre, whatever its turn), in q's own frame.
+        auto unitBall = [&](const JointState& x, Vec3& centre, double& radius) {
+            const std::vector<Box3> b = boxesAt(x);
+            Box3 u;
+            for (size_t p = 0; p < nParts_; ++p)
+                if (unit[p] && !b[p].empty()) {
+                    u.extend(b[p].min);
+                    u.extend(b[p].max);
+                }
+            centre = u.centre();
+            radius = 0.5 * u.diagonal() + h;
+        };
+        Vec3 centreWorld;
+        double unitRadius = 0.0;
+        unitBall(problem.start, centreWorld, unitRadius);
+        const RigidTransform relStart = tree_.relative(q, problem.start);
+        const Vec3 centreOwn = relStart.inverse().apply(pw.inverse().apply(centreWorld));
+        const Vec3 ballCentre = all.empty() ? centreWorld : all.centre();
+        const double ballRadius = (all.empty() ? 0.0 : 0.5 * all.diagonal()) + unitRadius + 2.0 * h;
+        const glm::dmat3 toParent = glm::transpose(pw.rotation);
+        auto shifted = [&](const JointState& x, const Vec3& world) {
+            JointState y = x;
+            y.slide += toParent * world;
+            return y;
+        };
+        // The state at x's turn and rod whose unit centre is at `world`.
+        auto centredAt = [&](const JointState& x, const Vec3& world) {
+            JointState y = x;
+            y.slide = Vec3(0.0);
+            const Vec3 at = tree_.relative(q, y).apply(centreOwn);
+            y.slide = pw.inverse().apply(world) - at;
+            return y;
+        };
+        auto clearOfOthers = [&](const JointState& x) {
+            const std::vector<Box3> b = boxesAt(x);
+            for (size_t p = 0; p < nParts_; ++p)
+                if (unit[p])
+                    for (const Box3& o : others)
+                        if (boxesOverlap(b[p], o)) return false;
+            return true;
+        };
+        // The shortest checked straight way from x until the unit's boxes are clear: the
+        // distance along `direction`, or -1 (a step collides, or none is clear within maxGo).
+        const double maxGo = 2.0 * ballRadius;
+        const double step = 0.5 * h;
+        auto clearAlong = [&](const JointState& x, const Vec3& direction) {
+            for (double go = step; go <= maxGo; go += step) {
+                const JointState y = shifted(x, go * direction);
+                if (clearOfOthers(y)) return go;
+                ++checks;
+                if (!problem.valid(y)) {
+                    if (blockers && go <= 4.0 * h) {  // what it runs into near where it is
+                        const auto pose = tree_.forward(m.statesAt(y));
+                        for (const auto& [pa, pb] : m.tested)
+                            if (checker_.collide(pa, pose[size_t(pa)], pb, pose[size_t(pb)]))
+                                for (int other : {pa, pb})
+                                    if (!unit[size_t(other)] &&
+                                        std::find(blockers->begin(), blockers->end(), other) == blockers->end())
+                                        blockers->push_back(other);
+                    }
+                    return -1.0;
+                }
+            }
+            return -1.0;
+        };
+        // Of the 26 ways (the faces, edges and corners of a cube), the shortest clear one.
+        auto bestWay = [&](const JointState& x, Vec3& direction) {
+            double best = std::numeric_limits<double>::infinity();
+            for (int dx = -1; dx <= 1; ++dx)
+                for (int dy = -1; dy <= 1; ++dy)
+                    for (int dz = -1; dz <= 1; ++dz) {
+                        if (!dx && !dy && !dz) continue;
+                        const Vec3 d = glm::normalize(Vec3(dx, dy, dz));
+                        const double g = clearAlong(x, d);
+                        if (g >= 0.0 && g < best) {
+                            best = g;
+                            direction = d;
+                        }
+                    }
+            return best;
+        };
+        // Where a ray from p along d leaves the ball (p itself when outside it).
+        auto leaveBall = [&](const Vec3& p, const Vec3& d) {
+            const Vec3 r = p - ballCentre;
+            const double b2 = glm::dot(r, d), c = glm::dot(r, r) - ballRadius * ballRadius;
+            if (c >= 0.0) return 0.0;
+            return -b2 + std::sqrt(b2 * b2 - c);
+        };
+        auto fail = [&](const char* why) {
+            if (o_.log)
+                o_.log("plan: " + gm.name + (move.split ? " (part " + std::to_string(q) + " alone)" : "") + ": not detached: " + why);
+        };
+        // The unit's material stays within unitRadius of its own centre, whatever its turn.
+        auto centreAt = [&](const JointState& x) { return pw.apply(tree_.relative(q, x).apply(centreOwn)); };
+        // A lead: states from which a straight way may be clear, each reached from the first
+        // along the ones before it, checked (the start and an approximate plan's states up to
+        // the one nearest the goal; the goal and those of a plan from the goal back).
+        auto leadOf = [&](const JointPlan& p, const JointState& from) {
+            std::vector<JointState> lead{from};
+            if (p.status == PlanStatus::Approximate && p.path.size() > 2)
+                lead.insert(lead.end(), p.path.begin() + 1, p.path.end() - 1);
+            return lead;
+        };
+        // The first state of a lead with a clear straight way, the lead up to it, the way.
+        auto wayFrom = [&](const std::vector<JointState>& lead, std::vector<JointState>& upTo, Vec3& direction) {
+            for (size_t k = 0; k < lead.size(); ++k) {
+                const double go = clearOfOthers(lead[k]) ? 0.0 : bestWay(lead[k], direction);
+                if (!std::isfinite(go)) continue;
+                if (go == 0.0) direction = glm::normalize(centreAt(lead[k]) - ballCentre + Vec3(0.0, 0.0, 1e-9));
+                upTo.assign(lead.begin(), lead.begin() + std::ptrdiff_t(k) + 1);
+                return go;
+            }
+            return std::numeric_limits<double>::infinity();
+        };
+        // From x turned about the joint (the 26 axes, every 10 degrees up to 90, each turn
+        // checked in steps that move no point more than a voxel): the first turned state with
+        // a clear straight way, the lead [x, it], the way.
+        auto turnedWay = [&](const JointState& x, std::vector<JointState>& upTo, Vec3& direction) {
+            const double pi = std::acos(-1.0), stop = 10.0 * pi / 180.0;
+            const double turnStep = std::max(1e-4, 0.5 * problem.checkRotation);
+            struct Axis {
+                Vec3 axis;
+                double reached = 0.0;
+                bool blocked = false;
+            };
+            std::vector<Axis> axes;
+            for (int dx = -1; dx <= 1; ++dx)
+                for (int dy = -1; dy <= 1; ++dy)
+                    for (int dz = -1; dz <= 1; ++dz)
+                        if (dx || dy || dz) axes.push_back({toParent * glm::normalize(Vec3(dx, dy, dz))});
+            auto turned = [&](const Vec3& axis, double angle) {
+                JointState y = x;
+                y.rotation = glm::normalize(glm::angleAxis(angle, axis) * x.rotation);
+                return y;
+            };
+            for (int k = 1; k <= 9; ++k)
+                for (Axis& ax : axes) {
+                    if (ax.blocked) continue;
+                    for (double t = ax.reached + turnStep; t < k * stop + 0.5 * turnStep && !ax.blocked; t += turnStep) {
+                        ++checks;
+                        if (!problem.valid(turned(ax.axis, std::min(t, k * stop)))) ax.blocked = true;
+                    }
+                    if (ax.blocked) continue;
+                    ax.reached = k * stop;
+                    const JointState y = turned(ax.axis, ax.reached);
+                    const double go = clearOfOthers(y) ? 0.0 : bestWay(y, direction);
+                    if (!std::isfinite(go)) continue;
+                    if (go == 0.0) direction = glm::normalize(centreAt(y) - ballCentre + Vec3(0.0, 0.0, 1e-9));
+                    upTo = {x, y};
+                    return go;
+                }
+            return std::numeric_limits<double>::infinity();
+        };
+        // A plan from x to the state of its turn and rod whose centre is just outside the
+        // ball, straight away from the ball's centre (the joint's slide as wide as it takes):
+        // the lead, clear at its end, for a part that neither a straight way nor a turn frees.
+        auto plannedWay = [&](const JointState& x, std::vector<JointState>& upTo, Vec3& direction, uint64_t salt) {
+            Vec3 away = centreAt(x) - ballCentre;
+            away = glm::length(away) > 1e-9 ? glm::normalize(away) : Vec3(0.0, 0.0, 1.0);
+            JointProblem p = problem;
+            p.start = x;
+            p.goal = centredAt(x, ballCentre + (ballRadius + 2.0 * h) * away);
+            p.maxSlide = std::max(glm::length(p.goal.slide), glm::length(x.slide)) + o_.maxSlide * o_.ds;
+            PlannerOptions po = o_.planner;
+            po.seed = (o_.planner.seed * 1000003ull + uint64_t(q)) * 31337ull + salt;
+            const JointPlan r = o_.planJointWith ? o_.planJointWith(p, po) : planJoint(p, po);
+            plan.iterations += r.iterations;
+            checks += r.checks;
+            if (r.status != PlanStatus::Solved) return std::numeric_limits<double>::infinity();
+            upTo = r.path;
+            direction = away;
+            return 0.0;
+        };
+        Vec3 out(0.0), in(0.0);
+        std::vector<JointState> leadOut, leadIn;
+        double goOut = wayFrom({problem.start}, leadOut, out);
+        if (!std::isfinite(goOut)) goOut = turnedWay(problem.start, leadOut, out);
+        if (!std::isfinite(goOut)) goOut = wayFrom(leadOf(plan, problem.start), leadOut, out);
+        if (!std::isfinite(goOut)) goOut = plannedWay(problem.start, leadOut, out, 1);
+        if (!std::isfinite(goOut)) return fail("no way out is clear");
+        double goIn = wayFrom({problem.goal}, leadIn, in);
+        if (!std::isfinite(goIn)) goIn = turnedWay(problem.goal, leadIn, in);
+        if (!std::isfinite(goIn)) goIn = plannedWay(problem.goal, leadIn, in, 2);
+        if (!std::isfinite(goIn)) return fail("no way into its goal is clear");
+        std::reverse(leadIn.begin(), leadIn.end());
+        // The way: out to clear, on out of the ball, round it, into the goal's line, in.
+        const JointState& offOut = leadOut.back();
+        const JointState& offIn = leadIn.front();
+        std::vector<JointState> path = leadOut;
+        const JointState outClear = shifted(offOut, goOut * out);
+        const Vec3 a = centreAt(offOut) + goOut * out;
+        const Vec3 aFar = a + leaveBall(a, out) * out;
+        const JointState outFar = shifted(outClear, (glm::length(aFar - a)) * out);
+        const JointState inClear = shifted(offIn, goIn * in);
+        const Vec3 b = centreAt(offIn) + goIn * in;
+        const Vec3 bFar = b + leaveBall(b, in) * in;
+        const JointState inFar = shifted(inClear, glm::length(bFar - b) * in);
+        if (goOut > 0.0) path.push_back(outClear);
+        path.push_back(outFar);
+        // Round the ball: the direction from its centre turned from aFar's to bFar's (by way
+        // of a perpendicular when they are opposite), the distance from it and the part's
+        // turn and rod interpolated, in steps of at most 5 degrees of either.
+        const Vec3 ra = aFar - ballCentre, rb = bFar - ballCentre;
+        const double la = glm::length(ra), lb = glm::length(rb);
+        std::vector<Vec3> dirs{ra / la};
+        if (glm::dot(ra, rb) / (la * lb) < -0.9) {
+            Vec3 side = glm::cross(ra / la, Vec3(0.0, 0.0, 1.0));
+            if (glm::length(side) < 0.1) side = glm::cross(ra / la, Vec3(1.0, 0.0, 0.0));
+            dirs.push_back(glm::normalize(side));
+        }
+        dirs.push_back(rb / lb);
+        const double pi = std::acos(-1.0), stepAngle = 5.0 * pi / 180.0;
+        double arc = 0.0;
+        for (size_t k = 0; k + 1 < dirs.size(); ++k) arc += std::acos(std::clamp(glm::dot(dirs[k], dirs[k + 1]), -1.0, 1.0));
+        const double turn = angleBetween(outFar.rotation, inFar.rotation);
+        const int n = std::max(2, int(std::ceil(std::max(arc, turn) / stepAngle)));
+        for (int i = 1; i < n; ++i) {
+            const double u = double(i) / n;
+            // Along the chain of directions, by angle.
+            double want = u * arc, acc = 0.0;
+            Vec3 d = dirs.back();
+            for (size_t k = 0; k + 1 < dirs.size(); ++k) {
+                const double seg = std::acos(std::clamp(glm::dot(dirs[k], dirs[k + 1]), -1.0, 1.0));
+                if (want <= acc + seg || k + 2 == dirs.size()) {
+                    const double f = seg > 1e-12 ? std::clamp((want - acc) / seg, 0.0, 1.0) : 1.0;
+                    const double sa = std::sin((1.0 - f) * seg), sb = std::sin(f * seg), ss = std::sin(seg);
+                    d = ss > 1e-9 ? glm::normalize(sa / ss * dirs[k] + sb / ss * dirs[k + 1]) : dirs[k + 1];
+                    break;
+                }
+                acc += seg;
+            }
+            JointState x = interpolate(outFar, inFar, u);
+            path.push_back(centredAt(x, ballCentre + (la + u * (lb - la)) * d));
+        }
+        path.push_back(inFar);
+        if (goIn > 0.0) path.push_back(inClear);
+        path.insert(path.end(), leadIn.begin(), leadIn.end());
+        // Every state of the way checked, then the baked move as the check samples it.
+        for (const JointState& x : path) {
+            ++checks;
+            if (!problem.valid(x)) return fail("a state round the others collides");
+        }
+        auto poseOf = [&](const JointState& x) { return tree_.forward(m.statesAt(x)); };
+        const std::vector<RigidTransform> startPose = tree_.forward(m.statesAt(problem.start));
+        Baked way;
+        bool clear = false;
+        for (double dense : {1.0, 2.0, 4.0}) {
+            way = bake(path, problem.goal, o_, o_.fps * dense, poseOf);
+            if ((clear = !bakedMoveCollides(way, startPose, tree_, m.tested, checker_))) break;
+        }
+        if (!clear) return fail("its baked keyframes collide");
+        plan.status = PlanStatus::Solved;
+        plan.path = path;
+        plan.checks += checks;
+        plan.seconds += std::chrono::duration<double>(clock::now() - t0).count();
+        baked = std::move(way);
+        gm.detached = true;
+        if (o_.log) {
+            std::ostringstream line;
+            line << std::fixed << std::setprecision(2) << "plan: " << gm.name << (move.split ? " (part " + std::to_string(q) + " alone)" : "")
+                 << ": detached, out " << goOut / o_.ds << " Ds along (" << out.x << ", " << out.y << ", " << out.z << "), in "
+                 << goIn / o_.ds << " Ds along (" << -in.x << ", " << -in.y << ", " << -in.z << ")";
+            o_.log(line.str());
+        }
     }
 
     // An unsolved move while others wait goes after them, once; a group's that still fails

@@ -77,6 +77,7 @@ AnimateOptions animateOptionsFor(const PreparedScene& ps, uint64_t seed) {
     ao.planner.maxIterations = p.maxExpansions;
     ao.attempts = p.attempts;
     ao.maxSlide = p.maxSlide;
+    ao.detach = p.detach;
     ao.ds = ps.prepared.ds;
     ao.voxelSize = ps.source.solid.lattice.h;
     ao.sagittalNormal = ps.prepared.plane.normal;
@@ -365,8 +366,8 @@ public:
                 return cancelled();
             tries_.push_back(tryOf(c, false));
             // With unlocking, a design that can be put together ranks above every locked one.
-            const bool assembles = !unlocking() || c.quality.lockedGroups.empty();
-            const bool bestAssembles = have && (!unlocking() || best.quality.lockedGroups.empty());
+            const bool assembles = !unlocking() || c.quality.assemblable();
+            const bool bestAssembles = have && (!unlocking() || best.quality.assemblable());
             if (!have || (assembles && !bestAssembles) || (assembles == bestAssembles && c.score > best.score)) {
                 best = std::move(c);
                 keptTry_ = tries_.size() - 1;
@@ -378,7 +379,7 @@ public:
             // A locked first design gets one planning attempt when a redesign can follow: more
             // attempts did not free one where it was measured (docs/design.md decision 19).
             const bool lockedFirst =
-                unlocking() && !best.quality.lockedGroups.empty() && ps_.scene.planning.redesigns > 0;
+                unlocking() && !best.quality.assemblable() && ps_.scene.planning.redesigns > 0;
             if (!plan(best, keptTry_, lockedFirst)) return cancelled();
             // Only a design that cannot be animated is made again. A one-level design whose own
             // transformed pose collides is kept as it is, as animate() keeps it: a new seed
@@ -394,7 +395,7 @@ public:
             // placement whose transformed pose collides planned again: the next variant follows.
             const bool placed = ps_.scene.refine == RefinePreset::Place && ps_.hasTarget();
             uint64_t variant = best.variant;
-            bool lastLocked = unlocking() && !best.quality.lockedGroups.empty();
+            bool lastLocked = unlocking() && !best.quality.assemblable();
             bool lastOverlaps = !best.endPose.collisionFree();
             int skips = 0;
             for (int k = 1; k <= ps_.scene.planning.redesigns && !best.animation.check.collisionFree &&
@@ -405,7 +406,7 @@ public:
                 Candidate c;
                 if (!design(seed, variant, c)) return cancelled();
                 tries_.push_back(tryOf(c, true));
-                while (unlocking() && !c.quality.lockedGroups.empty()) {
+                while (unlocking() && !c.quality.assemblable()) {
                     log("redesign " + std::to_string(k) + ": variant " + std::to_string(variant) + " is locked, not planned");
                     if (skips >= ps_.scene.unlockTries || !timeLeft()) break;
                     ++skips;
@@ -415,7 +416,7 @@ public:
                     if (!design(seed, variant, c, &annealed)) return cancelled();
                     tries_.push_back(tryOf(c, true));
                 }
-                lastLocked = unlocking() && !c.quality.lockedGroups.empty();
+                lastLocked = unlocking() && !c.quality.assemblable();
                 if (lastLocked) continue;
                 extract(c);
                 if (!plan(c, tries_.size() - 1)) return cancelled();
@@ -603,6 +604,7 @@ private:
             ao.attempts = 1;
             log("plan: the design is locked, one attempt before redesigning");
         }
+        for (const Solid& part : c.checkParts.solids) ao.partBoxes.push_back(part.bounds);
         ao.planner.cancelled = o_.cancelled;
         ao.log = o_.log;
         if (o_.planJointWith) ao.planJointWith = o_.planJointWith;

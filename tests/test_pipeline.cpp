@@ -27,6 +27,9 @@ PreparedScene carAt40(int redesigns, int unlockTries = 0, double targetScale = 1
     sc.unlockTries = unlockTries;
     sc.target.scale = targetScale;
     sc.placementVariant = variant;
+    // The planners these tests stand in make designs fail to animate on purpose; a part that
+    // comes off its joint would rescue them (detaching is tested in test_plan).
+    sc.planning.detach = false;
     PrepareSceneOptions po;
     po.fidelity = false;
     return prepareScene(sc, po);

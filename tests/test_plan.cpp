@@ -437,3 +437,262 @@ TEST(Animate, MirrorPartnersEndAtTheirOwnTransforms) {
             EXPECT_LT(glm::length(end[p].apply(x) - T[p].apply(x)), 1e-6 * h) << "part " << p;
         }
 }
+
+// A cube in a deep cup whose goal is in another cup: its joint turns it about its own centre
+// and slides it straight through both cups' walls, and no free slide is allowed, so no joint
+// plan solves the move. Detached, it comes off upwards, goes round the base and comes down
+// into the other cup; an independent checker finds the whole animation free. Without
+// detaching the move stays unsolved and collides.
+TEST(Animate, APartNoJointPlanMovesComesOffAndGoesRound) {
+    std::vector<TriangleMesh> meshes(2);
+    TriangleMesh& cups = meshes[0];
+    cups = shapes::box(Vec3(-1.0, -0.1, -0.3), Vec3(1.0, 0.0, 0.3));  // the floor
+    for (double cx : {-0.6, 0.6}) {                                   // two cups, walls 0.5 high
+        cups.append(shapes::box(Vec3(cx - 0.2, 0.0, -0.3), Vec3(cx - 0.15, 0.5, 0.3)));
+        cups.append(shapes::box(Vec3(cx + 0.15, 0.0, -0.3), Vec3(cx + 0.2, 0.5, 0.3)));
+        cups.append(shapes::box(Vec3(cx - 0.15, 0.0, -0.3), Vec3(cx + 0.15, 0.5, -0.25)));
+        cups.append(shapes::box(Vec3(cx - 0.15, 0.0, 0.25), Vec3(cx + 0.15, 0.5, 0.3)));
+    }
+    meshes[1] = shapes::box(Vec3(-0.7, 0.03, -0.1), Vec3(-0.5, 0.23, 0.1));
+    TriangleMesh all = meshes[0];
+    all.append(meshes[1]);
+    VoxelizeOptions vo;
+    vo.resolution = 64;
+    const Solid solid = voxelize(all, vo).solid;
+    const CheckSolids parts = voxelizeParts(meshes, solid.lattice, false, {"cups", "cube"});
+    ASSERT_TRUE(parts.thin.empty());
+    // For level 1's costs only.
+    Labeling labels;
+    labelVoronoi(solid, {{Vec3(-1, -0.05, 0), Vec3(1, -0.05, 0)}, {Vec3(-0.6, 0.13, 0), Vec3(-0.6, 0.13, 0)}}, labels);
+
+    Skeleton sk;
+    auto joint = [&](const char* name, Vec3 p) {
+        sk.joints.push_back({name, p, Symmetry::Central, -1});
+        return int(sk.joints.size()) - 1;
+    };
+    const int r = joint("root", Vec3(-1, -0.05, 0)), e = joint("end", Vec3(1, -0.05, 0));
+    const int pc = joint("cube_pivot", Vec3(-0.6, 0.13, 0)), tc = joint("cube_tip", Vec3(-0.6, 0.2, 0));
+    sk.root = r;
+    sk.bones = {{"base", r, e, false}, {"to_cube", r, pc, true}, {"cube", pc, tc, false}};
+    RigidTransform across;
+    across.translation = Vec3(1.2, 0, 0);
+    const KinematicTree tree = buildKinematics(sk, {0, 2}, {RigidTransform{}, across});
+    ASSERT_EQ(tree.groups.size(), 2u);
+    const auto checker = makeCheckChecker(parts.solids);
+    EXPECT_TRUE(collidingPairs(*checker, tree.pose(0)).empty());
+    EXPECT_TRUE(collidingPairs(*checker, tree.pose(~0ull)).empty());
+
+    const auto embree = makeEmbreeChecker(meshes);
+    std::vector<Vec3> pivots;
+    for (const auto& p : tree.parts) pivots.push_back(p.pivot);
+    const std::vector<RigidTransform> end = tree.pose(~0ull);
+    AnimateOptions o;
+    o.ds = 2.2;
+    o.voxelSize = solid.lattice.h;
+    o.attempts = 1;
+    o.maxSlide = 0.0;
+    o.planner.maxIterations = 300;
+    for (const Solid& p : parts.solids) o.partBoxes.push_back(p.bounds);
+    for (uint64_t seed = 1; seed <= 3; ++seed) {
+        SCOPED_TRACE(seed);
+        o.planner.seed = seed;
+        o.detach = true;
+        const Animation a = animate(tree, *checker, solid, labels, o);
+        size_t detached = 0;
+        for (const auto& g : a.groups) {
+            EXPECT_EQ(g.status, PlanStatus::Solved) << g.name;
+            detached += g.detached;
+        }
+        EXPECT_EQ(detached, 1u);
+        EXPECT_EQ(a.check.collisions, 0u);
+        for (size_t p = 0; p < end.size(); ++p)
+            EXPECT_LT(glm::length(a.poses.back()[p].translation - end[p].translation), 1e-9) << p;
+        // It went over the walls: the cube's lowest point rose above them.
+        double highest = -1e9;
+        for (const auto& pose : a.poses) highest = std::max(highest, pose[1].apply(Vec3(-0.6, 0.03, 0)).y);
+        EXPECT_GT(highest, 0.5);
+        std::vector<std::pair<double, double>> windows;
+        for (const auto& g : a.groups) windows.push_back({g.start, g.end});
+        const CheckResult independent = checkAnimation(a.times, a.poses, pivots, windows, *embree);
+        EXPECT_EQ(independent.collisions, 0u);
+        for (const auto& [t, pr] : independent.first) ADD_FAILURE() << "at " << t << ": parts " << pr.first << " and " << pr.second;
+
+        o.detach = false;
+        const Animation b = animate(tree, *checker, solid, labels, o);
+        size_t unsolved = 0;
+        for (const auto& g : b.groups) {
+            unsolved += g.status != PlanStatus::Solved;
+            EXPECT_FALSE(g.detached);
+        }
+        EXPECT_EQ(unsolved, 1u);
+        EXPECT_GT(b.check.collisions, 0u);
+    }
+}
+
+// Two cubes in deep cups, each one's goal in the other's cup, a block between the cups: each
+// waits for the other, and no state of a cube's joint is free to park it in (its rod runs
+// through the cups and the block), so one cube is parked off the model, detached, while the
+// other crosses, then comes back to its goal. An independent checker finds it all free.
+TEST(Animate, CubesThatSwapCupsParkOneOffTheModel) {
+    std::vector<TriangleMesh> meshes(3);
+    TriangleMesh& cups = meshes[0];
+    cups = shapes::box(Vec3(-1.0, -0.1, -0.3), Vec3(1.0, 0.0, 0.3));
+    cups.append(shapes::box(Vec3(-0.35, 0.0, -0.3), Vec3(0.35, 0.5, 0.3)));  // the block between
+    for (double cx : {-0.6, 0.6}) {
+        cups.append(shapes::box(Vec3(cx - 0.2, 0.0, -0.3), Vec3(cx - 0.15, 0.5, 0.3)));
+        cups.append(shapes::box(Vec3(cx + 0.15, 0.0, -0.3), Vec3(cx + 0.2, 0.5, 0.3)));
+        cups.append(shapes::box(Vec3(cx - 0.15, 0.0, -0.3), Vec3(cx + 0.15, 0.5, -0.25)));
+        cups.append(shapes::box(Vec3(cx - 0.15, 0.0, 0.25), Vec3(cx + 0.15, 0.5, 0.3)));
+    }
+    meshes[1] = shapes::box(Vec3(-0.7, 0.03, -0.1), Vec3(-0.5, 0.23, 0.1));
+    meshes[2] = shapes::box(Vec3(0.5, 0.03, -0.1), Vec3(0.7, 0.23, 0.1));
+    TriangleMesh all = meshes[0];
+    all.append(meshes[1]);
+    all.append(meshes[2]);
+    VoxelizeOptions vo;
+    vo.resolution = 64;
+    const Solid solid = voxelize(all, vo).solid;
+    const CheckSolids parts = voxelizeParts(meshes, solid.lattice, false, {"cups", "a", "b"});
+    ASSERT_TRUE(parts.thin.empty());
+    Labeling labels;  // for level 1's costs only
+    labelVoronoi(solid,
+                 {{Vec3(-1, -0.05, 0), Vec3(1, -0.05, 0)}, {Vec3(-0.6, 0.13, 0), Vec3(-0.6, 0.13, 0)},
+                  {Vec3(0.6, 0.13, 0), Vec3(0.6, 0.13, 0)}},
+                 labels);
+
+    Skeleton sk;
+    auto joint = [&](const char* name, Vec3 p) {
+        sk.joints.push_back({name, p, Symmetry::Central, -1});
+        return int(sk.joints.size()) - 1;
+    };
+    const int r = joint("root", Vec3(-1, -0.05, 0)), e = joint("end", Vec3(1, -0.05, 0));
+    const int pa = joint("a_pivot", Vec3(-0.6, 0.13, 0)), ta = joint("a_tip", Vec3(-0.6, 0.2, 0));
+    const int pb = joint("b_pivot", Vec3(0.6, 0.13, 0)), tb = joint("b_tip", Vec3(0.6, 0.2, 0));
+    sk.root = r;
+    sk.bones = {{"base", r, e, false}, {"to_a", r, pa, true}, {"a", pa, ta, false}, {"to_b", r, pb, true}, {"b", pb, tb, false}};
+    RigidTransform toB, toA;
+    toB.translation = Vec3(1.2, 0, 0);
+    toA.translation = Vec3(-1.2, 0, 0);
+    const KinematicTree tree = buildKinematics(sk, {0, 2, 4}, {RigidTransform{}, toB, toA});
+    ASSERT_EQ(tree.groups.size(), 3u);
+    const auto checker = makeCheckChecker(parts.solids);
+    EXPECT_TRUE(collidingPairs(*checker, tree.pose(0)).empty());
+    EXPECT_TRUE(collidingPairs(*checker, tree.pose(~0ull)).empty());
+    EXPECT_FALSE(collidingPairs(*checker, tree.pose(1ull << tree.parts[1].group)).empty());
+
+    const auto embree = makeEmbreeChecker(meshes);
+    std::vector<Vec3> pivots;
+    for (const auto& p : tree.parts) pivots.push_back(p.pivot);
+    const std::vector<RigidTransform> end = tree.pose(~0ull);
+    AnimateOptions o;
+    o.ds = 2.2;
+    o.voxelSize = solid.lattice.h;
+    o.attempts = 1;
+    o.maxSlide = 0.0;
+    o.planner.maxIterations = 300;
+    for (const Solid& p : parts.solids) o.partBoxes.push_back(p.bounds);
+    for (uint64_t seed = 1; seed <= 3; ++seed) {
+        SCOPED_TRACE(seed);
+        o.planner.seed = seed;
+        const Animation a = animate(tree, *checker, solid, labels, o);
+        size_t offModel = 0;
+        for (const auto& g : a.groups) {
+            EXPECT_EQ(g.status, PlanStatus::Solved) << g.name;
+            offModel += g.parked && g.detached;
+        }
+        EXPECT_EQ(offModel, 1u);
+        EXPECT_EQ(a.check.collisions, 0u);
+        for (size_t p = 0; p < end.size(); ++p)
+            EXPECT_LT(glm::length(a.poses.back()[p].translation - end[p].translation), 1e-9) << p;
+        std::vector<std::pair<double, double>> windows;
+        for (const auto& g : a.groups) windows.push_back({g.start, g.end});
+        const CheckResult independent = checkAnimation(a.times, a.poses, pivots, windows, *embree);
+        EXPECT_EQ(independent.collisions, 0u);
+        for (const auto& [t, pr] : independent.first) ADD_FAILURE() << "at " << t << ": parts " << pr.first << " and " << pr.second;
+    }
+}
+
+// A cube under a lid (an upturned box on the floor, a part of its own that stays where it is):
+// no way takes the cube out while the lid is there, so the lid is taken off the model,
+// detached, the cube moves on its joint, and the lid comes back. An independent checker finds
+// it all free.
+TEST(Animate, APartShutInIsFreedByTakingTheLidOff) {
+    std::vector<TriangleMesh> meshes(3);
+    meshes[0] = shapes::box(Vec3(-1.0, -0.1, -0.3), Vec3(1.0, 0.0, 0.3));
+    TriangleMesh& lid = meshes[1];
+    lid = shapes::box(Vec3(-0.6, 0.35, -0.2), Vec3(-0.2, 0.4, 0.2));  // the walls overlap the top, no face shared
+    lid.append(shapes::box(Vec3(-0.6, 0.02, -0.2), Vec3(-0.55, 0.37, 0.2)));
+    lid.append(shapes::box(Vec3(-0.25, 0.02, -0.2), Vec3(-0.2, 0.37, 0.2)));
+    lid.append(shapes::box(Vec3(-0.57, 0.02, -0.2), Vec3(-0.23, 0.37, -0.15)));
+    lid.append(shapes::box(Vec3(-0.57, 0.02, 0.15), Vec3(-0.23, 0.37, 0.2)));
+    meshes[2] = shapes::box(Vec3(-0.5, 0.03, -0.1), Vec3(-0.3, 0.23, 0.1));
+    TriangleMesh all = meshes[0];
+    all.append(meshes[1]);
+    all.append(meshes[2]);
+    VoxelizeOptions vo;
+    vo.resolution = 64;
+    const Solid solid = voxelize(all, vo).solid;
+    const CheckSolids parts = voxelizeParts(meshes, solid.lattice, false, {"floor", "lid", "cube"});
+    ASSERT_TRUE(parts.thin.empty());
+    Labeling labels;  // for level 1's costs only
+    labelVoronoi(solid,
+                 {{Vec3(-1, -0.05, 0), Vec3(1, -0.05, 0)}, {Vec3(-0.4, 0.37, 0), Vec3(-0.4, 0.37, 0)},
+                  {Vec3(-0.4, 0.13, 0), Vec3(-0.4, 0.13, 0)}},
+                 labels);
+    Skeleton sk;
+    auto joint = [&](const char* name, Vec3 p) {
+        sk.joints.push_back({name, p, Symmetry::Central, -1});
+        return int(sk.joints.size()) - 1;
+    };
+    const int r = joint("root", Vec3(-1, -0.05, 0)), e = joint("end", Vec3(1, -0.05, 0));
+    const int pl = joint("lid_pivot", Vec3(-0.4, 0.37, 0)), tl = joint("lid_tip", Vec3(-0.4, 0.39, 0));
+    const int pc = joint("cube_pivot", Vec3(-0.4, 0.13, 0)), tc = joint("cube_tip", Vec3(-0.4, 0.2, 0));
+    sk.root = r;
+    sk.bones = {{"base", r, e, false}, {"to_lid", r, pl, true}, {"lid", pl, tl, false}, {"to_cube", r, pc, true}, {"cube", pc, tc, false}};
+    RigidTransform across;
+    across.translation = Vec3(1.0, 0, 0);
+    const KinematicTree tree = buildKinematics(sk, {0, 2, 4}, {RigidTransform{}, RigidTransform{}, across});
+    ASSERT_EQ(tree.groups.size(), 3u);
+    const auto checker = makeCheckChecker(parts.solids);
+    EXPECT_TRUE(collidingPairs(*checker, tree.pose(0)).empty());
+    EXPECT_TRUE(collidingPairs(*checker, tree.pose(~0ull)).empty());
+
+    // The independent test: the voxel probes, peeled by a layer (an upturned box's faces
+    // confuse the mesh checker's ray parity).
+    const auto probes = makeVoxelChecker(parts.solids, 1);
+    std::vector<Vec3> pivots;
+    for (const auto& p : tree.parts) pivots.push_back(p.pivot);
+    const std::vector<RigidTransform> end = tree.pose(~0ull);
+    AnimateOptions o;
+    o.ds = 2.2;
+    o.voxelSize = solid.lattice.h;
+    o.attempts = 1;
+    o.planner.maxIterations = 300;
+    for (const Solid& p : parts.solids) o.partBoxes.push_back(p.bounds);
+    for (uint64_t seed = 1; seed <= 3; ++seed) {
+        SCOPED_TRACE(seed);
+        o.planner.seed = seed;
+        o.detach = true;
+        const Animation a = animate(tree, *checker, solid, labels, o);
+        size_t lidOff = 0, cubeDetached = 0;
+        for (const auto& g : a.groups) {
+            EXPECT_EQ(g.status, PlanStatus::Solved) << g.name;
+            lidOff += g.part == 1 && g.parked && g.detached;
+            cubeDetached += g.part == 2 && g.detached;
+        }
+        EXPECT_EQ(lidOff, 1u);
+        EXPECT_EQ(cubeDetached, 0u);  // the cube moves on its joint once the lid is off
+        EXPECT_EQ(a.check.collisions, 0u);
+        for (size_t p = 0; p < end.size(); ++p)
+            EXPECT_LT(glm::length(a.poses.back()[p].translation - end[p].translation), 1e-9) << p;
+        std::vector<std::pair<double, double>> windows;
+        for (const auto& g : a.groups) windows.push_back({g.start, g.end});
+        const CheckResult independent = checkAnimation(a.times, a.poses, pivots, windows, *probes);
+        EXPECT_EQ(independent.collisions, 0u);
+        for (const auto& [t, pr] : independent.first) ADD_FAILURE() << "at " << t << ": parts " << pr.first << " and " << pr.second;
+
+        o.detach = false;
+        const Animation b = animate(tree, *checker, solid, labels, o);
+        EXPECT_GT(b.check.collisions, 0u);
+    }
+}

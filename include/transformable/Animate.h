@@ -30,6 +30,20 @@
 // group's move of several parts is not slid: one that the rod does not solve is put off or
 // split into its parts at once (above), and each part's move may slide (the parts of a
 // mirror pair mostly run into each other where they move together).
+// Detaching (docs/design.md decision 20): a part's move that is still unsolved when nothing
+// more waits for it (not put off, not split), and whose baked keyframes collide, is made as a
+// toy designer makes a "partsformed" piece, when AnimateOptions::detach is set and the parts'
+// boxes are known. The part, with the parts it carries, comes off its joint along the
+// shortest straight way that takes its boxes clear of every other part's box (each step
+// checked; from where it is, after a checked turn about its joint, from the states its plan
+// reached, or by a plan with a slide as wide as it takes), goes on along that line out of
+// the ball around the other parts, round that ball to where the same kind of way into its
+// goal begins, and in along it. Once the boxes are clear a straight line keeps them clear,
+// and outside the ball nothing can be hit; the baked move is checked as any other. A part
+// that no way takes out (shut in by its neighbours) is planned again once one of the parts
+// its ways run into has been taken off the model that way, up to three times; that part
+// comes back to its goal right after. Two moves that block each other with no free parking
+// state park one part off the model. GroupMotion::detached marks every such move.
 // Attempts: the whole level 2 is planned again with another planner seed, up to
 // AnimateOptions::attempts times, while the check (checkAnimation with `checker`) finds
 // colliding samples; the first attempt it finds none in is kept, else the one with the
@@ -66,6 +80,8 @@ struct AnimateOptions {
     PlannerOptions planner{1, 1000, 0.0, 0.1, 200, {}};
     int attempts = 4;              // whole level-2 plans at most, each with its own seed, until the check finds no collision
     double maxSlide = 0.3;         // widest free slide of a joint, as a fraction of ds, for a move the rod alone does not solve (0: none; passes: internal::slideSchedule)
+    bool detach = true;            // a part whose joint's every plan fails comes off its joint instead (GroupMotion::detached; needs partBoxes)
+    std::vector<Box3> partBoxes;   // each part's box in the source pose, where the checker finds its material (empty: no part detaches)
     // The level-2 planner of one joint problem; empty: planJoint (RRT-Blossom). Benchmarks put
     // another planner here to compare them on the same problems with the same checker.
     std::function<JointPlan(const JointProblem&, const PlannerOptions&)> planJointWith;
@@ -96,6 +112,7 @@ struct GroupMotion {
     int replans = 0;                   // solved paths planned again: their keyframes collided between checked states
     bool slid = false;                 // the rod alone did not solve it, so it was planned again with the free slide
     bool parked = false;               // a move out of the way: its part goes on to its goal in a later move
+    bool detached = false;             // its joint's plans failed, so the part (with what it carries) came off its joint (header: detaching)
 };
 
 // One whole level-2 plan of animate(): its planner seed and what the check found in it.

@@ -138,7 +138,7 @@ struct RunOptions {
     std::function<bool()> cancelled;               // polled by the planner; true cancels
     std::function<void(const std::string&)> log;   // one line per stage for the CLI's stderr (none: silent)
     std::function<JointPlan(const JointProblem&, const PlannerOptions&)> planJointWith;  // the joint planner (empty: planJoint)
-    std::function<std::vector<std::string>(uint64_t variant)> lockedGroupsWith;  // a design's locked groups by its variant, none locked at rest (empty: disassembleGroups, and disassembleParts for lockedAtRest)
+    std::function<std::vector<std::string>(uint64_t variant)> lockedGroupsWith;  // a design's locked groups by its variant, none locked at rest (empty: disassembleGroups and disassembleParts)
 };
 
 // One design tried: by --restarts (scored before planning), or again after planning failed.
@@ -183,8 +183,8 @@ constexpr double kEndPoseOverlapGoal = 0.005;
 // A design's score for --restarts: the mean of its front and side silhouette IoU less twice
 // its end-pose overlap; without a target model, minus the overlap; less 1 when the overlap
 // exceeds kEndPoseOverlapGoal, so that such a design ranks below every design within it.
-// Higher is better. (A locked group, DesignQuality::lockedGroups, does not count: the lock is
-// a sign, not a proof, that planning will fail; see runDesign. Nor does lockedAtRest.)
+// Higher is better. (A lock, DesignQuality::lockedGroups or lockedAtRest, does not count: the
+// lock is a sign, not a proof, that planning will fail; see runDesign.)
 double designScore(const DesignQuality& quality, bool hasTarget);
 
 // The seed of redesign k (1, 2, ...) after a run from `seed`: mixed, so that it is no other
@@ -192,16 +192,16 @@ double designScore(const DesignQuality& quality, bool hasTarget);
 uint64_t redesignSeed(uint64_t seed, int k);
 
 // The pipeline after prepareScene: `options.restarts` designs (segment, refine, measure), the
-// best-scoring kept (with unlocking, see below, the best of those with no locked group, if
-// any has none); then with planning its animation (Animate.h, with the scene's planning
+// best-scoring kept (with unlocking, see below, the best of those that are assemblable, if
+// any is); then with planning its animation (Animate.h, with the scene's planning
 // attempts). While that animation is not collision-free, the design's own transformed pose
 // is (it penetrates nowhere deeper than the kerf; a design that overlaps there is kept as it
 // is, unless it was placed, refine "place", for a target model) and the scene's
 // planning.redesigns are not used up, a design is made again from redesignSeed and planned
 // (after a placement whose transformed pose collides, by the next placement variant); the first collision-free one is kept, else the
 // one with the fewest colliding samples (the first on ties). With refine "place" and the
-// scene's unlock_tries > 0, a redesign whose design has a locked joint group
-// (DesignQuality::lockedGroups) is not planned: the next placement variant is designed in its
+// scene's unlock_tries > 0, a redesign whose design is not assemblable (a joint group locked
+// in the transformed pose or a part locked at rest, DesignQuality::assemblable) is not planned: the next placement variant is designed in its
 // place, up to unlock_tries times in the run, and a locked first design is planned with one
 // attempt rather than the scene's planning.attempts (docs/design.md decision 19). Cancelled by the callbacks:
 // status Cancelled, the rest of the result unset.

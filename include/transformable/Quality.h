@@ -45,9 +45,10 @@ struct DesignQuality {
     // Parts that no straight way and no turn about their joint take out of the source pose,
     // one at a time, with the base part in place (Disassemble.h, disassembleParts): the
     // planner's moves start there, so such a part cannot begin its way (two arms whose cut
-    // interlocks). Set by the pipeline, as lockedGroups; reported, not acted on (measured:
-    // skipping such designs made the sized car's run worse, docs/design.md decision 19).
+    // interlocks). Set by the pipeline, as lockedGroups.
     std::vector<std::string> lockedAtRest;
+    // Neither: the design can be taken apart at rest and put together in its transformed pose.
+    bool assemblable() const { return lockedGroups.empty() && lockedAtRest.empty(); }
 };
 
 struct QualityInput {

@@ -43,6 +43,7 @@ struct PlanningSettings {
     int attempts = 4;                // whole plans at most, each with its own seed, until the check finds no collision
     int redesigns = 2;               // then, while no plan is collision-free, designs made again from another seed, at most
     double maxSlide = 0.3;           // widest free slide of a joint, as a fraction of Ds, for moves the rod alone does not solve (0: none; 0.1 first)
+    bool detach = true;              // a part whose every joint plan fails comes off its joint and goes round the model (AnimateOptions::detach)
 };
 
 struct TargetSettings {

@@ -66,6 +66,11 @@ void addSegmentOptions(CLI::App* c, SegmentArgs& sargs) {
                   "with run: while no planning attempt is collision-free, design again from another seed this many "
                   "times at most (report.json designs; default: the scene's planning.redesigns)")
         ->check(CLI::Range(0, 100));
+    c->add_option("--detach", sargs.detach,
+                  "with run: on lets a part whose every joint plan fails come off its joint, go round the model and "
+                  "come back on at its goal (report.json planning.detached); off keeps every part on its joint "
+                  "(default: the scene's planning.detach)")
+        ->check(CLI::IsMember({"on", "off"}));
     c->add_option("--placement-variant", sargs.placementVariant,
                   "with refine place: 0 places each part by its best-scoring map, K > 0 a near-best variant; "
                   "restarts and redesigns try the next ones (default: the scene's placement_variant)")

@@ -365,15 +365,19 @@ json planningJson(const tf::PreparedScene& ps, const tf::RunResult& d) {
                             {"replans", gm.replans},
                             {"slide", gm.slid},
                             {"parked", gm.parked},
+                            {"detached", gm.detached},
                             {"allowed_contacts", allowed}});
     }
-    json deferred = json::array(), split = json::array();
+    json deferred = json::array(), split = json::array(), detached = json::array();
+    for (const auto& gm : anim.groups)
+        if (gm.detached) detached.push_back(names[size_t(gm.part >= 0 ? gm.part : tree.groups[size_t(gm.group)].parts.front())]);
     for (int g : anim.deferred) deferred.push_back(tree.groups[size_t(g)].name);
     for (int g : anim.split) split.push_back(tree.groups[size_t(g)].name);
     json planning = {{"groups", tree.groups.size()},
                      {"order", order},
                      {"deferred", deferred},
                      {"split", split},
+                     {"detached", detached},
                      {"tree_nodes", anim.level1.nodes},
                      {"tree_edges", anim.level1.edges},
                      {"level1_cost", anim.level1.pathCost},
@@ -435,7 +439,7 @@ json qualityJson(const tf::DesignQuality& q) {
             {"largest_part_fraction", q.largestPartFraction},
             {"components_per_part", q.maxComponents},
             {"components", q.componentsPerPart},
-            {"assemblable", q.lockedGroups.empty()},
+            {"assemblable", q.assemblable()},
             {"locked_groups", q.lockedGroups},
             {"locked_at_rest", q.lockedAtRest},
             {"self_collision_fraction", q.endPoseOverlapFraction * q.partsVolumeFraction}};

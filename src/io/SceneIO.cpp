@@ -151,7 +151,7 @@ void readAnnealing(const JsonObject& top, Scene& s) {
 void readPlanning(const JsonObject& top, Scene& s) {
     if (!top.has("planning")) return;
     const JsonObject p = top.object("planning");
-    p.allowOnly({"eps_rotation_deg", "eps_length", "fps", "max_expansions", "attempts", "redesigns", "max_slide"});
+    p.allowOnly({"eps_rotation_deg", "eps_length", "fps", "max_expansions", "attempts", "redesigns", "max_slide", "detach"});
     s.planning.epsRotationDeg = p.number("eps_rotation_deg", s.planning.epsRotationDeg);
     positive(p, "eps_rotation_deg", s.planning.epsRotationDeg, 180.0);
     s.planning.epsLength = p.number("eps_length", s.planning.epsLength);
@@ -164,6 +164,7 @@ void readPlanning(const JsonObject& top, Scene& s) {
     s.planning.maxSlide = p.number("max_slide", s.planning.maxSlide);
     if (!(s.planning.maxSlide >= 0.0 && s.planning.maxSlide <= 1.0))
         p.fail(p.keyPath("max_slide"), "must be at least 0 and at most 1");
+    s.planning.detach = p.boolean("detach", s.planning.detach);
 }
 
 }  // namespace
@@ -235,7 +236,8 @@ json sceneToJson(const Scene& s) {
                      {"max_expansions", s.planning.maxExpansions},
                      {"attempts", s.planning.attempts},
                      {"redesigns", s.planning.redesigns},
-                     {"max_slide", s.planning.maxSlide}};
+                     {"max_slide", s.planning.maxSlide},
+                     {"detach", s.planning.detach}};
     return j;
 }
 
