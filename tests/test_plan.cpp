@@ -40,6 +40,71 @@ Segmented segmentScene(const std::string& name) {
     return s;
 }
 
+// The animation checked by an independent checker, every pair at every sample: each colliding
+// sample is reported as a failure.
+void expectFreeBy(const Animation& a, const KinematicTree& tree, const CollisionChecker& independent) {
+    std::vector<Vec3> pivots;
+    for (const auto& p : tree.parts) pivots.push_back(p.pivot);
+    std::vector<std::pair<double, double>> windows;
+    for (const auto& g : a.groups) windows.push_back({g.start, g.end});
+    const CheckResult c = checkAnimation(a.times, a.poses, pivots, windows, independent);
+    EXPECT_EQ(c.collisions, 0u);
+    for (const auto& [t, pr] : c.first) ADD_FAILURE() << "at " << t << ": parts " << pr.first << " and " << pr.second;
+}
+
+// A skeleton of a base bone from `root` to `end` and, per part after it, a virtual bone from
+// the root to its pivot and a real one from the pivot to its tip.
+Skeleton baseAndParts(const Vec3& root, const Vec3& end, const std::vector<std::pair<Vec3, Vec3>>& pivotsAndTips) {
+    Skeleton sk;
+    auto joint = [&](const std::string& name, Vec3 p) {
+        sk.joints.push_back({name, p, Symmetry::Central, -1});
+        return int(sk.joints.size()) - 1;
+    };
+    const int r = joint("root", root), e = joint("end", end);
+    sk.root = r;
+    sk.bones.push_back({"base", r, e, false});
+    for (size_t k = 0; k < pivotsAndTips.size(); ++k) {
+        const std::string n = "p" + std::to_string(k + 1);
+        const int pv = joint(n + "_pivot", pivotsAndTips[k].first), tp = joint(n + "_tip", pivotsAndTips[k].second);
+        sk.bones.push_back({"to_" + n, r, pv, true});
+        sk.bones.push_back({n, pv, tp, false});
+    }
+    return sk;
+}
+
+// The detaching tests' small scenes: the meshes voxelized together at 64 (the planner's
+// lattice), each part voxelized on its own as the check does, and a Voronoi labeling of
+// `sites`, for level 1's costs only.
+struct BoxScene {
+    Solid solid;
+    CheckSolids parts;
+    Labeling labels;
+};
+BoxScene boxScene(const std::vector<TriangleMesh>& meshes, const std::vector<std::string>& names,
+                  const std::vector<Site>& sites) {
+    TriangleMesh all;
+    for (const TriangleMesh& m : meshes) all.append(m);
+    VoxelizeOptions vo;
+    vo.resolution = 64;
+    BoxScene b;
+    b.solid = voxelize(all, vo).solid;
+    b.parts = voxelizeParts(meshes, b.solid.lattice, false, names);
+    labelVoronoi(b.solid, sites, b.labels);
+    return b;
+}
+
+// The options of the detaching tests' small scenes (2.2 across): one attempt, a small
+// budget, and the parts' boxes, which detaching needs.
+AnimateOptions detachOptions(const Solid& solid, const CheckSolids& parts) {
+    AnimateOptions o;
+    o.ds = 2.2;
+    o.voxelSize = solid.lattice.h;
+    o.attempts = 1;
+    o.planner.maxIterations = 300;
+    for (const Solid& p : parts.solids) o.partBoxes.push_back(p.bounds);
+    return o;
+}
+
 double bruteForce(int n, const std::vector<double>& cost, std::vector<int>& best) {
     std::vector<int> perm(static_cast<size_t>(n));
     std::iota(perm.begin(), perm.end(), 0);
@@ -367,8 +432,6 @@ TEST(Animate, CubesThatSwapPlacesParkOneOutOfTheWay) {
     const Vec3 shrink(1.5 * solid.lattice.h);
     const auto embree = makeEmbreeChecker({shapes::box(base0 + shrink, base1 - shrink), shapes::box(a0 + shrink, a1 - shrink),
                                            shapes::box(b0 + shrink, b1 - shrink)});
-    std::vector<Vec3> pivots;
-    for (const auto& p : tree.parts) pivots.push_back(p.pivot);
     const std::vector<RigidTransform> end = tree.pose(~0ull);
     for (uint64_t seed = 1; seed <= 5; ++seed) {
         SCOPED_TRACE(seed);
@@ -391,11 +454,7 @@ TEST(Animate, CubesThatSwapPlacesParkOneOutOfTheWay) {
         EXPECT_EQ(a.check.collisions, 0u);
         for (size_t p = 0; p < end.size(); ++p)
             EXPECT_LT(glm::length(a.poses.back()[p].translation - end[p].translation), 1e-9) << p;
-        std::vector<std::pair<double, double>> windows;
-        for (const auto& g : a.groups) windows.push_back({g.start, g.end});
-        const CheckResult independent = checkAnimation(a.times, a.poses, pivots, windows, *embree);
-        EXPECT_EQ(independent.collisions, 0u);
-        for (const auto& [t, pr] : independent.first) ADD_FAILURE() << "at " << t << ": parts " << pr.first << " and " << pr.second;
+        expectFreeBy(a, tree, *embree);
     }
 }
 
@@ -454,26 +513,14 @@ TEST(Animate, APartNoJointPlanMovesComesOffAndGoesRound) {
         cups.append(shapes::box(Vec3(cx - 0.15, 0.0, 0.25), Vec3(cx + 0.15, 0.5, 0.3)));
     }
     meshes[1] = shapes::box(Vec3(-0.7, 0.03, -0.1), Vec3(-0.5, 0.23, 0.1));
-    TriangleMesh all = meshes[0];
-    all.append(meshes[1]);
-    VoxelizeOptions vo;
-    vo.resolution = 64;
-    const Solid solid = voxelize(all, vo).solid;
-    const CheckSolids parts = voxelizeParts(meshes, solid.lattice, false, {"cups", "cube"});
-    ASSERT_TRUE(parts.thin.empty());
-    // For level 1's costs only.
-    Labeling labels;
-    labelVoronoi(solid, {{Vec3(-1, -0.05, 0), Vec3(1, -0.05, 0)}, {Vec3(-0.6, 0.13, 0), Vec3(-0.6, 0.13, 0)}}, labels);
+    const BoxScene scene = boxScene(meshes, {"cups", "cube"},
+                                    {{Vec3(-1, -0.05, 0), Vec3(1, -0.05, 0)}, {Vec3(-0.6, 0.13, 0), Vec3(-0.6, 0.13, 0)}});
+    ASSERT_TRUE(scene.parts.thin.empty());
+    const Solid& solid = scene.solid;
+    const CheckSolids& parts = scene.parts;
+    const Labeling& labels = scene.labels;
 
-    Skeleton sk;
-    auto joint = [&](const char* name, Vec3 p) {
-        sk.joints.push_back({name, p, Symmetry::Central, -1});
-        return int(sk.joints.size()) - 1;
-    };
-    const int r = joint("root", Vec3(-1, -0.05, 0)), e = joint("end", Vec3(1, -0.05, 0));
-    const int pc = joint("cube_pivot", Vec3(-0.6, 0.13, 0)), tc = joint("cube_tip", Vec3(-0.6, 0.2, 0));
-    sk.root = r;
-    sk.bones = {{"base", r, e, false}, {"to_cube", r, pc, true}, {"cube", pc, tc, false}};
+    const Skeleton sk = baseAndParts(Vec3(-1, -0.05, 0), Vec3(1, -0.05, 0), {{Vec3(-0.6, 0.13, 0), Vec3(-0.6, 0.2, 0)}});
     RigidTransform across;
     across.translation = Vec3(1.2, 0, 0);
     const KinematicTree tree = buildKinematics(sk, {0, 2}, {RigidTransform{}, across});
@@ -483,16 +530,9 @@ TEST(Animate, APartNoJointPlanMovesComesOffAndGoesRound) {
     EXPECT_TRUE(collidingPairs(*checker, tree.pose(~0ull)).empty());
 
     const auto embree = makeEmbreeChecker(meshes);
-    std::vector<Vec3> pivots;
-    for (const auto& p : tree.parts) pivots.push_back(p.pivot);
     const std::vector<RigidTransform> end = tree.pose(~0ull);
-    AnimateOptions o;
-    o.ds = 2.2;
-    o.voxelSize = solid.lattice.h;
-    o.attempts = 1;
+    AnimateOptions o = detachOptions(solid, parts);
     o.maxSlide = 0.0;
-    o.planner.maxIterations = 300;
-    for (const Solid& p : parts.solids) o.partBoxes.push_back(p.bounds);
     for (uint64_t seed = 1; seed <= 3; ++seed) {
         SCOPED_TRACE(seed);
         o.planner.seed = seed;
@@ -511,11 +551,7 @@ TEST(Animate, APartNoJointPlanMovesComesOffAndGoesRound) {
         double highest = -1e9;
         for (const auto& pose : a.poses) highest = std::max(highest, pose[1].apply(Vec3(-0.6, 0.03, 0)).y);
         EXPECT_GT(highest, 0.5);
-        std::vector<std::pair<double, double>> windows;
-        for (const auto& g : a.groups) windows.push_back({g.start, g.end});
-        const CheckResult independent = checkAnimation(a.times, a.poses, pivots, windows, *embree);
-        EXPECT_EQ(independent.collisions, 0u);
-        for (const auto& [t, pr] : independent.first) ADD_FAILURE() << "at " << t << ": parts " << pr.first << " and " << pr.second;
+        expectFreeBy(a, tree, *embree);
 
         o.detach = false;
         const Animation b = animate(tree, *checker, solid, labels, o);
@@ -546,30 +582,15 @@ TEST(Animate, CubesThatSwapCupsParkOneOffTheModel) {
     }
     meshes[1] = shapes::box(Vec3(-0.7, 0.03, -0.1), Vec3(-0.5, 0.23, 0.1));
     meshes[2] = shapes::box(Vec3(0.5, 0.03, -0.1), Vec3(0.7, 0.23, 0.1));
-    TriangleMesh all = meshes[0];
-    all.append(meshes[1]);
-    all.append(meshes[2]);
-    VoxelizeOptions vo;
-    vo.resolution = 64;
-    const Solid solid = voxelize(all, vo).solid;
-    const CheckSolids parts = voxelizeParts(meshes, solid.lattice, false, {"cups", "a", "b"});
-    ASSERT_TRUE(parts.thin.empty());
-    Labeling labels;  // for level 1's costs only
-    labelVoronoi(solid,
-                 {{Vec3(-1, -0.05, 0), Vec3(1, -0.05, 0)}, {Vec3(-0.6, 0.13, 0), Vec3(-0.6, 0.13, 0)},
-                  {Vec3(0.6, 0.13, 0), Vec3(0.6, 0.13, 0)}},
-                 labels);
+    const BoxScene scene = boxScene(meshes, {"cups", "a", "b"},
+                                    {{Vec3(-1, -0.05, 0), Vec3(1, -0.05, 0)}, {Vec3(-0.6, 0.13, 0), Vec3(-0.6, 0.13, 0)}, {Vec3(0.6, 0.13, 0), Vec3(0.6, 0.13, 0)}});
+    ASSERT_TRUE(scene.parts.thin.empty());
+    const Solid& solid = scene.solid;
+    const CheckSolids& parts = scene.parts;
+    const Labeling& labels = scene.labels;
 
-    Skeleton sk;
-    auto joint = [&](const char* name, Vec3 p) {
-        sk.joints.push_back({name, p, Symmetry::Central, -1});
-        return int(sk.joints.size()) - 1;
-    };
-    const int r = joint("root", Vec3(-1, -0.05, 0)), e = joint("end", Vec3(1, -0.05, 0));
-    const int pa = joint("a_pivot", Vec3(-0.6, 0.13, 0)), ta = joint("a_tip", Vec3(-0.6, 0.2, 0));
-    const int pb = joint("b_pivot", Vec3(0.6, 0.13, 0)), tb = joint("b_tip", Vec3(0.6, 0.2, 0));
-    sk.root = r;
-    sk.bones = {{"base", r, e, false}, {"to_a", r, pa, true}, {"a", pa, ta, false}, {"to_b", r, pb, true}, {"b", pb, tb, false}};
+    const Skeleton sk = baseAndParts(Vec3(-1, -0.05, 0), Vec3(1, -0.05, 0),
+                                     {{Vec3(-0.6, 0.13, 0), Vec3(-0.6, 0.2, 0)}, {Vec3(0.6, 0.13, 0), Vec3(0.6, 0.2, 0)}});
     RigidTransform toB, toA;
     toB.translation = Vec3(1.2, 0, 0);
     toA.translation = Vec3(-1.2, 0, 0);
@@ -581,16 +602,9 @@ TEST(Animate, CubesThatSwapCupsParkOneOffTheModel) {
     EXPECT_FALSE(collidingPairs(*checker, tree.pose(1ull << tree.parts[1].group)).empty());
 
     const auto embree = makeEmbreeChecker(meshes);
-    std::vector<Vec3> pivots;
-    for (const auto& p : tree.parts) pivots.push_back(p.pivot);
     const std::vector<RigidTransform> end = tree.pose(~0ull);
-    AnimateOptions o;
-    o.ds = 2.2;
-    o.voxelSize = solid.lattice.h;
-    o.attempts = 1;
+    AnimateOptions o = detachOptions(solid, parts);
     o.maxSlide = 0.0;
-    o.planner.maxIterations = 300;
-    for (const Solid& p : parts.solids) o.partBoxes.push_back(p.bounds);
     for (uint64_t seed = 1; seed <= 3; ++seed) {
         SCOPED_TRACE(seed);
         o.planner.seed = seed;
@@ -604,11 +618,7 @@ TEST(Animate, CubesThatSwapCupsParkOneOffTheModel) {
         EXPECT_EQ(a.check.collisions, 0u);
         for (size_t p = 0; p < end.size(); ++p)
             EXPECT_LT(glm::length(a.poses.back()[p].translation - end[p].translation), 1e-9) << p;
-        std::vector<std::pair<double, double>> windows;
-        for (const auto& g : a.groups) windows.push_back({g.start, g.end});
-        const CheckResult independent = checkAnimation(a.times, a.poses, pivots, windows, *embree);
-        EXPECT_EQ(independent.collisions, 0u);
-        for (const auto& [t, pr] : independent.first) ADD_FAILURE() << "at " << t << ": parts " << pr.first << " and " << pr.second;
+        expectFreeBy(a, tree, *embree);
     }
 }
 
@@ -626,29 +636,14 @@ TEST(Animate, APartShutInIsFreedByTakingTheLidOff) {
     lid.append(shapes::box(Vec3(-0.57, 0.02, -0.2), Vec3(-0.23, 0.37, -0.15)));
     lid.append(shapes::box(Vec3(-0.57, 0.02, 0.15), Vec3(-0.23, 0.37, 0.2)));
     meshes[2] = shapes::box(Vec3(-0.5, 0.03, -0.1), Vec3(-0.3, 0.23, 0.1));
-    TriangleMesh all = meshes[0];
-    all.append(meshes[1]);
-    all.append(meshes[2]);
-    VoxelizeOptions vo;
-    vo.resolution = 64;
-    const Solid solid = voxelize(all, vo).solid;
-    const CheckSolids parts = voxelizeParts(meshes, solid.lattice, false, {"floor", "lid", "cube"});
-    ASSERT_TRUE(parts.thin.empty());
-    Labeling labels;  // for level 1's costs only
-    labelVoronoi(solid,
-                 {{Vec3(-1, -0.05, 0), Vec3(1, -0.05, 0)}, {Vec3(-0.4, 0.37, 0), Vec3(-0.4, 0.37, 0)},
-                  {Vec3(-0.4, 0.13, 0), Vec3(-0.4, 0.13, 0)}},
-                 labels);
-    Skeleton sk;
-    auto joint = [&](const char* name, Vec3 p) {
-        sk.joints.push_back({name, p, Symmetry::Central, -1});
-        return int(sk.joints.size()) - 1;
-    };
-    const int r = joint("root", Vec3(-1, -0.05, 0)), e = joint("end", Vec3(1, -0.05, 0));
-    const int pl = joint("lid_pivot", Vec3(-0.4, 0.37, 0)), tl = joint("lid_tip", Vec3(-0.4, 0.39, 0));
-    const int pc = joint("cube_pivot", Vec3(-0.4, 0.13, 0)), tc = joint("cube_tip", Vec3(-0.4, 0.2, 0));
-    sk.root = r;
-    sk.bones = {{"base", r, e, false}, {"to_lid", r, pl, true}, {"lid", pl, tl, false}, {"to_cube", r, pc, true}, {"cube", pc, tc, false}};
+    const BoxScene scene = boxScene(meshes, {"floor", "lid", "cube"},
+                                    {{Vec3(-1, -0.05, 0), Vec3(1, -0.05, 0)}, {Vec3(-0.4, 0.37, 0), Vec3(-0.4, 0.37, 0)}, {Vec3(-0.4, 0.13, 0), Vec3(-0.4, 0.13, 0)}});
+    ASSERT_TRUE(scene.parts.thin.empty());
+    const Solid& solid = scene.solid;
+    const CheckSolids& parts = scene.parts;
+    const Labeling& labels = scene.labels;
+    const Skeleton sk = baseAndParts(Vec3(-1, -0.05, 0), Vec3(1, -0.05, 0),
+                                     {{Vec3(-0.4, 0.37, 0), Vec3(-0.4, 0.39, 0)}, {Vec3(-0.4, 0.13, 0), Vec3(-0.4, 0.2, 0)}});
     RigidTransform across;
     across.translation = Vec3(1.0, 0, 0);
     const KinematicTree tree = buildKinematics(sk, {0, 2, 4}, {RigidTransform{}, RigidTransform{}, across});
@@ -660,15 +655,8 @@ TEST(Animate, APartShutInIsFreedByTakingTheLidOff) {
     // The independent test: the voxel probes, peeled by a layer (an upturned box's faces
     // confuse the mesh checker's ray parity).
     const auto probes = makeVoxelChecker(parts.solids, 1);
-    std::vector<Vec3> pivots;
-    for (const auto& p : tree.parts) pivots.push_back(p.pivot);
     const std::vector<RigidTransform> end = tree.pose(~0ull);
-    AnimateOptions o;
-    o.ds = 2.2;
-    o.voxelSize = solid.lattice.h;
-    o.attempts = 1;
-    o.planner.maxIterations = 300;
-    for (const Solid& p : parts.solids) o.partBoxes.push_back(p.bounds);
+    AnimateOptions o = detachOptions(solid, parts);
     for (uint64_t seed = 1; seed <= 3; ++seed) {
         SCOPED_TRACE(seed);
         o.planner.seed = seed;
@@ -685,11 +673,7 @@ TEST(Animate, APartShutInIsFreedByTakingTheLidOff) {
         EXPECT_EQ(a.check.collisions, 0u);
         for (size_t p = 0; p < end.size(); ++p)
             EXPECT_LT(glm::length(a.poses.back()[p].translation - end[p].translation), 1e-9) << p;
-        std::vector<std::pair<double, double>> windows;
-        for (const auto& g : a.groups) windows.push_back({g.start, g.end});
-        const CheckResult independent = checkAnimation(a.times, a.poses, pivots, windows, *probes);
-        EXPECT_EQ(independent.collisions, 0u);
-        for (const auto& [t, pr] : independent.first) ADD_FAILURE() << "at " << t << ": parts " << pr.first << " and " << pr.second;
+        expectFreeBy(a, tree, *probes);
 
         o.detach = false;
         const Animation b = animate(tree, *checker, solid, labels, o);
