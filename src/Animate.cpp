@@ -163,7 +163,7 @@ public:
             GroupMotion gm = motionOf(move);
             Baked baked;
             JointPlan plan = planMove(move, m, gm, baked, anim);
-            if (move.offModel) detach(move, m, gm, plan, baked);
+            if (move.offModel && !anim.timeLimitReached) detach(move, m, gm, plan, baked);
             if (o_.log) {
                 std::ostringstream line;
                 line << "plan: " << gm.name << (move.split ? " (part " + std::to_string(move.members.front()) + " alone)" : "")
@@ -173,7 +173,8 @@ public:
                 o_.log(line.str());
             }
             if (rescheduled(move, plan, anim)) continue;
-            if (!move.offModel && plan.status != PlanStatus::Solved && plan.status != PlanStatus::Timeout) {
+            if (!move.offModel && !anim.timeLimitReached && plan.status != PlanStatus::Solved &&
+                plan.status != PlanStatus::Timeout) {
                 std::vector<int> blockers;
                 detach(move, m, gm, plan, baked, &blockers);
                 if (!gm.detached && move.cleared < kClears && clearsTheWay(move, blockers, anim)) continue;
@@ -379,9 +380,9 @@ private:
 
     // A part that no way takes out of where it is (shut in by its neighbours, as a forearm
     // in a pocket of the thigh) is tried again once one of the parts its ways run into is out
-    // of its way, up to kClears times: the first such part that a detached way takes off the model goes there
-    // now (recorded), then the move is planned again, then that part comes back to its goal,
-    // no longer moving with its group. True when it was so.
+    // of its way, up to kClears times: the first such part that a detached way takes off the
+    // model goes there now (recorded), then the move is planned again, then that part comes
+    // back to its goal, no longer moving with its group. True when it was so.
     bool clearsTheWay(const Move& move, const std::vector<int>& blockers, Animation& anim) {
         const int q = move.members.front();
         for (int b : blockers) {
@@ -417,8 +418,8 @@ private:
     }
 
     // Part q's state off the model: its turn and rod where it is, slid straight away from the
-    // centre of every part's box at rest and at its goal until the ball around them all, a
-    // third of Ds wider (the joints' free slides), leaves room for it.
+    // centre of every part's box (where it is, at rest and at its goal) until the ball around
+    // them all, wider by the joints' widest free slide, leaves room for it.
     JointState offModelState(int q) const {
         const int parent = tree_.parts[size_t(q)].parent;
         const std::vector<RigidTransform> now = tree_.forward(current_), end = tree_.pose(~0ull), rest = tree_.pose(0);
