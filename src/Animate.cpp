@@ -172,6 +172,13 @@ public:
                      << (gm.slid ? ", with the free slide" : "");
                 o_.log(line.str());
             }
+            if (move.offModel && move.park && !gm.detached) {
+                // No detached way off the model: the part stays where it is, and its move home
+                // becomes one on its joint, after the move it made way for.
+                for (Move& later : queue_)
+                    if (later.offModel && !later.park && later.members == move.members) later.offModel = false;
+                continue;
+            }
             if (rescheduled(move, plan, anim)) continue;
             if (!move.offModel && !anim.timeLimitReached && plan.status != PlanStatus::Solved &&
                 plan.status != PlanStatus::Timeout) {

@@ -43,7 +43,9 @@
 // that no way takes out (shut in by its neighbours) is planned again once one of the parts
 // its ways run into has been taken off the model that way, up to three times; that part
 // comes back to its goal right after. Two moves that block each other with no free parking
-// state park one part off the model. GroupMotion::detached marks every such move.
+// state park one part off the model (when no detached way takes it there, it stays, and its
+// move home is planned on its joint after the other move). GroupMotion::detached marks every
+// such move.
 // Attempts: the whole level 2 is planned again with another planner seed, up to
 // AnimateOptions::attempts times, while the check (checkAnimation with `checker`) finds
 // colliding samples; the first attempt it finds none in is kept, else the one with the
