@@ -35,6 +35,21 @@ constexpr int kReplans = 3;  // plans again of a solved move that collides betwe
 constexpr int kParkCandidates = 512;  // draws for a parking state (Animator::parks)
 constexpr int kClears = 3;  // parts parked off the model, one after another, to free one part's way out (Animator::clearsTheWay)
 
+// The 26 unit directions of a cube's faces, edges and corners, x outermost: the straight ways
+// and the turning axes that detaching tries, in this order (the first of equals is taken).
+// (Disassemble.cpp lists the same directions z outermost.)
+const std::vector<Vec3>& cubeWays() {
+    static const std::vector<Vec3> ways = [] {
+        std::vector<Vec3> d;
+        for (int dx = -1; dx <= 1; ++dx)
+            for (int dy = -1; dy <= 1; ++dy)
+                for (int dz = -1; dz <= 1; ++dz)
+                    if (dx || dy || dz) d.push_back(glm::normalize(Vec3(dx, dy, dz)));
+        return d;
+    }();
+    return ways;
+}
+
 double angleBetween(const glm::dquat& a, const glm::dquat& b) {
     return 2.0 * std::acos(std::min(1.0, std::abs(glm::dot(a, b))));
 }
@@ -166,7 +181,7 @@ public:
             if (move.offModel && !anim.timeLimitReached) detach(move, m, gm, plan, baked);
             if (o_.log) {
                 std::ostringstream line;
-                line << "plan: " << gm.name << (move.split ? " (part " + std::to_string(move.members.front()) + " alone)" : "")
+                line << "plan: " << logName(move, gm)
                      << (move.park ? (move.offModel ? " off the model" : " out of the way") : "") << ": " << toString(plan.status) << ", " << plan.iterations
                      << " expansions, " << plan.checks << " checks, " << std::fixed << std::setprecision(1) << plan.seconds << " s"
                      << (gm.slid ? ", with the free slide" : "");
@@ -394,15 +409,21 @@ private:
         const int q = move.members.front();
         for (int b : blockers) {
             if (parked_[size_t(b)] || !canDetach(b) || carried_[size_t(b)][size_t(q)] || carried_[size_t(q)][size_t(b)]) continue;
-            Move out{tree_.parts[size_t(b)].group, {b}, true, true, {}, true, offModelState(b), true, 0};
+            Move out{};
+            out.group = tree_.parts[size_t(b)].group;
+            out.members = {b};
+            out.split = true;
+            out.waited = true;
+            out.park = true;
+            out.parkState = offModelState(b);
+            out.offModel = true;
             MoveSetup m = setUp(out);
             GroupMotion gm = motionOf(out);
             Baked baked;
             JointPlan plan = planMove(out, m, gm, baked, anim);
             detach(out, m, gm, plan, baked);
             if (!gm.detached) continue;
-            if (o_.log) o_.log("plan: " + gm.name + " (part " + std::to_string(b) + " alone): off the model, out of the way of part " +
-                               std::to_string(q) + ", detached");
+            if (o_.log) o_.log("plan: " + logName(out, gm) + ": off the model, out of the way of part " + std::to_string(q) + ", detached");
             record(gm, plan, m, baked, anim);
             parked_[size_t(b)] = 1;
             // It comes home on its own: out of every move still queued.
@@ -410,7 +431,9 @@ private:
                 it->members.erase(std::remove(it->members.begin(), it->members.end(), b), it->members.end());
                 it = it->members.empty() ? queue_.erase(it) : std::next(it);
             }
-            Move back{out.group, {b}, true, false, {}, false, {}, true, 0};
+            Move back = out;  // from there to its goal
+            back.waited = back.park = false;
+            back.parkState = {};
             Move again = move;
             ++again.cleared;
             queue_.push_front(back);
@@ -418,6 +441,11 @@ private:
             return true;
         }
         return false;
+    }
+
+    // A move's group as the log names it, with the part when it moves alone.
+    static std::string logName(const Move& move, const GroupMotion& gm) {
+        return gm.name + (move.split ? " (part " + std::to_string(move.members.front()) + " alone)" : "");
     }
 
     bool canDetach(int q) const {
@@ -562,15 +590,13 @@ private:
         if (move.members.size() != 1 || !canDetach(move.members.front())) return;
         if (o_.planner.cancelled && o_.planner.cancelled()) return;
         const int q = move.members.front();
-        const int parent = tree_.parts[size_t(q)].parent;
-        if (parent < 0) return;  // the base carries every part: nothing to come off
+        const int parent = tree_.parts[size_t(q)].parent;  // there is one: canDetach
         const auto t0 = clock::now();
         const JointProblem& problem = m.problem;
+        const std::vector<RigidTransform> startPose = tree_.forward(m.statesAt(problem.start));
         // An unsolved plan whose baked keyframes are free where the check samples them is kept
         // on its joint (its last straight piece happens to be free).
-        if (!move.offModel &&
-            !bakedMoveCollides(baked, tree_.forward(m.statesAt(problem.start)), tree_, m.tested, checker_))
-            return;
+        if (!move.offModel && !bakedMoveCollides(baked, startPose, tree_, m.tested, checker_)) return;
         const std::vector<char>& unit = carried_[size_t(q)];
         const RigidTransform pw = tree_.forward(current_)[size_t(parent)];  // still during the move
         const double h = o_.voxelSize;
@@ -594,21 +620,16 @@ private:
                 all.extend(b.min);
                 all.extend(b.max);
             }
-        // The unit's centre and radius (about its centre, whatever its turn), in q's own frame.
-        auto unitBall = [&](const JointState& x, Vec3& centre, double& radius) {
-            const std::vector<Box3> b = boxesAt(x);
-            Box3 u;
-            for (size_t p = 0; p < nParts_; ++p)
-                if (unit[p] && !b[p].empty()) {
-                    u.extend(b[p].min);
-                    u.extend(b[p].max);
-                }
-            centre = u.centre();
-            radius = 0.5 * u.diagonal() + h;
-        };
-        Vec3 centreWorld;
-        double unitRadius = 0.0;
-        unitBall(problem.start, centreWorld, unitRadius);
+        // The unit's centre where it starts (world) and its radius about that centre, whatever
+        // its turn; centreOwn is the same point in q's own frame.
+        Box3 unitBox;
+        for (size_t p = 0; p < nParts_; ++p)
+            if (unit[p] && !still[p].empty()) {
+                unitBox.extend(still[p].min);
+                unitBox.extend(still[p].max);
+            }
+        const Vec3 centreWorld = unitBox.centre();
+        const double unitRadius = 0.5 * unitBox.diagonal() + h;
         const RigidTransform relStart = tree_.relative(q, problem.start);
         const Vec3 centreOwn = relStart.inverse().apply(pw.inverse().apply(centreWorld));
         const Vec3 ballCentre = all.empty() ? centreWorld : all.centre();
@@ -662,17 +683,13 @@ private:
         // Of the 26 ways (the faces, edges and corners of a cube), the shortest clear one.
         auto bestWay = [&](const JointState& x, Vec3& direction) {
             double best = std::numeric_limits<double>::infinity();
-            for (int dx = -1; dx <= 1; ++dx)
-                for (int dy = -1; dy <= 1; ++dy)
-                    for (int dz = -1; dz <= 1; ++dz) {
-                        if (!dx && !dy && !dz) continue;
-                        const Vec3 d = glm::normalize(Vec3(dx, dy, dz));
-                        const double g = clearAlong(x, d);
-                        if (g >= 0.0 && g < best) {
-                            best = g;
-                            direction = d;
-                        }
-                    }
+            for (const Vec3& d : cubeWays()) {
+                const double g = clearAlong(x, d);
+                if (g >= 0.0 && g < best) {
+                    best = g;
+                    direction = d;
+                }
+            }
             return best;
         };
         // Where a ray from p along d leaves the ball (p itself when outside it).
@@ -684,7 +701,7 @@ private:
         };
         auto fail = [&](const char* why) {
             if (o_.log)
-                o_.log("plan: " + gm.name + (move.split ? " (part " + std::to_string(q) + " alone)" : "") + ": not detached: " + why);
+                o_.log("plan: " + logName(move, gm) + ": not detached: " + why);
         };
         // The unit's material stays within unitRadius of its own centre, whatever its turn.
         auto centreAt = [&](const JointState& x) { return pw.apply(tree_.relative(q, x).apply(centreOwn)); };
@@ -697,12 +714,18 @@ private:
                 lead.insert(lead.end(), p.path.begin() + 1, p.path.end() - 1);
             return lead;
         };
+        // The way from x: 0 and straight away from the ball's centre when x is clear already,
+        // else bestWay's (infinite when none is clear).
+        auto wayAt = [&](const JointState& x, Vec3& direction) {
+            if (!clearOfOthers(x)) return bestWay(x, direction);
+            direction = glm::normalize(centreAt(x) - ballCentre + Vec3(0.0, 0.0, 1e-9));
+            return 0.0;
+        };
         // The first state of a lead with a clear straight way, the lead up to it, the way.
         auto wayFrom = [&](const std::vector<JointState>& lead, std::vector<JointState>& upTo, Vec3& direction) {
             for (size_t k = 0; k < lead.size(); ++k) {
-                const double go = clearOfOthers(lead[k]) ? 0.0 : bestWay(lead[k], direction);
+                const double go = wayAt(lead[k], direction);
                 if (!std::isfinite(go)) continue;
-                if (go == 0.0) direction = glm::normalize(centreAt(lead[k]) - ballCentre + Vec3(0.0, 0.0, 1e-9));
                 upTo.assign(lead.begin(), lead.begin() + std::ptrdiff_t(k) + 1);
                 return go;
             }
@@ -720,10 +743,7 @@ private:
                 bool blocked = false;
             };
             std::vector<Axis> axes;
-            for (int dx = -1; dx <= 1; ++dx)
-                for (int dy = -1; dy <= 1; ++dy)
-                    for (int dz = -1; dz <= 1; ++dz)
-                        if (dx || dy || dz) axes.push_back({toParent * glm::normalize(Vec3(dx, dy, dz))});
+            for (const Vec3& d : cubeWays()) axes.push_back({toParent * d});
             auto turned = [&](const Vec3& axis, double angle) {
                 JointState y = x;
                 y.rotation = glm::normalize(glm::angleAxis(angle, axis) * x.rotation);
@@ -739,9 +759,8 @@ private:
                     if (ax.blocked) continue;
                     ax.reached = k * stop;
                     const JointState y = turned(ax.axis, ax.reached);
-                    const double go = clearOfOthers(y) ? 0.0 : bestWay(y, direction);
+                    const double go = wayAt(y, direction);
                     if (!std::isfinite(go)) continue;
-                    if (go == 0.0) direction = glm::normalize(centreAt(y) - ballCentre + Vec3(0.0, 0.0, 1e-9));
                     upTo = {x, y};
                     return go;
                 }
@@ -837,7 +856,6 @@ private:
             if (!problem.valid(x)) return fail("a state round the others collides");
         }
         auto poseOf = [&](const JointState& x) { return tree_.forward(m.statesAt(x)); };
-        const std::vector<RigidTransform> startPose = tree_.forward(m.statesAt(problem.start));
         Baked way;
         bool clear = false;
         for (double dense : {1.0, 2.0, 4.0}) {
@@ -853,9 +871,8 @@ private:
         gm.detached = true;
         if (o_.log) {
             std::ostringstream line;
-            line << std::fixed << std::setprecision(2) << "plan: " << gm.name << (move.split ? " (part " + std::to_string(q) + " alone)" : "")
-                 << ": detached, out " << goOut / o_.ds << " Ds along (" << out.x << ", " << out.y << ", " << out.z << "), in "
-                 << goIn / o_.ds << " Ds along (" << -in.x << ", " << -in.y << ", " << -in.z << ")";
+            line << std::fixed << std::setprecision(2) << "plan: " << logName(move, gm) << ": detached, out " << goOut / o_.ds
+                 << " Ds along (" << out.x << ", " << out.y << ", " << out.z << "), in " << goIn / o_.ds << " Ds along (" << -in.x << ", " << -in.y << ", " << -in.z << ")";
             o_.log(line.str());
         }
     }

@@ -72,6 +72,20 @@ Skeleton baseAndParts(const Vec3& root, const Vec3& end, const std::vector<std::
     return sk;
 }
 
+// A floor 2 long with two cups on it, at x = -0.6 and 0.6, their walls 0.5 high, and with
+// `blockBetween` a block filling the floor between them.
+TriangleMesh floorAndCups(bool blockBetween) {
+    TriangleMesh cups = shapes::box(Vec3(-1.0, -0.1, -0.3), Vec3(1.0, 0.0, 0.3));
+    if (blockBetween) cups.append(shapes::box(Vec3(-0.35, 0.0, -0.3), Vec3(0.35, 0.5, 0.3)));
+    for (double cx : {-0.6, 0.6}) {
+        cups.append(shapes::box(Vec3(cx - 0.2, 0.0, -0.3), Vec3(cx - 0.15, 0.5, 0.3)));
+        cups.append(shapes::box(Vec3(cx + 0.15, 0.0, -0.3), Vec3(cx + 0.2, 0.5, 0.3)));
+        cups.append(shapes::box(Vec3(cx - 0.15, 0.0, -0.3), Vec3(cx + 0.15, 0.5, -0.25)));
+        cups.append(shapes::box(Vec3(cx - 0.15, 0.0, 0.25), Vec3(cx + 0.15, 0.5, 0.3)));
+    }
+    return cups;
+}
+
 // The detaching tests' small scenes: the meshes voxelized together at 64 (the planner's
 // lattice), each part voxelized on its own as the check does, and a Voronoi labeling of
 // `sites`, for level 1's costs only.
@@ -504,14 +518,7 @@ TEST(Animate, MirrorPartnersEndAtTheirOwnTransforms) {
 // detaching the move stays unsolved and collides.
 TEST(Animate, APartNoJointPlanMovesComesOffAndGoesRound) {
     std::vector<TriangleMesh> meshes(2);
-    TriangleMesh& cups = meshes[0];
-    cups = shapes::box(Vec3(-1.0, -0.1, -0.3), Vec3(1.0, 0.0, 0.3));  // the floor
-    for (double cx : {-0.6, 0.6}) {                                   // two cups, walls 0.5 high
-        cups.append(shapes::box(Vec3(cx - 0.2, 0.0, -0.3), Vec3(cx - 0.15, 0.5, 0.3)));
-        cups.append(shapes::box(Vec3(cx + 0.15, 0.0, -0.3), Vec3(cx + 0.2, 0.5, 0.3)));
-        cups.append(shapes::box(Vec3(cx - 0.15, 0.0, -0.3), Vec3(cx + 0.15, 0.5, -0.25)));
-        cups.append(shapes::box(Vec3(cx - 0.15, 0.0, 0.25), Vec3(cx + 0.15, 0.5, 0.3)));
-    }
+    meshes[0] = floorAndCups(false);
     meshes[1] = shapes::box(Vec3(-0.7, 0.03, -0.1), Vec3(-0.5, 0.23, 0.1));
     const BoxScene scene = boxScene(meshes, {"cups", "cube"},
                                     {{Vec3(-1, -0.05, 0), Vec3(1, -0.05, 0)}, {Vec3(-0.6, 0.13, 0), Vec3(-0.6, 0.13, 0)}});
@@ -571,15 +578,7 @@ TEST(Animate, APartNoJointPlanMovesComesOffAndGoesRound) {
 // other crosses, then comes back to its goal. An independent checker finds it all free.
 TEST(Animate, CubesThatSwapCupsParkOneOffTheModel) {
     std::vector<TriangleMesh> meshes(3);
-    TriangleMesh& cups = meshes[0];
-    cups = shapes::box(Vec3(-1.0, -0.1, -0.3), Vec3(1.0, 0.0, 0.3));
-    cups.append(shapes::box(Vec3(-0.35, 0.0, -0.3), Vec3(0.35, 0.5, 0.3)));  // the block between
-    for (double cx : {-0.6, 0.6}) {
-        cups.append(shapes::box(Vec3(cx - 0.2, 0.0, -0.3), Vec3(cx - 0.15, 0.5, 0.3)));
-        cups.append(shapes::box(Vec3(cx + 0.15, 0.0, -0.3), Vec3(cx + 0.2, 0.5, 0.3)));
-        cups.append(shapes::box(Vec3(cx - 0.15, 0.0, -0.3), Vec3(cx + 0.15, 0.5, -0.25)));
-        cups.append(shapes::box(Vec3(cx - 0.15, 0.0, 0.25), Vec3(cx + 0.15, 0.5, 0.3)));
-    }
+    meshes[0] = floorAndCups(true);
     meshes[1] = shapes::box(Vec3(-0.7, 0.03, -0.1), Vec3(-0.5, 0.23, 0.1));
     meshes[2] = shapes::box(Vec3(0.5, 0.03, -0.1), Vec3(0.7, 0.23, 0.1));
     const BoxScene scene = boxScene(meshes, {"cups", "a", "b"},
