@@ -497,6 +497,7 @@ private:
         for (int b : c.segmentation.bones) c.names.push_back(c.segmentation.skeleton.bones[size_t(b)].name);
         RefineOptions ro = refineOptionsFor(ps_.scene.refine, ps_.scene.hollowVoxels);
         ro.confineCost = ps_.scene.confineCost;
+        ro.clearKept = ro.clearKept && ps_.scene.clearKept;
         // The placement does not depend on the annealed skeleton: the variant is what makes a
         // restart or a redesign another placed design (docs/design.md decision 16).
         c.variant = variant;
@@ -506,7 +507,8 @@ private:
             std::ostringstream line;
             line << "refine: energy " << c.refined.energyStart << " -> " << c.refined.energyEnd << " in "
                  << c.refined.sweeps << " sweeps, " << c.refined.changed << " voxels changed, " << c.refined.leftOut
-                 << " left out, " << c.refined.seconds << " s";
+                 << " left out (" << c.refined.cleared << " of the kept surface, out of another part's way), "
+                 << c.refined.seconds << " s";
             log(line.str());
         }
         c.quality = measureDesign(qualityInputFor(ps_, c.refined));

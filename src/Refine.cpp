@@ -260,6 +260,7 @@ public:
             fitTransforms(false);
             settle(r);
         }
+        if (o_.clearKept) r.cleared = clearKept();
         overlapWeight_ = o_.overlapWeight;
         r.transforms = transforms_;
         r.energyEnd = energy();
@@ -287,6 +288,22 @@ private:
             if (settleSweep() == 0) break;
         }
         alone_ = false;
+    }
+
+    // What the settling and the separation leave inside another part is kept surface (or a
+    // voxel that holds its part together): a kept-surface voxel whose image shares its target
+    // voxel with another part's is left out, where its part stays in one piece. The source
+    // pose loses a pinhole of its shell for each; one voxel of a pair sharing a target voxel
+    // goes, the other stays (the lower index goes first, so the result is deterministic).
+    size_t clearKept() {
+        size_t cleared = 0;
+        for (size_t v = 0; v < s_.size(); ++v) {
+            if (fixed_[v] || label_[v] < 0 || others(v, size_t(label_[v])) == 0 || !removable(v)) continue;
+            release(v, -1);
+            assign(v, -1, kNone);
+            ++cleared;
+        }
+        return cleared;
     }
 
     // (a) per voxel and part, and the target voxel its image falls in.
@@ -1451,6 +1468,7 @@ RefineOptions refineOptionsFor(RefinePreset preset, double hollowVoxels) {
         o.hullCost = 0.2;
         o.settleSweeps = 10;
         o.separateRounds = 1;  // measured: the truck's thighs 1.5 voxels inside each other before (docs/results.md)
+        o.clearKept = true;
         o.symmetric = true;
         o.maxSweeps = 4;  // measured: fewer sweeps between the fits design as well or better (docs/results.md)
         // measured (docs/results.md, "Pixels"): the silhouettes of the three paper scenes

@@ -154,6 +154,7 @@ TEST(Pipeline, DesignsThatCannotBeAnimatedAreMadeAgain) {
     {
         PreparedScene ps = carAt40(1);
         ps.scene.confineCost = -1.0;  // unconfined, the car's parts at 40 cross (docs/results.md, "Confined")
+        ps.scene.clearKept = false;    // ... where clearing would leave the crossing voxels out
         RunOptions o;
         o.planJointWith = testutil::halfTurnDetour;
         const RunResult r = runDesign(ps, o);
@@ -342,9 +343,17 @@ TEST(Pipeline, ConfinedDesignsCanBeTakenApart) {
         }
         if (std::string(name) == "car-robot") {
             ps.scene.confineCost = -1.0;
+            ps.scene.clearKept = false;  // the crossing shells kept, as the settling leaves them
             const RunResult r = designOf(ps, 1, 0);
             EXPECT_GT(endPose(r).inseparablePairs, 0u) << "unconfined";
             EXPECT_FALSE(r.quality.lockedGroups.empty()) << "unconfined";
+            // Cleared, the same design's crossing surface voxels are left out, and no pair is
+            // inseparable any more (measured; docs/design.md decision 16).
+            ps.scene.clearKept = true;
+            const RunResult cleared = designOf(ps, 1, 0);
+            EXPECT_GT(cleared.refined.cleared, 0u);
+            EXPECT_EQ(endPose(cleared).inseparablePairs, 0u) << "unconfined, cleared";
+            EXPECT_GE(cleared.quality.sourceSurfaceKept, 0.98);  // measured 0.988: unconfined, much crosses
         }
     }
 }

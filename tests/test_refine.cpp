@@ -497,6 +497,7 @@ TEST(Refine, SeparationMovesPartsOutOfEachOther) {
         // Measured without confinement: with it, the car's parts at 64 end apart before the
         // separation (ConfinedPartsKeepToTheirBonesRegions).
         o.confineCost = -1.0;
+        o.clearKept = false;  // the separation alone (ClearingLeavesNoPartInsideAnother has the clearing)
         const RefineResult with = refineScene(r.scene, r.segmentation, o);
         o.separateRounds = 0;
         const RefineResult without = refineScene(r.scene, r.segmentation, o);
@@ -505,6 +506,40 @@ TEST(Refine, SeparationMovesPartsOutOfEachOther) {
         EXPECT_LT(a.endPoseOverlapFraction, b.endPoseOverlapFraction) << "without separation " << b.endPoseOverlapFraction;
         EXPECT_EQ(a.sourceSurfaceKept, 1.0);
         EXPECT_EQ(a.maxComponents, 1);
+    }
+}
+
+// Clearing (RefineOptions::clearKept, on with `place`): what the settling and the separation
+// leave inside another part is the kept surface and the voxels that hold a part together;
+// the kept-surface voxels among it are left out. Measured at 64 without confinement, where
+// the separation leaves most (SeparationMovesPartsOutOfEachOther): the end-pose overlap,
+// counted by Quality.h on its own lattice, falls at least tenfold, to at most 0.1 %, every
+// part stays one piece, and at most 3 % of the outer surface is lost (measured: the car
+// 0.53 % -> 0.02 % losing 1.2 % of its surface, the cylinder 0.55 % -> 0.01 % losing 2.5 %);
+// the same labels on 1 and 2 threads. With confinement, the car and the cylinder lose nothing there (the paper
+// scenes' placed designs at 64, AlignedConnectedAndNotInsideEachOther, keep the whole surface).
+TEST(Refine, ClearingLeavesNoPartInsideAnother) {
+    for (const char* name : {"car-robot", "cylinder-toy"}) {
+        SCOPED_TRACE(name);
+        const Refined r = segmented(name, 64);
+        RefineOptions o = refineOptionsFor(RefinePreset::Place, 1.0);
+        ASSERT_TRUE(o.clearKept);
+        o.confineCost = -1.0;
+        const RefineResult one = refineOnThreads(r, o, 1), two = refineOnThreads(r, o, 2);
+        EXPECT_EQ(one.labeling.label, two.labeling.label);
+        o.clearKept = false;
+        const RefineResult without = refineScene(r.scene, r.segmentation, o);
+        const DesignQuality a = quality(r, one), b = quality(r, without);
+        std::printf("%s at 64, unconfined: end-pose overlap %.4f %% -> %.4f %%, %zu voxels cleared, surface kept %.4f\n", name,
+                    100.0 * b.endPoseOverlapFraction, 100.0 * a.endPoseOverlapFraction, one.cleared, a.sourceSurfaceKept);
+        ASSERT_GT(b.endPoseOverlapFraction, 0.0) << "nothing to clear";
+        EXPECT_GT(one.cleared, 0u);
+        EXPECT_EQ(without.cleared, 0u);
+        EXPECT_LE(a.endPoseOverlapFraction, std::min(0.001, 0.1 * b.endPoseOverlapFraction));
+        EXPECT_EQ(a.maxComponents, 1);
+        EXPECT_LT(a.sourceSurfaceKept, 1.0);
+        EXPECT_GE(a.sourceSurfaceKept, 0.97);
+        EXPECT_EQ(one.leftOut, without.leftOut + one.cleared);
     }
 }
 
@@ -529,7 +564,7 @@ TEST(Refine, PixelTermRaisesTheSilhouettesAndLosesNoPart) {
     };
     const RefineResult with = refineScene(r.scene, r.segmentation, o);
     const DesignQuality a = quality(r, with);
-    EXPECT_EQ(a.sourceSurfaceKept, 1.0);
+    EXPECT_GE(a.sourceSurfaceKept, 0.995);  // clearKept may leave out a few voxels of it
     EXPECT_EQ(a.maxComponents, 1);
     EXPECT_GT(leastPart(with), 0.02) << "the smallest part's share of the volume";
     o.resite = false;
@@ -558,7 +593,7 @@ TEST(Refine, PlacementVariantsDifferAndAreDeterministic) {
         EXPECT_EQ(one.labeling.label, two.labeling.label) << "variant " << k;
         const DesignQuality q = quality(r, one);
         EXPECT_EQ(q.maxComponents, 1) << "variant " << k;
-        EXPECT_EQ(q.sourceSurfaceKept, 1.0) << "variant " << k;
+        EXPECT_GE(q.sourceSurfaceKept, 0.995) << "variant " << k;  // clearKept may leave out a few voxels of it
         EXPECT_NE(one.labeling.label, best.labeling.label) << "variant " << k;
         for (const RefineResult& v : variants) EXPECT_NE(one.labeling.label, v.labeling.label) << "variant " << k;
         variants.push_back(one);

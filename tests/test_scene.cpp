@@ -105,6 +105,14 @@ TEST(Scene, FullDesignExample) {
     const Scene fit = parse(j);
     EXPECT_TRUE(fit.target.scaleFit);
     EXPECT_EQ(io::sceneToJson(fit)["target"]["scale"], "fit");
+    // "clear" (on by default) reads and writes back as a boolean, and nothing else passes.
+    EXPECT_TRUE(parse(minimal()).clearKept);
+    j["clear"] = false;
+    const Scene kept = parse(j);
+    EXPECT_FALSE(kept.clearKept);
+    EXPECT_EQ(io::sceneToJson(kept)["clear"], false);
+    j["clear"] = "no";
+    EXPECT_NE(error(j.dump()).find("clear"), std::string::npos);
 }
 
 TEST(Scene, UnknownKeysAndWrongTypesNameTheKeyPath) {

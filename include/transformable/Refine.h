@@ -40,7 +40,10 @@
 // together with its mirror image, which takes the mirror partner of its part (docs/design.md
 // decision 16). Otherwise the labels are decided voxel by voxel. Last, with settleSweeps, the
 // labels settle with the overlap made dear, and with separateRounds the transforms are
-// fitted again at that weight (parts move out of each other) and the labels settle again.
+// fitted again at that weight (parts move out of each other) and the labels settle again;
+// with clearKept, a kept-surface voxel still in another part's way is then left out where its
+// part stays one piece (the source pose loses a pinhole of its shell, no part ends inside
+// another there; docs/design.md decision 16).
 #pragma once
 
 #include "transformable/Choices.h"
@@ -79,6 +82,7 @@ struct RefineOptions {
     int settleSweeps = 0;        // sweeps at the end with the overlap weight times settleFactor, each part kept in one piece
     double settleFactor = 10.0;  // ... so that no part ends inside another
     int separateRounds = 0;      // then, with fitTransforms: each part's transform fitted again with the settling's overlap weight, and settled again, this many times
+    bool clearKept = false;      // last, a kept-surface voxel still in another part's way is left out, where its part stays in one piece
     bool latticeAligned = false; // transforms keep axis-aligned turns and whole-voxel moves (snapped), so images share no voxel partly
     bool fitTransforms = false;  // after each round, move each part's transform to fit its voxels into the target
     int fitRounds = 4;           // rounds when fitting transforms
@@ -118,6 +122,7 @@ struct RefineResult {
     size_t changed = 0;      // voxels whose label differs from the start (left out included)
     size_t leftOut = 0;      // interior voxels left out
     size_t reattached = 0;   // voxels moved by the connectivity step
+    size_t cleared = 0;      // kept-surface voxels left out by clearKept (counted in leftOut too)
     std::vector<long long> siteVoxels;  // per part, the lattice index of its site voxel (-1: empty part)
     std::vector<RigidTransform> transforms;  // the parts' transforms (moved when fitTransforms)
     double seconds = 0.0;

@@ -45,6 +45,7 @@ struct SegmentArgs {
     int threads = 0;
     int restarts = 1;  // seeds to try, keeping the best design
     int redesigns = -1;  // below 0: the scene's planning.redesigns
+    std::string clear;   // "on" or "off" ("": the scene's clear)
     std::string detach;  // "on" or "off" ("": the scene's planning.detach)
     long long placementVariant = -1;  // below 0: the scene's placement_variant
     int unlockTries = -1;             // below 0: the scene's unlock_tries

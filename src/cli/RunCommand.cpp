@@ -69,6 +69,7 @@ tf::Scene sceneFromArgs(const SegmentArgs& a) {
         scene.target.scaleFit = true;
     }
     if (a.redesigns >= 0) scene.planning.redesigns = a.redesigns;
+    if (!a.clear.empty()) scene.clearKept = a.clear == "on";
     if (!a.detach.empty()) scene.planning.detach = a.detach == "on";
     if (a.placementVariant >= 0) scene.placementVariant = uint64_t(a.placementVariant);
     if (a.unlockTries >= 0) scene.unlockTries = a.unlockTries;

@@ -66,6 +66,11 @@ void addSegmentOptions(CLI::App* c, SegmentArgs& sargs) {
                   "with run: while no planning attempt is collision-free, design again from another seed this many "
                   "times at most (report.json designs; default: the scene's planning.redesigns)")
         ->check(CLI::Range(0, 100));
+    c->add_option("--clear", sargs.clear,
+                  "with refine place: on leaves out a voxel of the kept surface still inside another part at the end, "
+                  "where its part stays one piece (report.json refinement.cleared_voxels); off keeps the whole surface "
+                  "(default: the scene's clear)")
+        ->check(CLI::IsMember({"on", "off"}));
     c->add_option("--detach", sargs.detach,
                   "with run: on lets a part whose every joint plan fails come off its joint, go round the model and "
                   "come back on at its goal (report.json planning.detached); off keeps every part on its joint "

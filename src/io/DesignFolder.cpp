@@ -512,6 +512,7 @@ json reportJson(const tf::Scene& scene, const tf::PreparedScene& ps, const tf::R
                             {"sweeps", refined.sweeps},
                             {"changed_voxels", refined.changed},
                             {"left_out_voxels", refined.leftOut},
+                            {"cleared_voxels", refined.cleared},
                             {"reattached_voxels", refined.reattached},
                             {"seconds", refined.seconds}};
     return report;

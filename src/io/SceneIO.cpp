@@ -107,6 +107,7 @@ void readSettings(const JsonObject& top, Scene& s) {
     s.hollowVoxels = top.number("hollow", 1.0);
     if (s.hollowVoxels < -1.0 || s.hollowVoxels > 1000.0) top.fail("hollow", "must be between -1 (solid parts) and 1000 voxels");
     s.confineCost = top.number("confine", s.confineCost);
+    s.clearKept = top.boolean("clear", s.clearKept);
     if (s.confineCost < -1.0 || s.confineCost > 1000.0) top.fail("confine", "must be between -1 (off) and 1000 per voxel");
     s.placementVariant = uint64_t(top.integer("placement_variant", 0, 0, 9007199254740991LL));
     s.unlockTries = int(top.integer("unlock_tries", s.unlockTries, 0, 1000));
@@ -173,7 +174,7 @@ Scene readScene(std::istream& in, const std::string& file, const std::string& ba
     const json doc = internal::parseJson(in, file);
     const JsonObject top(doc, "", file);
     top.allowOnly({"name", "source", "target", "symmetry_plane", "resolution", "voxel_size", "volume", "sites",
-                   "kerf", "up", "refine", "hollow", "confine", "placement_variant", "unlock_tries", "weights", "annealing", "planning"});
+                   "kerf", "up", "refine", "hollow", "confine", "clear", "placement_variant", "unlock_tries", "weights", "annealing", "planning"});
     Scene s;
     s.file = file;
     s.name = top.string("name", fs::path(baseDir).filename().string());
@@ -220,6 +221,7 @@ json sceneToJson(const Scene& s) {
     j["refine"] = toString(s.refine);
     j["hollow"] = s.hollowVoxels;
     j["confine"] = s.confineCost;
+    j["clear"] = s.clearKept;
     j["placement_variant"] = s.placementVariant;
     j["unlock_tries"] = s.unlockTries;
     j["up"] = s.up;
