@@ -786,6 +786,26 @@ private:
             direction = away;
             return 0.0;
         };
+        // From a state clear of the others' boxes, a straight way out of the ball along which
+        // every step of a voxel keeps the unit's boxes clear of them (boxes a voxel wider, so the
+        // steps between are clear too): `preferred` first, then straight away from the ball's
+        // centre, then the 26 ways.
+        auto offTheModel = [&](const JointState& x, const Vec3& preferred, Vec3& direction) {
+            std::vector<Vec3> ways{preferred};
+            const Vec3 r = centreAt(x) - ballCentre;
+            if (glm::length(r) > 1e-9) ways.push_back(glm::normalize(r));
+            for (const Vec3& d : cubeWays()) ways.push_back(d);
+            for (const Vec3& d : ways) {
+                const double far = leaveBall(centreAt(x), d);
+                bool clear = true;
+                for (double go = h; go < far + h && clear; go += h) clear = clearOfOthers(shifted(x, std::min(go, far) * d));
+                if (clear) {
+                    direction = d;
+                    return true;
+                }
+            }
+            return false;
+        };
         Vec3 out(0.0), in(0.0);
         std::vector<JointState> leadOut, leadIn;
         double goOut = wayFrom({problem.start}, leadOut, out);
@@ -802,14 +822,17 @@ private:
         const JointState& offOut = leadOut.back();
         const JointState& offIn = leadIn.front();
         std::vector<JointState> path = leadOut;
+        // Once clear, on out of the ball along a way that stays clear of the others' boxes (the
+        // way out goes on only where nothing lies further along it).
         const JointState outClear = shifted(offOut, goOut * out);
-        const Vec3 a = centreAt(offOut) + goOut * out;
-        const Vec3 aFar = a + leaveBall(a, out) * out;
-        const JointState outFar = shifted(outClear, (glm::length(aFar - a)) * out);
         const JointState inClear = shifted(offIn, goIn * in);
-        const Vec3 b = centreAt(offIn) + goIn * in;
-        const Vec3 bFar = b + leaveBall(b, in) * in;
-        const JointState inFar = shifted(inClear, glm::length(bFar - b) * in);
+        Vec3 outOn(0.0), inOn(0.0);
+        if (!offTheModel(outClear, out, outOn) || !offTheModel(inClear, in, inOn))
+            return fail("no straight way off the model is clear");
+        const Vec3 a = centreAt(outClear), b = centreAt(inClear);
+        const Vec3 aFar = a + leaveBall(a, outOn) * outOn, bFar = b + leaveBall(b, inOn) * inOn;
+        const JointState outFar = shifted(outClear, glm::length(aFar - a) * outOn);
+        const JointState inFar = shifted(inClear, glm::length(bFar - b) * inOn);
         if (goOut > 0.0) path.push_back(outClear);
         path.push_back(outFar);
         // Round the ball: the direction from its centre turned from aFar's to bFar's (by way

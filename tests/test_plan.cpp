@@ -572,6 +572,56 @@ TEST(Animate, APartNoJointPlanMovesComesOffAndGoesRound) {
     }
 }
 
+// The same cube, with a bar (a third part, which does not move) high over its cup: the
+// cube's shortest way out is straight up, clear of every box once above the walls, but the
+// bar lies further up that line. The way off the model turns aside there (it goes on only
+// where every step stays clear of the others' boxes); before, it went on up through the bar,
+// and the move stayed unsolved with its baked keyframes colliding (the sized car's right
+// thigh at seed 4, docs/design.md decision 20). An independent checker finds it free.
+TEST(Animate, AWayOffTheModelTurnsAsideFromWhatLiesFurtherOn) {
+    std::vector<TriangleMesh> meshes(3);
+    meshes[0] = floorAndCups(false);
+    meshes[1] = shapes::box(Vec3(-0.7, 0.03, -0.1), Vec3(-0.5, 0.23, 0.1));
+    meshes[2] = shapes::box(Vec3(-0.8, 0.9, -0.3), Vec3(-0.4, 1.0, 0.3));
+    const BoxScene scene = boxScene(meshes, {"cups", "cube", "bar"},
+                                    {{Vec3(-1, -0.05, 0), Vec3(1, -0.05, 0)},
+                                     {Vec3(-0.6, 0.13, 0), Vec3(-0.6, 0.13, 0)},
+                                     {Vec3(-0.6, 0.95, 0), Vec3(-0.6, 0.95, 0)}});
+    ASSERT_TRUE(scene.parts.thin.empty());
+    const Skeleton sk = baseAndParts(Vec3(-1, -0.05, 0), Vec3(1, -0.05, 0),
+                                     {{Vec3(-0.6, 0.13, 0), Vec3(-0.6, 0.2, 0)}, {Vec3(-0.6, 0.95, 0), Vec3(-0.5, 0.95, 0)}});
+    RigidTransform across;
+    across.translation = Vec3(1.2, 0, 0);
+    const KinematicTree tree = buildKinematics(sk, {0, 2, 4}, {RigidTransform{}, across, RigidTransform{}});
+    const auto checker = makeCheckChecker(scene.parts.solids);
+    ASSERT_TRUE(collidingPairs(*checker, tree.pose(0)).empty());
+    ASSERT_TRUE(collidingPairs(*checker, tree.pose(~0ull)).empty());
+    const auto embree = makeEmbreeChecker(meshes);
+    AnimateOptions o = detachOptions(scene.solid, scene.parts);
+    o.maxSlide = 0.0;
+    std::vector<std::string> lines;
+    o.log = [&lines](const std::string& line) { lines.push_back(line); };
+    for (uint64_t seed = 1; seed <= 3; ++seed) {
+        SCOPED_TRACE(seed);
+        o.planner.seed = seed;
+        lines.clear();
+        const Animation a = animate(tree, *checker, scene.solid, scene.labels, o);
+        size_t detached = 0;
+        for (const auto& g : a.groups) {
+            EXPECT_EQ(g.status, PlanStatus::Solved) << g.name;
+            detached += g.detached;
+        }
+        EXPECT_EQ(detached, 1u);
+        EXPECT_EQ(a.check.collisions, 0u);
+        // It left straight up, as the shortest way out is.
+        bool up = false;
+        for (const std::string& l : lines)
+            up = up || (l.find("detached, out") != std::string::npos && l.find("along (0.00, 1.00, 0.00)") != std::string::npos);
+        EXPECT_TRUE(up);
+        expectFreeBy(a, tree, *embree);
+    }
+}
+
 // Two cubes in deep cups, each one's goal in the other's cup, a block between the cups: each
 // waits for the other, and no state of a cube's joint is free to park it in (its rod runs
 // through the cups and the block), so one cube is parked off the model, detached, while the
