@@ -283,7 +283,8 @@ static void writeScene(const fs::path& outdir, const std::string& name, const st
                  {"target",
                   {{"skeleton", tgt + ".skeleton.json"},
                    {"model", tgt + ".obj"},
-                   {"rotate_deg", {0, 0, 0}}}}};
+                   {"rotate_deg", {0, 0, 0}},
+                   {"scale", "fit"}}}};  // sized for the material (docs/design.md decision 1)
   writeText(dir / "scene.json", commonKeys(scene).dump(2) + "\n");
 }
 
