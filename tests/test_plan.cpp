@@ -107,6 +107,16 @@ BoxScene boxScene(const std::vector<TriangleMesh>& meshes, const std::vector<std
     return b;
 }
 
+// Every group of `a` solved (each one that is not is a failure); the number detached.
+size_t solvedAndDetached(const Animation& a) {
+    size_t detached = 0;
+    for (const auto& g : a.groups) {
+        EXPECT_EQ(g.status, PlanStatus::Solved) << g.name;
+        detached += g.detached;
+    }
+    return detached;
+}
+
 // The options of the detaching tests' small scenes (2.2 across): one attempt, a small
 // budget, and the parts' boxes, which detaching needs.
 AnimateOptions detachOptions(const Solid& solid, const CheckSolids& parts) {
@@ -545,12 +555,7 @@ TEST(Animate, APartNoJointPlanMovesComesOffAndGoesRound) {
         o.planner.seed = seed;
         o.detach = true;
         const Animation a = animate(tree, *checker, solid, labels, o);
-        size_t detached = 0;
-        for (const auto& g : a.groups) {
-            EXPECT_EQ(g.status, PlanStatus::Solved) << g.name;
-            detached += g.detached;
-        }
-        EXPECT_EQ(detached, 1u);
+        EXPECT_EQ(solvedAndDetached(a), 1u);
         EXPECT_EQ(a.check.collisions, 0u);
         for (size_t p = 0; p < end.size(); ++p)
             EXPECT_LT(glm::length(a.poses.back()[p].translation - end[p].translation), 1e-9) << p;
@@ -606,12 +611,7 @@ TEST(Animate, AWayOffTheModelTurnsAsideFromWhatLiesFurtherOn) {
         o.planner.seed = seed;
         lines.clear();
         const Animation a = animate(tree, *checker, scene.solid, scene.labels, o);
-        size_t detached = 0;
-        for (const auto& g : a.groups) {
-            EXPECT_EQ(g.status, PlanStatus::Solved) << g.name;
-            detached += g.detached;
-        }
-        EXPECT_EQ(detached, 1u);
+        EXPECT_EQ(solvedAndDetached(a), 1u);
         EXPECT_EQ(a.check.collisions, 0u);
         // It left straight up, as the shortest way out is.
         bool up = false;

@@ -120,7 +120,7 @@ struct RefineResult {
     double energyStart = 0.0, energyEnd = 0.0;  // of the start labels and of the result
     int sweeps = 0;          // ICM sweeps run in all
     size_t changed = 0;      // voxels whose label differs from the start (left out included)
-    size_t leftOut = 0;      // interior voxels left out
+    size_t leftOut = 0;      // voxels left out: interior ones (hollowing), and the cleared ones
     size_t reattached = 0;   // voxels moved by the connectivity step
     size_t cleared = 0;      // kept-surface voxels left out by clearKept (counted in leftOut too)
     std::vector<long long> siteVoxels;  // per part, the lattice index of its site voxel (-1: empty part)
