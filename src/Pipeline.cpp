@@ -374,6 +374,17 @@ public:
                 have = true;
             }
         }
+        // A design that cannot be put together is followed by the next variants from the same
+        // annealing (the size search's way of looking past a locked placement).
+        for (int k = 0; k < o_.seekAssemblable && unlocking() && !best.quality.assemblable() && timeLeft(); ++k) {
+            log("design: variant " + std::to_string(best.variant) + " is locked, designing variant " + std::to_string(best.variant + 1));
+            const SegmentResult annealed = best.segmentation;
+            Candidate c;
+            if (!design(best.seed, best.variant + 1, c, &annealed)) return cancelled();
+            tries_.push_back(tryOf(c, false));
+            best = std::move(c);
+            keptTry_ = tries_.size() - 1;
+        }
         if (o_.parts || o_.plan) extract(best);
         if (o_.plan) {
             // A locked first design gets one planning attempt when a redesign can follow: more
@@ -668,38 +679,71 @@ ScaleSearch searchTargetScale(const Scene& scene, const RunOptions& options, con
     RunOptions o = options;
     o.plan = false;
     o.parts = false;
+    o.seekAssemblable = 0;
     ScaleSearch s;
-    double best = 0.0;  // the chosen size's score
     const auto t0 = Clock::now();
+    auto sized = [&](double f) {
+        Scene x = scene;
+        x.target.scale = f;
+        x.target.scaleFit = false;
+        return x;
+    };
+    auto limit = [&] {
+        if (options.timeLimitSeconds > 0.0) o.timeLimitSeconds = std::max(1e-3, options.timeLimitSeconds - since(t0));
+    };
+    auto timeUp = [&] { return options.timeLimitSeconds > 0.0 && since(t0) >= options.timeLimitSeconds; };
     for (double f : scales) {
         // A time limit bounds the whole search: each size gets what is left, and once it is
         // spent the sizes not yet tried are skipped (at least one is designed).
-        if (options.timeLimitSeconds > 0.0) {
-            if (!s.scores.empty() && since(t0) >= options.timeLimitSeconds) break;
-            o.timeLimitSeconds = std::max(1e-3, options.timeLimitSeconds - since(t0));
-        }
-        Scene sized = scene;
-        sized.target.scale = f;
-        sized.target.scaleFit = false;
-        const PreparedScene ps = prepareScene(sized, prepareOptions);
-        const RunResult r = runDesign(ps, o);
+        if (!s.scores.empty() && timeUp()) break;
+        limit();
+        const RunResult r = runDesign(prepareScene(sized(f), prepareOptions), o);
         if (r.status == RunStatus::Cancelled) {
             s.cancelled = true;
             return s;
         }
-        const double score = sizeScore(r.quality);
-        if (s.scores.empty() || score > best) {
-            best = score;
-            s.chosen = f;
-        }
         s.scales.push_back(f);
-        s.scores.push_back(score);
+        s.scores.push_back(sizeScore(r.quality));
+        s.assemblable.push_back(r.quality.assemblable() ? 1 : 0);
         if (o.log) {
-            char line[160];
-            std::snprintf(line, sizeof line, "target scale %.2f: mean silhouette IoU %.3f, target IoU %.3f, end-pose overlap %.2f %%", f,
-                          meanSilhouette(r.quality), r.quality.targetIou,
-                          100.0 * r.quality.endPoseOverlapFraction);
+            char line[200];
+            std::snprintf(line, sizeof line, "target scale %.2f: mean silhouette IoU %.3f, target IoU %.3f, end-pose overlap %.2f %%%s", f,
+                          meanSilhouette(r.quality), r.quality.targetIou, 100.0 * r.quality.endPoseOverlapFraction,
+                          r.quality.assemblable() ? "" : ", locked");
             o.log(line);
+        }
+    }
+    // The sizes by score, best first (the first tried on ties).
+    std::vector<size_t> order(s.scales.size());
+    for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+    std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) { return s.scores[a] > s.scores[b]; });
+    s.chosen = s.scales[order[0]];
+    s.variant = scene.placementVariant;
+    s.chosenAssemblable = s.assemblable[order[0]] != 0;
+    const bool unlocking = scene.refine == RefinePreset::Place && scene.unlockTries > 0;
+    if (unlocking && !s.chosenAssemblable) {
+        for (size_t i : order) {
+            if (s.assemblable[i]) {
+                s.chosen = s.scales[i];
+                s.variant = scene.placementVariant;
+                s.chosenAssemblable = true;
+                break;
+            }
+            if (timeUp()) break;
+            limit();
+            o.seekAssemblable = scene.unlockTries;
+            const RunResult r = runDesign(prepareScene(sized(s.scales[i]), prepareOptions), o);
+            o.seekAssemblable = 0;
+            if (r.status == RunStatus::Cancelled) {
+                s.cancelled = true;
+                return s;
+            }
+            if (r.quality.assemblable()) {
+                s.chosen = s.scales[i];
+                s.variant = r.placementVariant;
+                s.chosenAssemblable = true;
+                break;
+            }
         }
     }
     s.seconds = since(t0);

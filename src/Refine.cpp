@@ -196,7 +196,7 @@ public:
         if (n_ == 0 || n_ > 250) throw std::invalid_argument("refine: between 1 and 250 parts");
         if (in.bones.size() != n_ || in.sites.size() != n_) throw std::invalid_argument("refine: one bone and site per part");
         if (in.start->label.size() != s_.size()) throw std::invalid_argument("refine: the start labels are not of the source");
-        field_ = internal::makeTargetField(s_.lattice.h, in.target, *in.targetSkeleton, in.bones, o.capsuleRadius);
+        field_ = internal::makeTargetField(s_.lattice.h, in.target, *in.targetSkeleton, in.bones, o.capsuleRadius, o.regionThickness);
         if (o.hullCost >= 0.0) internal::addSilhouettes(field_, in.plane.normal, in.up);
         // Without a target model the capsules stand in for it, and their silhouettes are not
         // the figure's: the pixel term fits only a model's (measured: with it, the truck's
@@ -1470,6 +1470,7 @@ RefineOptions refineOptionsFor(RefinePreset preset, double hollowVoxels) {
         o.separateRounds = 1;  // measured: the truck's thighs 1.5 voxels inside each other before (docs/results.md)
         o.clearKept = true;
         o.symmetric = true;
+        o.regionThickness = 0.5;
         o.maxSweeps = 4;  // measured: fewer sweeps between the fits design as well or better (docs/results.md)
         // measured (docs/results.md, "Pixels"): the silhouettes of the three paper scenes
         // rise, and the pixel reward above the cost serves the car best

@@ -28,7 +28,8 @@ float TargetField::distance(const Vec3& p, float far) const {
     return c < 0 ? far : outside[size_t(c)];
 }
 
-TargetField makeTargetField(double h, const Solid* target, const Skeleton& T, const std::vector<int>& bones, double capsuleRadius) {
+TargetField makeTargetField(double h, const Solid* target, const Skeleton& T, const std::vector<int>& bones, double capsuleRadius,
+                            double regionThickness) {
     const size_t n = bones.size();
     std::vector<std::pair<Vec3, Vec3>> bone(n);
     std::vector<double> radius(n);
@@ -47,6 +48,42 @@ TargetField makeTargetField(double h, const Solid* target, const Skeleton& T, co
     f.grid = VoxelLattice::covering(box, h, margin);
     const VoxelLattice& G = f.grid;
     std::vector<float> feature(G.count(), internal::kFarSquared);
+    std::vector<char> in(G.count(), 0);
+    tbb::parallel_for(0, G.nz, [&](int k) {
+        for (int j = 0; j < G.ny; ++j)
+            for (int i = 0; i < G.nx; ++i) {
+                const Vec3 p = G.centre(i, j, k);
+                bool inside = false;
+                if (target)
+                    inside = internal::sampleFixed(*target, p.x, p.y, p.z) >= (kFullOccupancy + 1) / 2;
+                else
+                    for (size_t b = 0; b < n && !inside; ++b) inside = segmentDistance(p, bone[b].first, bone[b].second) <= radius[b];
+                const size_t c = G.index(i, j, k);
+                in[c] = inside ? 1 : 0;
+                if (inside) feature[c] = 0.0f;
+            }
+    });
+    // With regionThickness > 0 and a target model, each bone's thickness is the target's depth
+    // along the middle half of the bone (the median of nine samples) times regionThickness,
+    // and a voxel belongs to the bone whose thickened surface is nearest (docs/design.md
+    // decision 16).
+    std::vector<double> thickness(n, 0.0);
+    if (regionThickness > 0.0 && target) {
+        std::vector<float> depth(G.count(), internal::kFarSquared);
+        for (size_t c = 0; c < G.count(); ++c)
+            if (!in[c]) depth[c] = 0.0f;
+        internal::squaredDistanceTransform(depth, G.nx, G.ny, G.nz);
+        for (size_t b = 0; b < n; ++b) {
+            std::vector<double> samples;
+            for (int s = 0; s < 9; ++s) {
+                const Vec3 p = bone[b].first + (0.25 + 0.5 * s / 8.0) * (bone[b].second - bone[b].first);
+                const long long c = voxelAt(G, p.x, p.y, p.z);
+                samples.push_back(c < 0 ? 0.0 : h * std::sqrt(double(depth[size_t(c)])));
+            }
+            std::nth_element(samples.begin(), samples.begin() + 4, samples.end());
+            thickness[b] = regionThickness * samples[4];
+        }
+    }
     f.region.assign(G.count(), 0);
     tbb::parallel_for(0, G.nz, [&](int k) {
         for (int j = 0; j < G.ny; ++j)
@@ -54,19 +91,14 @@ TargetField makeTargetField(double h, const Solid* target, const Skeleton& T, co
                 const Vec3 p = G.centre(i, j, k);
                 double best = std::numeric_limits<double>::infinity();
                 size_t nearest = 0;
-                bool inside = false;
                 for (size_t b = 0; b < n; ++b) {
-                    const double d = segmentDistance(p, bone[b].first, bone[b].second);
-                    if (!target && d <= radius[b]) inside = true;
+                    const double d = segmentDistance(p, bone[b].first, bone[b].second) - thickness[b];
                     if (d < best) {
                         best = d;
                         nearest = b;
                     }
                 }
-                if (target) inside = internal::sampleFixed(*target, p.x, p.y, p.z) >= (kFullOccupancy + 1) / 2;
-                const size_t c = G.index(i, j, k);
-                f.region[c] = uint8_t(nearest);
-                if (inside) feature[c] = 0.0f;
+                f.region[G.index(i, j, k)] = uint8_t(nearest);
             }
     });
     internal::squaredDistanceTransform(feature, G.nx, G.ny, G.nz);

@@ -25,9 +25,12 @@ struct TargetField {
     float distance(const Vec3& p, float far) const;
 };
 
-// `bones`: the real bone of T of each part (at most 255 parts).
+// `bones`: the real bone of T of each part (at most 255 parts). With regionThickness > 0 and a
+// target model, the regions are measured from each bone's surface thickened by that fraction
+// of the target's depth along the bone, so that a thick bone keeps its own flesh: the head of a figure with
+// no head bone goes to the body, not to the thin arms that start at the chest.
 TargetField makeTargetField(double voxelSize, const Solid* target, const Skeleton& targetSkeleton,
-                            const std::vector<int>& bones, double capsuleRadius);
+                            const std::vector<int>& bones, double capsuleRadius, double regionThickness = 0.0);
 
 // Fills `missed`: each voxel is projected along the figure's front axis (leftRight x up) and
 // along its left-right axis, and counted once for each of the target's two silhouettes that

@@ -1,6 +1,8 @@
 // The second level (Refine.h), the distance transform under it and the design metrics
 // (Quality.h).
 #include "DistanceTransform.h"
+#include "LatticeSampling.h"
+#include "TargetField.h"
 #include "Shapes.h"
 #include "TestUtil.h"
 #include "transformable/Pictures.h"
@@ -554,8 +556,10 @@ TEST(Refine, PixelTermRaisesTheSilhouettesAndLosesNoPart) {
     RefineOptions o = refineOptionsFor(RefinePreset::Place, 1.0);
     ASSERT_GE(o.pixelCost, 0.0);
     ASSERT_TRUE(o.resite);
-    // Measured without confinement, which keeps the leg's voxels to the leg by itself.
+    // Measured without confinement, which keeps the leg's voxels to the leg by itself, and
+    // with the regions of the nearest bone (with the thickened ones the pixel term gains 0.029).
     o.confineCost = -1.0;
+    o.regionThickness = 0.0;
     auto leastPart = [](const RefineResult& x) {
         double total = 0.0, least = std::numeric_limits<double>::infinity();
         for (size_t i = 0; i < x.labeling.labels(); ++i) total += double(x.labeling.weight[i]);
@@ -604,9 +608,8 @@ TEST(Refine, PlacementVariantsDifferAndAreDeterministic) {
 }
 
 // With confineCost (the place preset's), each part keeps to its target bone's region of space:
-// the kept voxels whose image lies nearer another target bone (by more than half a voxel,
-// measured here with the bones' segments) are fewer than a quarter of what the placed design
-// without it leaves there, and at
+// the kept voxels whose image lies in another bone's region (off its border with the part's
+// own) are fewer than a quarter of what the placed design without it leaves there, and at
 // most 3 % of the kept voxels; the same labels on 1 and 2 threads, every part one piece, the
 // outer surface kept, and no more of the part volume inside another part at the end.
 TEST(Refine, ConfinedPartsKeepToTheirBonesRegions) {
@@ -619,41 +622,99 @@ TEST(Refine, ConfinedPartsKeepToTheirBonesRegions) {
     const RefineResult one = refineOnThreads(r, confined, 1), two = refineOnThreads(r, confined, 2);
     EXPECT_EQ(one.labeling.label, two.labeling.label);
     EXPECT_EQ(one.kept.voxel, two.kept.voxel);
-    const Skeleton& T = r.scene.prepared.target;
-    auto segmentDistance = [](const Vec3& p, const Vec3& a0, const Vec3& b0) {
-        const Vec3 d = b0 - a0;
-        const double t = std::clamp(glm::dot(p - a0, d) / std::max(1e-300, glm::dot(d, d)), 0.0, 1.0);
-        return glm::length(p - (a0 + t * d));
-    };
+    // The regions are the target field's (by thickness, Refine.ThickBonesKeepTheirFlesh): an
+    // image is foreign when it lands in another part's region off the region's border.
+    ASSERT_GT(confined.regionThickness, 0.0);
+    const internal::TargetField field = internal::makeTargetField(r.scene.source.solid.lattice.h, &r.scene.target.solid,
+                                                                  r.scene.prepared.target, r.segmentation.bones, 0.25, confined.regionThickness);
     auto foreign = [&](const RefineResult& x) {
         size_t n = 0;
-        const double h = r.scene.source.solid.lattice.h;
+        const VoxelLattice& G = field.grid;
         for (size_t v = 0; v < x.kept.size(); ++v) {
-            const size_t part = x.labeling.label[v];
-            const Vec3 y = x.transforms[part].apply(Vec3(x.kept.x[v], x.kept.y[v], x.kept.z[v]));
-            auto distanceTo = [&](size_t i) {
-                const Bone& b = T.bones[size_t(r.segmentation.bones[i])];
-                return segmentDistance(y, T.joints[size_t(b.from)].position, T.joints[size_t(b.to)].position);
-            };
-            const double own = distanceTo(part);
-            for (size_t i = 0; i < x.transforms.size(); ++i)
-                if (i != part && distanceTo(i) < own - 0.5 * h) {
-                    ++n;
-                    break;
+            const int part = int(x.labeling.label[v]);
+            const Vec3 y = x.transforms[size_t(part)].apply(Vec3(x.kept.x[v], x.kept.y[v], x.kept.z[v]));
+            const long long c = internal::voxelAt(G, y.x, y.y, y.z);
+            if (c < 0 || field.region[size_t(c)] == part) continue;
+            const auto ijk = G.ijk(size_t(c));
+            bool border = false;  // a neighbour of the image's voxel is in the part's own region
+            for (int a = 0; a < 3 && !border; ++a)
+                for (int s = -1; s <= 1 && !border; s += 2) {
+                    auto q = ijk;
+                    q[a] += s;
+                    if (q[0] < 0 || q[1] < 0 || q[2] < 0 || q[0] >= G.nx || q[1] >= G.ny || q[2] >= G.nz) continue;
+                    border = field.region[G.index(q[0], q[1], q[2])] == part;
                 }
+            if (!border) ++n;
         }
         return n;
     };
     const size_t before = foreign(a), after = foreign(one);
-    EXPECT_LT(4 * after, before) << after << " of " << one.kept.size() << " kept voxels nearer another bone, against " << before;
+    EXPECT_LT(4 * after, before) << after << " of " << one.kept.size() << " kept voxels in another bone's region, against " << before;
     EXPECT_LE(double(after), 0.03 * double(one.kept.size()));
     const DesignQuality qa = quality(r, a), qc = quality(r, one);
     EXPECT_EQ(qc.sourceSurfaceKept, 1.0);
     EXPECT_EQ(qc.maxComponents, 1);
     EXPECT_LE(qc.endPoseOverlapFraction, qa.endPoseOverlapFraction);
-    std::printf("confined at 64: %zu -> %zu of %zu voxels nearer another bone; end-pose overlap %.4f -> %.4f; silhouettes %.3f -> %.3f\n",
+    std::printf("confined at 64: %zu -> %zu of %zu voxels in another bone's region; end-pose overlap %.4f -> %.4f; silhouettes %.3f -> %.3f\n",
                 before, after, one.kept.size(), qa.endPoseOverlapFraction, qc.endPoseOverlapFraction,
                 0.5 * (qa.silhouette.front + qa.silhouette.side), 0.5 * (qc.silhouette.front + qc.silhouette.side));
+}
+
+// The toy has no head bone, and its arms start at the chest inside the body. By the nearest
+// bone, the head's left half lies nearer the left arm's line than the body's, so the arms'
+// parts filled the head and the toy had no arms. Measured from each bone's thickened
+// surface, the head goes to the thick body, while the arm and the leg keep their own.
+TEST(Refine, ThickBonesKeepTheirFlesh) {
+    Scene s = io::readScene((std::filesystem::path(TRANSFORMABLE_SOURCE_DIR) / "scenes" / "cylinder-toy" / "scene.json").string());
+    s.resolution = 64;
+    const PreparedScene scene = prepareScene(s);
+    ASSERT_TRUE(scene.hasTarget());
+    const Skeleton& T = scene.prepared.target;
+    std::vector<int> bones;
+    for (size_t b = 0; b < T.bones.size(); ++b)
+        if (!T.bones[b].isVirtual) bones.push_back(int(b));
+    auto part = [&](const std::string& bone) {
+        return size_t(std::find(bones.begin(), bones.end(), T.boneIndex(bone)) - bones.begin());
+    };
+    auto at = [&](const std::string& joint) { return T.joints[size_t(T.jointIndex(joint))].position; };
+    const Vec3 pelvis = at("pelvis"), chest = at("chest"), hand = at("hand.L"), hip = at("hip.L"), foot = at("foot.L");
+    const Vec3 up = glm::normalize(chest - pelvis), out = glm::normalize(hand - chest);
+    const double body = glm::length(chest - pelvis);  // 0.195 in the toy's own units
+    // In the toy's units: the head spans 0.025 to 0.14 above the chest, radius 0.055.
+    const Vec3 head = chest + (0.085 / 0.195) * body * up + (0.03 / 0.195) * body * out;
+    const Vec3 arm = chest + 0.75 * (hand - chest), leg = foot + 0.3 * (hip - foot);
+    const Solid& target = scene.target.solid;
+    for (const Vec3& p : {head, arm, leg}) EXPECT_GE(internal::sampleFixed(target, p.x, p.y, p.z), kFullOccupancy / 2);
+    const double h = scene.source.solid.lattice.h;
+    auto regionAt = [](const internal::TargetField& f, const Vec3& p) {
+        const long long c = internal::voxelAt(f.grid, p.x, p.y, p.z);
+        return c < 0 ? size_t(255) : size_t(f.region[size_t(c)]);
+    };
+    const double thickness = refineOptionsFor(RefinePreset::Place, 1.0).regionThickness;  // the place preset's
+    ASSERT_GT(thickness, 0.0);
+    const internal::TargetField nearest = internal::makeTargetField(h, &target, T, bones, 0.25, 0.0);
+    const internal::TargetField thick = internal::makeTargetField(h, &target, T, bones, 0.25, thickness);
+    EXPECT_EQ(regionAt(nearest, head), part("arm.L"));  // what went wrong
+    EXPECT_EQ(regionAt(thick, head), part("body"));
+    for (const internal::TargetField* f : {&nearest, &thick}) {
+        EXPECT_EQ(regionAt(*f, arm), part("arm.L"));
+        EXPECT_EQ(regionAt(*f, leg), part("leg.L"));
+    }
+    EXPECT_EQ(nearest.outside, thick.outside);  // the distance to the target does not change
+    // Over the whole head (the voxels above the body's top and within the head's radius):
+    // almost all of it is the body's.
+    size_t inHead = 0, bodys = 0;
+    for (size_t c = 0; c < thick.grid.count(); ++c) {
+        if (thick.outside[c] > 0.0f) continue;
+        const auto ijk = thick.grid.ijk(c);
+        const Vec3 p = thick.grid.centre(ijk[0], ijk[1], ijk[2]);
+        const double above = glm::dot(p - chest, up) / body;
+        if (above < 0.05 / 0.195 || above > 0.13 / 0.195) continue;
+        ++inHead;
+        if (thick.region[c] == part("body")) ++bodys;
+    }
+    ASSERT_GT(inHead, 50u);
+    EXPECT_GE(double(bodys), 0.95 * double(inHead)) << bodys << " of " << inHead << " head voxels the body's";
 }
 
 TEST(Refine, PresetsParse) {

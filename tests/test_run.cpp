@@ -383,7 +383,8 @@ TEST(Run, ZUpSourcesAreWrittenYUpAndReadBack) {
 // exactly when the check finds the animation collision-free (every sampled frame and both
 // ends of every move included, a pair that a move let off too), and `check` from the files
 // alone finds what `run` found. (Since the check sees thin parts cross, docs/design.md decision
-// 13, these designs are not all collision-free: docs/results.md.)
+// 13, these designs are not all collision-free: docs/results.md. The first design alone is
+// planned, `--redesigns 0`: the redesigns are not what this compares, and they cost the most.)
 TEST(Run, PaperScenesAreCheckedFromTheFilesAsRunCheckedThem) {
     namespace tf = transformable;
     const fs::path dir = testutil::tempDir("paper-scenes");
@@ -392,7 +393,7 @@ TEST(Run, PaperScenesAreCheckedFromTheFilesAsRunCheckedThem) {
         const std::string out = (dir / name).string();
         const testutil::Run r = testutil::run(std::string(TRANSFORMABLE_CLI) + " run " +
                                               (fs::path(TRANSFORMABLE_SOURCE_DIR) / "scenes" / name / "scene.json").string() +
-                                              " --out " + out + " --resolution 64 --quiet");
+                                              " --out " + out + " --resolution 64 --redesigns 0 --quiet");
         ASSERT_TRUE(r.status == 0 || r.status == 1) << r.err;
         const json report = json::parse(testutil::readFile(fs::path(out) / "report.json"));
         const bool free = report["check"]["collision_free"].get<bool>();

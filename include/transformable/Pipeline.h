@@ -134,6 +134,7 @@ struct RunOptions {
     bool plan = true;              // plan and check the animation (`run`); false: the design alone (`segment`)
     bool parts = true;             // extract the part meshes (always with plan); false: labels and quality alone, for studies
     double timeLimitSeconds = 0.0; // the whole run (0: none); the annealer gets what is left, planning the rest
+    int seekAssemblable = 0;       // with refine "place" and unlock_tries > 0: a kept design that cannot be put together is followed by the next placement variants (same annealing), this many at most, and the first that can is kept
     std::function<bool(const SegmentProgress&)> progress;  // the annealer's progress; false cancels
     std::function<bool()> cancelled;               // polled by the planner; true cancels
     std::function<void(const std::string&)> log;   // one line per stage for the CLI's stderr (none: silent)
@@ -210,14 +211,22 @@ RunResult runDesign(const PreparedScene& scene, const RunOptions& options = {});
 // Sizing the figure for the material (`target.scale: "fit"`, docs/design.md decision 1): the
 // scene is prepared and designed (runDesign without planning or part meshes) at each factor
 // of `scales` times Ds/Dt, and the factor whose design scores best (sizeScore; the first
-// on ties) is chosen. The parts are rigid, so how much of the figure the material can form
+// on ties) is chosen. With refine "place" and unlock_tries > 0, a design that can be put
+// together is what counts: going down the sizes by score, the first whose design can be is
+// chosen, and a size whose design cannot goes on to its next placement variants (up to
+// unlock_tries, RunOptions::seekAssemblable) before the next size; a size whose design can
+// be put together is taken at once. When none can, the best-scoring size is chosen as
+// without. The parts are rigid, so how much of the figure the material can form
 // depends on its size (docs/results.md, "The target's size"). Needs a target model
 // (InputError otherwise). Cancelled by the options' callbacks: `cancelled` set. A time limit
 // in the options bounds the whole search.
 struct ScaleSearch {
     std::vector<double> scales;  // the factors tried, in order
     std::vector<double> scores;  // sizeScore of each one's design
-    double chosen = 1.0;         // the best-scoring factor
+    std::vector<char> assemblable;  // ... and whether it can be put together (DesignQuality::assemblable)
+    double chosen = 1.0;         // the factor chosen
+    uint64_t variant = 0;        // ... and the placement variant of its design (the scene's, or the one the search went on to)
+    bool chosenAssemblable = false;  // the chosen design can be put together
     bool cancelled = false;
     double seconds = 0.0;        // the search's time (with options.timeLimitSeconds, the sizes not reached within it are left out)
 };

@@ -64,8 +64,8 @@ struct RefineOptions {
     RefineMethod method = RefineMethod::Icm;  // None keeps the annealer's labels (and solid parts)
     double hollowVoxels = 1.0;   // interior voxels deeper than this below the surface may be left out (< 0: never)
     double coverReward = 1.0;    // (a) a voxel whose image lies inside the target
-    double regionCost = 0.5;     // (a) ... but nearer another target bone
-    double confineCost = -1.0;   // (a) >= 0: an image nearer another target bone than its part's costs this instead, outside the target too and in the transform fits (each part kept to its bone's region)
+    double regionCost = 0.5;     // (a) ... but in another target bone's region
+    double confineCost = -1.0;   // (a) >= 0: an image in another target bone's region (see regionThickness) costs this instead, outside the target too and in the transform fits (each part kept to its bone's region)
     double outsideCost = 1.0;    // (a) a voxel whose image lies outside the target
     double outsideSlope = 0.25;  // (a) ... per voxel of distance to the target
     double hullCost = -1.0;      // (a) >= 0: outside the target costs this where the front and side silhouettes hide it, outsideCost per silhouette it shows in
@@ -98,6 +98,7 @@ struct RefineOptions {
     int placePasses = 2;         // placement: passes over the parts (later passes place each again among the others)
     uint64_t placeVariant = 0;   // placement: 0 takes each part's best-scoring map; k > 0 one drawn (seeded by k) among the maps scoring within placeSlack of it
     double placeSlack = 0.05;    // placement: with placeVariant, the fraction below the best score a map may score and be drawn
+    double regionThickness = 0.0;  // with a target model and > 0: each target voxel's region is the bone whose surface, thickened by this fraction of the target's depth along it, is nearest (0: the nearest bone)
     bool symmetric = false;      // mirror-symmetric labels: a voxel and its mirror image about the sagittal plane take mirrored parts (when the plane lies between two rows of voxel centres)
 };
 

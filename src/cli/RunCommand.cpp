@@ -146,10 +146,14 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
         }
         scene.target.scale = sizes.chosen;
         scene.target.scaleFit = false;
+        scene.placementVariant = sizes.variant;  // the variant the search went on to, when the first was locked
         if (ro.timeLimitSeconds > 0.0) ro.timeLimitSeconds = std::max(1e-3, ro.timeLimitSeconds - sizes.seconds);
         ps = tf::prepareScene(scene, pso);
         std::ostringstream line;
         line << "target scale: " << sizes.chosen << " chosen";
+        if (sizes.variant != 0) line << ", placement variant " << sizes.variant;
+        if (!sizes.chosenAssemblable && scene.refine == tf::RefinePreset::Place && scene.unlockTries > 0)
+            line << " (no size's design can be put together)";
         progress.line(line.str());
     }
     out.open();
@@ -167,7 +171,10 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
     fo.threads = threadCap;
     fo.firstSeed = scene.annealing.seed;
     fo.restarts = ro.restarts;
-    for (size_t i = 0; i < sizes.scales.size(); ++i) fo.scalesTried.push_back({sizes.scales[i], sizes.scores[i]});
+    for (size_t i = 0; i < sizes.scales.size(); ++i) {
+        fo.scalesTried.push_back({sizes.scales[i], sizes.scores[i]});
+        fo.scalesAssemblable.push_back(sizes.assemblable[i] != 0);
+    }
     fo.plan = plan;
     fo.started = t0;
     const tf::io::DesignFolderResult written = tf::io::writeDesignFolder(out, ps, d, fo);

@@ -462,12 +462,18 @@ void addDesignTries(json& report, const tf::RunResult& d, uint64_t firstSeed, in
         report["restarts"] = {{"count", restarts}, {"first_seed", firstSeed}, {"chosen_seed", d.seed}, {"scores", scores}};
 }
 
-// report.json `target_scale`, with target.scale "fit": every size tried and its design's score;
-// the chosen one is the scene's target.scale.
-void addScaleSearch(json& report, const tf::Scene& scene, const std::vector<std::pair<double, double>>& tried) {
+// report.json `target_scale`, with target.scale "fit": every size tried, its design's score and
+// whether that design can be put together; the chosen one is the scene's target.scale (and
+// the variant the search went on to, the scene's placement_variant).
+void addScaleSearch(json& report, const tf::Scene& scene, const std::vector<std::pair<double, double>>& tried,
+                    const std::vector<bool>& assemblable) {
     if (tried.empty()) return;
     json list = json::array();
-    for (const auto& [scale, score] : tried) list.push_back({{"scale", scale}, {"score", score}});
+    for (size_t i = 0; i < tried.size(); ++i) {
+        json t = {{"scale", tried[i].first}, {"score", tried[i].second}};
+        if (i < assemblable.size()) t["assemblable"] = bool(assemblable[i]);
+        list.push_back(t);
+    }
     report["target_scale"] = {{"fit", true}, {"chosen", scene.target.scale}, {"tried", list}};
 }
 
@@ -502,7 +508,7 @@ json reportJson(const tf::Scene& scene, const tf::PreparedScene& ps, const tf::R
         report["segmentation"]["paper_seconds_per_iteration"] = paper->secondsPerIteration;
     report["quality"] = qualityJson(d.quality);
     addDesignTries(report, d, o.firstSeed, o.restarts);
-    addScaleSearch(report, scene, o.scalesTried);
+    addScaleSearch(report, scene, o.scalesTried, o.scalesAssemblable);
     const tf::RefineResult& refined = d.refined;
     report["refinement"] = {{"method", tf::toString(scene.refine)},
                             {"hollow_voxels", tf::refineOptionsFor(scene.refine, scene.hollowVoxels).hollowVoxels},

@@ -95,6 +95,7 @@ struct DesignFolderOptions {
     uint64_t firstSeed = 0;               // the scene's seed before --restarts and redesigns
     int restarts = 1;                     // RunOptions::restarts
     std::vector<std::pair<double, double>> scalesTried;  // with target.scale "fit": (factor, score) of each size tried (report.json target_scale)
+    std::vector<bool> scalesAssemblable;  // ... and whether its first design can be put together
     bool plan = true;                     // RunOptions::plan: the animation's files too
     std::chrono::steady_clock::time_point started = std::chrono::steady_clock::now();  // for timings.total
 };
