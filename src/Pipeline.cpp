@@ -378,7 +378,7 @@ public:
         // annealing (the size search's way of looking past a locked placement).
         for (int k = 0; k < o_.seekAssemblable && unlocking() && !best.quality.assemblable() && timeLeft(); ++k) {
             log("design: variant " + std::to_string(best.variant) + " is locked, designing variant " + std::to_string(best.variant + 1));
-            const SegmentResult annealed = best.segmentation;
+            const SegmentResult annealed = std::move(best.segmentation);  // the same seed's
             Candidate c;
             if (!design(best.seed, best.variant + 1, c, &annealed)) return cancelled();
             tries_.push_back(tryOf(c, false));
@@ -484,7 +484,7 @@ private:
     }
     // The placement variant makes the design (refine "place"), so a redesign can try another
     // one in place of a locked design; unlock_tries 0 turns this off (locked ones are planned).
-    bool unlocking() const { return ps_.scene.refine == RefinePreset::Place && ps_.scene.unlockTries > 0; }
+    bool unlocking() const { return unlocks(ps_.scene); }
     double remaining() const { return std::max(1e-3, o_.timeLimitSeconds - since(t0_)); }
     bool timeLeft() const { return o_.timeLimitSeconds <= 0.0 || since(t0_) < o_.timeLimitSeconds; }
 
@@ -664,6 +664,8 @@ double sizeScore(const DesignQuality& q) {
     return 0.5 * (meanSilhouette(q) + q.targetIou) - 2.0 * q.endPoseOverlapFraction - overGoal(q);
 }
 
+bool unlocks(const Scene& scene) { return scene.refine == RefinePreset::Place && scene.unlockTries > 0; }
+
 uint64_t redesignSeed(uint64_t seed, int k) {
     return internal::mix64(seed + uint64_t(k) * internal::kGolden64) & ((uint64_t(1) << 53) - 1);
 }
@@ -720,12 +722,10 @@ ScaleSearch searchTargetScale(const Scene& scene, const RunOptions& options, con
     s.chosen = s.scales[order[0]];
     s.variant = scene.placementVariant;
     s.chosenAssemblable = s.assemblable[order[0]] != 0;
-    const bool unlocking = scene.refine == RefinePreset::Place && scene.unlockTries > 0;
-    if (unlocking && !s.chosenAssemblable) {
+    if (unlocks(scene) && !s.chosenAssemblable) {
         for (size_t i : order) {
             if (s.assemblable[i]) {
                 s.chosen = s.scales[i];
-                s.variant = scene.placementVariant;
                 s.chosenAssemblable = true;
                 break;
             }

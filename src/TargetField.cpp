@@ -48,7 +48,6 @@ TargetField makeTargetField(double h, const Solid* target, const Skeleton& T, co
     f.grid = VoxelLattice::covering(box, h, margin);
     const VoxelLattice& G = f.grid;
     std::vector<float> feature(G.count(), internal::kFarSquared);
-    std::vector<char> in(G.count(), 0);
     tbb::parallel_for(0, G.nz, [&](int k) {
         for (int j = 0; j < G.ny; ++j)
             for (int i = 0; i < G.nx; ++i) {
@@ -58,9 +57,7 @@ TargetField makeTargetField(double h, const Solid* target, const Skeleton& T, co
                     inside = internal::sampleFixed(*target, p.x, p.y, p.z) >= (kFullOccupancy + 1) / 2;
                 else
                     for (size_t b = 0; b < n && !inside; ++b) inside = segmentDistance(p, bone[b].first, bone[b].second) <= radius[b];
-                const size_t c = G.index(i, j, k);
-                in[c] = inside ? 1 : 0;
-                if (inside) feature[c] = 0.0f;
+                if (inside) feature[G.index(i, j, k)] = 0.0f;
             }
     });
     // With regionThickness > 0 and a target model, each bone's thickness is the target's depth
@@ -69,9 +66,9 @@ TargetField makeTargetField(double h, const Solid* target, const Skeleton& T, co
     // decision 16).
     std::vector<double> thickness(n, 0.0);
     if (regionThickness > 0.0 && target) {
-        std::vector<float> depth(G.count(), internal::kFarSquared);
+        std::vector<float> depth(G.count(), internal::kFarSquared);  // from the voxels outside
         for (size_t c = 0; c < G.count(); ++c)
-            if (!in[c]) depth[c] = 0.0f;
+            if (feature[c] != 0.0f) depth[c] = 0.0f;
         internal::squaredDistanceTransform(depth, G.nx, G.ny, G.nz);
         for (size_t b = 0; b < n; ++b) {
             std::vector<double> samples;

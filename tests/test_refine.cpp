@@ -2,9 +2,10 @@
 // (Quality.h).
 #include "DistanceTransform.h"
 #include "LatticeSampling.h"
-#include "TargetField.h"
 #include "Shapes.h"
+#include "TargetField.h"
 #include "TestUtil.h"
+#include "transformable/BoneTransform.h"
 #include "transformable/Pictures.h"
 #include "transformable/Pipeline.h"
 #include "transformable/Quality.h"
@@ -670,9 +671,7 @@ TEST(Refine, ThickBonesKeepTheirFlesh) {
     const PreparedScene scene = prepareScene(s);
     ASSERT_TRUE(scene.hasTarget());
     const Skeleton& T = scene.prepared.target;
-    std::vector<int> bones;
-    for (size_t b = 0; b < T.bones.size(); ++b)
-        if (!T.bones[b].isVirtual) bones.push_back(int(b));
+    const std::vector<int> bones = realBones(T);
     auto part = [&](const std::string& bone) {
         return size_t(std::find(bones.begin(), bones.end(), T.boneIndex(bone)) - bones.begin());
     };
@@ -701,7 +700,7 @@ TEST(Refine, ThickBonesKeepTheirFlesh) {
         EXPECT_EQ(regionAt(*f, leg), part("leg.L"));
     }
     EXPECT_EQ(nearest.outside, thick.outside);  // the distance to the target does not change
-    // Over the whole head (the voxels above the body's top and within the head's radius):
+    // Over the whole head (the target's voxels from 0.05 to 0.13 above the chest, all head):
     // almost all of it is the body's.
     size_t inHead = 0, bodys = 0;
     for (size_t c = 0; c < thick.grid.count(); ++c) {

@@ -142,6 +142,10 @@ struct RunOptions {
     std::function<std::vector<std::string>(uint64_t variant)> lockedGroupsWith;  // a design's locked groups by its variant, none locked at rest (empty: disassembleGroups and disassembleParts)
 };
 
+// Whether a design that cannot be put together is passed over for the next placement variant
+// (refine "place" and unlock_tries > 0): by runDesign's redesigns and by the size search.
+bool unlocks(const Scene& scene);
+
 // One design tried: by --restarts (scored before planning), or again after planning failed.
 struct DesignTry {
     uint64_t seed = 0;

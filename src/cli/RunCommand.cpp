@@ -152,7 +152,7 @@ int runSegment(const SegmentArgs& a, int argc, char** argv, bool plan) {
         std::ostringstream line;
         line << "target scale: " << sizes.chosen << " chosen";
         if (sizes.variant != 0) line << ", placement variant " << sizes.variant;
-        if (!sizes.chosenAssemblable && scene.refine == tf::RefinePreset::Place && scene.unlockTries > 0)
+        if (!sizes.chosenAssemblable && tf::unlocks(scene))
             line << " (no size's design can be put together)";
         progress.line(line.str());
     }
