@@ -509,6 +509,7 @@ private:
         RefineOptions ro = refineOptionsFor(ps_.scene.refine, ps_.scene.hollowVoxels);
         ro.confineCost = ps_.scene.confineCost;
         ro.clearKept = ro.clearKept && ps_.scene.clearKept;
+        if (ps_.scene.refine == RefinePreset::Place) ro.regionThickness = ps_.scene.regionThickness;
         // The placement does not depend on the annealed skeleton: the variant is what makes a
         // restart or a redesign another placed design (docs/design.md decision 16).
         c.variant = variant;

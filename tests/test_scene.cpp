@@ -113,6 +113,17 @@ TEST(Scene, FullDesignExample) {
     EXPECT_EQ(io::sceneToJson(kept)["clear"], false);
     j["clear"] = "no";
     EXPECT_NE(error(j.dump()).find("clear"), std::string::npos);
+    j["clear"] = true;
+    // "region_thickness" (0.5 by default) reads and writes back, within 0 to 10.
+    EXPECT_DOUBLE_EQ(parse(minimal()).regionThickness, 0.5);
+    j["region_thickness"] = 1.0;
+    const Scene whole = parse(j);
+    EXPECT_DOUBLE_EQ(whole.regionThickness, 1.0);
+    EXPECT_DOUBLE_EQ(io::sceneToJson(whole)["region_thickness"].get<double>(), 1.0);
+    j["region_thickness"] = -0.5;
+    EXPECT_NE(error(j.dump()).find("region_thickness: must be between 0"), std::string::npos);
+    j["region_thickness"] = "deep";
+    EXPECT_NE(error(j.dump()).find("region_thickness"), std::string::npos);
 }
 
 TEST(Scene, UnknownKeysAndWrongTypesNameTheKeyPath) {

@@ -75,6 +75,7 @@ struct Scene {
     double hollowVoxels = 1.0;        // parts may be hollow below this depth, voxels (< 0: solid); measured in docs/results.md
     double confineCost = 20.0;        // with a refined second level: >= 0 keeps each part to its target bone's region at this cost per voxel outside it (RefineOptions::confineCost; < 0: off); measured in docs/results.md
     bool clearKept = true;            // with refine "place": a kept-surface voxel still inside another part at the end is left out (RefineOptions::clearKept)
+    double regionThickness = 0.5;     // with refine "place" and a target model: each bone's region reaches this fraction of the target's depth past its surface (RefineOptions::regionThickness; 0: the nearest bone); measured in docs/results.md
     uint64_t placementVariant = 0;    // with refine "place": 0 places each part by its best-scoring map, k > 0 a near-best variant (RefineOptions::placeVariant)
     int unlockTries = 8;              // with refine "place": redesigns with a locked joint group skipped for the next variant, at most this many in a run (runDesign)
     std::string up = "y";             // the source's up axis, "y" or "z"; glTF outputs are converted to Y up

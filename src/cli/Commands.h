@@ -40,6 +40,7 @@ struct SegmentArgs {
     bool resolutionAuto = false;  // --resolution auto
     double hollow = -2.0;  // below -1: the scene's
     double confine = -2.0;  // below -1: the scene's
+    double regionThickness = -1.0;  // below 0: the scene's region_thickness
     double targetScale = 0.0;  // 0: the scene's target.scale
     bool targetScaleFit = false;  // --target-scale fit
     int threads = 0;

@@ -60,6 +60,7 @@ tf::Scene sceneFromArgs(const SegmentArgs& a) {
     if (!a.weights.empty()) scene.weightProfile = tf::parseWeightProfile(a.weights);
     if (a.hollow >= -1.0) scene.hollowVoxels = a.hollow;
     if (a.confine >= -1.0) scene.confineCost = a.confine;
+    if (a.regionThickness >= 0.0) scene.regionThickness = a.regionThickness;
     if (a.targetScale > 0.0) {
         scene.target.scale = a.targetScale;
         scene.target.scaleFit = false;

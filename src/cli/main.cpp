@@ -93,6 +93,11 @@ void addSegmentOptions(CLI::App* c, SegmentArgs& sargs) {
                   "the target too), at this cost per voxel of its image nearer another bone; -1: off (default: "
                   "the scene's confine, 20)")
         ->check(CLI::Range(-1.0, 1000.0));
+    c->add_option("--region-thickness", sargs.regionThickness,
+                  "with refine place and a target model: a target voxel's bone is the one whose surface, thickened "
+                  "by this fraction of the target's depth along the bone, is nearest; 0: the nearest bone (default: "
+                  "the scene's region_thickness, 0.5)")
+        ->check(CLI::Range(0.0, 10.0));
     c->add_option_function<std::string>(
          "--target-scale",
          [&sargs](const std::string& v) {

@@ -513,6 +513,7 @@ json reportJson(const tf::Scene& scene, const tf::PreparedScene& ps, const tf::R
     report["refinement"] = {{"method", tf::toString(scene.refine)},
                             {"hollow_voxels", tf::refineOptionsFor(scene.refine, scene.hollowVoxels).hollowVoxels},
                             {"confine_cost", scene.confineCost},
+                            {"region_thickness", scene.refine == tf::RefinePreset::Place ? scene.regionThickness : 0.0},
                             {"energy_start", refined.energyStart},
                             {"energy_end", refined.energyEnd},
                             {"sweeps", refined.sweeps},

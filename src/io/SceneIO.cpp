@@ -108,6 +108,9 @@ void readSettings(const JsonObject& top, Scene& s) {
     if (s.hollowVoxels < -1.0 || s.hollowVoxels > 1000.0) top.fail("hollow", "must be between -1 (solid parts) and 1000 voxels");
     s.confineCost = top.number("confine", s.confineCost);
     s.clearKept = top.boolean("clear", s.clearKept);
+    s.regionThickness = top.number("region_thickness", s.regionThickness);
+    if (s.regionThickness < 0.0 || s.regionThickness > 10.0)
+        top.fail("region_thickness", "must be between 0 (the nearest bone) and 10 times the target's depth");
     if (s.confineCost < -1.0 || s.confineCost > 1000.0) top.fail("confine", "must be between -1 (off) and 1000 per voxel");
     s.placementVariant = uint64_t(top.integer("placement_variant", 0, 0, 9007199254740991LL));
     s.unlockTries = int(top.integer("unlock_tries", s.unlockTries, 0, 1000));
@@ -174,7 +177,7 @@ Scene readScene(std::istream& in, const std::string& file, const std::string& ba
     const json doc = internal::parseJson(in, file);
     const JsonObject top(doc, "", file);
     top.allowOnly({"name", "source", "target", "symmetry_plane", "resolution", "voxel_size", "volume", "sites",
-                   "kerf", "up", "refine", "hollow", "confine", "clear", "placement_variant", "unlock_tries", "weights", "annealing", "planning"});
+                   "kerf", "up", "refine", "hollow", "confine", "clear", "region_thickness", "placement_variant", "unlock_tries", "weights", "annealing", "planning"});
     Scene s;
     s.file = file;
     s.name = top.string("name", fs::path(baseDir).filename().string());
@@ -222,6 +225,7 @@ json sceneToJson(const Scene& s) {
     j["hollow"] = s.hollowVoxels;
     j["confine"] = s.confineCost;
     j["clear"] = s.clearKept;
+    j["region_thickness"] = s.regionThickness;
     j["placement_variant"] = s.placementVariant;
     j["unlock_tries"] = s.unlockTries;
     j["up"] = s.up;
