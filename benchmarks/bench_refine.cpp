@@ -5,8 +5,12 @@
 // mean front/side silhouette IoU and end-pose overlap (Quality.h), so that a faster variant
 // that designs worse shows. BM_RefineSeries/<resolution> times the default preset (place)
 // on car-robot at resolutions 64 to 512, beside the annealer (issue 15's table).
+// BM_RefineSized/<scene> times the design `run` makes with the scene's own keys: the size and
+// placement variant that the scene's target.scale "fit" search chooses (searched once in the
+// setup, which takes minutes), refined with the options runDesign uses (refineOptionsFor).
 //
 // Run: build/benchmarks/bench_refine
+//      build/benchmarks/bench_refine --benchmark_filter=BM_RefineSized   (the sized designs)
 //      build/benchmarks/bench_refine --benchmark_filter=BM_RefineSeries   (the series)
 #include "Scenes.h"
 
@@ -49,9 +53,47 @@ const Annealed& annealed(const std::string& name, int resolution = 128) {
     return *a;
 }
 
-void refineBench(benchmark::State& state, const std::string& name, RefinePreset preset, int resolution = 128) {
-    const Annealed& a = annealed(name, resolution);
-    const RefineOptions o = refineOptionsFor(preset, 1.0);
+// The scene at 128 as `run` designs it: sized and placed as its fit search chooses, then
+// annealed alone (seed 1), as annealed() does.
+struct Sized {
+    Annealed a;
+    double scale = 1.0;
+    uint64_t variant = 0;
+};
+
+const Sized& sized(const std::string& name) {
+    static std::map<std::string, std::unique_ptr<Sized>> cache;
+    auto& s = cache[name];
+    if (s) return *s;
+    s = std::make_unique<Sized>();
+    Scene scene = io::readScene(std::string(TRANSFORMABLE_SOURCE_DIR) + "/scenes/" + name + "/scene.json");
+    scene.annealing.seed = 1;
+    PrepareSceneOptions po;
+    po.fidelity = false;
+    if (scene.target.scaleFit) {
+        RunOptions ro;
+        ro.plan = false;
+        ro.parts = false;
+        const ScaleSearch search = searchTargetScale(scene, ro, po);
+        scene.target.scale = search.chosen;
+        scene.target.scaleFit = false;
+        scene.placementVariant = search.variant;
+    }
+    s->scale = scene.target.scale;
+    s->variant = scene.placementVariant;
+    s->a.scene = prepareScene(scene, po);
+    PreparedScene oneLevel = s->a.scene;
+    oneLevel.scene.refine = RefinePreset::None;
+    RunOptions ro;
+    ro.plan = false;
+    ro.parts = false;
+    RunResult r = runDesign(oneLevel, ro);
+    s->a.segmentation = std::move(r.segmentation);
+    s->a.annealSeconds = s->a.segmentation.seconds;
+    return *s;
+}
+
+void measure(benchmark::State& state, const Annealed& a, const RefineOptions& o) {
     RefineResult r;
     for (auto _ : state) {
         r = refineScene(a.scene, a.segmentation, o);
@@ -73,6 +115,17 @@ void refineBench(benchmark::State& state, const std::string& name, RefinePreset 
     state.counters["voxels"] = double(a.scene.source.solid.size());
 }
 
+void refineBench(benchmark::State& state, const std::string& name, RefinePreset preset, int resolution = 128) {
+    measure(state, annealed(name, resolution), refineOptionsFor(preset, 1.0));
+}
+
+void sizedBench(benchmark::State& state, const std::string& name) {
+    const Sized& s = sized(name);
+    measure(state, s.a, refineOptionsFor(s.a.scene.scene));
+    state.counters["scale"] = s.scale;
+    state.counters["variant"] = double(s.variant);
+}
+
 void registerAll() {
     for (const char* scene : {"car-robot", "cylinder-toy", "board-chair"})
         for (auto [label, preset] : {std::pair{"icm", RefinePreset::Icm}, std::pair{"fit", RefinePreset::Fit},
@@ -84,6 +137,12 @@ void registerAll() {
                 ->Unit(benchmark::kSecond)
                 ->Iterations(2)
                 ->UseRealTime();
+    for (const char* scene : {"car-robot", "cylinder-toy", "board-chair"})
+        benchmark::RegisterBenchmark((std::string("BM_RefineSized/") + scene).c_str(),
+                                     [scene = std::string(scene)](benchmark::State& s) { sizedBench(s, scene); })
+            ->Unit(benchmark::kSecond)
+            ->Iterations(2)
+            ->UseRealTime();
     for (int resolution : {64, 128, 256, 512})
         benchmark::RegisterBenchmark(("BM_RefineSeries/" + std::to_string(resolution)).c_str(),
                                      [resolution](benchmark::State& s) {

@@ -85,6 +85,15 @@ AnimateOptions animateOptionsFor(const PreparedScene& ps, uint64_t seed) {
     return ao;
 }
 
+RefineOptions refineOptionsFor(const Scene& scene) {
+    RefineOptions ro = refineOptionsFor(scene.refine, scene.hollowVoxels);
+    ro.confineCost = scene.confineCost;
+    ro.clearKept = ro.clearKept && scene.clearKept;
+    if (scene.refine == RefinePreset::Place) ro.regionThickness = scene.regionThickness;
+    ro.placeVariant = scene.placementVariant;
+    return ro;
+}
+
 RefineResult refineScene(const PreparedScene& ps, const SegmentResult& seg, const RefineOptions& options) {
     RefineInput in;
     in.source = &ps.source.solid;
@@ -506,10 +515,7 @@ private:
         if (c.segmentation.status == SegmentStatus::Cancelled) return false;
         c.names.clear();
         for (int b : c.segmentation.bones) c.names.push_back(c.segmentation.skeleton.bones[size_t(b)].name);
-        RefineOptions ro = refineOptionsFor(ps_.scene.refine, ps_.scene.hollowVoxels);
-        ro.confineCost = ps_.scene.confineCost;
-        ro.clearKept = ro.clearKept && ps_.scene.clearKept;
-        if (ps_.scene.refine == RefinePreset::Place) ro.regionThickness = ps_.scene.regionThickness;
+        RefineOptions ro = refineOptionsFor(ps_.scene);
         // The placement does not depend on the annealed skeleton: the variant is what makes a
         // restart or a redesign another placed design (docs/design.md decision 16).
         c.variant = variant;

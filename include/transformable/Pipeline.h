@@ -102,6 +102,9 @@ struct PrepareSceneOptions {
 // The second level (Refine.h) of a segmentation of this scene: the target model (or the
 // target skeleton's capsules), the parts' transforms, their bone centres in S as sites.
 RefineResult refineScene(const PreparedScene& scene, const SegmentResult& segmentation, const RefineOptions& options);
+// The second level's options as runDesign refines this scene's designs: its preset and hollow,
+// its confine, clear and region_thickness keys, and its placement variant.
+RefineOptions refineOptionsFor(const Scene& scene);
 
 // What Quality.h measures a refined design of this scene by: the source, the design's kept
 // solid, labels and transforms, the target model (none without one) and the figure's axes.
