@@ -910,14 +910,15 @@ private:
     }
 
     // Per target voxel, what a voxel of part k costs there now.
-    std::vector<float> voxelCosts(size_t k) const {
+    // Into `c`, reused between the fits: a fresh target-sized array each time cost a tenth of
+    // the refinement in zeroing and page faults (perf, the toy at 128).
+    void voxelCosts(size_t k, std::vector<float>& c) const {
         const VoxelLattice& G = field_.grid;
-        std::vector<float> c(G.count());
+        c.resize(G.count());
         tbb::parallel_for(size_t(0), G.count(), [&](size_t x) {
             c[x] = float(targetCost((long long)x, k, false) +
                          overlapWeight_ * double(int(total_[x]) - int(counts_[x * n_ + k])));
         });
-        return c;
     }
 
     // The target voxel of each of the few samples (fewM: the partner's) under each rotation
@@ -943,7 +944,7 @@ private:
     // coarse grid over the target's lattice, scored on a few samples; the best few then on
     // all samples. Takes the best of those into d (and its cost into best) when it beats best.
     void globalFit(const FitPart& f, const std::vector<std::vector<uint32_t>>& samples, RigidTransform& d,
-                   double& best) const {
+                   double& best) {
         const size_t i = f.i;
         const int m = f.m;
         const bool central = f.central, paired = f.paired;
@@ -962,11 +963,12 @@ private:
             return t;
         };
         const VoxelLattice& G = field_.grid;
-        const std::vector<float> cost0 = voxelCosts(i), cost1 = paired ? voxelCosts(size_t(m)) : std::vector<float>();
+        voxelCosts(i, costs_[0]);
+        if (paired) voxelCosts(size_t(m), costs_[1]);
         const double offGrid = targetCost(-1, i, false);
         std::vector<std::vector<LatticeCell>> base[2];  // [side][rotation][sample]: the voxel at the grid's origin
         shiftBase(f, grid, rotations, few, fewM, base);
-        const std::vector<float>* costs[2] = {&cost0, &cost1};
+        const std::vector<float>* costs[2] = {&costs_[0], &costs_[1]};
         const std::vector<double> score = scoreShifts(grid, base, paired ? 2 : 1, G, costs, offGrid);
         // The best few on all samples (ties to the lower index: deterministic).
         std::vector<size_t> rank(C);
@@ -1451,6 +1453,7 @@ private:
     std::vector<Vec3> sitePoints_;   // per part, the point its site voxel is nearest to
     double overlapWeight_ = 0.0;     // (b) now (dearer while settling)
     Box3 targetBox_;                 // around the target's voxel centres (for a global fit within it)
+    std::vector<float> costs_[2];    // globalFit's scratch: a voxel's cost for the part and its partner (voxelCosts)
 };
 
 }  // namespace
