@@ -144,16 +144,38 @@ inline LatticeCell cellOf(const VoxelLattice& l, const Vec3& p) {
     return {int(std::floor(u.x)), int(std::floor(u.y)), int(std::floor(u.z))};
 }
 
+// `value` (per voxel of `l`) laid out by the phase of x modulo `stride`: row (z, y, phase)
+// holds the columns phase, phase + stride, ... side by side, so that the cells a row of
+// shifted candidates reads are contiguous (read with the stride, each came from its own cache
+// line: most of the global fit's time on a large target lattice).
+inline void phaseByX(const VoxelLattice& l, const std::vector<float>& value, int stride, std::vector<float>& out) {
+    const size_t s = size_t(stride), w = (size_t(l.nx) + s - 1) / s;
+    out.resize(size_t(l.ny) * size_t(l.nz) * s * w);
+    tbb::parallel_for(0, l.nz, [&](int z) {
+        for (int y = 0; y < l.ny; ++y) {
+            const float* in = value.data() + l.index(0, y, z);
+            float* row = out.data() + (size_t(z) * size_t(l.ny) + size_t(y)) * s * w;
+            for (size_t x = 0; x < size_t(l.nx); ++x) row[(x % s) * w + x / s] = in[x];
+        }
+    });
+}
+
 // Every candidate of a ShiftGrid search at once: for q = r * grid.size() + g, the sum over
 // the sides (the part, and its partner mirrored) of `value` at the side's cells under
 // rotation r shifted to position g, with `outside` for each cell off lattice `l` (`value`
 // is per voxel of `l`). One task per rotation and row of positions along x: a cell's y/z
 // test and row index serve the whole row, and each candidate adds its cells in their order.
-// Deterministic: one score per candidate, whatever the threads.
+// Deterministic: one score per candidate, whatever the threads. `phased`: scratch for the
+// values laid out by phaseByX.
 inline std::vector<double> scoreShifts(const ShiftGrid& grid, const std::vector<std::vector<LatticeCell>> base[2], int sides,
-                                       const VoxelLattice& l, const std::vector<float>* value[2], double outside) {
+                                       const VoxelLattice& l, const std::vector<float>* value[2], double outside,
+                                       std::vector<float> phased[2]) {
     const size_t P = grid.size(), C = P * base[0].size(), nx = size_t(grid.count[0]);
     const size_t rows = C / nx;
+    const size_t st = size_t(grid.stride), w = (size_t(l.nx) + st - 1) / st;
+    for (int side = 0; side < sides; ++side)
+        if (side == 0 || value[1] != value[0]) phaseByX(l, *value[side], grid.stride, phased[side]);
+    const float* byPhase[2] = {phased[0].data(), sides > 1 && value[1] != value[0] ? phased[1].data() : phased[0].data()};
     std::vector<double> score(C, 0.0);
     tbb::parallel_for(size_t(0), rows, [&](size_t row) {
         double* acc = score.data() + row * nx;
@@ -162,7 +184,7 @@ inline std::vector<double> scoreShifts(const ShiftGrid& grid, const std::vector<
             int d[3];
             grid.shift(g0, side == 1, d);                         // d[0] = 0: the row's first position
             const int sx = side == 1 && grid.normalAxis == 0 ? -grid.stride : grid.stride;  // x step per position
-            const std::vector<float>& vals = *value[side];
+            const float* vals = byPhase[side];
             for (const LatticeCell& c : base[side][r]) {
                 const int y = c.j + d[1], z = c.k + d[2];
                 if (y < 0 || z < 0 || y >= l.ny || z >= l.nz) {
@@ -178,8 +200,10 @@ inline std::vector<double> scoreShifts(const ShiftGrid& grid, const std::vector<
                 long long gx = 0;
                 for (; gx < lo; ++gx) acc[gx] += outside;
                 if (lo < hi) {
-                    const float* at = vals.data() + (long long)l.index(0, y, z) + c.i + lo * sx;
-                    for (; gx < hi; ++gx, at += sx) acc[gx] += double(*at);
+                    // x = c.i + gx sx keeps one phase; its column within the phase moves by one.
+                    const long long x0 = c.i + lo * sx, phase = x0 % (long long)st, dir = sx > 0 ? 1 : -1;
+                    const float* at = vals + ((size_t(z) * size_t(l.ny) + size_t(y)) * st + size_t(phase)) * w + size_t(x0 / (long long)st);
+                    for (; gx < hi; ++gx, at += dir) acc[gx] += double(*at);
                 }
                 for (; gx < n; ++gx) acc[gx] += outside;
             }
@@ -969,7 +993,7 @@ private:
         std::vector<std::vector<LatticeCell>> base[2];  // [side][rotation][sample]: the voxel at the grid's origin
         shiftBase(f, grid, rotations, few, fewM, base);
         const std::vector<float>* costs[2] = {&costs_[0], &costs_[1]};
-        const std::vector<double> score = scoreShifts(grid, base, paired ? 2 : 1, G, costs, offGrid);
+        const std::vector<double> score = scoreShifts(grid, base, paired ? 2 : 1, G, costs, offGrid, phased_);
         // The best few on all samples (ties to the lower index: deterministic).
         std::vector<size_t> rank(C);
         for (size_t q = 0; q < C; ++q) rank[q] = q;
@@ -1133,7 +1157,8 @@ private:
             }
         }
         const std::vector<float>* worths[2] = {&worth, &worth};
-        const std::vector<double> scores = scoreShifts(grid, base, paired ? 2 : 1, L_, worths, 0.0);
+        std::vector<float> phased[2];
+        const std::vector<double> scores = scoreShifts(grid, base, paired ? 2 : 1, L_, worths, 0.0, phased);
         size_t bestQ = size_t(std::max_element(scores.begin(), scores.end()) - scores.begin());
         if (o_.placeVariant > 0) bestQ = drawNearBest(scores, bestQ, i, pass);
         const glm::dmat3 R = rotations[bestQ / P];
@@ -1454,6 +1479,7 @@ private:
     double overlapWeight_ = 0.0;     // (b) now (dearer while settling)
     Box3 targetBox_;                 // around the target's voxel centres (for a global fit within it)
     std::vector<float> costs_[2];    // globalFit's scratch: a voxel's cost for the part and its partner (voxelCosts)
+    std::vector<float> phased_[2];   // ... and the same laid out for scoreShifts (phaseByX)
 };
 
 }  // namespace
