@@ -583,20 +583,37 @@ private:
         return o_.smoothness;
     }
 
-    double local(size_t v, int16_t l) const {
+    // The labels of a voxel's face neighbours, in neighbours() order: looked up once for all
+    // the labels a sweep weighs (they do not change while it weighs them).
+    struct NeighbourLabels {
+        int16_t label[6];
+        int count = 0;
+    };
+    NeighbourLabels neighbourLabels(size_t v) const {
+        NeighbourLabels nb;
+        neighbours(v, [&](size_t u) { nb.label[nb.count++] = label_[u]; });
+        return nb;
+    }
+
+    double local(size_t v, int16_t l, const NeighbourLabels* nb = nullptr) const {
         double e = 0.0;
         if (l >= 0) e = double(unary_[v * n_ + size_t(l)]) + overlapWeight_ * others(v, size_t(l)) + pixelCost(v, size_t(l));
-        neighbours(v, [&](size_t u) { e += pairCost(l, label_[u]); });
+        if (nb)
+            for (int k = 0; k < nb->count; ++k) e += pairCost(l, nb->label[k]);
+        else
+            neighbours(v, [&](size_t u) { e += pairCost(l, label_[u]); });
         return e;
     }
 
     // The energy of v at l, with its mirror image u (when it follows v) at the mirror of l.
-    // `adjacent`: u is a face neighbour of v (faceNeighbours(v, u), computed once per voxel).
-    double localPair(size_t v, int32_t u, int16_t l, bool adjacent) const {
-        const double e = local(v, l);
+    // `adjacent`: u is a face neighbour of v (faceNeighbours(v, u), computed once per voxel);
+    // `nbv`, `nbu`: their neighbours' labels, when looked up already.
+    double localPair(size_t v, int32_t u, int16_t l, bool adjacent, const NeighbourLabels* nbv = nullptr,
+                     const NeighbourLabels* nbu = nullptr) const {
+        const double e = local(v, l, nbv);
         if (u < 0 || size_t(u) == v) return e;
         const int16_t m = mirrorLabel(l);
-        double pair = e + local(size_t(u), m);
+        double pair = e + local(size_t(u), m, nbu);
         if (l >= 0 && m >= 0) pair += sharedPixels(v, size_t(l), size_t(u), size_t(m));
         if (adjacent) {
             // local() priced the edge v-u twice, each time against the other's old label; it
@@ -649,11 +666,13 @@ private:
             const bool adjacent = faceNeighbours(v, u);
             const int16_t now = label_[v];
             release(v, u);
+            const NeighbourLabels nbv = neighbourLabels(v);
+            const NeighbourLabels nbu = u >= 0 ? neighbourLabels(size_t(u)) : NeighbourLabels{};
             int16_t best = now;
-            double bestE = localPair(v, u, now, adjacent);
+            double bestE = localPair(v, u, now, adjacent, &nbv, &nbu);
             auto consider = [&](int16_t l) {
                 if (l == now) return;
-                const double e = localPair(v, u, l, adjacent);
+                const double e = localPair(v, u, l, adjacent, &nbv, &nbu);
                 if (e < bestE) {
                     bestE = e;
                     best = l;
