@@ -271,7 +271,7 @@ static ojson commonKeys(ojson scene) {
 
 static void writeScene(const fs::path& outdir, const std::string& name, const std::string& src,
                        const Mesh& source, const std::string& tgt, const Mesh& target,
-                       const Skeleton& sk) {
+                       const Skeleton& sk, double regionThickness = -1.0) {
   fs::path dir = outdir / name;
   fs::create_directories(dir);
   writeObj(dir / (src + ".obj"), source, name + " source: " + src);
@@ -285,7 +285,9 @@ static void writeScene(const fs::path& outdir, const std::string& name, const st
                    {"model", tgt + ".obj"},
                    {"rotate_deg", {0, 0, 0}},
                    {"scale", "fit"}}}};  // sized for the material (docs/design.md decision 1)
-  writeText(dir / "scene.json", commonKeys(scene).dump(2) + "\n");
+  scene = commonKeys(scene);
+  if (regionThickness >= 0.0) scene["region_thickness"] = regionThickness;  // below 0: the default
+  writeText(dir / "scene.json", scene.dump(2) + "\n");
 }
 
 // A scene that only names files installed elsewhere (the real assets): its folder and
@@ -326,7 +328,9 @@ static void boardChair(const fs::path& out) {
   sk.bonePair("rail_rear", "seat_rear", true, "hip_rear", true);
   sk.bonePair("leg_front", "hip_front", false, "foot_front", false);
   sk.bonePair("leg_rear", "hip_rear", false, "foot_rear", false);
-  writeScene(out, "board-chair", "board", board, "chair", chair, sk);
+  // The whole depth: all four legs stand (at half, the default, the rear legs' group is locked
+  // under the seat and the front legs become stubs; docs/results.md, "The whole depth").
+  writeScene(out, "board-chair", "board", board, "chair", chair, sk, 1.0);
 }
 
 // 20-sided cylinder (42 vertices) -> toy in T-pose: body, head, hat, arms, legs (246 vertices).
@@ -351,7 +355,9 @@ static void cylinderToy(const fs::path& out) {
   sk.bonePair("arm", "chest", true, "hand", false);
   sk.bonePair("hips", "pelvis", true, "hip", true);
   sk.bonePair("leg", "hip", false, "foot", false);
-  writeScene(out, "cylinder-toy", "cylinder", cyl, "toy", toy, sk);
+  // The whole depth: two clean arms (at half, sheets with a curled lobe under each;
+  // docs/results.md, "The whole depth").
+  writeScene(out, "cylinder-toy", "cylinder", cyl, "toy", toy, sk, 1.0);
 }
 
 // Car of boxes with 40-sided wheels (842 vertices) -> T-pose robot of tessellated boxes (2226
