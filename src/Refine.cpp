@@ -144,38 +144,36 @@ inline LatticeCell cellOf(const VoxelLattice& l, const Vec3& p) {
     return {int(std::floor(u.x)), int(std::floor(u.y)), int(std::floor(u.z))};
 }
 
-// `value` (per voxel of `l`) laid out by the phase of x modulo `stride`: row (z, y, phase)
-// holds the columns phase, phase + stride, ... side by side, so that the cells a row of
-// shifted candidates reads are contiguous (read with the stride, each came from its own cache
-// line: most of the global fit's time on a large target lattice).
-inline void phaseByX(const VoxelLattice& l, const std::vector<float>& value, int stride, std::vector<float>& out) {
+// Values per voxel of lattice `l` laid out by the phase of x modulo `stride`: row (z, y,
+// phase) holds the columns phase, phase + stride, ... side by side, so that the cells a row
+// of shifted candidates reads are contiguous (read with the stride, each came from its own
+// cache line: most of the global fit's time on a large target lattice). `value(index)` gives
+// the value of lattice voxel `index`.
+template <class Value>
+void phaseByX(const VoxelLattice& l, int stride, std::vector<float>& out, Value&& value) {
     const size_t s = size_t(stride), w = (size_t(l.nx) + s - 1) / s;
     out.resize(size_t(l.ny) * size_t(l.nz) * s * w);
     tbb::parallel_for(0, l.nz, [&](int z) {
         for (int y = 0; y < l.ny; ++y) {
-            const float* in = value.data() + l.index(0, y, z);
+            const size_t in = l.index(0, y, z);
             float* row = out.data() + (size_t(z) * size_t(l.ny) + size_t(y)) * s * w;
-            for (size_t x = 0; x < size_t(l.nx); ++x) row[(x % s) * w + x / s] = in[x];
+            for (size_t x = 0; x < size_t(l.nx); ++x) row[(x % s) * w + x / s] = value(in + x);
         }
     });
 }
 
 // Every candidate of a ShiftGrid search at once: for q = r * grid.size() + g, the sum over
 // the sides (the part, and its partner mirrored) of `value` at the side's cells under
-// rotation r shifted to position g, with `outside` for each cell off lattice `l` (`value`
-// is per voxel of `l`). One task per rotation and row of positions along x: a cell's y/z
-// test and row index serve the whole row, and each candidate adds its cells in their order.
-// Deterministic: one score per candidate, whatever the threads. `phased`: scratch for the
-// values laid out by phaseByX.
+// rotation r shifted to position g, with `outside` for each cell off lattice `l` (`byPhase`:
+// each side's values per voxel of `l`, laid out by phaseByX with the grid's stride). One
+// task per rotation and row of positions along x: a cell's y/z test and row index serve the
+// whole row, and each candidate adds its cells in their order. Deterministic: one score per
+// candidate, whatever the threads.
 inline std::vector<double> scoreShifts(const ShiftGrid& grid, const std::vector<std::vector<LatticeCell>> base[2], int sides,
-                                       const VoxelLattice& l, const std::vector<float>* value[2], double outside,
-                                       std::vector<float> phased[2]) {
+                                       const VoxelLattice& l, const float* const byPhase[2], double outside) {
     const size_t P = grid.size(), C = P * base[0].size(), nx = size_t(grid.count[0]);
     const size_t rows = C / nx;
     const size_t st = size_t(grid.stride), w = (size_t(l.nx) + st - 1) / st;
-    for (int side = 0; side < sides; ++side)
-        if (side == 0 || value[1] != value[0]) phaseByX(l, *value[side], grid.stride, phased[side]);
-    const float* byPhase[2] = {phased[0].data(), sides > 1 && value[1] != value[0] ? phased[1].data() : phased[0].data()};
     std::vector<double> score(C, 0.0);
     tbb::parallel_for(size_t(0), rows, [&](size_t row) {
         double* acc = score.data() + row * nx;
@@ -952,14 +950,13 @@ private:
         return few;
     }
 
-    // Per target voxel, what a voxel of part k costs there now.
-    // Into `c`, reused between the fits: a fresh target-sized array each time cost a tenth of
-    // the refinement in zeroing and page faults (perf, the toy at 128).
-    void voxelCosts(size_t k, std::vector<float>& c) const {
-        const VoxelLattice& G = field_.grid;
-        c.resize(G.count());
-        tbb::parallel_for(size_t(0), G.count(), [&](size_t x) {
-            c[x] = float(targetCost((long long)x, k, false) +
+    // Per target voxel, what a voxel of part k costs there now, laid out by phaseByX for a
+    // shift search with `stride`. Into `c`, reused between the fits: a fresh target-sized
+    // array each time cost a tenth of the refinement in zeroing and page faults (perf, the toy
+    // at 128).
+    void voxelCosts(size_t k, int stride, std::vector<float>& c) const {
+        phaseByX(field_.grid, stride, c, [&](size_t x) {
+            return float(targetCost((long long)x, k, false) +
                          overlapWeight_ * double(int(total_[x]) - int(counts_[x * n_ + k])));
         });
     }
@@ -1006,13 +1003,13 @@ private:
             return t;
         };
         const VoxelLattice& G = field_.grid;
-        voxelCosts(i, costs_[0]);
-        if (paired) voxelCosts(size_t(m), costs_[1]);
+        voxelCosts(i, grid.stride, costs_[0]);
+        if (paired) voxelCosts(size_t(m), grid.stride, costs_[1]);
         const double offGrid = targetCost(-1, i, false);
         std::vector<std::vector<LatticeCell>> base[2];  // [side][rotation][sample]: the voxel at the grid's origin
         shiftBase(f, grid, rotations, few, fewM, base);
-        const std::vector<float>* costs[2] = {&costs_[0], &costs_[1]};
-        const std::vector<double> score = scoreShifts(grid, base, paired ? 2 : 1, G, costs, offGrid, phased_);
+        const float* const costs[2] = {costs_[0].data(), costs_[1].data()};
+        const std::vector<double> score = scoreShifts(grid, base, paired ? 2 : 1, G, costs, offGrid);
         // The best few on all samples (ties to the lower index: deterministic).
         std::vector<size_t> rank(C);
         for (size_t q = 0; q < C; ++q) rank[q] = q;
@@ -1175,9 +1172,10 @@ private:
                 for (size_t k = 0; k < ys.size(); k += coarse) base[side][r].push_back(cellOf(L_, inv.apply(ys[k])));
             }
         }
-        const std::vector<float>* worths[2] = {&worth, &worth};
-        std::vector<float> phased[2];
-        const std::vector<double> scores = scoreShifts(grid, base, paired ? 2 : 1, L_, worths, 0.0, phased);
+        std::vector<float> phased;
+        phaseByX(L_, grid.stride, phased, [&](size_t x) { return worth[x]; });
+        const float* const worths[2] = {phased.data(), phased.data()};
+        const std::vector<double> scores = scoreShifts(grid, base, paired ? 2 : 1, L_, worths, 0.0);
         size_t bestQ = size_t(std::max_element(scores.begin(), scores.end()) - scores.begin());
         if (o_.placeVariant > 0) bestQ = drawNearBest(scores, bestQ, i, pass);
         const glm::dmat3 R = rotations[bestQ / P];
@@ -1497,8 +1495,7 @@ private:
     std::vector<Vec3> sitePoints_;   // per part, the point its site voxel is nearest to
     double overlapWeight_ = 0.0;     // (b) now (dearer while settling)
     Box3 targetBox_;                 // around the target's voxel centres (for a global fit within it)
-    std::vector<float> costs_[2];    // globalFit's scratch: a voxel's cost for the part and its partner (voxelCosts)
-    std::vector<float> phased_[2];   // ... and the same laid out for scoreShifts (phaseByX)
+    std::vector<float> costs_[2];    // globalFit's scratch: a voxel's cost for the part and its partner (voxelCosts, by phase)
 };
 
 }  // namespace
