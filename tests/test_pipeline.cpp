@@ -327,12 +327,16 @@ TEST(Pipeline, TheLockedGroupsOfTheLabelsAreThoseOfThePartMeshes) {
 // locked and no part locked at rest. Since the regions are measured by thickness, the toy at
 // the paper's size has its arms locked at 64 (measured: variants 0 and 1; free at 1.1 and
 // 1.6). Unconfined, the car's variant 0 keeps parts through each other and locked groups.
+// (Regions by half the target's depth, the default; see region_thickness below.)
 TEST(Pipeline, ConfinedDesignsCanBeTakenApart) {
     for (const char* name : {"cylinder-toy", "car-robot"}) {
         Scene sc = io::readScene(std::string(TRANSFORMABLE_SOURCE_DIR) + "/scenes/" + name + "/scene.json");
         sc.resolution = 64;
         sc.target.scale = std::string(name) == "cylinder-toy" ? 1.6 : 1.0;
         sc.target.scaleFit = false;
+        // Half the depth, the default, where this was measured: the toy's scene takes the
+        // whole depth, and at 64 its designs at 1.5 and 1.6 then have locked groups.
+        sc.regionThickness = 0.5;
         sc.annealing.maxIterations = 400;
         ASSERT_EQ(sc.confineCost, 20.0) << "the default";
         PrepareSceneOptions po;
