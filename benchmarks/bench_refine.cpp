@@ -34,22 +34,27 @@ struct Annealed {
     double annealSeconds = 0.0;
 };
 
-const Annealed& annealed(const std::string& name, int resolution = 128) {
-    static std::map<std::pair<std::string, int>, std::unique_ptr<Annealed>> cache;
-    auto& a = cache[{name, resolution}];
-    if (a) return *a;
-    a = std::make_unique<Annealed>();
-    a->scene = bench::loadScene(name, resolution);
-    // The annealer alone, through the library's pipeline (Pipeline.h): no second level, no meshes.
-    PreparedScene oneLevel = a->scene;
+// The annealer alone on `scene` (seed 1), through the library's pipeline (Pipeline.h): no
+// second level, no meshes.
+void annealAlone(Annealed& a) {
+    PreparedScene oneLevel = a.scene;
     oneLevel.scene.refine = RefinePreset::None;
     oneLevel.scene.annealing.seed = 1;
     RunOptions ro;
     ro.plan = false;
     ro.parts = false;
     RunResult r = runDesign(oneLevel, ro);
-    a->segmentation = std::move(r.segmentation);
-    a->annealSeconds = a->segmentation.seconds;
+    a.segmentation = std::move(r.segmentation);
+    a.annealSeconds = a.segmentation.seconds;
+}
+
+const Annealed& annealed(const std::string& name, int resolution = 128) {
+    static std::map<std::pair<std::string, int>, std::unique_ptr<Annealed>> cache;
+    auto& a = cache[{name, resolution}];
+    if (a) return *a;
+    a = std::make_unique<Annealed>();
+    a->scene = bench::loadScene(name, resolution);
+    annealAlone(*a);
     return *a;
 }
 
@@ -82,14 +87,7 @@ const Sized& sized(const std::string& name) {
     s->scale = scene.target.scale;
     s->variant = scene.placementVariant;
     s->a.scene = prepareScene(scene, po);
-    PreparedScene oneLevel = s->a.scene;
-    oneLevel.scene.refine = RefinePreset::None;
-    RunOptions ro;
-    ro.plan = false;
-    ro.parts = false;
-    RunResult r = runDesign(oneLevel, ro);
-    s->a.segmentation = std::move(r.segmentation);
-    s->a.annealSeconds = s->a.segmentation.seconds;
+    annealAlone(s->a);
     return *s;
 }
 

@@ -510,10 +510,11 @@ json reportJson(const tf::Scene& scene, const tf::PreparedScene& ps, const tf::R
     addDesignTries(report, d, o.firstSeed, o.restarts);
     addScaleSearch(report, scene, o.scalesTried, o.scalesAssemblable);
     const tf::RefineResult& refined = d.refined;
+    const tf::RefineOptions refineOptions = tf::refineOptionsFor(scene);  // as runDesign refined
     report["refinement"] = {{"method", tf::toString(scene.refine)},
-                            {"hollow_voxels", tf::refineOptionsFor(scene.refine, scene.hollowVoxels).hollowVoxels},
-                            {"confine_cost", scene.confineCost},
-                            {"region_thickness", scene.refine == tf::RefinePreset::Place ? scene.regionThickness : 0.0},
+                            {"hollow_voxels", refineOptions.hollowVoxels},
+                            {"confine_cost", refineOptions.confineCost},
+                            {"region_thickness", refineOptions.regionThickness},
                             {"energy_start", refined.energyStart},
                             {"energy_end", refined.energyEnd},
                             {"sweeps", refined.sweeps},
