@@ -8,15 +8,20 @@
 
 namespace transformable::internal {
 
-// Lattice index of the voxel containing p, or -1 outside the lattice.
-inline long long voxelAt(const VoxelLattice& l, double px, double py, double pz) {
+// The voxel of lattice l holding point p as (i, j, k); false off the lattice.
+inline bool voxelAt(const VoxelLattice& l, double px, double py, double pz, int& i, int& j, int& k) {
     const double inv = 1.0 / l.h;
     const double fx = (px - l.origin.x) * inv + 0.5, fy = (py - l.origin.y) * inv + 0.5, fz = (pz - l.origin.z) * inv + 0.5;
     // Negative coordinates are outside anyway, so truncation serves as floor.
-    if (!(fx >= 0.0 && fy >= 0.0 && fz >= 0.0)) return -1;
-    const int i = int(fx), j = int(fy), k = int(fz);
-    if (i >= l.nx || j >= l.ny || k >= l.nz) return -1;
-    return (long long)l.index(i, j, k);
+    if (!(fx >= 0.0 && fy >= 0.0 && fz >= 0.0)) return false;
+    i = int(fx), j = int(fy), k = int(fz);
+    return i < l.nx && j < l.ny && k < l.nz;
+}
+
+// Lattice index of the voxel containing p, or -1 outside the lattice.
+inline long long voxelAt(const VoxelLattice& l, double px, double py, double pz) {
+    int i, j, k;
+    return voxelAt(l, px, py, pz, i, j, k) ? (long long)l.index(i, j, k) : -1;
 }
 
 // Trilinear occupancy in fixed point (0..kFullOccupancy), 0 outside the lattice.

@@ -5,10 +5,13 @@
 #include "Mix.h"
 #include "TargetField.h"
 
+#include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
 #include <chrono>
+#include <cstdlib>
+#include <memory>
 #include <cmath>
 #include <deque>
 #include <glm/gtc/quaternion.hpp>
@@ -70,6 +73,40 @@ RefineResult keepLabels(const Solid& source, const Labeling& labeling) {
 namespace {
 
 constexpr int16_t kNone = -1;     // left out (hollow)
+
+// A hint to bring the cache line at p in: the second level's lookups on the target lattice
+// are at random, and waiting on memory took most of their time.
+inline void prefetch(const void* p) {
+#if defined(__GNUC__)
+    __builtin_prefetch(p);
+#else
+    (void)p;
+#endif
+}
+
+// A zeroed array from calloc: a large one is fresh pages from the system, which stay unmapped
+// until written. The overlap counts are per target voxel and part (8.3 M voxels times the
+// parts for the car at 1.6), and the images touch a few of them: zeroing them all cost 0.2 s
+// of the refinement in page faults (stage timers, the car at 1.6).
+template <class T>
+class ZeroedArray {
+public:
+    void assign(size_t n) {
+        data_.reset(n ? static_cast<T*>(std::calloc(n, sizeof(T))) : nullptr);
+        if (n && !data_) throw std::bad_alloc();
+        size_ = n;
+    }
+    bool empty() const { return size_ == 0; }
+    T& operator[](size_t k) { return data_[k]; }
+    const T& operator[](size_t k) const { return data_[k]; }
+
+private:
+    struct Free {
+        void operator()(T* p) const { std::free(p); }
+    };
+    std::unique_ptr<T[], Free> data_;
+    size_t size_ = 0;
+};
 constexpr int16_t kOrphan = -2;   // cut off from its part, waiting for a new one
 
 // The mean of a non-empty set of points.
@@ -171,9 +208,40 @@ void phaseByX(const VoxelLattice& l, int stride, std::vector<float>& out, Value&
 // candidate, whatever the threads.
 inline std::vector<double> scoreShifts(const ShiftGrid& grid, const std::vector<std::vector<LatticeCell>> base[2], int sides,
                                        const VoxelLattice& l, const float* const byPhase[2], double outside) {
-    const size_t P = grid.size(), C = P * base[0].size(), nx = size_t(grid.count[0]);
+    const size_t P = grid.size(), R = base[0].size(), C = P * R, nx = size_t(grid.count[0]);
     const size_t rows = C / nx;
     const size_t st = size_t(grid.stride), w = (size_t(l.nx) + st - 1) / st;
+    // Per side, rotation and cell, what does not depend on the row: the positions gx in [lo,
+    // hi) whose x = c.i + gx sx lies on the lattice, and the first one's offset within its
+    // (z, y) row of the phase layout (x keeps one phase; its column moves by one per position).
+    // Worked out once here, not once per row (the divisions were most of the search's time).
+    struct Span {
+        int j, k;
+        int lo, hi;
+        long long offset;
+    };
+    std::vector<std::vector<Span>> spans[2];
+    for (int side = 0; side < sides; ++side) {
+        spans[side].resize(R);
+        const int sx = side == 1 && grid.normalAxis == 0 ? -grid.stride : grid.stride;  // x step per position
+        tbb::parallel_for(size_t(0), R, [&](size_t r) {
+            std::vector<Span>& out = spans[side][r];
+            out.reserve(base[side][r].size());
+            for (const LatticeCell& c : base[side][r]) {
+                const long long n = (long long)nx, step = sx > 0 ? sx : -sx;
+                const long long first = sx > 0 ? c.i : (l.nx - 1) - c.i;    // how far the first x lies inside, along sx
+                const long long room = sx > 0 ? (long long)l.nx - c.i : c.i + 1; // lattice columns from the first x on, along sx
+                const long long lo = first < 0 ? std::min(n, (-first + step - 1) / step) : 0;
+                const long long hi = room <= 0 ? 0 : std::max(lo, std::min(n, (room + step - 1) / step));
+                long long offset = 0;
+                if (lo < hi) {
+                    const long long x0 = c.i + lo * sx, phase = x0 % (long long)st;
+                    offset = phase * (long long)w + x0 / (long long)st;
+                }
+                out.push_back({c.j, c.k, int(lo), int(hi), offset});
+            }
+        });
+    }
     std::vector<double> score(C, 0.0);
     tbb::parallel_for(size_t(0), rows, [&](size_t row) {
         double* acc = score.data() + row * nx;
@@ -181,29 +249,35 @@ inline std::vector<double> scoreShifts(const ShiftGrid& grid, const std::vector<
         for (int side = 0; side < sides; ++side) {
             int d[3];
             grid.shift(g0, side == 1, d);                         // d[0] = 0: the row's first position
-            const int sx = side == 1 && grid.normalAxis == 0 ? -grid.stride : grid.stride;  // x step per position
+            const long long dir = side == 1 && grid.normalAxis == 0 ? -1 : 1;
             const float* vals = byPhase[side];
-            for (const LatticeCell& c : base[side][r]) {
+            const std::vector<Span>& sp = spans[side][r];
+            for (size_t q = 0; q < sp.size(); ++q) {
+                const Span& c = sp[q];
+                // The values are far beyond the caches on a large target lattice, and each cell's
+                // lie elsewhere: ask for those of the cell 16 on (measured: the search took 0.35
+                // s on the car at 1.6 instead of 0.62 s).
+                if (q + 16 < sp.size()) {
+                    const Span& e = sp[q + 16];
+                    const int py = e.j + d[1], pz = e.k + d[2];
+                    if (py >= 0 && pz >= 0 && py < l.ny && pz < l.nz && e.lo < e.hi) {
+                        const float* first = vals + (size_t(pz) * size_t(l.ny) + size_t(py)) * st * w + size_t(e.offset);
+                        prefetch(first);
+                        prefetch(first + dir * (e.hi - e.lo - 1));
+                    }
+                }
                 const int y = c.j + d[1], z = c.k + d[2];
                 if (y < 0 || z < 0 || y >= l.ny || z >= l.nz) {
                     for (size_t gx = 0; gx < nx; ++gx) acc[gx] += outside;
                     continue;
                 }
-                // The positions whose x = c.i + gx sx lies on the lattice: gx in [lo, hi).
-                const long long n = (long long)nx, step = sx > 0 ? sx : -sx;
-                const long long first = sx > 0 ? c.i : (l.nx - 1) - c.i;    // how far the first x lies inside, along sx
-                const long long room = sx > 0 ? (long long)l.nx - c.i : c.i + 1; // lattice columns from the first x on, along sx
-                const long long lo = first < 0 ? std::min(n, (-first + step - 1) / step) : 0;
-                const long long hi = room <= 0 ? 0 : std::max(lo, std::min(n, (room + step - 1) / step));
-                long long gx = 0;
-                for (; gx < lo; ++gx) acc[gx] += outside;
-                if (lo < hi) {
-                    // x = c.i + gx sx keeps one phase; its column within the phase moves by one.
-                    const long long x0 = c.i + lo * sx, phase = x0 % (long long)st, dir = sx > 0 ? 1 : -1;
-                    const float* at = vals + ((size_t(z) * size_t(l.ny) + size_t(y)) * st + size_t(phase)) * w + size_t(x0 / (long long)st);
-                    for (; gx < hi; ++gx, at += dir) acc[gx] += double(*at);
+                size_t gx = 0;
+                for (; gx < size_t(c.lo); ++gx) acc[gx] += outside;
+                if (c.lo < c.hi) {
+                    const float* at = vals + (size_t(z) * size_t(l.ny) + size_t(y)) * st * w + size_t(c.offset);
+                    for (; gx < size_t(c.hi); ++gx, at += dir) acc[gx] += double(*at);
                 }
-                for (; gx < n; ++gx) acc[gx] += outside;
+                for (; gx < nx; ++gx) acc[gx] += outside;
             }
         }
     });
@@ -225,12 +299,10 @@ public:
         // end pose overlapped 1.10 %, against 0.49 % without).
         pixels_ = o.hullCost >= 0.0 && o.pixelCost >= 0.0 && in.target != nullptr;
         for (uint32_t k = 0; pixels_ && k <= kSteps; ++k) saturation_.push_back(1.0 - std::exp(-double(k) / o.pixelSpread));
-        if (o.globalFit && !o.globalWide)
-            for (size_t c = 0; c < field_.grid.count(); ++c)
-                if (field_.outside[c] == 0.0f) {
-                    const auto ijk = field_.grid.ijk(c);
-                    targetBox_.extend(field_.grid.centre(ijk[0], ijk[1], ijk[2]));
-                }
+        if (o.globalFit && !o.globalWide && !field_.empty()) {
+            targetBox_.extend(field_.grid.centre(field_.insideLo[0], field_.insideLo[1], field_.insideLo[2]));
+            targetBox_.extend(field_.grid.centre(field_.insideHi[0], field_.insideHi[1], field_.insideHi[2]));
+        }
         transforms_ = in.transforms;
         const std::vector<float> depth = depthBelowSurface(s_);
         const size_t V = s_.size();
@@ -247,8 +319,7 @@ public:
         mirrorHalf();
         unaries();
         fixSites();
-        counts_.assign(field_.grid.count() * n_, 0);
-        total_.assign(field_.grid.count(), 0);
+        occupancy_.assign(field_.grid.count() * (n_ + 1));
         if (pixels_)
             for (int a = 0; a < 2; ++a) {
                 shown_[a].assign(field_.silhouette[a].size(), 0);
@@ -333,13 +404,20 @@ private:
         const size_t V = s_.size();
         cell_.assign(V * n_, -1);
         unary_.assign(V * n_, 0.0f);
+        for (int a = 0; a < 2 && pixels_; ++a) imagePixel_[a].assign(V * n_, -1);
         const VoxelLattice& G = field_.grid;
         tbb::parallel_for(size_t(0), V, [&](size_t v) {
             const Vec3 x(s_.x[v], s_.y[v], s_.z[v]);
             for (size_t i = 0; i < n_; ++i) {
                 const Vec3 y = transforms_[i].apply(x);
-                const long long c = internal::voxelAt(G, y.x, y.y, y.z);
+                int ci, cj, ck;
+                const long long c = internal::voxelAt(G, y.x, y.y, y.z, ci, cj, ck) ? (long long)G.index(ci, cj, ck) : -1;
                 if (c >= 0) cell_[v * n_ + i] = int32_t(c);
+                if (pixels_ && c >= 0) {
+                    int32_t px[2];
+                    field_.pixelsOf(ci, cj, ck, px);
+                    for (int a = 0; a < 2; ++a) imagePixel_[a][v * n_ + i] = px[a];
+                }
                 unary_[v * n_ + i] = float(targetCost(c, i, true, pixels_));
             }
         });
@@ -467,9 +545,9 @@ private:
             const int16_t l = mirrorLabel(label_[v]);
             if (label_[u] == l || (!fixed_.empty() && fixed_[u])) continue;
             if (l == kNone && !droppable_[u]) continue;  // the outer surface stays kept
-            if (!counts_.empty()) add(u, label_[u], -1);
+            if (!occupancy_.empty()) add(u, label_[u], -1);
             label_[u] = l;
-            if (!counts_.empty()) add(u, l, +1);
+            if (!occupancy_.empty()) add(u, l, +1);
             any = true;
         }
         return any;
@@ -479,11 +557,12 @@ private:
         if (l < 0) return;
         const int32_t c = cell_[v * n_ + size_t(l)];
         if (c < 0) return;
-        counts_[size_t(c) * n_ + size_t(l)] = uint8_t(int(counts_[size_t(c) * n_ + size_t(l)]) + sign);
-        total_[size_t(c)] = uint16_t(int(total_[size_t(c)]) + sign);
+        uint16_t* o = &occupancy_[size_t(c) * (n_ + 1)];
+        o[0] = uint16_t(int(o[0]) + sign);
+        o[1 + size_t(l)] = uint16_t(int(o[1 + size_t(l)]) + sign);
         if (pixels_)
             for (int a = 0; a < 2; ++a) {
-                const size_t p = size_t(field_.pixel[a][size_t(c)]);
+                const size_t p = size_t(imagePixel_[a][v * n_ + size_t(l)]);
                 shown_[a][p] = uint32_t(int64_t(shown_[a][p]) + sign);
                 shownBy_[a][p * n_ + size_t(l)] = uint32_t(int64_t(shownBy_[a][p * n_ + size_t(l)]) + sign);
             }
@@ -505,7 +584,7 @@ private:
         if (!pixels_ || c < 0) return 0.0;
         double e = 0.0;
         for (int a = 0; a < 2; ++a) {
-            const size_t p = size_t(field_.pixel[a][size_t(c)]);
+            const size_t p = size_t(imagePixel_[a][v * n_ + l]);
             e += pixelStep(a, p, shown_[a][p]);
         }
         return e;
@@ -518,8 +597,8 @@ private:
         if (!pixels_ || c < 0 || d < 0) return 0.0;
         double e = 0.0;
         for (int a = 0; a < 2; ++a) {
-            const size_t p = size_t(field_.pixel[a][size_t(c)]);
-            if (int32_t(p) == field_.pixel[a][size_t(d)]) e += pixelStep(a, p, shown_[a][p] + 1) - pixelStep(a, p, shown_[a][p]);
+            const size_t p = size_t(imagePixel_[a][v * n_ + l]);
+            if (int32_t(p) == imagePixel_[a][u * n_ + m]) e += pixelStep(a, p, shown_[a][p] + 1) - pixelStep(a, p, shown_[a][p]);
         }
         return e;
     }
@@ -538,10 +617,12 @@ private:
         auto project = [&](size_t part, const RigidTransform& tr) {
             for (uint32_t v : members_[part]) {
                 const Vec3 y = tr.apply(Vec3(s_.x[v], s_.y[v], s_.z[v]));
-                const long long c = internal::voxelAt(G, y.x, y.y, y.z);
-                if (c < 0) continue;
+                int ci, cj, ck;
+                if (!internal::voxelAt(G, y.x, y.y, y.z, ci, cj, ck)) continue;
+                int32_t px[2];
+                field_.pixelsOf(ci, cj, ck, px);
                 for (int a = 0; a < 2; ++a) {
-                    const uint32_t p = uint32_t(field_.pixel[a][size_t(c)]);
+                    const uint32_t p = uint32_t(px[a]);
                     if (mine[a][p]++ == 0) touched[a].push_back(p);
                 }
             }
@@ -559,11 +640,16 @@ private:
         return e;
     }
 
+    // Voxel images of parts other than l in target voxel c.
+    int othersAt(size_t c, size_t l) const {
+        const uint16_t* o = &occupancy_[c * (n_ + 1)];
+        return int(o[0]) - int(o[1 + l]);
+    }
     // Voxels of other parts in the target voxel of v's image under part l (v itself removed).
     int others(size_t v, size_t l) const {
         const int32_t c = cell_[v * n_ + l];
         if (c < 0) return 0;
-        return int(total_[size_t(c)]) - int(counts_[size_t(c) * n_ + l]);
+        return othersAt(size_t(c), l);
     }
 
     // f(u) for each occupied face neighbour u of voxel v.
@@ -656,9 +742,24 @@ private:
         if (u >= 0 && size_t(u) != v) add(size_t(u), label_[size_t(u)], -1);
     }
 
+    // Asks the memory for what weighing voxel w's labels reads at random: its images' overlap
+    // counts and pixels on the target lattice (8.3 M voxels for the car at 1.6, far beyond
+    // the caches: the sweeps waited on memory most of their time).
+    void prefetchImages(size_t w) const {
+        for (size_t l = 0; l < n_; ++l) {
+            const int32_t c = cell_[w * n_ + l];
+            if (c < 0) continue;
+            prefetch(&occupancy_[size_t(c) * (n_ + 1)]);
+        }
+    }
+
     size_t icmSweep() {
         size_t changed = 0;
         for (size_t v = 0; v < s_.size(); ++v) {
+            if (v + 4 < s_.size()) {
+                prefetchImages(v + 4);
+                if (!mirrorOf_.empty() && mirrorOf_[v + 4] >= 0) prefetchImages(size_t(mirrorOf_[v + 4]));
+            }
             if (fixed_[v] || follows(v)) continue;
             const int32_t u = partnerOf(v);
             const bool adjacent = faceNeighbours(v, u);
@@ -834,7 +935,7 @@ private:
             const Vec3 y = t.apply(Vec3(s_.x[v], s_.y[v], s_.z[v]));
             const long long c = internal::voxelAt(G, y.x, y.y, y.z);
             e += targetCost(c, i, false, pixels_);
-            if (c >= 0) e += overlapWeight_ * double(int(total_[size_t(c)]) - int(counts_[size_t(c) * n_ + i]));
+            if (c >= 0) e += overlapWeight_ * double(othersAt(size_t(c), i));
         }
         return e;
     }
@@ -955,10 +1056,22 @@ private:
     // array each time cost a tenth of the refinement in zeroing and page faults (perf, the toy
     // at 128).
     void voxelCosts(size_t k, int stride, std::vector<float>& c) const {
-        phaseByX(field_.grid, stride, c, [&](size_t x) {
-            return float(targetCost((long long)x, k, false) +
-                         overlapWeight_ * double(int(total_[x]) - int(counts_[x * n_ + k])));
-        });
+        const VoxelLattice& G = field_.grid;
+        auto cost = [&](size_t x) {
+            return float(targetCost((long long)x, k, false) + overlapWeight_ * double(othersAt(x, k)));
+        };
+        // Where no other part's image lies the overlap adds nothing: the target term alone,
+        // then the voxels of the other parts' images (one pass over the parts' voxels, not a
+        // read of every voxel's counts).
+        phaseByX(G, stride, c, [&](size_t x) { return float(targetCost((long long)x, k, false)); });
+        const size_t st = size_t(stride), w = (size_t(G.nx) + st - 1) / st;
+        for (size_t v = 0; v < s_.size(); ++v) {
+            if (label_[v] < 0 || size_t(label_[v]) == k) continue;
+            const int32_t x = cell_[v * n_ + size_t(label_[v])];
+            if (x < 0) continue;
+            const auto ijk = G.ijk(size_t(x));
+            c[((size_t(ijk[2]) * size_t(G.ny) + size_t(ijk[1])) * st + size_t(ijk[0]) % st) * w + size_t(ijk[0]) / st] = cost(size_t(x));
+        }
     }
 
     // The target voxel of each of the few samples (fewM: the partner's) under each rotation
@@ -1483,8 +1596,10 @@ private:
     std::vector<int32_t> mirrorOf_;  // with `symmetric`: per voxel, its mirror image (-1: none); empty otherwise
     std::vector<int8_t> side_;       // ... and its side of the plane (+1 left, -1 right)
     bool alone_ = false;             // ... but the last settling sweeps decide each voxel alone
-    std::vector<uint8_t> counts_;    // [target voxel][part]
-    std::vector<uint16_t> total_;    // [target voxel]
+    // [target voxel][1 + part]: the voxel images in the target voxel, then of each part. One
+    // record per target voxel, so that what a label is weighed against is one memory access.
+    ZeroedArray<uint16_t> occupancy_;
+    std::vector<int32_t> imagePixel_[2];  // [voxel * parts + part]: the pixel of each view its image shows in (-1: off the lattice)
     static constexpr uint32_t kSteps = 64;  // S(k) is taken as S(kSteps) beyond
     bool pixels_ = false;              // the pixel term is on (pixelCost)
     std::vector<uint32_t> shown_[2];   // [view][pixel]: voxel images shown there
