@@ -716,6 +716,138 @@ TEST(Refine, ThickBonesKeepTheirFlesh) {
     EXPECT_GE(double(bodys), 0.95 * double(inHead)) << bodys << " of " << inHead << " head voxels the body's";
 }
 
+// The target field against its definition, by brute force: the depth that thickens the
+// bones is found within the target's box and a ring of one voxel (a nearer outside voxel
+// beyond the ring has one at most as far on it), and the pixels are computed, not stored.
+namespace {
+
+void expectFieldAsDefined(const Solid& target, const Skeleton& T, double h, const Vec3& leftRight, const Vec3& up) {
+    const std::vector<int> bones = realBones(T);
+    const double thickness = 1.0;
+    internal::TargetField f = internal::makeTargetField(h, &target, T, bones, 0.25, thickness);
+    const VoxelLattice& G = f.grid;
+    // The box of the voxels inside, and the distances.
+    std::vector<float> feature(G.count(), internal::kFarSquared), depth(G.count(), internal::kFarSquared);
+    int lo[3] = {1 << 30, 1 << 30, 1 << 30}, hi[3] = {-1, -1, -1};
+    for (size_t c = 0; c < G.count(); ++c) {
+        const auto q = G.ijk(c);
+        const Vec3 p = G.centre(q[0], q[1], q[2]);
+        if (internal::sampleFixed(target, p.x, p.y, p.z) < (kFullOccupancy + 1) / 2) {
+            depth[c] = 0.0f;
+            continue;
+        }
+        feature[c] = 0.0f;
+        for (int a = 0; a < 3; ++a) {
+            lo[a] = std::min(lo[a], q[size_t(a)]);
+            hi[a] = std::max(hi[a], q[size_t(a)]);
+        }
+    }
+    ASSERT_GT(hi[0], lo[0]);
+    for (int a = 0; a < 3; ++a) {
+        EXPECT_EQ(f.insideLo[a], lo[a]);
+        EXPECT_EQ(f.insideHi[a], hi[a]);
+        EXPECT_GT(lo[a], 0);  // the margin holds outside voxels on every side
+    }
+    internal::squaredDistanceTransform(feature, G.nx, G.ny, G.nz);
+    internal::squaredDistanceTransform(depth, G.nx, G.ny, G.nz);
+    for (size_t c = 0; c < G.count(); ++c) ASSERT_EQ(f.outside[c], std::sqrt(feature[c])) << c;
+    // Each voxel's region: the bone whose surface, thickened by the median depth of nine
+    // samples along its middle half, is nearest, by the depth over the whole lattice.
+    std::vector<double> thick;
+    std::vector<std::pair<Vec3, Vec3>> seg;
+    for (int b : bones) {
+        const Bone& bone = T.bones[size_t(b)];
+        seg.push_back({T.joints[size_t(bone.from)].position, T.joints[size_t(bone.to)].position});
+        std::vector<double> samples;
+        for (int k = 0; k < 9; ++k) {
+            const Vec3 p = seg.back().first + (0.25 + 0.5 * k / 8.0) * (seg.back().second - seg.back().first);
+            const long long c = internal::voxelAt(G, p.x, p.y, p.z);
+            samples.push_back(c < 0 ? 0.0 : h * std::sqrt(double(depth[size_t(c)])));
+        }
+        std::nth_element(samples.begin(), samples.begin() + 4, samples.end());
+        thick.push_back(thickness * samples[4]);
+    }
+    EXPECT_GE(*std::max_element(thick.begin(), thick.end()), h);  // the thickness does something
+    size_t differ = 0;
+    for (size_t c = 0; c < G.count(); c += 7) {
+        const auto q = G.ijk(c);
+        const Vec3 p = G.centre(q[0], q[1], q[2]);
+        double best = std::numeric_limits<double>::infinity();
+        size_t nearest = 0;
+        for (size_t b = 0; b < seg.size(); ++b) {
+            const Vec3 d = seg[b].second - seg[b].first;
+            const double t = std::clamp(glm::dot(p - seg[b].first, d) / glm::dot(d, d), 0.0, 1.0);
+            const double e = glm::length(p - seg[b].first - t * d) - thick[b];
+            if (e < best) {
+                best = e;
+                nearest = b;
+            }
+        }
+        differ += f.region[c] != nearest;
+    }
+    EXPECT_EQ(differ, 0u);
+    // The pixels: every voxel inside shows in both silhouettes, `missed` counts the views
+    // whose silhouette misses a voxel's pixel, and a step along the figure's front axis (the
+    // figures' axes are the lattice's) keeps the front pixel and moves the side one.
+    internal::addSilhouettes(f, leftRight, up);
+    const Vec3 front = glm::cross(glm::normalize(leftRight), up);
+    int frontAxis = -1;
+    for (int a = 0; a < 3; ++a)
+        if (std::abs(std::abs(front[a]) - 1.0) < 1e-9) frontAxis = a;
+    ASSERT_GE(frontAxis, 0);
+    const int step[3] = {frontAxis == 0, frontAxis == 1, frontAxis == 2};
+    size_t checked = 0;
+    for (int k = 0; k + 1 < G.nz; ++k)
+        for (int j = 0; j + 1 < G.ny; ++j)
+            for (int i = 0; i + 1 < G.nx; ++i) {
+                const size_t c = G.index(i, j, k);
+                int32_t px[2], next[2];
+                f.pixelsOf(i, j, k, px);
+                ASSERT_GE(px[0], 0);
+                ASSERT_LT(size_t(px[0]), f.silhouette[0].size());
+                ASSERT_LT(size_t(px[1]), f.silhouette[1].size());
+                if (f.outside[c] == 0.0f) {
+                    EXPECT_TRUE(f.silhouette[0][size_t(px[0])] && f.silhouette[1][size_t(px[1])]);
+                }
+                ASSERT_EQ(int(f.missed[c]), int(!f.silhouette[0][size_t(px[0])]) + int(!f.silhouette[1][size_t(px[1])]));
+                f.pixelsOf(i + step[0], j + step[1], k + step[2], next);
+                ASSERT_EQ(next[0], px[0]);
+                ASSERT_NE(next[1], px[1]);
+                ++checked;
+            }
+    EXPECT_GT(checked, 1000u);
+}
+
+}  // namespace
+
+class TargetFieldOf : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(TargetFieldOf, MatchesItsDefinition) {
+    Scene s = io::readScene((std::filesystem::path(TRANSFORMABLE_SOURCE_DIR) / "scenes" / GetParam() / "scene.json").string());
+    s.resolution = 40;
+    const PreparedScene scene = prepareScene(s);
+    ASSERT_TRUE(scene.hasTarget());
+    expectFieldAsDefined(scene.target.solid, scene.prepared.target, scene.source.solid.lattice.h, scene.prepared.plane.normal,
+                         Vec3(0.0, 1.0, 0.0));
+}
+
+INSTANTIATE_TEST_SUITE_P(PaperScenes, TargetFieldOf, ::testing::Values("cylinder-toy", "board-chair"));
+
+// A slab whose every face is its box's, with one bone near its bottom face and one in its
+// middle: their depths are measured across the faces, to the ring.
+TEST(TargetField, DepthReachesPastTheTargetsBox) {
+    VoxelizeOptions o;
+    o.resolution = 40;
+    const Solid slab = voxelize(shapes::box(Vec3(0.0), Vec3(1.0, 1.0, 0.3)), o).solid;
+    Skeleton T;
+    for (const Vec3& p : {Vec3(0.2, 0.25, 0.04), Vec3(0.8, 0.25, 0.04), Vec3(0.2, 0.75, 0.15), Vec3(0.8, 0.75, 0.15)})
+        T.joints.push_back(Joint{"j" + std::to_string(T.joints.size()), p});
+    T.bones.push_back(Bone{"near", 0, 1});
+    T.bones.push_back(Bone{"middle", 2, 3});
+    T.root = 0;
+    expectFieldAsDefined(slab, T, slab.lattice.h, Vec3(1.0, 0.0, 0.0), Vec3(0.0, 1.0, 0.0));
+}
+
 TEST(Refine, PresetsParse) {
     EXPECT_EQ(parseRefinePreset("place"), RefinePreset::Place);
     EXPECT_EQ(parseRefinePreset("none"), RefinePreset::None);
