@@ -8,10 +8,13 @@
 // BM_RefineSized/<scene> times the design `run` makes with the scene's own keys: the size and
 // placement variant that the scene's target.scale "fit" search chooses (searched once in the
 // setup, which takes minutes), refined with the options runDesign uses (refineOptionsFor).
+// BM_LabelSteps/<scene>/<icm|expansion> refines that design with ICM sweeps or alpha-expansion
+// cycles, both without the mirror symmetry (counter energy: the energy the refinement ends at).
 //
 // Run: build/benchmarks/bench_refine
 //      build/benchmarks/bench_refine --benchmark_filter=BM_RefineSized   (the sized designs)
 //      build/benchmarks/bench_refine --benchmark_filter=BM_RefineSeries   (the series)
+//      build/benchmarks/bench_refine --benchmark_filter=BM_LabelSteps     (ICM against expansion)
 #include "Scenes.h"
 
 #include "transformable/Pipeline.h"
@@ -111,6 +114,7 @@ void measure(benchmark::State& state, const Annealed& a, const RefineOptions& o)
     state.counters["overlap"] = q.endPoseOverlapFraction;
     state.counters["anneal_ms_per_iteration"] = 1000.0 * a.segmentation.secondsPerIteration;
     state.counters["voxels"] = double(a.scene.source.solid.size());
+    state.counters["energy"] = r.energyEnd;
 }
 
 void refineBench(benchmark::State& state, const std::string& name, RefinePreset preset, int resolution = 128) {
@@ -122,6 +126,16 @@ void sizedBench(benchmark::State& state, const std::string& name) {
     measure(state, s.a, refineOptionsFor(s.a.scene.scene));
     state.counters["scale"] = s.scale;
     state.counters["variant"] = double(s.variant);
+}
+
+// The labels' steps compared on the sized design: ICM against alpha-expansion, both without
+// the mirror symmetry (which the expansion does not take), with the scene's other keys.
+void labelStepsBench(benchmark::State& state, const std::string& name, RefineMethod method) {
+    const Sized& s = sized(name);
+    RefineOptions o = refineOptionsFor(s.a.scene.scene);
+    o.symmetric = false;
+    o.method = method;
+    measure(state, s.a, o);
 }
 
 void registerAll() {
@@ -141,6 +155,15 @@ void registerAll() {
             ->Unit(benchmark::kSecond)
             ->Iterations(2)
             ->UseRealTime();
+    for (const char* scene : {"car-robot", "cylinder-toy", "board-chair"})
+        for (auto [label, method] : {std::pair{"icm", RefineMethod::Icm}, std::pair{"expansion", RefineMethod::Expansion}})
+            benchmark::RegisterBenchmark((std::string("BM_LabelSteps/") + scene + "/" + label).c_str(),
+                                         [scene = std::string(scene), method = method](benchmark::State& s) {
+                                             labelStepsBench(s, scene, method);
+                                         })
+                ->Unit(benchmark::kSecond)
+                ->Iterations(1)
+                ->UseRealTime();
     for (int resolution : {64, 128, 256, 512})
         benchmark::RegisterBenchmark(("BM_RefineSeries/" + std::to_string(resolution)).c_str(),
                                      [resolution](benchmark::State& s) {

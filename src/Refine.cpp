@@ -5,6 +5,17 @@
 #include "Mix.h"
 #include "TargetField.h"
 
+// Boost's edge iterator (boost::optional inside) trips GCC's maybe-uninitialized analysis
+// where the max-flow walks the edges; the warning is Boost's, not this file's.
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#endif
+#include <boost/graph/adjacency_list.hpp>
+#include <boost/graph/boykov_kolmogorov_max_flow.hpp>
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic pop
+#endif
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
@@ -292,6 +303,7 @@ public:
         if (n_ == 0 || n_ > 250) throw std::invalid_argument("refine: between 1 and 250 parts");
         if (in.bones.size() != n_ || in.sites.size() != n_) throw std::invalid_argument("refine: one bone and site per part");
         if (in.start->label.size() != s_.size()) throw std::invalid_argument("refine: the start labels are not of the source");
+        if (o.method == RefineMethod::Expansion && o.symmetric) throw std::invalid_argument("refine: expansion steps need symmetric off");
         field_ = internal::makeTargetField(s_.lattice.h, in.target, *in.targetSkeleton, in.bones, o.capsuleRadius, o.regionThickness);
         if (o.hullCost >= 0.0) internal::addSilhouettes(field_, in.plane.normal, in.up);
         // Without a target model the capsules stand in for it, and their silhouettes are not
@@ -335,7 +347,7 @@ public:
         for (int round = 0; round < rounds; ++round) {
             for (int sweep = 0; sweep < o_.maxSweeps; ++sweep) {
                 ++r.sweeps;
-                if (icmSweep() == 0) break;
+                if ((o_.method == RefineMethod::Expansion ? expansionCycle() : icmSweep()) == 0) break;
             }
             smoothLabels();
             r.reattached += connect();
@@ -781,6 +793,110 @@ private:
             for (size_t l = 0; l < n_; ++l) consider(int16_t(l));
             assign(v, u, best);
             if (best != now) ++changed;
+        }
+        return changed;
+    }
+
+    // One cycle of alpha-expansion moves: for each label (none first, where a voxel may be
+    // left out), the voxels that take it are chosen at once by a minimum cut. Returns the
+    // voxels that changed.
+    size_t expansionCycle() {
+        size_t changed = 0;
+        bool droppable = false;
+        for (size_t v = 0; v < s_.size() && !droppable; ++v) droppable = droppable_[v] && !fixed_[v];
+        if (droppable) changed += expand(kNone);
+        for (size_t l = 0; l < n_; ++l) changed += expand(int16_t(l));
+        return changed;
+    }
+
+    // The local energy of v at l with the other voxels' images frozen: (a), (b) and the pixel
+    // term as ICM weighs them once v is taken out of its part (counts as they stand).
+    double frozen(size_t v, int16_t l) const {
+        if (l < 0) return 0.0;
+        const int16_t now = label_[v];
+        const size_t L = size_t(l);
+        double e = double(unary_[v * n_ + L]);
+        int others = 0;
+        const int32_t c = cell_[v * n_ + L];
+        if (c >= 0) {
+            others = othersAt(size_t(c), L);
+            // v's own image under its part now is one of "the others" when it shares the voxel.
+            if (now >= 0 && now != l && cell_[v * n_ + size_t(now)] == c) --others;
+        }
+        e += overlapWeight_ * double(others);
+        if (pixels_ && c >= 0)
+            for (int a = 0; a < 2; ++a) {
+                const size_t p = size_t(imagePixel_[a][v * n_ + L]);
+                uint32_t shown = shown_[a][p];
+                if (now >= 0 && imagePixel_[a][v * n_ + size_t(now)] == int32_t(p)) --shown;  // v's own image
+                e += pixelStep(a, p, shown);
+            }
+        return e;
+    }
+
+    // One alpha-expansion move: each voxel keeps its label (source side) or takes alpha (sink
+    // side), the binary energy of (a) to (c) with the frozen terms built as Kolmogorov and
+    // Zabih 2004 do (the boundary cost is a metric on the labels, so the cut is exact).
+    size_t expand(int16_t alpha) {
+        using Traits = boost::adjacency_list_traits<boost::vecS, boost::vecS, boost::directedS>;
+        using Graph = boost::adjacency_list<
+            boost::vecS, boost::vecS, boost::directedS, boost::no_property,
+            boost::property<boost::edge_capacity_t, double,
+                            boost::property<boost::edge_residual_capacity_t, double,
+                                            boost::property<boost::edge_reverse_t, Traits::edge_descriptor>>>>;
+        const size_t V = s_.size();
+        constexpr double kForbidden = 1e12;
+        Graph g(V + 2);
+        const size_t src = V, sink = V + 1;
+        auto cap = boost::get(boost::edge_capacity, g);
+        auto rev = boost::get(boost::edge_reverse, g);
+        auto link = [&](size_t a, size_t b, double c) {
+            const auto e = boost::add_edge(a, b, g).first, r = boost::add_edge(b, a, g).first;
+            cap[e] = c;
+            cap[r] = 0.0;
+            rev[e] = r;
+            rev[r] = e;
+        };
+        std::vector<double> e0(V, 0.0), e1(V, 0.0);  // each voxel's energy keeping its label, taking alpha
+        for (size_t v = 0; v < V; ++v) {
+            if (label_[v] == alpha) continue;  // both ends the same
+            const bool allowed = !fixed_[v] && (alpha != kNone || droppable_[v]);
+            e0[v] = frozen(v, label_[v]);
+            e1[v] = allowed ? frozen(v, alpha) : kForbidden;
+        }
+        for (size_t v = 0; v < V; ++v)
+            neighbours(v, [&](size_t u) {
+                if (u < v) return;  // each pair once
+                const int16_t fv = label_[v], fu = label_[u];
+                const double A = pairCost(fv, fu), B = pairCost(fv, alpha), C = pairCost(alpha, fu), D = 0.0;
+                // E = A + (C - A) x_v + (D - C) x_u + (B + C - A - D)(1 - x_v) x_u
+                e1[v] += C - A;
+                e1[u] += D - C;
+                const double w = B + C - A - D;
+                if (w > 0.0) link(v, u, w);
+            });
+        for (size_t v = 0; v < V; ++v) {
+            const double d = e1[v] - e0[v];
+            if (d > 0.0) link(src, v, d);        // paid when v takes alpha
+            else if (d < 0.0) link(v, sink, -d);  // paid when v keeps its label
+        }
+        std::vector<boost::default_color_type> color(V + 2);
+        std::vector<Traits::edge_descriptor> pred(V + 2);
+        std::vector<long> dist(V + 2);
+        const auto index = boost::get(boost::vertex_index, g);
+        boost::boykov_kolmogorov_max_flow(g, cap, boost::get(boost::edge_residual_capacity, g), rev,
+                                          boost::make_iterator_property_map(pred.begin(), index),
+                                          boost::make_iterator_property_map(color.begin(), index),
+                                          boost::make_iterator_property_map(dist.begin(), index), index, src, sink);
+        // The source side is what the source still reaches (its tree, black): those keep their label.
+        size_t changed = 0;
+        const auto keep = boost::color_traits<boost::default_color_type>::black();
+        for (size_t v = 0; v < V; ++v) {
+            if (label_[v] == alpha || color[v] == keep || e1[v] >= kForbidden * 0.5) continue;
+            add(v, label_[v], -1);
+            label_[v] = alpha;
+            add(v, alpha, +1);
+            ++changed;
         }
         return changed;
     }

@@ -608,6 +608,30 @@ TEST(Refine, PlacementVariantsDifferAndAreDeterministic) {
     EXPECT_EQ(refineScene(r.scene, r.segmentation, o).labeling.label, best.labeling.label);
 }
 
+// Alpha-expansion in place of the ICM sweeps (RefineMethod::Expansion): each move is an exact
+// minimum cut of the local energy with the other images frozen, so a refinement by it ends
+// lower than it started; every part is one piece, the surface is kept, and the labels are
+// the same on 1 and 2 threads. With the mirror symmetry on it is refused.
+TEST(Refine, ExpansionStepsAreAnAlternative) {
+    const Refined r = segmented("cylinder-toy", 48);
+    RefineOptions o = refineOptionsFor(RefinePreset::Icm, 1.0);
+    o.symmetric = false;
+    o.method = RefineMethod::Expansion;
+    const RefineResult one = refineOnThreads(r, o, 1), two = refineOnThreads(r, o, 2);
+    EXPECT_EQ(one.labeling.label, two.labeling.label);
+    EXPECT_LT(one.energyEnd, one.energyStart);
+    EXPECT_GT(one.changed, 0u);
+    const DesignQuality q = quality(r, one);
+    EXPECT_EQ(q.maxComponents, 1);
+    EXPECT_GE(q.sourceSurfaceKept, 0.995);
+    o.method = RefineMethod::Icm;
+    const RefineResult icm = refineScene(r.scene, r.segmentation, o);
+    EXPECT_NE(icm.labeling.label, one.labeling.label);  // another minimizer
+    o.method = RefineMethod::Expansion;
+    o.symmetric = true;
+    EXPECT_THROW(refineScene(r.scene, r.segmentation, o), std::invalid_argument);
+}
+
 // With confineCost (the place preset's), each part keeps to its target bone's region of space:
 // the kept voxels whose image lies in another bone's region (off its border with the part's
 // own) are fewer than a quarter of what the placed design without it leaves there, and at

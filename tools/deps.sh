@@ -9,6 +9,7 @@ pkgs=(cmake make g++ pkg-config
       libgtest-dev libbenchmark-dev libpng-dev assimp-testmodels
       libfcl-dev libompl-dev libboost-serialization-dev libboost-filesystem-dev libboost-system-dev
                                  # the peers of the collision and planning benchmarks (OMPL links Boost)
+      libboost-graph-dev         # Boykov-Kolmogorov max-flow: the second level's expansion steps
       clang libclang-rt-14-dev   # the sanitizer build and the libFuzzer targets
       slurm-wlm munge jq         # ctest -L cluster: tools/slurm on a throwaway local Slurm cluster
       chromium)                  # the headless viewer test

@@ -33,8 +33,9 @@
 // A left-out voxel costs 0 and is allowed only deeper than `hollowVoxels` below the source
 // surface, so the source's outer surface is always kept. The minimizer is iterated
 // conditional modes in lattice order with the overlap counts kept live (every step lowers
-// the energy; deterministic, independent of the thread count); see docs/design.md for the
-// measurements behind the choice. With `symmetric`, the labels are mirror-symmetric about the
+// the energy; deterministic, independent of the thread count), or alpha-expansion
+// (RefineMethod::Expansion); see docs/design.md decision 14 for the measurements behind the
+// choice of ICM. With `symmetric`, the labels are mirror-symmetric about the
 // sagittal plane when the source lattice maps onto itself under the mirror with the plane
 // between two rows of voxel centres: each step decides a voxel of the figure's left side
 // together with its mirror image, which takes the mirror partner of its part (docs/design.md
@@ -58,7 +59,11 @@
 
 namespace transformable {
 
-enum class RefineMethod { None, Icm };
+// How the labels are stepped: Icm decides voxel by voxel with the counts live; Expansion
+// runs alpha-expansion moves (Boykov-Kolmogorov max-flow), each with (b) and the pixel term
+// frozen at the labels before it, in place of the ICM sweeps (the settling stays voxel by
+// voxel). Expansion needs `symmetric` off. docs/design.md decision 14 measures the two.
+enum class RefineMethod { None, Icm, Expansion };
 
 struct RefineOptions {
     RefineMethod method = RefineMethod::Icm;  // None keeps the annealer's labels (and solid parts)
@@ -76,7 +81,7 @@ struct RefineOptions {
     double overlapWeight = 4.0;  // (b) per voxel of another part in the same target voxel
     double smoothness = 0.3;     // (c) per pair of neighbours in different parts
     double capsuleRadius = 0.25; // without a target model: bone capsules of this radius over bone length
-    int maxSweeps = 12;          // ICM sweeps per round (it stops earlier when no label changes)
+    int maxSweeps = 12;          // ICM sweeps (or expansion cycles over the labels) per round (it stops earlier when no label changes)
     int rounds = 2;              // ICM, majority filter and connectivity, this many times
     int majorityPasses = 2;      // 3x3x3 majority filter passes after each ICM
     int settleSweeps = 0;        // sweeps at the end with the overlap weight times settleFactor, each part kept in one piece
