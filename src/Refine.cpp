@@ -21,12 +21,12 @@
 
 #include <algorithm>
 #include <chrono>
-#include <cstdlib>
-#include <memory>
 #include <cmath>
+#include <cstdlib>
 #include <deque>
 #include <glm/gtc/quaternion.hpp>
 #include <limits>
+#include <memory>
 #include <stdexcept>
 
 namespace transformable {
@@ -84,6 +84,7 @@ RefineResult keepLabels(const Solid& source, const Labeling& labeling) {
 namespace {
 
 constexpr int16_t kNone = -1;     // left out (hollow)
+constexpr int16_t kOrphan = -2;   // cut off from its part, waiting for a new one
 
 // A hint to bring the cache line at p in: the second level's lookups on the target lattice
 // are at random, and waiting on memory took most of their time.
@@ -118,7 +119,6 @@ private:
     std::unique_ptr<T[], Free> data_;
     size_t size_ = 0;
 };
-constexpr int16_t kOrphan = -2;   // cut off from its part, waiting for a new one
 
 // The mean of a non-empty set of points.
 Vec3 centreOf(const std::vector<Vec3>& points) {
@@ -197,6 +197,11 @@ inline LatticeCell cellOf(const VoxelLattice& l, const Vec3& p) {
 // of shifted candidates reads are contiguous (read with the stride, each came from its own
 // cache line: most of the global fit's time on a large target lattice). `value(index)` gives
 // the value of lattice voxel `index`.
+// Where voxel (x, y, z) of lattice `l` lies in that layout.
+inline size_t phasedIndex(const VoxelLattice& l, int stride, size_t x, size_t y, size_t z) {
+    const size_t s = size_t(stride), w = (size_t(l.nx) + s - 1) / s;
+    return (z * size_t(l.ny) + y) * s * w + (x % s) * w + x / s;
+}
 template <class Value>
 void phaseByX(const VoxelLattice& l, int stride, std::vector<float>& out, Value&& value) {
     const size_t s = size_t(stride), w = (size_t(l.nx) + s - 1) / s;
@@ -204,8 +209,7 @@ void phaseByX(const VoxelLattice& l, int stride, std::vector<float>& out, Value&
     tbb::parallel_for(0, l.nz, [&](int z) {
         for (int y = 0; y < l.ny; ++y) {
             const size_t in = l.index(0, y, z);
-            float* row = out.data() + (size_t(z) * size_t(l.ny) + size_t(y)) * s * w;
-            for (size_t x = 0; x < size_t(l.nx); ++x) row[(x % s) * w + x / s] = value(in + x);
+            for (size_t x = 0; x < size_t(l.nx); ++x) out[phasedIndex(l, stride, x, size_t(y), size_t(z))] = value(in + x);
         }
     });
 }
@@ -755,8 +759,8 @@ private:
     }
 
     // Asks the memory for what weighing voxel w's labels reads at random: its images' overlap
-    // counts and pixels on the target lattice (8.3 M voxels for the car at 1.6, far beyond
-    // the caches: the sweeps waited on memory most of their time).
+    // records on the target lattice (8.3 M voxels for the car at 1.6, far beyond the caches:
+    // the sweeps waited on memory most of their time).
     void prefetchImages(size_t w) const {
         for (size_t l = 0; l < n_; ++l) {
             const int32_t c = cell_[w * n_ + l];
@@ -816,14 +820,11 @@ private:
         const int16_t now = label_[v];
         const size_t L = size_t(l);
         double e = double(unary_[v * n_ + L]);
-        int others = 0;
         const int32_t c = cell_[v * n_ + L];
-        if (c >= 0) {
-            others = othersAt(size_t(c), L);
-            // v's own image under its part now is one of "the others" when it shares the voxel.
-            if (now >= 0 && now != l && cell_[v * n_ + size_t(now)] == c) --others;
-        }
-        e += overlapWeight_ * double(others);
+        int other = others(v, L);
+        // v's own image under its part now is one of "the others" when it shares the voxel.
+        if (c >= 0 && now >= 0 && now != l && cell_[v * n_ + size_t(now)] == c) --other;
+        e += overlapWeight_ * double(other);
         if (pixels_ && c >= 0)
             for (int a = 0; a < 2; ++a) {
                 const size_t p = size_t(imagePixel_[a][v * n_ + L]);
@@ -1180,13 +1181,12 @@ private:
         // then the voxels of the other parts' images (one pass over the parts' voxels, not a
         // read of every voxel's counts).
         phaseByX(G, stride, c, [&](size_t x) { return float(targetCost((long long)x, k, false)); });
-        const size_t st = size_t(stride), w = (size_t(G.nx) + st - 1) / st;
         for (size_t v = 0; v < s_.size(); ++v) {
             if (label_[v] < 0 || size_t(label_[v]) == k) continue;
             const int32_t x = cell_[v * n_ + size_t(label_[v])];
             if (x < 0) continue;
             const auto ijk = G.ijk(size_t(x));
-            c[((size_t(ijk[2]) * size_t(G.ny) + size_t(ijk[1])) * st + size_t(ijk[0]) % st) * w + size_t(ijk[0]) / st] = cost(size_t(x));
+            c[phasedIndex(G, stride, size_t(ijk[0]), size_t(ijk[1]), size_t(ijk[2]))] = cost(size_t(x));
         }
     }
 
