@@ -10,6 +10,7 @@
 #include <array>
 #include <cmath>
 #include <limits>
+#include <numeric>
 #include <stdexcept>
 
 namespace transformable::internal {
@@ -84,9 +85,30 @@ struct Incremental::Journal {
     std::vector<uint64_t> inCyl, inTarget, pair;
     std::vector<char> active;
     std::vector<std::pair<uint32_t, uint8_t>> surf;  // (brick-order voxel, old flag)
-    std::vector<uint32_t> version;                   // the parts' transform versions
-    std::vector<std::pair<size_t, PointCloud>> clouds;  // (part, old cloud)
+    struct CellUndo {
+        uint32_t cell, begin, end;
+        float box[6];
+    };
+    struct CloudUndo {
+        bool saved = false;
+        size_t pool = 0, cells = 0, live = 0;  // sizes before the update
+        std::vector<float> sx, sy, sz;
+        std::vector<CellUndo> cells_;  // the cells rebuilt, as they were
+    };
+    std::vector<CloudUndo> clouds;  // per part
     std::vector<double> h;
+};
+
+// A part's surface moved by its transform, one cell per brick holding some of it. The
+// cells' points lie in a pool that cells rebuilt while an update is pending are appended
+// to, so a rollback only restores the records and shortens the pool.
+struct Incremental::PartCloud {
+    std::vector<float> x, y, z;                       // the pool: moved points
+    std::vector<uint32_t> src;                        // the pool: each point's voxel (brick-order position)
+    std::vector<uint32_t> begin, end, brick;          // per cell
+    std::vector<float> lox, loy, loz, hix, hiy, hiz;  // per cell: its points' box
+    std::vector<float> sx, sy, sz;                    // up to 32 points scattered over the cells
+    size_t live = 0;                                  // points in the cells
 };
 
 Incremental::Incremental(const Config& config) : c_(config), n_(config.parts), j_(std::make_unique<Journal>()) {
@@ -137,17 +159,22 @@ Incremental::Incremental(const Config& config) : c_(config), n_(config.parts), j
         }
     posOf_.resize(N);
     for (size_t p = 0; p < N; ++p) posOf_[bv_[p]] = uint32_t(p);
-    solidOf_.assign(l.count(), -1);
-    for (size_t v = 0; v < N; ++v) solidOf_[s.voxel[v]] = int32_t(v);
+    posAt_.assign(l.count(), -1);
+    for (size_t v = 0; v < N; ++v) posAt_[s.voxel[v]] = int32_t(posOf_[v]);
+    bidx_.resize(N);
+    bloc_.resize(N);
+    for (size_t p = 0; p < N; ++p) {
+        bidx_[p] = uint32_t(s.voxel[bv_[p]]);
+        const auto c = l.ijk(bidx_[p]);
+        bloc_[p] = uint16_t(c[0] % kBrick + kBrick * (c[1] % kBrick) + kBrick * kBrick * (c[2] % kBrick));
+    }
     stamp_.assign(N, 0);
     old_.assign(N, 0);
     if (c_.surfaces) {
         nearStamp_.assign(N, 0);
-        mx_.assign(N, 0.0f);
-        my_.assign(N, 0.0f);
-        mz_.assign(N, 0.0f);
-        movedVersion_.assign(N, 0);
-        version_.assign(n_, 0);
+        cellOf_.assign(B * n_, -1);
+        cellStamp_.assign(B * n_, 0);
+        j_->clouds.resize(n_);
     }
 }
 
@@ -240,10 +267,15 @@ void Incremental::build(const std::vector<Site>& sites, const std::vector<Cylind
     if (c_.surfaces) {
         surf_.assign(N, 0);
         tbb::parallel_for(size_t(0), N, [&](size_t p) { surf_[p] = uint8_t(onPartSurface(s, lab_, bv_[p])); });
-        for (size_t i = 0; i < n_; ++i) version_[i] = nextVersion();
-        clouds_.assign(n_, PointCloud());
+        clouds_.assign(n_, PartCloud());
         h_.assign(n_ * (n_ - 1) / 2, -1.0);
-        refreshClouds(all);
+        std::vector<std::vector<uint32_t>> dirty(n_);
+        for (size_t b = 0; b < B; ++b) forEachBit(mask_[b], [&](size_t i) { dirty[i].push_back(uint32_t(b)); });
+        updateClouds(all, dirty);
+        std::vector<std::pair<size_t, size_t>> pairs;
+        for (size_t i = 0, k = 0; i < n_; ++i)
+            for (size_t jj = i + 1; jj < n_; ++jj, ++k) pairs.emplace_back(i, jj);
+        tbb::parallel_for(size_t(0), pairs.size(), [&](size_t k) { h_[k] = distance(pairs[k].first, pairs[k].second); });
     }
     built_ = true;
 }
@@ -264,6 +296,8 @@ void Incremental::update(const std::vector<Site>& sites, const std::vector<Cylin
         return;
     }
     rollback();
+    if (c_.surfaces)
+        for (size_t i = 0; i < n_; ++i) compactCloud(i);
     Journal& j = *j_;
     j.pending = true;
     j.bricks.clear();
@@ -272,7 +306,7 @@ void Incremental::update(const std::vector<Site>& sites, const std::vector<Cylin
     j.maxd.clear();
     j.pbox.clear();
     j.surf.clear();
-    j.clouds.clear();
+    for (auto& c : j.clouds) c.saved = false;
     j.weight = lab_.weight;
     j.bounds = lab_.bounds;
     j.sites = sites_;
@@ -283,7 +317,6 @@ void Incremental::update(const std::vector<Site>& sites, const std::vector<Cylin
     j.pair = pair_;
     j.active = active_;
     j.h = h_;
-    j.version = version_;
 
     const FloatSites fs = floatSites(sites);
     uint64_t movedSites = 0, movedTransforms = 0, changed = 0;
@@ -296,7 +329,7 @@ void Incremental::update(const std::vector<Site>& sites, const std::vector<Cylin
     sites_ = fs;
     cylinders_ = cylinders;
     transforms_ = transforms;
-    std::vector<Relabel> changes;
+    std::vector<Relabel>& changes = j.changes;  // also the undo record
     if (++epoch_ == 0) {  // wrapped: no stamp may match an old epoch
         std::fill(stamp_.begin(), stamp_.end(), 0);
         epoch_ = 1;
@@ -304,30 +337,51 @@ void Incremental::update(const std::vector<Site>& sites, const std::vector<Cylin
     relabel(fs, movedSites, changes);
     lastRelabelled_ = changes.size();
     updateSums(changed, changes);
-    updateSurfaces(changed, movedTransforms, changes);
+    updateSurfaces(movedTransforms, changes);
 }
 
 void Incremental::accept() {
     Journal& j = *j_;
     j.pending = false;
-    j.clouds.clear();
 }
 
 void Incremental::rollback() {
     Journal& j = *j_;
     if (!j.pending) return;
     const Solid& s = *c_.source;
-    for (auto& c : j.clouds) clouds_[c.first] = std::move(c.second);
-    j.clouds.clear();
+    for (size_t i = 0; i < j.clouds.size(); ++i) {
+        Journal::CloudUndo& u = j.clouds[i];
+        if (!u.saved) continue;
+        PartCloud& c = clouds_[i];
+        for (auto it = u.cells_.rbegin(); it != u.cells_.rend(); ++it) {
+            c.begin[it->cell] = it->begin;
+            c.end[it->cell] = it->end;
+            c.lox[it->cell] = it->box[0];
+            c.loy[it->cell] = it->box[1];
+            c.loz[it->cell] = it->box[2];
+            c.hix[it->cell] = it->box[3];
+            c.hiy[it->cell] = it->box[4];
+            c.hiz[it->cell] = it->box[5];
+        }
+        for (size_t k = u.cells; k < c.begin.size(); ++k) cellOf_[size_t(c.brick[k]) * n_ + i] = -1;
+        for (auto* v : {&c.begin, &c.end, &c.brick}) v->resize(u.cells);
+        for (auto* v : {&c.lox, &c.loy, &c.loz, &c.hix, &c.hiy, &c.hiz}) v->resize(u.cells);
+        for (auto* v : {&c.x, &c.y, &c.z}) v->resize(u.pool);
+        c.src.resize(u.pool);
+        c.sx = std::move(u.sx);
+        c.sy = std::move(u.sy);
+        c.sz = std::move(u.sz);
+        c.live = u.live;
+        u.saved = false;
+    }
     h_ = j.h;
     for (auto it = j.surf.rbegin(); it != j.surf.rend(); ++it) surf_[it->first] = it->second;
     inCyl_ = j.inCyl;
     inTarget_ = j.inTarget;
     pair_ = j.pair;
     active_ = j.active;
-    version_ = j.version;
     for (const Relabel& c : j.changes) {
-        bl_[posOf_[c.v]] = c.from;
+        bl_[c.p] = c.from;
         lab_.label[c.v] = c.from;
         lab_.dense[s.voxel[c.v]] = uint16_t(c.from + 1);
     }
@@ -357,6 +411,7 @@ void Incremental::relabel(const FloatSites& fs, uint64_t moved, std::vector<Rela
         lastBricks_ = 0;
         return;
     }
+    Journal& j = *j_;
     std::vector<char> redo(B, 0);
     tbb::parallel_for(tbb::blocked_range<size_t>(0, B, 64), [&](const tbb::blocked_range<size_t>& r) {
         for (size_t b = r.begin(); b != r.end(); ++b) {
@@ -369,7 +424,6 @@ void Incremental::relabel(const FloatSites& fs, uint64_t moved, std::vector<Rela
             redo[b] = again;
         }
     });
-    Journal& j = *j_;
     for (size_t b = 0; b < B; ++b)
         if (redo[b]) {
             j.bricks.push_back(uint32_t(b));
@@ -378,36 +432,59 @@ void Incremental::relabel(const FloatSites& fs, uint64_t moved, std::vector<Rela
             j.pbox.insert(j.pbox.end(), pbox_.begin() + long(b * n_ * 6), pbox_.begin() + long((b + 1) * n_ * 6));
         }
     lastBricks_ = j.bricks.size();
+    // Each brick's changed voxels, their old labels stamped, and per task the weights moved
+    // between labels (integers: the same sums on any thread count).
+    struct Moved {
+        std::vector<int64_t> weight;
+        uint64_t touched = 0;
+    };
     std::vector<std::vector<Relabel>> found(j.bricks.size());
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, j.bricks.size(), 4), [&](const tbb::blocked_range<size_t>& r) {
-        uint32_t lab[kBrickVoxels];
-        float best[kBrickVoxels];
-        for (size_t t = r.begin(); t != r.end(); ++t) {
-            const size_t b = j.bricks[t];
-            const uint32_t p0 = start_[b], m = start_[b + 1] - p0;
-            nearestSites(bx_.data() + p0, by_.data() + p0, bz_.data() + p0, m, fs, best, lab);
-            for (uint32_t k = 0; k < m; ++k) {
-                if (lab[k] == bl_[p0 + k]) continue;
-                const uint32_t v = bv_[p0 + k];
-                found[t].push_back(Relabel{v, bl_[p0 + k], uint16_t(lab[k])});
-                bl_[p0 + k] = uint16_t(lab[k]);
-                lab_.label[v] = uint16_t(lab[k]);
-                lab_.dense[s.voxel[v]] = uint16_t(lab[k] + 1);
+    const Moved moves = tbb::parallel_reduce(
+        tbb::blocked_range<size_t>(0, j.bricks.size(), 4), Moved{std::vector<int64_t>(n_, 0), 0},
+        [&](const tbb::blocked_range<size_t>& r, Moved acc) {
+            uint32_t lab[kBrickVoxels];
+            float best[kBrickVoxels];
+            for (size_t t = r.begin(); t != r.end(); ++t) {
+                const size_t b = j.bricks[t];
+                const uint32_t p0 = start_[b], m = start_[b + 1] - p0;
+                nearestSites(bx_.data() + p0, by_.data() + p0, bz_.data() + p0, m, fs, best, lab);
+                for (uint32_t k = 0; k < m; ++k) {
+                    const uint16_t from = bl_[p0 + k], to = uint16_t(lab[k]);
+                    if (to == from) continue;
+                    const uint32_t v = bv_[p0 + k];
+                    found[t].push_back(Relabel{v, p0 + k, from, to});
+                    bl_[p0 + k] = to;
+                    lab_.label[v] = to;
+                    lab_.dense[s.voxel[v]] = uint16_t(to + 1);
+                    stamp_[p0 + k] = epoch_;
+                    old_[p0 + k] = from;
+                    acc.weight[from] -= int64_t(bw_[p0 + k]);
+                    acc.weight[to] += int64_t(bw_[p0 + k]);
+                    acc.touched |= bit(from) | bit(to);
+                }
+                brickSummary(b, best);
             }
-            brickSummary(b, best);
-        }
-    });
-    uint64_t touched = 0;
-    for (const auto& f : found)
-        for (const Relabel& r : f) {
-            changes.push_back(r);
-            j.changes.push_back(r);
-            stamp_[r.v] = epoch_;
-            old_[r.v] = r.from;
-            lab_.weight[r.from] -= s.weight[r.v];
-            lab_.weight[r.to] += s.weight[r.v];
-            touched |= bit(r.from) | bit(r.to);
-        }
+            return acc;
+        },
+        [&](Moved a, const Moved& b) {
+            for (size_t i = 0; i < n_; ++i) a.weight[i] += b.weight[i];
+            a.touched |= b.touched;
+            return a;
+        });
+    size_t total = 0;
+    for (const auto& f : found) total += f.size();
+    changes.reserve(total);
+    changedBricks_.clear();
+    changedStart_.clear();
+    for (size_t t = 0; t < found.size(); ++t) {
+        if (found[t].empty()) continue;
+        changedBricks_.push_back(j.bricks[t]);
+        changedStart_.push_back(uint32_t(changes.size()));
+        changes.insert(changes.end(), found[t].begin(), found[t].end());
+    }
+    changedStart_.push_back(uint32_t(changes.size()));
+    for (size_t i = 0; i < n_; ++i) lab_.weight[i] = uint64_t(int64_t(lab_.weight[i]) + moves.weight[i]);
+    const uint64_t touched = moves.touched;
     updateBounds(touched);
 }
 
@@ -428,17 +505,11 @@ bool Incremental::fartherEverywhere(size_t b, const FloatSites& fs, size_t m, si
     return least > 1e-5 * largest;
 }
 
-// A version number no kept position carries (never 0; on wrapping, every kept position is
-// dropped, so no part's old number matches any).
-uint32_t Incremental::nextVersion() {
-    if (++versions_ == 0) {
-        std::fill(movedVersion_.begin(), movedVersion_.end(), 0);
-        versions_ = 1;
-    }
-    return versions_;
-}
+uint16_t Incremental::oldLabel(uint32_t p) const { return stamp_[p] == epoch_ ? old_[p] : bl_[p]; }
 
-uint16_t Incremental::oldLabel(uint32_t v) const { return stamp_[v] == epoch_ ? old_[v] : lab_.label[v]; }
+size_t Incremental::brickOf(uint32_t p) const {
+    return size_t(std::upper_bound(start_.begin(), start_.end(), p) - start_.begin()) - 1;
+}
 
 void Incremental::updateSums(uint64_t changed, const std::vector<Relabel>& changes) {
     if (!c_.cylinders && !c_.transforms) return;
@@ -598,9 +669,9 @@ uint64_t Incremental::preimageSum(size_t i, size_t j, const std::vector<uint32_t
                     if (lab_.dense[idx] != want) continue;
                     const Vec3 d = l.centre(x, y, z) - p;
                     if (glm::dot(d, d) > reach * reach) continue;
-                    const int32_t sv = solidOf_[idx];
-                    if (stamp_[size_t(sv)] == epoch_) continue;
-                    cand.push_back(uint32_t(sv));
+                    const int32_t at = posAt_[idx];
+                    if (stamp_[size_t(at)] == epoch_) continue;
+                    cand.push_back(bv_[size_t(at)]);
                     onto.push_back(uint32_t(r));
                 }
     }
@@ -664,9 +735,9 @@ void Incremental::deltaSums(const std::vector<char>& part, const std::vector<cha
                 uint64_t in = 0;
                 for (size_t k = 0; k < m; ++k) {
                     if (hit[k] < 0) continue;
-                    const int32_t sv = solidOf_[size_t(hit[k])];
-                    if (sv < 0) continue;
-                    const uint16_t at = side ? lab_.label[size_t(sv)] : oldLabel(uint32_t(sv));
+                    const int32_t pos = posAt_[size_t(hit[k])];
+                    if (pos < 0) continue;
+                    const uint16_t at = side ? bl_[size_t(pos)] : oldLabel(uint32_t(pos));
                     if (at == j) in += std::min<uint32_t>(W[k], s.occupancy[size_t(hit[k])]);
                 }
                 (side ? add[t] : sub[t]) += in;
@@ -686,110 +757,290 @@ void Incremental::deltaSums(const std::vector<char>& part, const std::vector<cha
     }
 }
 
-// Part i's surface voxels moved by its transform, as the full evaluation makes them (in
-// brick order; the distance does not depend on the order), from the positions kept where the
-// transform did not change.
-PointCloud Incremental::partCloud(size_t i) {
-    std::vector<float> x, y, z;
-    const uint32_t version = version_[i];
-    for (size_t b = 0; b < bricks(); ++b) {
-        if (!(mask_[b] & bit(i))) continue;
-        for (uint32_t p = start_[b]; p < start_[b + 1]; ++p) {
-            if (bl_[p] != i || !surf_[p]) continue;
-            if (movedVersion_[p] != version) {
-                const Vec3 q = transforms_[i].apply(Vec3(bx_[p], by_[p], bz_[p]));
-                mx_[p] = float(q.x);
-                my_[p] = float(q.y);
-                mz_[p] = float(q.z);
-                movedVersion_[p] = version;
-            }
-            x.push_back(mx_[p]);
-            y.push_back(my_[p]);
-            z.push_back(mz_[p]);
-        }
-    }
-    return makePointCloud(x, y, z);
-}
-
-// The surface flags of the relabelled voxels and their neighbours; then the clouds of the
+// The surface flags of the relabelled voxels and their neighbours, then the clouds of the
 // parts whose surface or transform changed, and the distances of their pairs.
-void Incremental::updateSurfaces(uint64_t changed, uint64_t moved, const std::vector<Relabel>& changes) {
+void Incremental::updateSurfaces(uint64_t moved, const std::vector<Relabel>& changes) {
     if (!c_.surfaces) return;
     const Solid& s = *c_.source;
     const VoxelLattice& l = s.lattice;
     const long long off[6] = {1, -1, l.nx, -(long long)l.nx, (long long)l.nx * l.ny, -(long long)l.nx * l.ny};
     if (++nearEpoch_ == 0) {
         std::fill(nearStamp_.begin(), nearStamp_.end(), 0);
+        std::fill(cellStamp_.begin(), cellStamp_.end(), 0);
         nearEpoch_ = 1;
     }
-    // A voxel is in its part's surface list when its flag is set; a relabelled voxel leaves
-    // its old part's list and enters its new part's. The flags are found in parallel (the
-    // labels are final, the flags not yet written), the edits applied in order.
-    struct Edit {
-        uint32_t v;
-        uint8_t was, now;
-        uint16_t before, after;
+    // Per brick with a relabelled voxel, in parallel: the flags of its relabelled voxels and
+    // their neighbours inside it (a 512-bit mask of the changes, dilated by one voxel), each
+    // stamped as checked, and the neighbours across its faces, kept for after. The cells
+    // where a surface point left or entered are dirty: (brick, part) as b * parts + i. Then
+    // the neighbours across faces not checked yet, each by the task that claims it first.
+    // Each flag is read and written by one task, so the flags do not depend on the order.
+    struct Found {
+        std::vector<std::pair<uint32_t, uint8_t>> undo;
+        std::vector<uint32_t> dirty, across;
     };
-    std::vector<uint32_t> near;
-    near.reserve(changes.size() * 3);
-    auto note = [&](uint32_t v) {
-        if (nearStamp_[v] == nearEpoch_) return;
-        nearStamp_[v] = nearEpoch_;
-        near.push_back(v);
+    const uint32_t epoch = nearEpoch_;
+    const size_t T = changedBricks_.size();
+    uint32_t* claim = nearStamp_.data();
+    std::vector<Found> found(T);
+    const uint16_t* dense = lab_.dense.data();
+    auto surfaceAt = [&](size_t idx) {  // onPartSurface, from the lattice index
+        const uint16_t mine = dense[idx];
+        bool surface = false;
+        for (long long o : off) surface = surface || dense[size_t((long long)idx + o)] != mine;
+        return uint8_t(surface);
     };
-    for (const Relabel& c : changes) {
-        note(c.v);
-        for (long long o : off) {
-            const int32_t u = solidOf_[size_t((long long)s.voxel[c.v] + o)];
-            if (u >= 0) note(uint32_t(u));
-        }
-    }
-    constexpr size_t kPer = 1024;
-    std::vector<std::vector<Edit>> edits((near.size() + kPer - 1) / kPer);
-    tbb::parallel_for(size_t(0), edits.size(), [&](size_t t) {
-        for (size_t k = t * kPer; k < std::min(near.size(), (t + 1) * kPer); ++k) {
-            const uint32_t v = near[k];
-            const Edit e{v, surf_[posOf_[v]], uint8_t(onPartSurface(*c_.source, lab_, v)), oldLabel(v), lab_.label[v]};
-            if (e.was != e.now || (e.before != e.after && (e.was || e.now))) edits[t].push_back(e);
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, T, 4), [&](const tbb::blocked_range<size_t>& r) {
+        for (size_t t = r.begin(); t != r.end(); ++t) {
+            Found& f = found[t];
+            const uint32_t b = changedBricks_[t];
+            uint64_t mask[kBrick] = {0}, near[kBrick] = {0};  // per z: bit x + 8 y
+            for (uint32_t k = changedStart_[t]; k < changedStart_[t + 1]; ++k) {
+                const uint32_t p = changes[k].p, q = bloc_[p];
+                const uint32_t x = q % kBrick, y = (q / kBrick) % kBrick, z = q / (kBrick * kBrick);
+                mask[z] |= uint64_t(1) << (q % 64);
+                const bool face[6] = {x == kBrick - 1, x == 0, y == kBrick - 1, y == 0, z == kBrick - 1, z == 0};
+                for (int d = 0; d < 6; ++d)
+                    if (face[d]) f.across.push_back(uint32_t((long long)bidx_[p] + off[d]));
+            }
+            constexpr uint64_t notFirst = 0xFEFEFEFEFEFEFEFEull, notLast = 0x7F7F7F7F7F7F7F7Full;
+            for (int z = 0; z < kBrick; ++z) {
+                const uint64_t m = mask[z];
+                near[z] = m | ((m << 1) & notFirst) | ((m >> 1) & notLast) | (m << 8) | (m >> 8) |
+                          (z > 0 ? mask[z - 1] : 0) | (z + 1 < kBrick ? mask[z + 1] : 0);
+            }
+            uint64_t parts = 0;
+            for (uint32_t p = start_[b]; p < start_[b + 1]; ++p) {
+                const uint32_t q = bloc_[p];
+                if (!((near[q / 64] >> (q % 64)) & 1)) continue;
+                claim[p] = epoch;
+                const uint8_t was = surf_[p], now = surfaceAt(bidx_[p]);
+                if (was != now) {
+                    f.undo.emplace_back(p, was);
+                    surf_[p] = now;
+                }
+                if (stamp_[p] == epoch_) {
+                    if (was) parts |= bit(old_[p]);
+                    if (now) parts |= bit(bl_[p]);
+                } else if (was != now) {
+                    parts |= bit(bl_[p]);
+                }
+            }
+            forEachBit(parts, [&](size_t i) { f.dirty.push_back(b * uint32_t(n_) + uint32_t(i)); });
         }
     });
-    for (const auto& list : edits)
-        for (const Edit& e : list) {
-            if (e.now != e.was) {
-                j_->surf.emplace_back(posOf_[e.v], e.was);
-                surf_[posOf_[e.v]] = e.now;
-            }
-            if (e.was) changed |= bit(e.before);
-            if (e.now) changed |= bit(e.after);
+    std::vector<uint32_t> across;
+    for (const Found& f : found) across.insert(across.end(), f.across.begin(), f.across.end());
+    constexpr size_t kPer = 1024;
+    std::vector<Found> more((across.size() + kPer - 1) / kPer);
+    tbb::parallel_for(size_t(0), more.size(), [&](size_t t) {
+        Found& f = more[t];
+        for (size_t k = t * kPer; k < std::min(across.size(), (t + 1) * kPer); ++k) {
+            const int32_t q = posAt_[across[k]];
+            if (q < 0) continue;
+            if (__atomic_load_n(claim + q, __ATOMIC_RELAXED) == epoch ||
+                __atomic_exchange_n(claim + q, epoch, __ATOMIC_RELAXED) == epoch)
+                continue;
+            const uint8_t w = surf_[size_t(q)], n = surfaceAt(across[k]);
+            if (w == n) continue;
+            f.undo.emplace_back(uint32_t(q), w);
+            surf_[size_t(q)] = n;
+            f.dirty.push_back(uint32_t(brickOf(uint32_t(q))) * uint32_t(n_) + bl_[size_t(q)]);
         }
-    // Parts whose transform changed get a new version: their kept positions are stale.
-    forEachBit(moved, [&](size_t i) { version_[i] = nextVersion(); });
-    refreshClouds(changed);
-}
-
-// Rebuilds the clouds of the given parts (journalled while an update is pending) and the
-// distances of every pair touching one of them.
-void Incremental::refreshClouds(uint64_t parts) {
-    std::vector<size_t> list;
-    forEachBit(parts, [&](size_t i) { list.push_back(i); });
-    std::vector<PointCloud> fresh(list.size());
-    tbb::parallel_for(size_t(0), list.size(), [&](size_t t) { fresh[t] = partCloud(list[t]); });
-    for (size_t t = 0; t < list.size(); ++t) {
-        if (j_->pending) j_->clouds.emplace_back(list[t], std::move(clouds_[list[t]]));
-        clouds_[list[t]] = std::move(fresh[t]);
+    });
+    found.insert(found.end(), std::make_move_iterator(more.begin()), std::make_move_iterator(more.end()));
+    std::vector<std::vector<uint32_t>> dirty(n_);
+    for (const Found& f : found) {
+        j_->surf.insert(j_->surf.end(), f.undo.begin(), f.undo.end());
+        for (uint32_t d : f.dirty) {
+            if (cellStamp_[d] == epoch) continue;
+            cellStamp_[d] = epoch;
+            dirty[d % n_].push_back(d / uint32_t(n_));
+        }
     }
+    updateClouds(moved, dirty);
+    // The distances of every pair touching a part whose cloud changed.
+    uint64_t parts = moved;
+    for (size_t i = 0; i < n_; ++i)
+        if (!dirty[i].empty()) parts |= bit(i);
     std::vector<std::pair<size_t, size_t>> pairs;
     std::vector<size_t> index;
     for (size_t i = 0, k = 0; i < n_; ++i)
-        for (size_t j = i + 1; j < n_; ++j, ++k)
-            if (parts & (bit(i) | bit(j))) {
-                pairs.emplace_back(i, j);
+        for (size_t jj = i + 1; jj < n_; ++jj, ++k)
+            if (parts & (bit(i) | bit(jj))) {
+                pairs.emplace_back(i, jj);
                 index.push_back(k);
             }
-    tbb::parallel_for(size_t(0), pairs.size(), [&](size_t t) {
-        const PointCloud &a = clouds_[pairs[t].first], &b = clouds_[pairs[t].second];
-        h_[index[t]] = a.x.empty() || b.x.empty() ? -1.0 : hausdorff(a, b);
+    tbb::parallel_for(size_t(0), pairs.size(), [&](size_t t) { h_[index[t]] = distance(pairs[t].first, pairs[t].second); });
+}
+
+// Rebuilds the dirty cells of every part, and every cell of the parts whose transform
+// changed (journalled while an update is pending).
+void Incremental::updateClouds(uint64_t moved, const std::vector<std::vector<uint32_t>>& dirty) {
+    std::vector<size_t> list;
+    for (size_t i = 0; i < n_; ++i)
+        if ((moved & bit(i)) || !dirty[i].empty()) list.push_back(i);
+    tbb::parallel_for(size_t(0), list.size(), [&](size_t t) {
+        const size_t i = list[t];
+        rebuildCloud(i, (moved & bit(i)) != 0, dirty[i]);
     });
+}
+
+void Incremental::rebuildCloud(size_t i, bool moved, const std::vector<uint32_t>& dirty) {
+    PartCloud& c = clouds_[i];
+    Journal::CloudUndo& u = j_->clouds[i];
+    const bool journal = j_->pending;
+    if (journal && !u.saved) {
+        u.saved = true;
+        u.pool = c.x.size();
+        u.cells = c.begin.size();
+        u.live = c.live;
+        u.sx = c.sx;
+        u.sy = c.sy;
+        u.sz = c.sz;
+        u.cells_.clear();
+    }
+    const RigidTransform& T = transforms_[i];
+    auto push = [&](uint32_t p, float* lo, float* hi) {
+        const Vec3 q = T.apply(Vec3(bx_[p], by_[p], bz_[p]));
+        const float f[3] = {float(q.x), float(q.y), float(q.z)};
+        c.x.push_back(f[0]);
+        c.y.push_back(f[1]);
+        c.z.push_back(f[2]);
+        c.src.push_back(p);
+        for (int a = 0; a < 3; ++a) {
+            lo[a] = std::min(lo[a], f[a]);
+            hi[a] = std::max(hi[a], f[a]);
+        }
+    };
+    auto setCell = [&](uint32_t k, uint32_t begin, const float* lo, const float* hi) {
+        if (journal && k < u.cells)
+            u.cells_.push_back(Journal::CellUndo{k, c.begin[k], c.end[k], {c.lox[k], c.loy[k], c.loz[k], c.hix[k], c.hiy[k], c.hiz[k]}});
+        c.live -= c.end[k] - c.begin[k];
+        c.begin[k] = begin;
+        c.end[k] = uint32_t(c.x.size());
+        c.live += c.end[k] - c.begin[k];
+        c.lox[k] = lo[0];
+        c.loy[k] = lo[1];
+        c.loz[k] = lo[2];
+        c.hix[k] = hi[0];
+        c.hiy[k] = hi[1];
+        c.hiz[k] = hi[2];
+    };
+    // The dirty bricks from their voxels (a cell made where there is none).
+    std::vector<char> done;
+    if (moved) done.assign(c.begin.size(), 0);
+    for (uint32_t b : dirty) {
+        int32_t& k = cellOf_[size_t(b) * n_ + i];
+        if (k < 0) {
+            k = int32_t(c.begin.size());
+            for (auto* v : {&c.begin, &c.end}) v->push_back(0);
+            c.brick.push_back(b);
+            for (auto* v : {&c.lox, &c.loy, &c.loz, &c.hix, &c.hiy, &c.hiz}) v->push_back(0.0f);
+        } else if (moved) {
+            done[size_t(k)] = 1;
+        }
+        const uint32_t begin = uint32_t(c.x.size());
+        float lo[3] = {kInf, kInf, kInf}, hi[3] = {-kInf, -kInf, -kInf};
+        for (uint32_t p = start_[b]; p < start_[b + 1]; ++p)
+            if (bl_[p] == i && surf_[p]) push(p, lo, hi);
+        setCell(uint32_t(k), begin, lo, hi);
+    }
+    // A moved part's other cells: the same voxels, moved again.
+    if (moved)
+        for (uint32_t k = 0; k < uint32_t(done.size()); ++k) {
+            if (done[k] || c.begin[k] == c.end[k]) continue;
+            const uint32_t begin = uint32_t(c.x.size());
+            float lo[3] = {kInf, kInf, kInf}, hi[3] = {-kInf, -kInf, -kInf};
+            for (uint32_t e = c.begin[k], end = c.end[k]; e < end; ++e) push(c.src[e], lo, hi);
+            setCell(k, begin, lo, hi);
+        }
+    // Up to 32 points scattered over the cells (every point when there are at most 32).
+    const size_t n = c.live, seeds = std::min<size_t>(n, 32);
+    c.sx.resize(seeds);
+    c.sy.resize(seeds);
+    c.sz.resize(seeds);
+    if (!seeds) return;
+    std::vector<std::pair<size_t, size_t>> rank(seeds);  // (rank among the points, seed)
+    size_t stride = n < 3 ? 1 : (size_t(double(n) * 0.6180339887) | 1);
+    while (std::gcd(stride, n) != 1) stride += 2;
+    for (size_t k = 0, at = 0; k < seeds; ++k, at = (at + stride) % n) rank[k] = {at, k};
+    std::sort(rank.begin(), rank.end());
+    size_t before = 0, r = 0;
+    for (size_t k = 0; k < c.begin.size() && r < seeds; ++k) {
+        const size_t m = c.end[k] - c.begin[k];
+        for (; r < seeds && rank[r].first < before + m; ++r) {
+            const size_t e = c.begin[k] + (rank[r].first - before);
+            c.sx[rank[r].second] = c.x[e];
+            c.sy[rank[r].second] = c.y[e];
+            c.sz[rank[r].second] = c.z[e];
+        }
+        before += m;
+    }
+}
+
+// Packs part i's pool and drops its empty cells once the pool holds as much again as its
+// cells (only with no update pending).
+void Incremental::compactCloud(size_t i) {
+    PartCloud& c = clouds_[i];
+    if (c.x.size() <= 2 * c.live + 4096) return;
+    PartCloud d;
+    d.x.reserve(c.live);
+    d.y.reserve(c.live);
+    d.z.reserve(c.live);
+    d.src.reserve(c.live);
+    for (size_t k = 0; k < c.begin.size(); ++k) {
+        if (c.begin[k] == c.end[k]) {
+            cellOf_[size_t(c.brick[k]) * n_ + i] = -1;
+            continue;
+        }
+        cellOf_[size_t(c.brick[k]) * n_ + i] = int32_t(d.begin.size());
+        d.begin.push_back(uint32_t(d.x.size()));
+        d.x.insert(d.x.end(), c.x.begin() + c.begin[k], c.x.begin() + c.end[k]);
+        d.y.insert(d.y.end(), c.y.begin() + c.begin[k], c.y.begin() + c.end[k]);
+        d.z.insert(d.z.end(), c.z.begin() + c.begin[k], c.z.begin() + c.end[k]);
+        d.src.insert(d.src.end(), c.src.begin() + c.begin[k], c.src.begin() + c.end[k]);
+        d.end.push_back(uint32_t(d.x.size()));
+        d.brick.push_back(c.brick[k]);
+        d.lox.push_back(c.lox[k]);
+        d.loy.push_back(c.loy[k]);
+        d.loz.push_back(c.loz[k]);
+        d.hix.push_back(c.hix[k]);
+        d.hiy.push_back(c.hiy[k]);
+        d.hiz.push_back(c.hiz[k]);
+    }
+    d.sx = std::move(c.sx);
+    d.sy = std::move(c.sy);
+    d.sz = std::move(c.sz);
+    d.live = c.live;
+    c = std::move(d);
+}
+
+double Incremental::distance(size_t a, size_t b) const {
+    return clouds_[a].live == 0 || clouds_[b].live == 0 ? -1.0 : hausdorff(view(a), view(b));
+}
+
+CloudView Incremental::view(size_t i) const {
+    const PartCloud& c = clouds_[i];
+    CloudView v;
+    v.x = c.sx.data();
+    v.y = c.sy.data();
+    v.z = c.sz.data();
+    v.seeds = c.sx.size();
+    v.cx = c.x.data();
+    v.cy = c.y.data();
+    v.cz = c.z.data();
+    v.points = c.live;
+    v.begin = c.begin.data();
+    v.end = c.end.data();
+    v.cells = c.begin.size();
+    v.lox = c.lox.data();
+    v.loy = c.loy.data();
+    v.loz = c.loz.data();
+    v.hix = c.hix.data();
+    v.hiy = c.hiy.data();
+    v.hiz = c.hiz.data();
+    return v;
 }
 
 PartFigures Incremental::figures() const {

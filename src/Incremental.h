@@ -61,10 +61,12 @@ public:
 private:
     struct Relabel {
         uint32_t v;     // solid voxel
+        uint32_t p;     // its brick-order position
         uint16_t from;  // old label
         uint16_t to;    // new label
     };
     struct Journal;
+    struct PartCloud;
 
     void build(const std::vector<Site>& sites, const std::vector<Cylinder>& cylinders,
                const std::vector<RigidTransform>& transforms);
@@ -76,12 +78,15 @@ private:
     void recomputeSums(const std::vector<char>& part, const std::vector<char>& pair);
     void deltaSums(const std::vector<char>& part, const std::vector<char>& pair, const std::vector<Relabel>& changes);
     uint64_t preimageSum(size_t i, size_t j, const std::vector<uint32_t>& targets) const;
-    void updateSurfaces(uint64_t changed, uint64_t moved, const std::vector<Relabel>& changes);
-    void refreshClouds(uint64_t parts);
-    PointCloud partCloud(size_t part);
-    uint16_t oldLabel(uint32_t v) const;  // before the pending update
+    void updateSurfaces(uint64_t moved, const std::vector<Relabel>& changes);
+    void updateClouds(uint64_t moved, const std::vector<std::vector<uint32_t>>& dirty);
+    void rebuildCloud(size_t part, bool moved, const std::vector<uint32_t>& dirty);
+    void compactCloud(size_t part);
+    CloudView view(size_t part) const;
+    double distance(size_t a, size_t b) const;  // pairDistances()' entry for parts a and b
+    size_t brickOf(uint32_t p) const;
+    uint16_t oldLabel(uint32_t p) const;  // of the voxel at brick-order position p, before the pending update
     bool fartherEverywhere(size_t brick, const FloatSites& sites, size_t moved, size_t own) const;
-    uint32_t nextVersion();
 
     Config c_;
     size_t n_ = 0;
@@ -91,7 +96,12 @@ private:
     std::vector<float> bx_, by_, bz_;
     std::vector<uint16_t> bw_;
     std::vector<float> blo_, bhi_;  // 3 per brick
-    std::vector<int32_t> solidOf_;  // per lattice voxel: its solid voxel, or -1
+    std::vector<int32_t> posAt_;  // per lattice voxel: its solid voxel's brick-order position, or -1
+    std::vector<uint32_t> bidx_;  // per position: its lattice index
+    std::vector<uint16_t> bloc_;  // per position: its place in its brick, x + 8 y + 64 z
+    // The last update's bricks with a relabelled voxel, and where their changes start (one
+    // more entry: the end).
+    std::vector<uint32_t> changedBricks_, changedStart_;
     // The state: labels in brick order (and each voxel's place in it), per brick the labels
     // present, the largest squared site distance and each label's box (6 floats per label,
     // n per brick).
@@ -105,21 +115,20 @@ private:
     std::vector<RigidTransform> transforms_;
     std::vector<uint64_t> inCyl_, inTarget_, pair_;  // occupancy units, pair row-major i < j
     std::vector<char> active_;                       // pair i < j: moved boxes overlap
-    std::vector<uint8_t> surf_;                      // per voxel (brick order): on its part's surface
-    // Per voxel (in brick order): its position moved by its part's transform, valid when
-    // movedVersion_ equals the part's version_ (a new number whenever that transform changes).
-    std::vector<float> mx_, my_, mz_;
-    std::vector<uint32_t> movedVersion_, version_;
-    uint32_t versions_ = 0;
-    std::vector<PointCloud> clouds_;
+    std::vector<uint8_t> surf_;  // per voxel (brick order): on its part's surface
+    // Per part, its surface moved by its transform, one cell per brick; per (brick, part),
+    // b * parts + i, the part's cell there or -1.
+    std::vector<PartCloud> clouds_;
+    std::vector<int32_t> cellOf_;
+    std::vector<uint32_t> cellStamp_;  // per (brick, part): marked dirty by this update
     std::vector<double> h_;
-    // The pending update's undo record, and the relabelled voxels' old labels (valid where
-    // stamp_ equals epoch_).
+    // The pending update's undo record, and the relabelled voxels' old labels (by brick-order
+    // position, valid where stamp_ equals epoch_).
     std::unique_ptr<Journal> j_;
     std::vector<uint32_t> stamp_;
     std::vector<uint16_t> old_;
     uint32_t epoch_ = 0;
-    std::vector<uint32_t> nearStamp_;  // voxels whose surface flag this update checked
+    std::vector<uint32_t> nearStamp_;  // per position: its surface flag checked by this update
     uint32_t nearEpoch_ = 0;
     bool built_ = false;
     size_t lastBricks_ = 0, lastRelabelled_ = 0;

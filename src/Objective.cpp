@@ -60,8 +60,8 @@ constexpr size_t kSeeds = 32;  // scattered points searched first, to lift the r
 // The squared distance from p to each cell's box (0 inside), in float. Rounding is monotone,
 // so no point of a cell lies closer (in float) than its cell's bound.
 TRANSFORMABLE_AVX2_CLONES
-void cellBounds(const PointCloud& B, float px, float py, float pz, float* lb) {
-    const size_t nc = B.lox.size();
+void cellBounds(const internal::CloudView& B, float px, float py, float pz, float* lb) {
+    const size_t nc = B.cells;
     for (size_t c = 0; c < nc; ++c) {
         const float dx = std::max(std::max(B.lox[c] - px, px - B.hix[c]), 0.0f);
         const float dy = std::max(std::max(B.loy[c] - py, py - B.hiy[c]), 0.0f);
@@ -71,9 +71,9 @@ void cellBounds(const PointCloud& B, float px, float py, float pz, float* lb) {
 }
 
 // The least squared distance from p to cell c's points, with the point in `at`.
-float cellNearest(const PointCloud& B, size_t c, float px, float py, float pz, size_t& at) {
+float cellNearest(const internal::CloudView& B, size_t c, float px, float py, float pz, size_t& at) {
     float m = std::numeric_limits<float>::infinity();
-    for (size_t j = B.start[c], e = B.start[c + 1]; j < e; ++j) {
+    for (size_t j = B.begin[c], e = B.end[c]; j < e; ++j) {
         const float dx = B.cx[j] - px, dy = B.cy[j] - py, dz = B.cz[j] - pz;
         const float d = dx * dx + dy * dy + dz * dz;
         if (d < m) {
@@ -89,10 +89,10 @@ float cellNearest(const PointCloud& B, size_t c, float px, float py, float pz, s
 // chunk of B's scattered order usually holds such a point; otherwise the cells whose bound
 // is below cmax are searched, and if none holds one, the exact minimum comes from the cells
 // whose bound is below the least distance found so far. `lb`: scratch for one float per cell.
-float nearestBelow(const PointCloud& B, float px, float py, float pz, float cmax, float hit[3], float* lb) {
-    const size_t nb = B.cx.size();
+float nearestBelow(const internal::CloudView& B, float px, float py, float pz, float cmax, float hit[3], float* lb) {
+    const size_t nb = B.points;
     float cmin = std::numeric_limits<float>::infinity();
-    for (size_t j = 0; j < std::min(kFirst, B.x.size()); ++j) {
+    for (size_t j = 0; j < std::min(kFirst, B.seeds); ++j) {
         const float dx = B.x[j] - px, dy = B.y[j] - py, dz = B.z[j] - pz;
         const float d = dx * dx + dy * dy + dz * dz;
         if (d < cmax) {
@@ -104,7 +104,7 @@ float nearestBelow(const PointCloud& B, float px, float py, float pz, float cmax
         cmin = std::min(cmin, d);
     }
     if (nb <= kFirst) return cmin;
-    const size_t nc = B.lox.size();
+    const size_t nc = B.cells;
     cellBounds(B, px, py, pz, lb);
     constexpr float kSafe = 1.0f - 1e-5f;  // bounds are exact lower bounds; this only widens the search
     size_t at = 0;
@@ -132,14 +132,14 @@ float nearestBelow(const PointCloud& B, float px, float py, float pz, float cmax
 // running max of that b, and neighbouring a are usually served by it, at the cost of one
 // distance. Only the a that raise the max need B's exact distance, and B's cells bound the
 // search for it.
-float directed2(const PointCloud& A, const PointCloud& B, float floor2) {
-    std::vector<float> lb(B.lox.size());
+float directed2(const internal::CloudView& A, const internal::CloudView& B, float floor2) {
+    std::vector<float> lb(B.cells);
     float cmax = floor2;
     float hit[3] = {0, 0, 0};
-    const size_t seeds = A.x.size();
+    const size_t seeds = A.seeds;
     for (size_t i = 0; i < seeds; ++i) cmax = std::max(cmax, nearestBelow(B, A.x[i], A.y[i], A.z[i], cmax, hit, lb.data()));
     bool haveHit = false;
-    for (size_t c = 0; c + 1 < A.start.size(); ++c) {
+    for (size_t c = 0; c < A.cells; ++c) {
         if (haveHit) {
             // Every point of the cell lies closer to the hit than its box's farthest corner
             // (in float too: rounding is monotone), so none can raise the max.
@@ -148,7 +148,7 @@ float directed2(const PointCloud& A, const PointCloud& B, float floor2) {
             const float dz = std::max(std::abs(A.hiz[c] - hit[2]), std::abs(hit[2] - A.loz[c]));
             if (dx * dx + dy * dy + dz * dz < cmax) continue;
         }
-        for (size_t i = A.start[c]; i < A.start[c + 1]; ++i) {
+        for (size_t i = A.begin[c]; i < A.end[c]; ++i) {
             const float px = A.cx[i], py = A.cy[i], pz = A.cz[i];
             if (haveHit) {
                 const float dx = hit[0] - px, dy = hit[1] - py, dz = hit[2] - pz;
@@ -255,11 +255,41 @@ double hausdorff(const PointCloud& a, const PointCloud& b) {
             c->z.size() != c->x.size() || c->start.size() != c->lox.size() + 1 || c->start.back() != n)
             throw std::invalid_argument("hausdorff: a point cloud not built by makePointCloud");
     }
-    if (a.cx.empty() || b.cx.empty()) return 0.0;
+    return internal::hausdorff(internal::viewOf(a), internal::viewOf(b));
+}
+
+namespace internal {
+
+CloudView viewOf(const PointCloud& c) {
+    CloudView v;
+    v.x = c.x.data();
+    v.y = c.y.data();
+    v.z = c.z.data();
+    v.seeds = c.x.size();
+    v.cx = c.cx.data();
+    v.cy = c.cy.data();
+    v.cz = c.cz.data();
+    v.points = c.cx.size();
+    v.begin = c.start.data();
+    v.end = c.start.data() + 1;
+    v.cells = c.lox.size();
+    v.lox = c.lox.data();
+    v.loy = c.loy.data();
+    v.loz = c.loz.data();
+    v.hix = c.hix.data();
+    v.hiy = c.hiy.data();
+    v.hiz = c.hiz.data();
+    return v;
+}
+
+double hausdorff(const CloudView& a, const CloudView& b) {
+    if (a.points == 0 || b.points == 0) return 0.0;
     const float h1 = directed2(a, b, 0.0f);
     const float h2 = directed2(b, a, h1);
     return std::sqrt(double(std::max(h1, h2)));
 }
+
+}  // namespace internal
 
 Objective::Objective(const Solid& source, const Solid* target, const Skeleton& targetSkeleton, const Plane& plane,
                      double ds, const ObjectiveOptions& options)

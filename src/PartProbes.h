@@ -10,6 +10,10 @@
 #include <cstddef>
 #include <cstdint>
 
+namespace transformable {
+struct PointCloud;
+}
+
 namespace transformable::internal {
 
 // The volume of the intersection of two boxes (0 when either is empty).
@@ -49,6 +53,24 @@ uint64_t targetWeight(const LatticeMap& map, const float* X, const float* Y, con
 uint64_t pairWeight(const LatticeMap& map, const float* X, const float* Y, const float* Z, const uint16_t* W,
                     size_t m, const IndexBox& box, const Solid& source, const Labeling& labeling, size_t j,
                     int32_t* hit, uint64_t& probes);
+
+// A point cloud as the Hausdorff search reads it: `seeds` points scattered over the set
+// (every point when it has at most 32), then every point by cell, cell c holding [begin[c],
+// end[c]) of cx, cy, cz, with its points' box (an empty cell has begin == end and the empty
+// box, lo = +inf and hi = -inf). `points` is the number of points in the cells.
+struct CloudView {
+    const float *x = nullptr, *y = nullptr, *z = nullptr;
+    size_t seeds = 0;
+    const float *cx = nullptr, *cy = nullptr, *cz = nullptr;
+    size_t points = 0;
+    const uint32_t *begin = nullptr, *end = nullptr;
+    size_t cells = 0;
+    const float *lox = nullptr, *loy = nullptr, *loz = nullptr, *hix = nullptr, *hiy = nullptr, *hiz = nullptr;
+};
+CloudView viewOf(const PointCloud& c);
+// transformable::hausdorff on views (which it calls): exact, the same for any order of the
+// points and any grouping into cells; 0 when either is empty.
+double hausdorff(const CloudView& a, const CloudView& b);
 
 // measureParts' figures, all zero, for n parts of the solid s.
 PartFigures emptyFigures(const Solid& s, size_t n);
