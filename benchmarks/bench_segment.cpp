@@ -235,7 +235,10 @@ BENCHMARK(BM_Iteration_Exact)->Arg(64)->Arg(128)->Arg(256)->Arg(512)->Unit(bench
 BENCHMARK(BM_Iteration_BBox)->Arg(64)->Arg(128)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Terms_Q1toQ4_Exact)->Arg(128)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Terms_Q5)->Arg(128)->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_Move)->ArgsProduct({{64, 128, 256, 512}, {0, 1}})->Unit(benchmark::kMillisecond);
+// A fixed number of moves per resolution, so that every run walks the same states.
+BENCHMARK(BM_Move)->ArgsProduct({{64, 128}, {0, 1}})->Iterations(300)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Move)->ArgsProduct({{256}, {0, 1}})->Iterations(100)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Move)->ArgsProduct({{512}, {0, 1}})->Iterations(40)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_MoveReach)->Arg(128)->Arg(256)->Iterations(200)->Unit(benchmark::kMillisecond);
 
 BENCHMARK_MAIN();

@@ -4,6 +4,7 @@
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_invoke.h>
 #include <tbb/parallel_reduce.h>
 
 #include <algorithm>
@@ -74,9 +75,11 @@ struct Sums {
 struct Incremental::Journal {
     bool pending = false;
     std::vector<uint32_t> bricks;  // re-labelled bricks
+    std::vector<uint32_t> changed;  // those with a relabelled voxel, whose mask and pbox follow
     std::vector<Relabel> changes;  // the voxels whose label changed
     std::vector<uint64_t> mask;
-    std::vector<float> maxd, pbox;
+    std::vector<float> pbox;
+    std::vector<float> maxd;  // every brick's
     std::vector<uint64_t> weight;
     std::vector<Box3> bounds;
     FloatSites sites;
@@ -303,7 +306,8 @@ void Incremental::update(const std::vector<Site>& sites, const std::vector<Cylin
     j.bricks.clear();
     j.changes.clear();
     j.mask.clear();
-    j.maxd.clear();
+    j.maxd = maxd_;
+    j.changed.clear();
     j.pbox.clear();
     j.surf.clear();
     for (auto& c : j.clouds) c.saved = false;
@@ -336,8 +340,8 @@ void Incremental::update(const std::vector<Site>& sites, const std::vector<Cylin
     }
     relabel(fs, movedSites, changes);
     lastRelabelled_ = changes.size();
-    updateSums(changed, changes);
-    updateSurfaces(movedTransforms, changes);
+    // The sums and the surfaces read the labels and write apart: side by side.
+    tbb::parallel_invoke([&] { updateSums(changed, changes); }, [&] { updateSurfaces(movedTransforms, changes); });
 }
 
 void Incremental::accept() {
@@ -385,10 +389,10 @@ void Incremental::rollback() {
         lab_.label[c.v] = c.from;
         lab_.dense[s.voxel[c.v]] = uint16_t(c.from + 1);
     }
-    for (size_t t = 0; t < j.bricks.size(); ++t) {
-        const size_t b = j.bricks[t];
+    maxd_.swap(j.maxd);
+    for (size_t t = 0; t < j.changed.size(); ++t) {
+        const size_t b = j.changed[t];
         mask_[b] = j.mask[t];
-        maxd_[b] = j.maxd[t];
         std::copy(j.pbox.begin() + long(t * n_ * 6), j.pbox.begin() + long((t + 1) * n_ * 6), pbox_.begin() + long(b * n_ * 6));
     }
     lab_.weight = j.weight;
@@ -425,12 +429,7 @@ void Incremental::relabel(const FloatSites& fs, uint64_t moved, std::vector<Rela
         }
     });
     for (size_t b = 0; b < B; ++b)
-        if (redo[b]) {
-            j.bricks.push_back(uint32_t(b));
-            j.mask.push_back(mask_[b]);
-            j.maxd.push_back(maxd_[b]);
-            j.pbox.insert(j.pbox.end(), pbox_.begin() + long(b * n_ * 6), pbox_.begin() + long((b + 1) * n_ * 6));
-        }
+        if (redo[b]) j.bricks.push_back(uint32_t(b));
     lastBricks_ = j.bricks.size();
     // Each brick's changed voxels, their old labels stamped, and per task the weights moved
     // between labels (integers: the same sums on any thread count).
@@ -439,15 +438,22 @@ void Incremental::relabel(const FloatSites& fs, uint64_t moved, std::vector<Rela
         uint64_t touched = 0;
     };
     std::vector<std::vector<Relabel>> found(j.bricks.size());
+    std::vector<std::vector<float>> keep(j.bricks.size());  // changed bricks' boxes before
+    std::vector<uint64_t> keepMask(j.bricks.size());
     const Moved moves = tbb::parallel_reduce(
         tbb::blocked_range<size_t>(0, j.bricks.size(), 4), Moved{std::vector<int64_t>(n_, 0), 0},
         [&](const tbb::blocked_range<size_t>& r, Moved acc) {
             uint32_t lab[kBrickVoxels];
             float best[kBrickVoxels];
+            FloatSites near;
+            std::vector<uint32_t> index;
             for (size_t t = r.begin(); t != r.end(); ++t) {
                 const size_t b = j.bricks[t];
                 const uint32_t p0 = start_[b], m = start_[b + 1] - p0;
-                nearestSites(bx_.data() + p0, by_.data() + p0, bz_.data() + p0, m, fs, best, lab);
+                nearestOf(b, fs, near, index);
+                nearestSites(bx_.data() + p0, by_.data() + p0, bz_.data() + p0, m, near, best, lab);
+                for (uint32_t k = 0; k < m; ++k) lab[k] = index[lab[k]];
+                const size_t before = found[t].size();
                 for (uint32_t k = 0; k < m; ++k) {
                     const uint16_t from = bl_[p0 + k], to = uint16_t(lab[k]);
                     if (to == from) continue;
@@ -462,6 +468,14 @@ void Incremental::relabel(const FloatSites& fs, uint64_t moved, std::vector<Rela
                     acc.weight[to] += int64_t(bw_[p0 + k]);
                     acc.touched |= bit(from) | bit(to);
                 }
+                if (found[t].size() == before) {  // labels as they were: only the distances changed
+                    float d = 0.0f;
+                    for (uint32_t k = 0; k < m; ++k) d = std::max(d, best[k]);
+                    maxd_[b] = d;
+                    continue;
+                }
+                keep[t].assign(pbox_.begin() + long(b * n_ * 6), pbox_.begin() + long((b + 1) * n_ * 6));
+                keepMask[t] = mask_[b];
                 brickSummary(b, best);
             }
             return acc;
@@ -478,6 +492,9 @@ void Incremental::relabel(const FloatSites& fs, uint64_t moved, std::vector<Rela
     changedStart_.clear();
     for (size_t t = 0; t < found.size(); ++t) {
         if (found[t].empty()) continue;
+        j.changed.push_back(j.bricks[t]);
+        j.mask.push_back(keepMask[t]);
+        j.pbox.insert(j.pbox.end(), keep[t].begin(), keep[t].end());
         changedBricks_.push_back(j.bricks[t]);
         changedStart_.push_back(uint32_t(changes.size()));
         changes.insert(changes.end(), found[t].begin(), found[t].end());
@@ -503,6 +520,34 @@ bool Incremental::fartherEverywhere(size_t b, const FloatSites& fs, size_t m, si
         largest = std::max(largest, std::max(dm, d0));
     }
     return least > 1e-5 * largest;
+}
+
+// The sites that can be nearest to some voxel of brick b, in order, with their indices: the
+// others lie farther (in float, as nearestSites computes it) from every voxel of the box
+// than its farthest corner from one of these, so they can neither win nor tie.
+void Incremental::nearestOf(size_t b, const FloatSites& fs, FloatSites& near, std::vector<uint32_t>& index) const {
+    const float* lo = &blo_[3 * b];
+    const float* hi = &bhi_[3 * b];
+    float reach = kInf;
+    for (size_t i = 0; i < fs.size(); ++i) {
+        const float dx = std::max(std::abs(lo[0] - fs.ax[i]), std::abs(hi[0] - fs.ax[i]));
+        const float dy = std::max(std::abs(lo[1] - fs.ay[i]), std::abs(hi[1] - fs.ay[i]));
+        const float dz = std::max(std::abs(lo[2] - fs.az[i]), std::abs(hi[2] - fs.az[i]));
+        reach = std::min(reach, dx * dx + dy * dy + dz * dz);
+    }
+    for (auto* v : {&near.ax, &near.ay, &near.az, &near.dx, &near.dy, &near.dz, &near.inv}) v->clear();
+    index.clear();
+    for (size_t i = 0; i < fs.size(); ++i) {
+        if (boxDistance2(lo, hi, fs.ax[i], fs.ay[i], fs.az[i]) > reach) continue;
+        near.ax.push_back(fs.ax[i]);
+        near.ay.push_back(fs.ay[i]);
+        near.az.push_back(fs.az[i]);
+        near.dx.push_back(0.0f);
+        near.dy.push_back(0.0f);
+        near.dz.push_back(0.0f);
+        near.inv.push_back(0.0f);
+        index.push_back(uint32_t(i));
+    }
 }
 
 uint16_t Incremental::oldLabel(uint32_t p) const { return stamp_[p] == epoch_ ? old_[p] : bl_[p]; }

@@ -87,6 +87,7 @@ private:
     size_t brickOf(uint32_t p) const;
     uint16_t oldLabel(uint32_t p) const;  // of the voxel at brick-order position p, before the pending update
     bool fartherEverywhere(size_t brick, const FloatSites& sites, size_t moved, size_t own) const;
+    void nearestOf(size_t brick, const FloatSites& sites, FloatSites& near, std::vector<uint32_t>& index) const;
 
     Config c_;
     size_t n_ = 0;
