@@ -96,10 +96,12 @@ struct Incremental::Journal {
         bool saved = false;
         size_t pool = 0, cells = 0, live = 0;  // sizes before the update
         std::vector<float> sx, sy, sz;
+        std::vector<uint32_t> seedAt;
         std::vector<CellUndo> cells_;  // the cells rebuilt, as they were
     };
     std::vector<CloudUndo> clouds;  // per part
     std::vector<double> h;
+    std::vector<int64_t> witness;
 };
 
 // A part's surface moved by its transform, one cell per brick holding some of it. The
@@ -111,6 +113,7 @@ struct Incremental::PartCloud {
     std::vector<uint32_t> begin, end, brick;          // per cell
     std::vector<float> lox, loy, loz, hix, hiy, hiz;  // per cell: its points' box
     std::vector<float> sx, sy, sz;                    // up to 32 points scattered over the cells
+    std::vector<uint32_t> seedAt;                     // their places in the pool
     size_t live = 0;                                  // points in the cells
 };
 
@@ -278,7 +281,8 @@ void Incremental::build(const std::vector<Site>& sites, const std::vector<Cylind
         std::vector<std::pair<size_t, size_t>> pairs;
         for (size_t i = 0, k = 0; i < n_; ++i)
             for (size_t jj = i + 1; jj < n_; ++jj, ++k) pairs.emplace_back(i, jj);
-        tbb::parallel_for(size_t(0), pairs.size(), [&](size_t k) { h_[k] = distance(pairs[k].first, pairs[k].second); });
+        witness_.assign(2 * pairs.size(), -1);
+        tbb::parallel_for(size_t(0), pairs.size(), [&](size_t k) { h_[k] = distance(pairs[k].first, pairs[k].second, k); });
     }
     built_ = true;
 }
@@ -321,6 +325,7 @@ void Incremental::update(const std::vector<Site>& sites, const std::vector<Cylin
     j.pair = pair_;
     j.active = active_;
     j.h = h_;
+    j.witness = witness_;
 
     const FloatSites fs = floatSites(sites);
     uint64_t movedSites = 0, movedTransforms = 0, changed = 0;
@@ -375,10 +380,12 @@ void Incremental::rollback() {
         c.sx = std::move(u.sx);
         c.sy = std::move(u.sy);
         c.sz = std::move(u.sz);
+        c.seedAt = std::move(u.seedAt);
         c.live = u.live;
         u.saved = false;
     }
     h_ = j.h;
+    witness_.swap(j.witness);
     for (auto it = j.surf.rbegin(); it != j.surf.rend(); ++it) surf_[it->first] = it->second;
     inCyl_ = j.inCyl;
     inTarget_ = j.inTarget;
@@ -916,7 +923,7 @@ void Incremental::updateSurfaces(uint64_t moved, const std::vector<Relabel>& cha
                 pairs.emplace_back(i, jj);
                 index.push_back(k);
             }
-    tbb::parallel_for(size_t(0), pairs.size(), [&](size_t t) { h_[index[t]] = distance(pairs[t].first, pairs[t].second); });
+    tbb::parallel_for(size_t(0), pairs.size(), [&](size_t t) { h_[index[t]] = distance(pairs[t].first, pairs[t].second, index[t]); });
 }
 
 // Rebuilds the dirty cells of every part, and every cell of the parts whose transform
@@ -943,6 +950,7 @@ void Incremental::rebuildCloud(size_t i, bool moved, const std::vector<uint32_t>
         u.sx = c.sx;
         u.sy = c.sy;
         u.sz = c.sz;
+        u.seedAt = c.seedAt;
         u.cells_.clear();
     }
     const RigidTransform& T = transforms_[i];
@@ -1000,11 +1008,15 @@ void Incremental::rebuildCloud(size_t i, bool moved, const std::vector<uint32_t>
             for (uint32_t e = c.begin[k], end = c.end[k]; e < end; ++e) push(c.src[e], lo, hi);
             setCell(k, begin, lo, hi);
         }
-    // Up to 32 points scattered over the cells (every point when there are at most 32).
+    chooseSeeds(c);
+}
+
+// Up to 32 points scattered over the cells (every point when there are at most 32), with
+// their places in the pool.
+void Incremental::chooseSeeds(PartCloud& c) {
     const size_t n = c.live, seeds = std::min<size_t>(n, 32);
-    c.sx.resize(seeds);
-    c.sy.resize(seeds);
-    c.sz.resize(seeds);
+    for (auto* v : {&c.sx, &c.sy, &c.sz}) v->resize(seeds);
+    c.seedAt.resize(seeds);
     if (!seeds) return;
     std::vector<std::pair<size_t, size_t>> rank(seeds);  // (rank among the points, seed)
     size_t stride = n < 3 ? 1 : (size_t(double(n) * 0.6180339887) | 1);
@@ -1019,6 +1031,7 @@ void Incremental::rebuildCloud(size_t i, bool moved, const std::vector<uint32_t>
             c.sx[rank[r].second] = c.x[e];
             c.sy[rank[r].second] = c.y[e];
             c.sz[rank[r].second] = c.z[e];
+            c.seedAt[rank[r].second] = uint32_t(e);
         }
         before += m;
     }
@@ -1054,15 +1067,36 @@ void Incremental::compactCloud(size_t i) {
         d.hiy.push_back(c.hiy[k]);
         d.hiz.push_back(c.hiz[k]);
     }
-    d.sx = std::move(c.sx);
-    d.sy = std::move(c.sy);
-    d.sz = std::move(c.sz);
     d.live = c.live;
     c = std::move(d);
+    chooseSeeds(c);
 }
 
-double Incremental::distance(size_t a, size_t b) const {
-    return clouds_[a].live == 0 || clouds_[b].live == 0 ? -1.0 : hausdorff(view(a), view(b));
+// The Hausdorff distance of parts a and b (pair k), or -1 when either is empty. The points
+// that gave it last time, where still on their part's surface, are tried first.
+double Incremental::distance(size_t a, size_t b, size_t k) {
+    if (clouds_[a].live == 0 || clouds_[b].live == 0) return -1.0;
+    CloudView va = view(a), vb = view(b);
+    float first[2][3];
+    const size_t part[2] = {a, b};
+    CloudView* v[2] = {&va, &vb};
+    for (int side = 0; side < 2; ++side) {
+        const int64_t p = witness_[2 * k + size_t(side)];
+        if (p < 0 || bl_[size_t(p)] != part[side] || !surf_[size_t(p)]) continue;
+        const Vec3 q = transforms_[part[side]].apply(Vec3(bx_[size_t(p)], by_[size_t(p)], bz_[size_t(p)]));
+        first[side][0] = float(q.x);
+        first[side][1] = float(q.y);
+        first[side][2] = float(q.z);
+        v[side]->first = first[side];
+    }
+    long w[2];
+    const double h = hausdorff(va, vb, &w[0], &w[1]);
+    for (int side = 0; side < 2; ++side) {
+        int64_t& p = witness_[2 * k + size_t(side)];
+        if (w[side] == kFirstPoint) continue;
+        p = w[side] >= 0 ? int64_t(clouds_[part[side]].src[size_t(w[side])]) : -1;
+    }
+    return h;
 }
 
 CloudView Incremental::view(size_t i) const {
@@ -1085,6 +1119,7 @@ CloudView Incremental::view(size_t i) const {
     v.hix = c.hix.data();
     v.hiy = c.hiy.data();
     v.hiz = c.hiz.data();
+    v.seedAt = c.seedAt.data();
     return v;
 }
 

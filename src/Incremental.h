@@ -83,7 +83,8 @@ private:
     void rebuildCloud(size_t part, bool moved, const std::vector<uint32_t>& dirty);
     void compactCloud(size_t part);
     CloudView view(size_t part) const;
-    double distance(size_t a, size_t b) const;  // pairDistances()' entry for parts a and b
+    double distance(size_t a, size_t b, size_t pair);  // pairDistances()' entry for parts a and b
+    void chooseSeeds(PartCloud& cloud);
     size_t brickOf(uint32_t p) const;
     uint16_t oldLabel(uint32_t p) const;  // of the voxel at brick-order position p, before the pending update
     bool fartherEverywhere(size_t brick, const FloatSites& sites, size_t moved, size_t own) const;
@@ -123,6 +124,7 @@ private:
     std::vector<int32_t> cellOf_;
     std::vector<uint32_t> cellStamp_;  // per (brick, part): marked dirty by this update
     std::vector<double> h_;
+    std::vector<int64_t> witness_;  // per pair, 2 per: the positions whose distances gave h_ in each direction, or -1
     // The pending update's undo record, and the relabelled voxels' old labels (by brick-order
     // position, valid where stamp_ equals epoch_).
     std::unique_ptr<Journal> j_;

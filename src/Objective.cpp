@@ -132,12 +132,22 @@ float nearestBelow(const internal::CloudView& B, float px, float py, float pz, f
 // running max of that b, and neighbouring a are usually served by it, at the cost of one
 // distance. Only the a that raise the max need B's exact distance, and B's cells bound the
 // search for it.
-float directed2(const internal::CloudView& A, const internal::CloudView& B, float floor2) {
+// `witness`: which point of A gave the result (an index into A.cx, kFirstPoint for A.first,
+// or kNoWitness: the floor, or a seed without an index).
+float directed2(const internal::CloudView& A, const internal::CloudView& B, float floor2, long& witness) {
     std::vector<float> lb(B.cells);
     float cmax = floor2;
     float hit[3] = {0, 0, 0};
+    witness = internal::kNoWitness;
+    auto raise = [&](float d, long who) {
+        if (d < cmax) return;
+        cmax = d;
+        witness = who;
+    };
+    if (A.first) raise(nearestBelow(B, A.first[0], A.first[1], A.first[2], cmax, hit, lb.data()), internal::kFirstPoint);
     const size_t seeds = A.seeds;
-    for (size_t i = 0; i < seeds; ++i) cmax = std::max(cmax, nearestBelow(B, A.x[i], A.y[i], A.z[i], cmax, hit, lb.data()));
+    for (size_t i = 0; i < seeds; ++i)
+        raise(nearestBelow(B, A.x[i], A.y[i], A.z[i], cmax, hit, lb.data()), A.seedAt ? long(A.seedAt[i]) : internal::kNoWitness);
     bool haveHit = false;
     for (size_t c = 0; c < A.cells; ++c) {
         if (haveHit) {
@@ -156,7 +166,7 @@ float directed2(const internal::CloudView& A, const internal::CloudView& B, floa
             }
             const float d = nearestBelow(B, px, py, pz, cmax, hit, lb.data());
             if (d < cmax) haveHit = true;
-            else cmax = d;
+            else raise(d, long(i));
         }
     }
     return cmax;
@@ -282,11 +292,17 @@ CloudView viewOf(const PointCloud& c) {
     return v;
 }
 
-double hausdorff(const CloudView& a, const CloudView& b) {
-    if (a.points == 0 || b.points == 0) return 0.0;
-    const float h1 = directed2(a, b, 0.0f);
-    const float h2 = directed2(b, a, h1);
-    return std::sqrt(double(std::max(h1, h2)));
+double hausdorff(const CloudView& a, const CloudView& b, long* witnessA, long* witnessB) {
+    long wa = kNoWitness, wb = kNoWitness;
+    double h = 0.0;
+    if (a.points != 0 && b.points != 0) {
+        const float h1 = directed2(a, b, 0.0f, wa);
+        const float h2 = directed2(b, a, h1, wb);
+        h = std::sqrt(double(std::max(h1, h2)));
+    }
+    if (witnessA) *witnessA = wa;
+    if (witnessB) *witnessB = wb;
+    return h;
 }
 
 }  // namespace internal

@@ -66,11 +66,17 @@ struct CloudView {
     const uint32_t *begin = nullptr, *end = nullptr;
     size_t cells = 0;
     const float *lox = nullptr, *loy = nullptr, *loz = nullptr, *hix = nullptr, *hiy = nullptr, *hiz = nullptr;
+    const uint32_t* seedAt = nullptr;  // optional: each seed's index into cx
+    const float* first = nullptr;      // optional: a point of the set (x, y, z) to try before the seeds
 };
 CloudView viewOf(const PointCloud& c);
+constexpr long kNoWitness = -1, kFirstPoint = -2;
 // transformable::hausdorff on views (which it calls): exact, the same for any order of the
-// points and any grouping into cells; 0 when either is empty.
-double hausdorff(const CloudView& a, const CloudView& b);
+// points, any grouping into cells and any first point; 0 when either is empty. The
+// witnesses say which point of a (of b) last raised the search's running maximum in its
+// direction: an index into cx, kFirstPoint for the view's first point, or kNoWitness. A
+// point that gave the distance once is a good first point when the sets change a little.
+double hausdorff(const CloudView& a, const CloudView& b, long* witnessA = nullptr, long* witnessB = nullptr);
 
 // measureParts' figures, all zero, for n parts of the solid s.
 PartFigures emptyFigures(const Solid& s, size_t n);
