@@ -94,6 +94,7 @@ struct Incremental::Journal {
     };
     struct CloudUndo {
         bool saved = false;
+        bool whole = false;  // the part moved: its old cloud is the spare
         size_t pool = 0, cells = 0, live = 0;  // sizes before the update
         std::vector<float> sx, sy, sz;
         std::vector<uint32_t> seedAt;
@@ -255,7 +256,7 @@ void Incremental::build(const std::vector<Site>& sites, const std::vector<Cylind
                 const uint32_t v = bv_[p0 + k];
                 bl_[p0 + k] = uint16_t(lab[k]);
                 lab_.label[v] = uint16_t(lab[k]);
-                lab_.dense[s.voxel[v]] = uint16_t(lab[k] + 1);
+                lab_.dense[bidx_[p0 + k]] = uint16_t(lab[k] + 1);
             }
             brickSummary(b, best);
         }
@@ -274,6 +275,7 @@ void Incremental::build(const std::vector<Site>& sites, const std::vector<Cylind
         surf_.assign(N, 0);
         tbb::parallel_for(size_t(0), N, [&](size_t p) { surf_[p] = uint8_t(onPartSurface(s, lab_, bv_[p])); });
         clouds_.assign(n_, PartCloud());
+        spare_.assign(n_, PartCloud());
         h_.assign(n_ * (n_ - 1) / 2, -1.0);
         std::vector<std::vector<uint32_t>> dirty(n_);
         for (size_t b = 0; b < B; ++b) forEachBit(mask_[b], [&](size_t i) { dirty[i].push_back(uint32_t(b)); });
@@ -357,11 +359,17 @@ void Incremental::accept() {
 void Incremental::rollback() {
     Journal& j = *j_;
     if (!j.pending) return;
-    const Solid& s = *c_.source;
     for (size_t i = 0; i < j.clouds.size(); ++i) {
         Journal::CloudUndo& u = j.clouds[i];
         if (!u.saved) continue;
         PartCloud& c = clouds_[i];
+        if (u.whole) {  // moved: the old cloud is the spare
+            const size_t before = spare_[i].begin.size();
+            for (size_t k = before; k < c.begin.size(); ++k) cellOf_[size_t(c.brick[k]) * n_ + i] = -1;
+            std::swap(c, spare_[i]);
+            u.saved = false;
+            continue;
+        }
         for (auto it = u.cells_.rbegin(); it != u.cells_.rend(); ++it) {
             c.begin[it->cell] = it->begin;
             c.end[it->cell] = it->end;
@@ -394,7 +402,7 @@ void Incremental::rollback() {
     for (const Relabel& c : j.changes) {
         bl_[c.p] = c.from;
         lab_.label[c.v] = c.from;
-        lab_.dense[s.voxel[c.v]] = uint16_t(c.from + 1);
+        lab_.dense[bidx_[c.p]] = uint16_t(c.from + 1);
     }
     maxd_.swap(j.maxd);
     for (size_t t = 0; t < j.changed.size(); ++t) {
@@ -414,7 +422,6 @@ void Incremental::rollback() {
 // those some moved site's new position may come closer to than the brick's largest distance,
 // unless the brick's corners all lie on each present owner's side of the bisector.
 void Incremental::relabel(const FloatSites& fs, uint64_t moved, std::vector<Relabel>& changes) {
-    const Solid& s = *c_.source;
     const size_t B = bricks();
     std::vector<size_t> movedList;
     forEachBit(moved, [&](size_t i) { movedList.push_back(i); });
@@ -468,7 +475,7 @@ void Incremental::relabel(const FloatSites& fs, uint64_t moved, std::vector<Rela
                     found[t].push_back(Relabel{v, p0 + k, from, to});
                     bl_[p0 + k] = to;
                     lab_.label[v] = to;
-                    lab_.dense[s.voxel[v]] = uint16_t(to + 1);
+                    lab_.dense[bidx_[p0 + k]] = uint16_t(to + 1);
                     stamp_[p0 + k] = epoch_;
                     old_[p0 + k] = from;
                     acc.weight[from] -= int64_t(bw_[p0 + k]);
@@ -664,10 +671,12 @@ void Incremental::recomputeSums(const std::vector<char>& part, const std::vector
 
 namespace {
 
-// Calls f(X, Y, Z, W, m, first) for the given solid voxels in chunks of at most 2048, their
-// coordinates and weights gathered (first: the chunk's first index into `voxels`).
+// Calls f(X, Y, Z, W, m, first) for the given voxels (brick-order positions into the
+// coordinates x, y, z and weights w) in chunks of at most 2048, their coordinates and
+// weights gathered (first: the chunk's first index into `voxels`).
 template <class F>
-void forChunks(const Solid& s, const std::vector<uint32_t>& voxels, F&& f) {
+void forChunks(const float* x, const float* y, const float* z, const uint16_t* w, const std::vector<uint32_t>& voxels,
+               F&& f) {
     constexpr size_t kChunkVoxels = 2048;
     float X[kChunkVoxels], Y[kChunkVoxels], Z[kChunkVoxels];
     uint16_t W[kChunkVoxels];
@@ -675,10 +684,10 @@ void forChunks(const Solid& s, const std::vector<uint32_t>& voxels, F&& f) {
         const size_t m = std::min(kChunkVoxels, voxels.size() - c0);
         for (size_t k = 0; k < m; ++k) {
             const uint32_t v = voxels[c0 + k];
-            X[k] = s.x[v];
-            Y[k] = s.y[v];
-            Z[k] = s.z[v];
-            W[k] = s.weight[v];
+            X[k] = x[v];
+            Y[k] = y[v];
+            Z[k] = z[v];
+            W[k] = w[v];
         }
         f(X, Y, Z, W, m, c0);
     }
@@ -705,9 +714,9 @@ uint64_t Incremental::preimageSum(size_t i, size_t j, const std::vector<uint32_t
     const uint16_t want = uint16_t(i + 1);
     std::vector<uint32_t> cand, onto;
     for (uint32_t v : targets) {
-        const Vec3 q(s.x[v], s.y[v], s.z[v]);
+        const Vec3 q(bx_[v], by_[v], bz_[v]);
         if (!reachable.contains(q)) continue;
-        const size_t r = s.voxel[v];
+        const size_t r = bidx_[v];
         const Vec3 p = back.apply(q);
         int lo[3], hi[3];
         for (int a = 0; a < 3; ++a) {
@@ -723,13 +732,13 @@ uint64_t Incremental::preimageSum(size_t i, size_t j, const std::vector<uint32_t
                     if (glm::dot(d, d) > reach * reach) continue;
                     const int32_t at = posAt_[idx];
                     if (stamp_[size_t(at)] == epoch_) continue;
-                    cand.push_back(bv_[size_t(at)]);
+                    cand.push_back(uint32_t(at));
                     onto.push_back(uint32_t(r));
                 }
     }
     uint64_t sum = 0;
     int32_t hit[2048];
-    forChunks(s, cand, [&](const float* X, const float* Y, const float* Z, const uint16_t* W, size_t m, size_t c0) {
+    forChunks(bx_.data(), by_.data(), bz_.data(), bw_.data(), cand, [&](const float* X, const float* Y, const float* Z, const uint16_t* W, size_t m, size_t c0) {
         map.voxelsIn(X, Y, Z, m, whole, l, hit);
         for (size_t k = 0; k < m; ++k)
             if (hit[k] == int32_t(onto[c0 + k])) sum += std::min<uint32_t>(W[k], s.occupancy[onto[c0 + k]]);
@@ -750,8 +759,8 @@ void Incremental::deltaSums(const std::vector<char>& part, const std::vector<cha
     const bool target = c_.target && c_.transforms;
     std::vector<std::vector<uint32_t>> left(n_), entered(n_);
     for (const Relabel& c : changes) {
-        left[c.from].push_back(c.v);
-        entered[c.to].push_back(c.v);
+        left[c.from].push_back(c.p);
+        entered[c.to].push_back(c.p);
     }
     struct Task {
         size_t i, j;  // j == n_: part i's own sums
@@ -772,7 +781,7 @@ void Incremental::deltaSums(const std::vector<char>& part, const std::vector<cha
             const FloatCylinder cyl = c_.cylinders ? floatCylinder(cylinders_[i]) : FloatCylinder{};
             const LatticeMap map = target ? LatticeMap::of(transforms_[i], c_.target->lattice) : LatticeMap();
             for (int side = 0; side < 2; ++side)
-                forChunks(s, side ? entered[i] : left[i], [&](const float* X, const float* Y, const float* Z, const uint16_t* W, size_t m, size_t) {
+                forChunks(bx_.data(), by_.data(), bz_.data(), bw_.data(), side ? entered[i] : left[i], [&](const float* X, const float* Y, const float* Z, const uint16_t* W, size_t m, size_t) {
                     if (c_.cylinders) (side ? addCyl[t] : subCyl[t]) += cylinderWeight(cyl, X, Y, Z, W, m);
                     if (target) (side ? add[t] : sub[t]) += targetWeight(map, X, Y, Z, W, m, *c_.target, hit);
                 });
@@ -782,7 +791,7 @@ void Incremental::deltaSums(const std::vector<char>& part, const std::vector<cha
         // it for those that entered).
         const LatticeMap map = LatticeMap::of(transforms_[i].then(transforms_[j].inverse()), l);
         for (int side = 0; side < 2; ++side)
-            forChunks(s, side ? entered[i] : left[i], [&](const float* X, const float* Y, const float* Z, const uint16_t* W, size_t m, size_t) {
+            forChunks(bx_.data(), by_.data(), bz_.data(), bw_.data(), side ? entered[i] : left[i], [&](const float* X, const float* Y, const float* Z, const uint16_t* W, size_t m, size_t) {
                 map.voxelsIn(X, Y, Z, m, whole, l, hit);
                 uint64_t in = 0;
                 for (size_t k = 0; k < m; ++k) {
@@ -939,11 +948,13 @@ void Incremental::updateClouds(uint64_t moved, const std::vector<std::vector<uin
 }
 
 void Incremental::rebuildCloud(size_t i, bool moved, const std::vector<uint32_t>& dirty) {
+    if (moved) return moveCloud(i, dirty);
     PartCloud& c = clouds_[i];
     Journal::CloudUndo& u = j_->clouds[i];
     const bool journal = j_->pending;
     if (journal && !u.saved) {
         u.saved = true;
+        u.whole = false;
         u.pool = c.x.size();
         u.cells = c.begin.size();
         u.live = c.live;
@@ -954,7 +965,31 @@ void Incremental::rebuildCloud(size_t i, bool moved, const std::vector<uint32_t>
         u.cells_.clear();
     }
     const RigidTransform& T = transforms_[i];
-    auto push = [&](uint32_t p, float* lo, float* hi) {
+    // The dirty bricks from their voxels (a cell made where there is none), appended.
+    for (uint32_t b : dirty) {
+        int32_t& k = cellOf_[size_t(b) * n_ + i];
+        if (k < 0) {
+            k = int32_t(c.begin.size());
+            for (auto* v : {&c.begin, &c.end}) v->push_back(0);
+            c.brick.push_back(b);
+            for (auto* v : {&c.lox, &c.loy, &c.loz, &c.hix, &c.hiy, &c.hiz}) v->push_back(0.0f);
+        } else if (journal && uint32_t(k) < u.cells) {
+            u.cells_.push_back(Journal::CellUndo{uint32_t(k), c.begin[k], c.end[k], {c.lox[k], c.loy[k], c.loz[k], c.hix[k], c.hiy[k], c.hiz[k]}});
+        }
+        c.live -= c.end[k] - c.begin[k];
+        c.begin[k] = uint32_t(c.x.size());
+        scanBrick(i, b, T, c, uint32_t(k));
+        c.live += c.end[k] - c.begin[k];
+    }
+    chooseSeeds(c);
+}
+
+// Appends brick b's surface voxels of part i, moved by T, to cloud c as its cell k (begin
+// set by the caller): the points, the cell's end and box.
+void Incremental::scanBrick(size_t i, uint32_t b, const RigidTransform& T, PartCloud& c, uint32_t k) const {
+    float lo[3] = {kInf, kInf, kInf}, hi[3] = {-kInf, -kInf, -kInf};
+    for (uint32_t p = start_[b]; p < start_[b + 1]; ++p) {
+        if (bl_[p] != i || !surf_[p]) continue;
         const Vec3 q = T.apply(Vec3(bx_[p], by_[p], bz_[p]));
         const float f[3] = {float(q.x), float(q.y), float(q.z)};
         c.x.push_back(f[0]);
@@ -965,50 +1000,79 @@ void Incremental::rebuildCloud(size_t i, bool moved, const std::vector<uint32_t>
             lo[a] = std::min(lo[a], f[a]);
             hi[a] = std::max(hi[a], f[a]);
         }
-    };
-    auto setCell = [&](uint32_t k, uint32_t begin, const float* lo, const float* hi) {
-        if (journal && k < u.cells)
-            u.cells_.push_back(Journal::CellUndo{k, c.begin[k], c.end[k], {c.lox[k], c.loy[k], c.loz[k], c.hix[k], c.hiy[k], c.hiz[k]}});
-        c.live -= c.end[k] - c.begin[k];
-        c.begin[k] = begin;
-        c.end[k] = uint32_t(c.x.size());
-        c.live += c.end[k] - c.begin[k];
-        c.lox[k] = lo[0];
-        c.loy[k] = lo[1];
-        c.loz[k] = lo[2];
-        c.hix[k] = hi[0];
-        c.hiy[k] = hi[1];
-        c.hiz[k] = hi[2];
-    };
-    // The dirty bricks from their voxels (a cell made where there is none).
-    std::vector<char> done;
-    if (moved) done.assign(c.begin.size(), 0);
-    for (uint32_t b : dirty) {
-        int32_t& k = cellOf_[size_t(b) * n_ + i];
-        if (k < 0) {
-            k = int32_t(c.begin.size());
-            for (auto* v : {&c.begin, &c.end}) v->push_back(0);
-            c.brick.push_back(b);
-            for (auto* v : {&c.lox, &c.loy, &c.loz, &c.hix, &c.hiy, &c.hiz}) v->push_back(0.0f);
-        } else if (moved) {
-            done[size_t(k)] = 1;
-        }
-        const uint32_t begin = uint32_t(c.x.size());
-        float lo[3] = {kInf, kInf, kInf}, hi[3] = {-kInf, -kInf, -kInf};
-        for (uint32_t p = start_[b]; p < start_[b + 1]; ++p)
-            if (bl_[p] == i && surf_[p]) push(p, lo, hi);
-        setCell(uint32_t(k), begin, lo, hi);
     }
-    // A moved part's other cells: the same voxels, moved again.
-    if (moved)
-        for (uint32_t k = 0; k < uint32_t(done.size()); ++k) {
-            if (done[k] || c.begin[k] == c.end[k]) continue;
-            const uint32_t begin = uint32_t(c.x.size());
-            float lo[3] = {kInf, kInf, kInf}, hi[3] = {-kInf, -kInf, -kInf};
-            for (uint32_t e = c.begin[k], end = c.end[k]; e < end; ++e) push(c.src[e], lo, hi);
-            setCell(k, begin, lo, hi);
+    c.end[k] = uint32_t(c.x.size());
+    c.lox[k] = lo[0];
+    c.loy[k] = lo[1];
+    c.loz[k] = lo[2];
+    c.hix[k] = hi[0];
+    c.hiy[k] = hi[1];
+    c.hiz[k] = hi[2];
+}
+
+// A part whose transform changed: every point moves, so its cloud is built afresh into the
+// part's spare (the same cells, in order, then the new ones; no pool to compact), and the
+// old one becomes the spare, which is what a rollback swaps back.
+void Incremental::moveCloud(size_t i, const std::vector<uint32_t>& dirty) {
+    PartCloud& c = clouds_[i];
+    PartCloud& d = spare_[i];
+    const RigidTransform& T = transforms_[i];
+    for (auto* v : {&d.x, &d.y, &d.z, &d.lox, &d.loy, &d.loz, &d.hix, &d.hiy, &d.hiz}) v->clear();
+    for (auto* v : {&d.src, &d.begin, &d.end, &d.brick}) v->clear();
+    d.x.reserve(c.live + 64);
+    d.y.reserve(c.live + 64);
+    d.z.reserve(c.live + 64);
+    d.src.reserve(c.live + 64);
+    std::vector<char> again(c.begin.size(), 0);  // the dirty cells among the old ones
+    std::vector<uint32_t> fresh;                 // dirty bricks without a cell yet
+    for (uint32_t b : dirty) {
+        const int32_t k = cellOf_[size_t(b) * n_ + i];
+        if (k < 0) fresh.push_back(b);
+        else again[size_t(k)] = 1;
+    }
+    const size_t cells = c.begin.size() + fresh.size();
+    d.begin.resize(cells);
+    d.end.resize(cells);
+    for (auto* v : {&d.lox, &d.loy, &d.loz, &d.hix, &d.hiy, &d.hiz}) v->resize(cells);
+    d.brick = c.brick;
+    d.brick.insert(d.brick.end(), fresh.begin(), fresh.end());
+    for (size_t k = 0; k < cells; ++k) {
+        d.begin[k] = uint32_t(d.x.size());
+        if (k >= c.begin.size() || again[k]) {
+            scanBrick(i, d.brick[k], T, d, uint32_t(k));
+            continue;
         }
-    chooseSeeds(c);
+        float lo[3] = {kInf, kInf, kInf}, hi[3] = {-kInf, -kInf, -kInf};
+        for (uint32_t e = c.begin[k], end = c.end[k]; e < end; ++e) {
+            const uint32_t p = c.src[e];
+            const Vec3 q = T.apply(Vec3(bx_[p], by_[p], bz_[p]));
+            const float f[3] = {float(q.x), float(q.y), float(q.z)};
+            d.x.push_back(f[0]);
+            d.y.push_back(f[1]);
+            d.z.push_back(f[2]);
+            d.src.push_back(p);
+            for (int a = 0; a < 3; ++a) {
+                lo[a] = std::min(lo[a], f[a]);
+                hi[a] = std::max(hi[a], f[a]);
+            }
+        }
+        d.end[k] = uint32_t(d.x.size());
+        d.lox[k] = lo[0];
+        d.loy[k] = lo[1];
+        d.loz[k] = lo[2];
+        d.hix[k] = hi[0];
+        d.hiy[k] = hi[1];
+        d.hiz[k] = hi[2];
+    }
+    for (size_t k = c.begin.size(); k < cells; ++k) cellOf_[size_t(d.brick[k]) * n_ + i] = int32_t(k);
+    d.live = d.x.size();
+    chooseSeeds(d);
+    std::swap(c, d);
+    Journal::CloudUndo& u = j_->clouds[i];
+    if (j_->pending) {
+        u.saved = true;
+        u.whole = true;
+    }
 }
 
 // Up to 32 points scattered over the cells (every point when there are at most 32), with

@@ -82,6 +82,8 @@ private:
     void updateClouds(uint64_t moved, const std::vector<std::vector<uint32_t>>& dirty);
     void rebuildCloud(size_t part, bool moved, const std::vector<uint32_t>& dirty);
     void compactCloud(size_t part);
+    void moveCloud(size_t part, const std::vector<uint32_t>& dirty);
+    void scanBrick(size_t part, uint32_t brick, const RigidTransform& T, PartCloud& cloud, uint32_t cell) const;
     CloudView view(size_t part) const;
     double distance(size_t a, size_t b, size_t pair);  // pairDistances()' entry for parts a and b
     void chooseSeeds(PartCloud& cloud);
@@ -120,7 +122,7 @@ private:
     std::vector<uint8_t> surf_;  // per voxel (brick order): on its part's surface
     // Per part, its surface moved by its transform, one cell per brick; per (brick, part),
     // b * parts + i, the part's cell there or -1.
-    std::vector<PartCloud> clouds_;
+    std::vector<PartCloud> clouds_, spare_;
     std::vector<int32_t> cellOf_;
     std::vector<uint32_t> cellStamp_;  // per (brick, part): marked dirty by this update
     std::vector<double> h_;
