@@ -167,7 +167,8 @@ void anneal(benchmark::State& state, VolumeMode mode) {
 void BM_MoveReach(benchmark::State& state) {
     const Fixture& f = fixture(int(state.range(0)));
     ObjectiveOptions o;
-    o.terms = 0;  // labels only
+    o.terms = 0;            // labels only
+    o.incremental = false;  // each labeling from scratch
     Objective objective(f.source(), &f.target(), f.prepared().target, f.prepared().plane, f.prepared().ds, o);
     const Plane& plane = f.prepared().plane;
     std::mt19937_64 rng(7);

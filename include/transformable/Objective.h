@@ -42,7 +42,7 @@ struct ObjectiveOptions {
     unsigned terms = AllTerms;            // terms that count (the others are 0)
     SiteKind sites = SiteKind::Point;     // Voronoi sites: bone centres or bone segments
     Vec3 up{0.0, 1.0, 0.0};               // the figure's up axis (Q7's silhouettes)
-    bool incremental = false;             // evaluate(s) updates the last accepted state (exact volumes, point sites)
+    bool incremental = true;              // evaluate(s) updates the last accepted state (exact volumes, point sites; the same terms)
 };
 
 // A point set for the Hausdorff search, in structure-of-arrays form: the points sorted into
@@ -137,6 +137,7 @@ private:
     ObjectiveTerms evaluateIncremental(const Skeleton& s);
     std::vector<Cylinder> cylinders(const Skeleton& s) const;  // Q1's, one per part
     std::unique_ptr<internal::Incremental> incremental_;
+    bool incrementalOk_ = false;  // options and source allow the incremental evaluation
 };
 
 struct QualityMetrics {
