@@ -75,9 +75,9 @@ struct Sums {
 struct Incremental::Journal {
     bool pending = false;
     std::vector<uint32_t> bricks;  // re-labelled bricks
-    std::vector<uint32_t> changed;  // those with a relabelled voxel, whose mask and pbox follow
+    std::vector<uint32_t> changed;  // of those, the ones with a relabelled voxel (indices into bricks, mask and pbox)
     std::vector<Relabel> changes;  // the voxels whose label changed
-    std::vector<uint64_t> mask;
+    std::vector<uint64_t> mask;  // per re-labelled brick with a change: its mask and boxes before
     std::vector<float> pbox;
     std::vector<float> maxd;  // every brick's
     std::vector<uint64_t> weight;
@@ -311,10 +311,8 @@ void Incremental::update(const std::vector<Site>& sites, const std::vector<Cylin
     j.pending = true;
     j.bricks.clear();
     j.changes.clear();
-    j.mask.clear();
     j.maxd = maxd_;
     j.changed.clear();
-    j.pbox.clear();
     j.surf.clear();
     for (auto& c : j.clouds) c.saved = false;
     j.weight = lab_.weight;
@@ -405,8 +403,8 @@ void Incremental::rollback() {
         lab_.dense[bidx_[c.p]] = uint16_t(c.from + 1);
     }
     maxd_.swap(j.maxd);
-    for (size_t t = 0; t < j.changed.size(); ++t) {
-        const size_t b = j.changed[t];
+    for (uint32_t t : j.changed) {
+        const size_t b = j.bricks[t];
         mask_[b] = j.mask[t];
         std::copy(j.pbox.begin() + long(t * n_ * 6), j.pbox.begin() + long((t + 1) * n_ * 6), pbox_.begin() + long(b * n_ * 6));
     }
@@ -445,34 +443,38 @@ void Incremental::relabel(const FloatSites& fs, uint64_t moved, std::vector<Rela
     for (size_t b = 0; b < B; ++b)
         if (redo[b]) j.bricks.push_back(uint32_t(b));
     lastBricks_ = j.bricks.size();
-    // Each brick's changed voxels, their old labels stamped, and per task the weights moved
-    // between labels (integers: the same sums on any thread count).
+    // Each brick's changed voxels (into the brick's own stretch of found_, by position, so
+    // nothing is allocated), their old labels stamped, the changed bricks' boxes kept (slot
+    // t of the journal's), and per task the weights moved between labels (integers: the
+    // same sums on any thread count).
     struct Moved {
-        std::vector<int64_t> weight;
+        std::array<int64_t, 64> weight{};
         uint64_t touched = 0;
     };
-    std::vector<std::vector<Relabel>> found(j.bricks.size());
-    std::vector<std::vector<float>> keep(j.bricks.size());  // changed bricks' boxes before
-    std::vector<uint64_t> keepMask(j.bricks.size());
+    const size_t R = j.bricks.size();
+    found_.resize(c_.source->size());
+    foundCount_.resize(R);
+    j.pbox.resize(R * n_ * 6);
+    j.mask.resize(R);
     const Moved moves = tbb::parallel_reduce(
-        tbb::blocked_range<size_t>(0, j.bricks.size(), 4), Moved{std::vector<int64_t>(n_, 0), 0},
+        tbb::blocked_range<size_t>(0, R, 4), Moved{},
         [&](const tbb::blocked_range<size_t>& r, Moved acc) {
             uint32_t lab[kBrickVoxels];
             float best[kBrickVoxels];
-            FloatSites near;
-            std::vector<uint32_t> index;
+            static thread_local FloatSites near;
+            static thread_local std::vector<uint32_t> index;
             for (size_t t = r.begin(); t != r.end(); ++t) {
                 const size_t b = j.bricks[t];
                 const uint32_t p0 = start_[b], m = start_[b + 1] - p0;
                 nearestOf(b, fs, near, index);
                 nearestSites(bx_.data() + p0, by_.data() + p0, bz_.data() + p0, m, near, best, lab);
-                for (uint32_t k = 0; k < m; ++k) lab[k] = index[lab[k]];
-                const size_t before = found[t].size();
+                Relabel* out = found_.data() + p0;
+                uint32_t count = 0;
                 for (uint32_t k = 0; k < m; ++k) {
-                    const uint16_t from = bl_[p0 + k], to = uint16_t(lab[k]);
+                    const uint16_t from = bl_[p0 + k], to = uint16_t(index[lab[k]]);
                     if (to == from) continue;
                     const uint32_t v = bv_[p0 + k];
-                    found[t].push_back(Relabel{v, p0 + k, from, to});
+                    out[count++] = Relabel{v, p0 + k, from, to};
                     bl_[p0 + k] = to;
                     lab_.label[v] = to;
                     lab_.dense[bidx_[p0 + k]] = uint16_t(to + 1);
@@ -482,14 +484,15 @@ void Incremental::relabel(const FloatSites& fs, uint64_t moved, std::vector<Rela
                     acc.weight[to] += int64_t(bw_[p0 + k]);
                     acc.touched |= bit(from) | bit(to);
                 }
-                if (found[t].size() == before) {  // labels as they were: only the distances changed
+                foundCount_[t] = count;
+                if (count == 0) {  // labels as they were: only the distances changed
                     float d = 0.0f;
                     for (uint32_t k = 0; k < m; ++k) d = std::max(d, best[k]);
                     maxd_[b] = d;
                     continue;
                 }
-                keep[t].assign(pbox_.begin() + long(b * n_ * 6), pbox_.begin() + long((b + 1) * n_ * 6));
-                keepMask[t] = mask_[b];
+                std::copy(pbox_.begin() + long(b * n_ * 6), pbox_.begin() + long((b + 1) * n_ * 6), j.pbox.begin() + long(t * n_ * 6));
+                j.mask[t] = mask_[b];
                 brickSummary(b, best);
             }
             return acc;
@@ -500,20 +503,20 @@ void Incremental::relabel(const FloatSites& fs, uint64_t moved, std::vector<Rela
             return a;
         });
     size_t total = 0;
-    for (const auto& f : found) total += f.size();
-    changes.reserve(total);
+    for (size_t t = 0; t < R; ++t) total += foundCount_[t];
+    changes.resize(total);
     changedBricks_.clear();
     changedStart_.clear();
-    for (size_t t = 0; t < found.size(); ++t) {
-        if (found[t].empty()) continue;
-        j.changed.push_back(j.bricks[t]);
-        j.mask.push_back(keepMask[t]);
-        j.pbox.insert(j.pbox.end(), keep[t].begin(), keep[t].end());
+    for (size_t t = 0, at = 0; t < R; ++t) {
+        if (!foundCount_[t]) continue;
+        j.changed.push_back(uint32_t(t));  // the slot of the kept boxes; the brick is j.bricks[t]
         changedBricks_.push_back(j.bricks[t]);
-        changedStart_.push_back(uint32_t(changes.size()));
-        changes.insert(changes.end(), found[t].begin(), found[t].end());
+        changedStart_.push_back(uint32_t(at));
+        const Relabel* from = found_.data() + start_[j.bricks[t]];
+        std::copy(from, from + foundCount_[t], changes.begin() + long(at));
+        at += foundCount_[t];
     }
-    changedStart_.push_back(uint32_t(changes.size()));
+    changedStart_.push_back(uint32_t(total));
     for (size_t i = 0; i < n_; ++i) lab_.weight[i] = uint64_t(int64_t(lab_.weight[i]) + moves.weight[i]);
     const uint64_t touched = moves.touched;
     updateBounds(touched);

@@ -106,6 +106,8 @@ private:
     // The last update's bricks with a relabelled voxel, and where their changes start (one
     // more entry: the end).
     std::vector<uint32_t> changedBricks_, changedStart_;
+    std::vector<Relabel> found_;       // scratch: each re-labelled brick's changes, at its positions
+    std::vector<uint32_t> foundCount_;  // scratch: per re-labelled brick, its changes
     // The state: labels in brick order (and each voxel's place in it), per brick the labels
     // present, the largest squared site distance and each label's box (6 floats per label,
     // n per brick).
