@@ -140,9 +140,13 @@ void iteration(benchmark::State& state, VolumeMode mode, unsigned terms) {
 
 void anneal(benchmark::State& state, VolumeMode mode) {
     const Fixture& f = fixture(int(state.range(0)));
-    SegmentOptions o = segmentOptionsFor(f.scene.scene, 1);  // as `run` anneals the scene (Pipeline.h)
+    // As `run` anneals the scene (Pipeline.h), with the seed of Arg 2 (default 1); at 512 at
+    // most 300 iterations, as issue 15 measured it.
+    const uint64_t seed = state.range(2) > 0 ? uint64_t(state.range(2)) : 1;
+    SegmentOptions o = segmentOptionsFor(f.scene.scene, seed);
     o.objective.volume = mode;
     o.objective.incremental = state.range(1) != 0;
+    if (state.range(0) >= 512) o.maxIterations = std::min<long long>(o.maxIterations, 300);
     SegmentResult r;
     for (auto _ : state) {
         r = segment(f.scene.segmentInput(), o);
@@ -152,6 +156,7 @@ void anneal(benchmark::State& state, VolumeMode mode) {
     state.counters["ms_per_iteration"] = 1000.0 * r.secondsPerIteration;
     state.counters["paper_s_per_iteration"] = 16.09;
     state.counters["voxels"] = double(f.source().size());
+    peakMemory(state);
 }
 
 // What one annealer move changes (issue 15's incremental evaluation): from each state of
@@ -230,7 +235,13 @@ void BM_Terms_Q5(benchmark::State& s) { iteration(s, VolumeMode::Exact, TermQ5);
 
 }  // namespace
 
-BENCHMARK(BM_Anneal_Exact)->Args({128, 0})->Args({128, 1})->Iterations(1)->Unit(benchmark::kSecond);
+BENCHMARK(BM_Anneal_Exact)->Args({128, 0, 1})->Args({128, 1, 1})->Iterations(1)->Unit(benchmark::kSecond);
+// Issue 15's goals: the annealer's ms per iteration, seeds 1 to 5, incremental evaluation.
+BENCHMARK(BM_Anneal_Exact)
+    ->Name("BM_AnnealSeeds")
+    ->ArgsProduct({{128, 256, 512}, {1}, {1, 2, 3, 4, 5}})
+    ->Iterations(1)
+    ->Unit(benchmark::kSecond);
 BENCHMARK(BM_Anneal_BBox)->Args({128, 0})->Iterations(1)->Unit(benchmark::kSecond);
 BENCHMARK(BM_Iteration_Exact)->Arg(64)->Arg(128)->Arg(256)->Arg(512)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Iteration_BBox)->Arg(64)->Arg(128)->Unit(benchmark::kMillisecond);

@@ -710,6 +710,7 @@ uint64_t Incremental::preimageSum(size_t i, size_t j, const std::vector<uint32_t
     const IndexBox whole = IndexBox::whole(l);
     const double reach = (0.8661 + 0.01) * l.h;  // a voxel's half diagonal, and room for float rounding
     const int dim[3] = {l.nx, l.ny, l.nz};
+    const double invH = 1.0 / l.h;
     // Part i's voxels map into this box (widened by a voxel): targets outside it have none.
     Box3 reachable = transformedBox(lab_.bounds[i], there);
     reachable.min -= Vec3(l.h);
@@ -722,9 +723,9 @@ uint64_t Incremental::preimageSum(size_t i, size_t j, const std::vector<uint32_t
         const size_t r = bidx_[v];
         const Vec3 p = back.apply(q);
         int lo[3], hi[3];
-        for (int a = 0; a < 3; ++a) {
-            lo[a] = std::max(0, int(std::ceil((p[a] - reach - l.origin[a]) / l.h)));
-            hi[a] = std::min(dim[a] - 1, int(std::floor((p[a] + reach - l.origin[a]) / l.h)));
+        for (int a = 0; a < 3; ++a) {  // reach's slack covers the product's rounding
+            lo[a] = std::max(0, int(std::ceil((p[a] - reach - l.origin[a]) * invH)));
+            hi[a] = std::min(dim[a] - 1, int(std::floor((p[a] + reach - l.origin[a]) * invH)));
         }
         for (int z = lo[2]; z <= hi[2]; ++z)
             for (int y = lo[1]; y <= hi[1]; ++y)
@@ -761,6 +762,17 @@ void Incremental::deltaSums(const std::vector<char>& part, const std::vector<cha
     const VoxelLattice& l = s.lattice;
     const bool target = c_.target && c_.transforms;
     std::vector<std::vector<uint32_t>> left(n_), entered(n_);
+    {
+        std::vector<size_t> nl(n_, 0), ne(n_, 0);
+        for (const Relabel& c : changes) {
+            ++nl[c.from];
+            ++ne[c.to];
+        }
+        for (size_t i = 0; i < n_; ++i) {
+            left[i].reserve(nl[i]);
+            entered[i].reserve(ne[i]);
+        }
+    }
     for (const Relabel& c : changes) {
         left[c.from].push_back(c.p);
         entered[c.to].push_back(c.p);
