@@ -648,7 +648,9 @@ void Incremental::recomputeSums(const std::vector<char>& part, const std::vector
                         }
                     }
                     if (partners[i].empty()) return;
-                    const ChunkBox box = chunkBox(X, Y, Z, m);
+                    // The chunk is label i's voxels of brick b, whose box the brick keeps.
+                    const float* q = pbox_.data() + (b * n_ + i) * 6;
+                    const ChunkBox box{{q[0], q[1], q[2]}, {q[3], q[4], q[5]}};
                     for (uint16_t j : partners[i]) {
                         const LatticeMap& map = pairMap[i * n_ + j];
                         if (!mayHit(map, box, partBox[j])) continue;
