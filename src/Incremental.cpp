@@ -626,19 +626,39 @@ void Incremental::recomputeSums(const std::vector<char>& part, const std::vector
     const Sums sums = tbb::parallel_reduce(
         tbb::blocked_range<size_t>(0, bricks(), 16), Sums(n_),
         [&](const tbb::blocked_range<size_t>& r, Sums acc) {
-            float X[kBrickVoxels], Y[kBrickVoxels], Z[kBrickVoxels];
-            uint16_t W[kBrickVoxels];
+            float GX[kBrickVoxels], GY[kBrickVoxels], GZ[kBrickVoxels];
+            uint16_t GW[kBrickVoxels];
             int32_t hit[kBrickVoxels];
+            uint16_t hits[64];
             for (size_t b = r.begin(); b != r.end(); ++b)
                 forEachBit(mask_[b] & need, [&](size_t i) {
-                    size_t m = 0;
-                    for (uint32_t p = start_[b]; p < start_[b + 1]; ++p) {
-                        if (bl_[p] != i) continue;
-                        X[m] = bx_[p];
-                        Y[m] = by_[p];
-                        Z[m] = bz_[p];
-                        W[m] = bw_[p];
-                        ++m;
+                    // The chunk is label i's voxels of brick b, whose box the brick keeps: the
+                    // partners it may map into, before its voxels are gathered.
+                    const float* q = pbox_.data() + (b * n_ + i) * 6;
+                    const ChunkBox box{{q[0], q[1], q[2]}, {q[3], q[4], q[5]}};
+                    size_t nh = 0;
+                    for (uint16_t j : partners[i])
+                        if (mayHit(pairMap[i * n_ + j], box, partBox[j])) hits[nh++] = j;
+                    if (!part[i] && nh == 0) return;
+                    // A brick of one label is its own chunk; otherwise label i's voxels are gathered.
+                    const uint32_t p0 = start_[b], all = start_[b + 1] - p0;
+                    const float *X = bx_.data() + p0, *Y = by_.data() + p0, *Z = bz_.data() + p0;
+                    const uint16_t* W = bw_.data() + p0;
+                    size_t m = all;
+                    if (mask_[b] != bit(i)) {
+                        m = 0;
+                        for (uint32_t p = p0; p < p0 + all; ++p) {
+                            if (bl_[p] != i) continue;
+                            GX[m] = bx_[p];
+                            GY[m] = by_[p];
+                            GZ[m] = bz_[p];
+                            GW[m] = bw_[p];
+                            ++m;
+                        }
+                        X = GX;
+                        Y = GY;
+                        Z = GZ;
+                        W = GW;
                     }
                     if (part[i]) {
                         if (c_.cylinders) acc.inCyl[i] += cylinderWeight(cyl[i], X, Y, Z, W, m);
@@ -647,14 +667,9 @@ void Incremental::recomputeSums(const std::vector<char>& part, const std::vector
                             acc.probes += m;
                         }
                     }
-                    if (partners[i].empty()) return;
-                    // The chunk is label i's voxels of brick b, whose box the brick keeps.
-                    const float* q = pbox_.data() + (b * n_ + i) * 6;
-                    const ChunkBox box{{q[0], q[1], q[2]}, {q[3], q[4], q[5]}};
-                    for (uint16_t j : partners[i]) {
-                        const LatticeMap& map = pairMap[i * n_ + j];
-                        if (!mayHit(map, box, partBox[j])) continue;
-                        acc.pair[i * n_ + j] += pairWeight(map, X, Y, Z, W, m, partBox[j], s, lab, j, hit, acc.probes);
+                    for (size_t h = 0; h < nh; ++h) {
+                        const uint16_t j = hits[h];
+                        acc.pair[i * n_ + j] += pairWeight(pairMap[i * n_ + j], X, Y, Z, W, m, partBox[j], s, lab, j, hit, acc.probes);
                     }
                 });
             return acc;
