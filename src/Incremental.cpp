@@ -805,7 +805,6 @@ void Incremental::deltaSums(const std::vector<char>& part, const std::vector<cha
                 tasks.push_back({i, j});
     }
     std::vector<uint64_t> addCyl(tasks.size(), 0), subCyl(tasks.size(), 0), add(tasks.size(), 0), sub(tasks.size(), 0);
-    const IndexBox whole = IndexBox::whole(l);
     tbb::parallel_for(size_t(0), tasks.size(), [&](size_t t) {
         const size_t i = tasks[t].i, j = tasks[t].j;
         int32_t hit[2048];
@@ -821,10 +820,12 @@ void Incremental::deltaSums(const std::vector<char>& part, const std::vector<cha
         }
         // As voxels of part i, mapped into part j (before the move for those that left, after
         // it for those that entered).
+        // Only images inside part j's box then (before or after) can land on it.
         const LatticeMap map = LatticeMap::of(transforms_[i].then(transforms_[j].inverse()), l);
-        for (int side = 0; side < 2; ++side)
+        for (int side = 0; side < 2; ++side) {
+            const IndexBox into = IndexBox::of(l, side ? lab_.bounds[j] : j_->bounds[j]);
             forChunks(bx_.data(), by_.data(), bz_.data(), bw_.data(), side ? entered[i] : left[i], [&](const float* X, const float* Y, const float* Z, const uint16_t* W, size_t m, size_t) {
-                map.voxelsIn(X, Y, Z, m, whole, l, hit);
+                map.voxelsIn(X, Y, Z, m, into, l, hit);
                 uint64_t in = 0;
                 for (size_t k = 0; k < m; ++k) {
                     if (hit[k] < 0) continue;
@@ -835,6 +836,7 @@ void Incremental::deltaSums(const std::vector<char>& part, const std::vector<cha
                 }
                 (side ? add[t] : sub[t]) += in;
             });
+        }
         // As the voxels part i's unrelabelled voxels map onto.
         sub[t] += preimageSum(i, j, left[j]);
         add[t] += preimageSum(i, j, entered[j]);
