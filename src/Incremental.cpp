@@ -130,12 +130,14 @@ Incremental::Incremental(const Config& config) : c_(config), n_(config.parts), j
     const size_t bnx = size_t(l.nx + kBrick - 1) / kBrick, bny = size_t(l.ny + kBrick - 1) / kBrick,
                  bnz = size_t(l.nz + kBrick - 1) / kBrick;
     const size_t N = s.size();
-    std::vector<uint32_t> key(N), count(bnx * bny * bnz + 1, 0);
-    for (size_t v = 0; v < N; ++v) {
+    // The per-voxel loops run in parallel (they write apart); the counting sort is serial.
+    RawVector<uint32_t> key(N);
+    std::vector<uint32_t> count(bnx * bny * bnz + 1, 0);
+    tbb::parallel_for(size_t(0), N, [&](size_t v) {
         const auto c = l.ijk(s.voxel[v]);
         key[v] = uint32_t((size_t(c[2] / kBrick) * bny + size_t(c[1] / kBrick)) * bnx + size_t(c[0] / kBrick));
-        ++count[key[v] + 1];
-    }
+    });
+    for (size_t v = 0; v < N; ++v) ++count[key[v] + 1];
     for (size_t b = 1; b < count.size(); ++b) count[b] += count[b - 1];
     std::vector<uint32_t> fill(count.begin(), count.end() - 1);
     bv_.resize(N);
@@ -147,16 +149,16 @@ Incremental::Incremental(const Config& config) : c_(config), n_(config.parts), j
     by_.resize(N);
     bz_.resize(N);
     bw_.resize(N);
-    for (size_t p = 0; p < N; ++p) {
+    tbb::parallel_for(size_t(0), N, [&](size_t p) {
         bx_[p] = s.x[bv_[p]];
         by_[p] = s.y[bv_[p]];
         bz_[p] = s.z[bv_[p]];
         bw_[p] = s.weight[bv_[p]];
-    }
+    });
     const size_t B = bricks();
     blo_.assign(3 * B, kInf);
     bhi_.assign(3 * B, -kInf);
-    for (size_t b = 0; b < B; ++b)
+    tbb::parallel_for(size_t(0), B, [&](size_t b) {
         for (uint32_t p = start_[b]; p < start_[b + 1]; ++p) {
             const float q[3] = {bx_[p], by_[p], bz_[p]};
             for (int a = 0; a < 3; ++a) {
@@ -164,21 +166,30 @@ Incremental::Incremental(const Config& config) : c_(config), n_(config.parts), j
                 bhi_[3 * b + a] = std::max(bhi_[3 * b + a], q[a]);
             }
         }
+    });
     posOf_.resize(N);
-    for (size_t p = 0; p < N; ++p) posOf_[bv_[p]] = uint32_t(p);
-    posAt_.assign(l.count(), -1);
-    for (size_t v = 0; v < N; ++v) posAt_[s.voxel[v]] = int32_t(posOf_[v]);
+    tbb::parallel_for(size_t(0), N, [&](size_t p) { posOf_[bv_[p]] = uint32_t(p); });
+    posAt_.resize(l.count());
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, l.count(), 1 << 16), [&](const tbb::blocked_range<size_t>& r) {
+        std::fill(posAt_.begin() + long(r.begin()), posAt_.begin() + long(r.end()), -1);
+    });
+    tbb::parallel_for(size_t(0), N, [&](size_t v) { posAt_[s.voxel[v]] = int32_t(posOf_[v]); });
     bidx_.resize(N);
     bloc_.resize(N);
-    for (size_t p = 0; p < N; ++p) {
+    tbb::parallel_for(size_t(0), N, [&](size_t p) {
         bidx_[p] = uint32_t(s.voxel[bv_[p]]);
         const auto c = l.ijk(bidx_[p]);
         bloc_[p] = uint16_t(c[0] % kBrick + kBrick * (c[1] % kBrick) + kBrick * kBrick * (c[2] % kBrick));
-    }
-    stamp_.assign(N, 0);
-    old_.assign(N, 0);
+    });
+    stamp_.resize(N);
+    old_.resize(N);
+    if (c_.surfaces) nearStamp_.resize(N);
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, N, 1 << 16), [&](const tbb::blocked_range<size_t>& r) {
+        std::fill(stamp_.begin() + long(r.begin()), stamp_.begin() + long(r.end()), 0u);
+        std::fill(old_.begin() + long(r.begin()), old_.begin() + long(r.end()), uint16_t(0));
+        if (c_.surfaces) std::fill(nearStamp_.begin() + long(r.begin()), nearStamp_.begin() + long(r.end()), 0u);
+    });
     if (c_.surfaces) {
-        nearStamp_.assign(N, 0);
         cellOf_.assign(B * n_, -1);
         cellStamp_.assign(B * n_, 0);
         j_->clouds.resize(n_);

@@ -21,9 +21,33 @@
 
 #include <cstdint>
 #include <memory>
+#include <utility>
 #include <vector>
 
 namespace transformable::internal {
+
+// An allocator that leaves trivial elements uninitialized on resize, so that a parallel
+// loop, not a serial memset, first touches (and page-faults) a large array.
+template <class T>
+struct UninitializedAllocator : std::allocator<T> {
+    template <class U>
+    struct rebind {
+        using other = UninitializedAllocator<U>;
+    };
+    UninitializedAllocator() = default;
+    template <class U>
+    UninitializedAllocator(const UninitializedAllocator<U>&) noexcept {}
+    template <class U>
+    void construct(U* p) noexcept {
+        ::new (static_cast<void*>(p)) U;
+    }
+    template <class U, class... A>
+    void construct(U* p, A&&... a) {
+        ::new (static_cast<void*>(p)) U(std::forward<A>(a)...);
+    }
+};
+template <class T>
+using RawVector = std::vector<T, UninitializedAllocator<T>>;
 
 class Incremental {
 public:
@@ -96,13 +120,14 @@ private:
     size_t n_ = 0;
     // Bricks: the solid's voxels sorted by 8^3 brick (lattice order inside one), with their
     // coordinates, weights and solid indices; per brick its voxel box.
-    std::vector<uint32_t> start_, bv_;
-    std::vector<float> bx_, by_, bz_;
-    std::vector<uint16_t> bw_;
+    std::vector<uint32_t> start_;
+    RawVector<uint32_t> bv_;
+    RawVector<float> bx_, by_, bz_;
+    RawVector<uint16_t> bw_;
     std::vector<float> blo_, bhi_;  // 3 per brick
-    std::vector<int32_t> posAt_;  // per lattice voxel: its solid voxel's brick-order position, or -1
-    std::vector<uint32_t> bidx_;  // per position: its lattice index
-    std::vector<uint16_t> bloc_;  // per position: its place in its brick, x + 8 y + 64 z
+    RawVector<int32_t> posAt_;  // per lattice voxel: its solid voxel's brick-order position, or -1
+    RawVector<uint32_t> bidx_;  // per position: its lattice index
+    RawVector<uint16_t> bloc_;  // per position: its place in its brick, x + 8 y + 64 z
     // The last update's bricks with a relabelled voxel, and where their changes start (one
     // more entry: the end).
     std::vector<uint32_t> changedBricks_, changedStart_;
@@ -113,7 +138,7 @@ private:
     // n per brick).
     Labeling lab_;
     std::vector<uint16_t> bl_;
-    std::vector<uint32_t> posOf_;
+    RawVector<uint32_t> posOf_;
     std::vector<uint64_t> mask_;
     std::vector<float> maxd_, pbox_;
     FloatSites sites_;
@@ -132,10 +157,10 @@ private:
     // The pending update's undo record, and the relabelled voxels' old labels (by brick-order
     // position, valid where stamp_ equals epoch_).
     std::unique_ptr<Journal> j_;
-    std::vector<uint32_t> stamp_;
-    std::vector<uint16_t> old_;
+    RawVector<uint32_t> stamp_;
+    RawVector<uint16_t> old_;
     uint32_t epoch_ = 0;
-    std::vector<uint32_t> nearStamp_;  // per position: its surface flag checked by this update
+    RawVector<uint32_t> nearStamp_;  // per position: its surface flag checked by this update
     uint32_t nearEpoch_ = 0;
     bool built_ = false;
     size_t lastBricks_ = 0, lastRelabelled_ = 0;

@@ -312,13 +312,14 @@ Objective::Objective(const Solid& source, const Solid* target, const Skeleton& t
     : source_(source), targetSolid_(target), target_(targetSkeleton), plane_(plane), ds_(ds), options_(options) {
     bones_ = realBones(target_);
     if (bones_.empty()) throw std::invalid_argument("Objective: the skeleton has no real bone");
-    if ((options_.terms & TermQ5) && internal::touchesBorder(source))
+    const bool border = internal::touchesBorder(source);
+    if ((options_.terms & TermQ5) && border)
         throw std::invalid_argument("Objective: the source touches its lattice's border (voxelize with padding)");
     // The incremental state's preconditions (Incremental.h); otherwise every evaluation is full.
     const size_t most = size_t(std::numeric_limits<int32_t>::max());
     incrementalOk_ = options_.incremental && options_.volume == VolumeMode::Exact && options_.sites == SiteKind::Point &&
                       bones_.size() <= 64 && source.lattice.count() <= most &&
-                      (!target || target->lattice.count() <= most) && !internal::touchesBorder(source);
+                      (!target || target->lattice.count() <= most) && !border;
     if ((options_.terms & TermQ6) && options_.weights.w6 > 0.0 && bones_.size() < 256) {
         field_ = std::make_shared<internal::TargetField>(
             internal::makeTargetField(source.lattice.h, target, target_, bones_, 0.25));
