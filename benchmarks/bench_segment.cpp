@@ -7,8 +7,12 @@
 // peak resident memory so far (its fixtures are built in increasing resolution, so the
 // figure at 512 is that of the largest problem).
 //
+// BM_AnnealSeeds runs the real annealer at 128, 256 and 512 over seeds 1 to 5 (issue 15's
+// goals; at 512 at most 300 iterations) and BM_Move one annealer move alone, incremental or
+// from scratch, over a fixed walk.
+//
 // Run: build/benchmarks/bench_segment
-//      build/benchmarks/bench_segment --benchmark_filter=BM_Iteration_Exact   (the series)
+//      build/benchmarks/bench_segment --benchmark_filter='BM_AnnealSeeds|BM_Move/'   (the series)
 #include "Scenes.h"
 
 #include "transformable/BoneTransform.h"

@@ -1029,13 +1029,14 @@ void Incremental::rebuildCloud(size_t i, bool moved, const std::vector<uint32_t>
     chooseSeeds(c);
 }
 
-// Appends brick b's surface voxels of part i, moved by T, to cloud c as its cell k (begin
-// set by the caller): the points, the cell's end and box.
-void Incremental::scanBrick(size_t i, uint32_t b, const RigidTransform& T, PartCloud& c, uint32_t k) const {
+// A cell being appended to a cloud: its points' box, and the cell closed at the pool's end.
+struct Incremental::CellBuilder {
+    PartCloud& c;
+    const RigidTransform& T;
     float lo[3] = {kInf, kInf, kInf}, hi[3] = {-kInf, -kInf, -kInf};
-    for (uint32_t p = start_[b]; p < start_[b + 1]; ++p) {
-        if (bl_[p] != i || !surf_[p]) continue;
-        const Vec3 q = T.apply(Vec3(bx_[p], by_[p], bz_[p]));
+    // The voxel at position p (coordinates x, y, z), moved by T, as the full evaluation moves it.
+    void add(uint32_t p, float x, float y, float z) {
+        const Vec3 q = T.apply(Vec3(x, y, z));
         const float f[3] = {float(q.x), float(q.y), float(q.z)};
         c.x.push_back(f[0]);
         c.y.push_back(f[1]);
@@ -1046,13 +1047,24 @@ void Incremental::scanBrick(size_t i, uint32_t b, const RigidTransform& T, PartC
             hi[a] = std::max(hi[a], f[a]);
         }
     }
-    c.end[k] = uint32_t(c.x.size());
-    c.lox[k] = lo[0];
-    c.loy[k] = lo[1];
-    c.loz[k] = lo[2];
-    c.hix[k] = hi[0];
-    c.hiy[k] = hi[1];
-    c.hiz[k] = hi[2];
+    void close(uint32_t k) {
+        c.end[k] = uint32_t(c.x.size());
+        c.lox[k] = lo[0];
+        c.loy[k] = lo[1];
+        c.loz[k] = lo[2];
+        c.hix[k] = hi[0];
+        c.hiy[k] = hi[1];
+        c.hiz[k] = hi[2];
+    }
+};
+
+// Appends brick b's surface voxels of part i, moved by T, to cloud c as its cell k (begin
+// set by the caller): the points, the cell's end and box.
+void Incremental::scanBrick(size_t i, uint32_t b, const RigidTransform& T, PartCloud& c, uint32_t k) const {
+    CellBuilder cell{c, T};
+    for (uint32_t p = start_[b]; p < start_[b + 1]; ++p)
+        if (bl_[p] == i && surf_[p]) cell.add(p, bx_[p], by_[p], bz_[p]);
+    cell.close(k);
 }
 
 // A part whose transform changed: every point moves, so its cloud is built afresh into the
@@ -1087,27 +1099,12 @@ void Incremental::moveCloud(size_t i, const std::vector<uint32_t>& dirty) {
             scanBrick(i, d.brick[k], T, d, uint32_t(k));
             continue;
         }
-        float lo[3] = {kInf, kInf, kInf}, hi[3] = {-kInf, -kInf, -kInf};
+        CellBuilder cell{d, T};
         for (uint32_t e = c.begin[k], end = c.end[k]; e < end; ++e) {
             const uint32_t p = c.src[e];
-            const Vec3 q = T.apply(Vec3(bx_[p], by_[p], bz_[p]));
-            const float f[3] = {float(q.x), float(q.y), float(q.z)};
-            d.x.push_back(f[0]);
-            d.y.push_back(f[1]);
-            d.z.push_back(f[2]);
-            d.src.push_back(p);
-            for (int a = 0; a < 3; ++a) {
-                lo[a] = std::min(lo[a], f[a]);
-                hi[a] = std::max(hi[a], f[a]);
-            }
+            cell.add(p, bx_[p], by_[p], bz_[p]);
         }
-        d.end[k] = uint32_t(d.x.size());
-        d.lox[k] = lo[0];
-        d.loy[k] = lo[1];
-        d.loz[k] = lo[2];
-        d.hix[k] = hi[0];
-        d.hiy[k] = hi[1];
-        d.hiz[k] = hi[2];
+        cell.close(uint32_t(k));
     }
     for (size_t k = c.begin.size(); k < cells; ++k) cellOf_[size_t(d.brick[k]) * n_ + i] = int32_t(k);
     d.live = d.x.size();

@@ -91,6 +91,7 @@ private:
     };
     struct Journal;
     struct PartCloud;
+    struct CellBuilder;
 
     void build(const std::vector<Site>& sites, const std::vector<Cylinder>& cylinders,
                const std::vector<RigidTransform>& transforms);
