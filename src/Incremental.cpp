@@ -291,11 +291,8 @@ void Incremental::build(const std::vector<Site>& sites, const std::vector<Cylind
         std::vector<std::vector<uint32_t>> dirty(n_);
         for (size_t b = 0; b < B; ++b) forEachBit(mask_[b], [&](size_t i) { dirty[i].push_back(uint32_t(b)); });
         updateClouds(all, dirty);
-        std::vector<std::pair<size_t, size_t>> pairs;
-        for (size_t i = 0, k = 0; i < n_; ++i)
-            for (size_t jj = i + 1; jj < n_; ++jj, ++k) pairs.emplace_back(i, jj);
-        witness_.assign(2 * pairs.size(), -1);
-        tbb::parallel_for(size_t(0), pairs.size(), [&](size_t k) { h_[k] = distance(pairs[k].first, pairs[k].second, k); });
+        witness_.assign(n_ * (n_ - 1), -1);
+        updateDistances(all);
     }
     built_ = true;
 }
@@ -516,12 +513,10 @@ void Incremental::relabel(const FloatSites& fs, uint64_t moved, std::vector<Rela
     size_t total = 0;
     for (size_t t = 0; t < R; ++t) total += foundCount_[t];
     changes.resize(total);
-    changedBricks_.clear();
     changedStart_.clear();
     for (size_t t = 0, at = 0; t < R; ++t) {
         if (!foundCount_[t]) continue;
         j.changed.push_back(uint32_t(t));  // the slot of the kept boxes; the brick is j.bricks[t]
-        changedBricks_.push_back(j.bricks[t]);
         changedStart_.push_back(uint32_t(at));
         const Relabel* from = found_.data() + start_[j.bricks[t]];
         std::copy(from, from + foundCount_[t], changes.begin() + long(at));
@@ -886,7 +881,8 @@ void Incremental::updateSurfaces(uint64_t moved, const std::vector<Relabel>& cha
         std::vector<uint32_t> dirty, across;
     };
     const uint32_t epoch = nearEpoch_;
-    const size_t T = changedBricks_.size();
+    const std::vector<uint32_t>& changed = j_->changed;  // the re-labelled bricks with a change, as slots of j_->bricks
+    const size_t T = changed.size();
     uint32_t* claim = nearStamp_.data();
     std::vector<Found> found(T);
     const uint16_t* dense = lab_.dense.data();
@@ -899,7 +895,7 @@ void Incremental::updateSurfaces(uint64_t moved, const std::vector<Relabel>& cha
     tbb::parallel_for(tbb::blocked_range<size_t>(0, T, 4), [&](const tbb::blocked_range<size_t>& r) {
         for (size_t t = r.begin(); t != r.end(); ++t) {
             Found& f = found[t];
-            const uint32_t b = changedBricks_[t];
+            const uint32_t b = j_->bricks[changed[t]];
             uint64_t mask[kBrick] = {0}, near[kBrick] = {0};  // per z: bit x + 8 y
             for (uint32_t k = changedStart_[t]; k < changedStart_[t + 1]; ++k) {
                 const uint32_t p = changes[k].p, q = bloc_[p];
@@ -965,10 +961,14 @@ void Incremental::updateSurfaces(uint64_t moved, const std::vector<Relabel>& cha
         }
     }
     updateClouds(moved, dirty);
-    // The distances of every pair touching a part whose cloud changed.
     uint64_t parts = moved;
     for (size_t i = 0; i < n_; ++i)
         if (!dirty[i].empty()) parts |= bit(i);
+    updateDistances(parts);
+}
+
+// The distances of every pair touching one of the given parts (whose clouds changed).
+void Incremental::updateDistances(uint64_t parts) {
     std::vector<std::pair<size_t, size_t>> pairs;
     std::vector<size_t> index;
     for (size_t i = 0, k = 0; i < n_; ++i)

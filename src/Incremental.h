@@ -111,6 +111,7 @@ private:
     void scanBrick(size_t part, uint32_t brick, const RigidTransform& T, PartCloud& cloud, uint32_t cell) const;
     CloudView view(size_t part) const;
     double distance(size_t a, size_t b, size_t pair);  // pairDistances()' entry for parts a and b
+    void updateDistances(uint64_t parts);
     void chooseSeeds(PartCloud& cloud);
     size_t brickOf(uint32_t p) const;
     uint16_t oldLabel(uint32_t p) const;  // of the voxel at brick-order position p, before the pending update
@@ -129,9 +130,9 @@ private:
     RawVector<int32_t> posAt_;  // per lattice voxel: its solid voxel's brick-order position, or -1
     RawVector<uint32_t> bidx_;  // per position: its lattice index
     RawVector<uint16_t> bloc_;  // per position: its place in its brick, x + 8 y + 64 z
-    // The last update's bricks with a relabelled voxel, and where their changes start (one
-    // more entry: the end).
-    std::vector<uint32_t> changedBricks_, changedStart_;
+    // Where the last update's changes of each re-labelled brick with a change (the journal's
+    // `changed`, in order) start, and one more entry: the end.
+    std::vector<uint32_t> changedStart_;
     std::vector<Relabel> found_;       // scratch: each re-labelled brick's changes, at its positions
     std::vector<uint32_t> foundCount_;  // scratch: per re-labelled brick, its changes
     // The state: labels in brick order (and each voxel's place in it), per brick the labels

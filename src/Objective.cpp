@@ -312,7 +312,7 @@ Objective::Objective(const Solid& source, const Solid* target, const Skeleton& t
     : source_(source), targetSolid_(target), target_(targetSkeleton), plane_(plane), ds_(ds), options_(options) {
     bones_ = realBones(target_);
     if (bones_.empty()) throw std::invalid_argument("Objective: the skeleton has no real bone");
-    const bool border = internal::touchesBorder(source);
+    const bool border = ((options_.terms & TermQ5) || options_.incremental) && internal::touchesBorder(source);
     if ((options_.terms & TermQ5) && border)
         throw std::invalid_argument("Objective: the source touches its lattice's border (voxelize with padding)");
     // The incremental state's preconditions (Incremental.h); otherwise every evaluation is full.
