@@ -14,6 +14,8 @@
 #include <numeric>
 #include <stdexcept>
 
+#include <sys/mman.h>
+
 namespace transformable::internal {
 
 namespace {
@@ -70,6 +72,18 @@ struct Sums {
 };
 
 }  // namespace
+
+void adviseHugePages(const void* p, size_t bytes) noexcept {
+#ifdef MADV_HUGEPAGE
+    constexpr uintptr_t kHuge = uintptr_t(1) << 21;
+    const uintptr_t lo = (reinterpret_cast<uintptr_t>(p) + kHuge - 1) & ~(kHuge - 1),
+                    hi = (reinterpret_cast<uintptr_t>(p) + bytes) & ~(kHuge - 1);
+    if (hi > lo) madvise(reinterpret_cast<void*>(lo), hi - lo, MADV_HUGEPAGE);
+#else
+    (void)p;
+    (void)bytes;
+#endif
+}
 
 // The pending update's undo record.
 struct Incremental::Journal {
@@ -249,11 +263,11 @@ void Incremental::build(const std::vector<Site>& sites, const std::vector<Cylind
     sites_ = floatSites(sites);
     cylinders_ = cylinders;
     transforms_ = transforms;
-    lab_.label.assign(N, 0);
-    lab_.dense.assign(s.lattice.count(), 0);
+    assignHuge(lab_.label, N, uint16_t(0));
+    assignHuge(lab_.dense, s.lattice.count(), uint16_t(0));
     lab_.weight.assign(n_, 0);
     lab_.bounds.assign(n_, Box3());
-    bl_.assign(N, 0);
+    assignHuge(bl_, N, uint16_t(0));
     mask_.assign(B, 0);
     maxd_.assign(B, 0.0f);
     pbox_.assign(B * n_ * 6, 0.0f);
@@ -283,7 +297,7 @@ void Incremental::build(const std::vector<Site>& sites, const std::vector<Cylind
         updateSums(all, {});  // every part changed: every part and every overlapping pair summed
     }
     if (c_.surfaces) {
-        surf_.assign(N, 0);
+        assignHuge(surf_, N, uint8_t(0));
         tbb::parallel_for(size_t(0), N, [&](size_t p) { surf_[p] = uint8_t(onPartSurface(s, lab_, bv_[p])); });
         clouds_.assign(n_, PartCloud());
         spare_.assign(n_, PartCloud());

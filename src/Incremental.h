@@ -26,6 +26,12 @@
 
 namespace transformable::internal {
 
+// Asks the kernel to back the 2 MiB-aligned pages inside [p, p + bytes) with transparent
+// huge pages (where it allows them on request, as Debian's default `madvise` setting does):
+// one fault per 2 MiB instead of 512, and fewer TLB misses on the random reads of large
+// tables. Advice only: where the kernel has no huge pages, nothing changes.
+void adviseHugePages(const void* p, size_t bytes) noexcept;
+
 // An allocator that leaves trivial elements uninitialized on resize, so that a parallel
 // loop, not a serial memset, first touches (and page-faults) a large array.
 template <class T>
@@ -37,6 +43,11 @@ struct UninitializedAllocator : std::allocator<T> {
     UninitializedAllocator() = default;
     template <class U>
     UninitializedAllocator(const UninitializedAllocator<U>&) noexcept {}
+    T* allocate(size_t n) {
+        T* p = std::allocator<T>::allocate(n);
+        adviseHugePages(p, n * sizeof(T));
+        return p;
+    }
     template <class U>
     void construct(U* p) noexcept {
         ::new (static_cast<void*>(p)) U;
@@ -48,6 +59,18 @@ struct UninitializedAllocator : std::allocator<T> {
 };
 template <class T>
 using RawVector = std::vector<T, UninitializedAllocator<T>>;
+
+// v.assign(n, value), its storage advised as adviseHugePages says before the fill touches it.
+template <class V>
+void assignHuge(V& v, size_t n, const typename V::value_type& value) {
+    if (v.capacity() < n) {
+        V fresh;
+        fresh.reserve(n);
+        adviseHugePages(fresh.data(), n * sizeof(typename V::value_type));
+        v.swap(fresh);
+    }
+    v.assign(n, value);
+}
 
 class Incremental {
 public:
@@ -133,7 +156,7 @@ private:
     // Where the last update's changes of each re-labelled brick with a change (the journal's
     // `changed`, in order) start, and one more entry: the end.
     std::vector<uint32_t> changedStart_;
-    std::vector<Relabel> found_;       // scratch: each re-labelled brick's changes, at its positions
+    RawVector<Relabel> found_;       // scratch: each re-labelled brick's changes, at its positions
     std::vector<uint32_t> foundCount_;  // scratch: per re-labelled brick, its changes
     // The state: labels in brick order (and each voxel's place in it), per brick the labels
     // present, the largest squared site distance and each label's box (6 floats per label,

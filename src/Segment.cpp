@@ -256,8 +256,9 @@ SegmentResult segment(const SegmentInput& in, const SegmentOptions& o) {
                 break;
             }
         }
-        objective.evaluate(best);
-        r.labeling = objective.labeling();
+        // The best state's labeling, from scratch: equal to what evaluate(best) would leave
+        // (the incremental state is exact), without journaling a move back across the run.
+        labelVoronoi(*in.source, objective.sites(best), r.labeling);
     }
     r.skeleton = best;
     r.terms = bestTerms;
