@@ -141,34 +141,50 @@ Incremental::Incremental(const Config& config) : c_(config), n_(config.parts), j
         (c_.target && c_.target->lattice.count() > size_t(std::numeric_limits<int32_t>::max())))
         throw std::invalid_argument("Incremental: a lattice has more than 2^31 - 1 voxels");
     if (touchesBorder(s)) throw std::invalid_argument("Incremental: the source touches its lattice's border");
+    const size_t N = s.size();
+    if (!std::is_sorted(s.voxel.begin(), s.voxel.end()))
+        throw std::invalid_argument("Incremental: the solid's voxels are not in lattice order");
     const size_t bnx = size_t(l.nx + kBrick - 1) / kBrick, bny = size_t(l.ny + kBrick - 1) / kBrick,
                  bnz = size_t(l.nz + kBrick - 1) / kBrick;
-    const size_t N = s.size();
-    // The per-voxel loops run in parallel (they write apart); the counting sort is serial.
-    RawVector<uint32_t> key(N);
-    std::vector<uint32_t> count(bnx * bny * bnz + 1, 0);
-    tbb::parallel_for(size_t(0), N, [&](size_t v) {
-        const auto c = l.ijk(s.voxel[v]);
-        key[v] = uint32_t((size_t(c[2] / kBrick) * bny + size_t(c[1] / kBrick)) * bnx + size_t(c[0] / kBrick));
-    });
-    for (size_t v = 0; v < N; ++v) ++count[key[v] + 1];
-    for (size_t b = 1; b < count.size(); ++b) count[b] += count[b - 1];
-    std::vector<uint32_t> fill(count.begin(), count.end() - 1);
-    bv_.resize(N);
-    for (size_t v = 0; v < N; ++v) bv_[fill[key[v]]++] = uint32_t(v);
-    start_.assign(1, 0);
-    for (size_t b = 0; b + 1 < count.size(); ++b)
-        if (count[b + 1] != count[b]) start_.push_back(count[b + 1]);
-    bx_.resize(N);
-    by_.resize(N);
-    bz_.resize(N);
+    // Brick order, by a counting sort per slab of kBrick lattice layers: the voxels lie in
+    // lattice order, so a slab's voxels are one stretch, and its bricks (in brick order)
+    // take exactly that stretch of positions. The slabs are sorted in parallel; in a brick
+    // the voxels keep lattice order. Each voxel is read once and written at its position.
+    std::vector<size_t> slab(bnz + 1, N);
+    for (size_t bk = 0; bk < bnz; ++bk)
+        slab[bk] = size_t(std::lower_bound(s.voxel.begin(), s.voxel.end(), uint32_t(bk * kBrick * size_t(l.nx) * size_t(l.ny))) -
+                          s.voxel.begin());
+    for (auto* v : {&bv_, &posOf_, &bidx_}) v->resize(N);
+    for (auto* v : {&bx_, &by_, &bz_}) v->resize(N);
     bw_.resize(N);
-    tbb::parallel_for(size_t(0), N, [&](size_t p) {
-        bx_[p] = s.x[bv_[p]];
-        by_[p] = s.y[bv_[p]];
-        bz_[p] = s.z[bv_[p]];
-        bw_[p] = s.weight[bv_[p]];
+    bloc_.resize(N);
+    posAt_.resize(l.count());  // zero: no solid voxel
+    std::vector<std::vector<uint32_t>> starts(bnz);  // per slab: its non-empty bricks' first positions
+    tbb::parallel_for(size_t(0), bnz, [&](size_t bk) {
+        const size_t v0 = slab[bk], v1 = slab[bk + 1];
+        std::vector<uint32_t> fill(bnx * bny + 1, 0);
+        auto brickIn = [&](int i, int j) { return size_t(unsigned(j) / kBrick) * bnx + size_t(unsigned(i) / kBrick); };
+        forEachVoxelIjk(s, v0, v1, [&](size_t, int i, int j, int) { ++fill[brickIn(i, j) + 1]; });
+        for (size_t c = 0; c < bnx * bny; ++c) {
+            if (fill[c + 1]) starts[bk].push_back(uint32_t(v0 + fill[c]));
+            fill[c + 1] += fill[c];
+        }
+        forEachVoxelIjk(s, v0, v1, [&](size_t v, int i, int j, int k) {
+            const uint32_t p = uint32_t(v0 + fill[brickIn(i, j)]++);
+            bv_[p] = uint32_t(v);
+            posOf_[v] = p;
+            bidx_[p] = s.voxel[v];
+            bloc_[p] = uint16_t(unsigned(i) % kBrick + kBrick * (unsigned(j) % kBrick) + kBrick * kBrick * (unsigned(k) % kBrick));
+            bx_[p] = s.x[v];
+            by_[p] = s.y[v];
+            bz_[p] = s.z[v];
+            bw_[p] = s.weight[v];
+            posAt_[s.voxel[v]] = p + 1;
+        });
     });
+    start_.clear();
+    for (const auto& st : starts) start_.insert(start_.end(), st.begin(), st.end());
+    start_.push_back(uint32_t(N));
     const size_t B = bricks();
     blo_.assign(3 * B, kInf);
     bhi_.assign(3 * B, -kInf);
@@ -181,28 +197,8 @@ Incremental::Incremental(const Config& config) : c_(config), n_(config.parts), j
             }
         }
     });
-    posOf_.resize(N);
-    tbb::parallel_for(size_t(0), N, [&](size_t p) { posOf_[bv_[p]] = uint32_t(p); });
-    posAt_.resize(l.count());
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, l.count(), 1 << 16), [&](const tbb::blocked_range<size_t>& r) {
-        std::fill(posAt_.begin() + long(r.begin()), posAt_.begin() + long(r.end()), -1);
-    });
-    tbb::parallel_for(size_t(0), N, [&](size_t v) { posAt_[s.voxel[v]] = int32_t(posOf_[v]); });
-    bidx_.resize(N);
-    bloc_.resize(N);
-    tbb::parallel_for(size_t(0), N, [&](size_t p) {
-        bidx_[p] = uint32_t(s.voxel[bv_[p]]);
-        const auto c = l.ijk(bidx_[p]);
-        bloc_[p] = uint16_t(c[0] % kBrick + kBrick * (c[1] % kBrick) + kBrick * kBrick * (c[2] % kBrick));
-    });
-    stamp_.resize(N);
-    old_.resize(N);
+    old_.resize(N);  // zero
     if (c_.surfaces) nearStamp_.resize(N);
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, N, 1 << 16), [&](const tbb::blocked_range<size_t>& r) {
-        std::fill(stamp_.begin() + long(r.begin()), stamp_.begin() + long(r.end()), 0u);
-        std::fill(old_.begin() + long(r.begin()), old_.begin() + long(r.end()), uint16_t(0));
-        if (c_.surfaces) std::fill(nearStamp_.begin() + long(r.begin()), nearStamp_.begin() + long(r.end()), 0u);
-    });
     if (c_.surfaces) {
         cellOf_.assign(B * n_, -1);
         cellStamp_.assign(B * n_, 0);
@@ -330,6 +326,9 @@ void Incremental::update(const std::vector<Site>& sites, const std::vector<Cylin
     if (c_.surfaces)
         for (size_t i = 0; i < n_; ++i) compactCloud(i);
     Journal& j = *j_;
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, j.changes.size(), 1 << 14), [&](const tbb::blocked_range<size_t>& r) {
+        for (size_t k = r.begin(); k != r.end(); ++k) old_[j.changes[k].p] = 0;  // the last update's marks
+    });
     j.pending = true;
     j.bricks.clear();
     j.changes.clear();
@@ -361,10 +360,6 @@ void Incremental::update(const std::vector<Site>& sites, const std::vector<Cylin
     cylinders_ = cylinders;
     transforms_ = transforms;
     std::vector<Relabel>& changes = j.changes;  // also the undo record
-    if (++epoch_ == 0) {  // wrapped: no stamp may match an old epoch
-        std::fill(stamp_.begin(), stamp_.end(), 0);
-        epoch_ = 1;
-    }
     relabel(fs, movedSites, changes);
     lastRelabelled_ = changes.size();
     // The sums and the surfaces read the labels and write apart: side by side.
@@ -500,8 +495,7 @@ void Incremental::relabel(const FloatSites& fs, uint64_t moved, std::vector<Rela
                     bl_[p0 + k] = to;
                     lab_.label[v] = to;
                     lab_.dense[bidx_[p0 + k]] = uint16_t(to + 1);
-                    stamp_[p0 + k] = epoch_;
-                    old_[p0 + k] = from;
+                    old_[p0 + k] = uint16_t(from + 1);
                     acc.weight[from] -= int64_t(bw_[p0 + k]);
                     acc.weight[to] += int64_t(bw_[p0 + k]);
                     acc.touched |= bit(from) | bit(to);
@@ -587,7 +581,7 @@ void Incremental::nearestOf(size_t b, const FloatSites& fs, FloatSites& near, st
     }
 }
 
-uint16_t Incremental::oldLabel(uint32_t p) const { return stamp_[p] == epoch_ ? old_[p] : bl_[p]; }
+uint16_t Incremental::oldLabel(uint32_t p) const { return old_[p] ? uint16_t(old_[p] - 1) : bl_[p]; }
 
 size_t Incremental::brickOf(uint32_t p) const {
     return size_t(std::upper_bound(start_.begin(), start_.end(), p) - start_.begin()) - 1;
@@ -771,8 +765,8 @@ uint64_t Incremental::preimageSum(size_t i, size_t j, const std::vector<uint32_t
                     if (lab_.dense[idx] != want) continue;
                     const Vec3 d = l.centre(x, y, z) - p;
                     if (glm::dot(d, d) > reach * reach) continue;
-                    const int32_t at = posAt_[idx];
-                    if (stamp_[size_t(at)] == epoch_) continue;
+                    const int32_t at = positionAt(idx);
+                    if (old_[size_t(at)]) continue;
                     cand.push_back(uint32_t(at));
                     onto.push_back(uint32_t(r));
                 }
@@ -849,7 +843,7 @@ void Incremental::deltaSums(const std::vector<char>& part, const std::vector<cha
                 uint64_t in = 0;
                 for (size_t k = 0; k < m; ++k) {
                     if (hit[k] < 0) continue;
-                    const int32_t pos = posAt_[size_t(hit[k])];
+                    const int32_t pos = positionAt(size_t(hit[k]));
                     if (pos < 0) continue;
                     const uint16_t at = side ? bl_[size_t(pos)] : oldLabel(uint32_t(pos));
                     if (at == j) in += std::min<uint32_t>(W[k], s.occupancy[size_t(hit[k])]);
@@ -935,8 +929,8 @@ void Incremental::updateSurfaces(uint64_t moved, const std::vector<Relabel>& cha
                     f.undo.emplace_back(p, was);
                     surf_[p] = now;
                 }
-                if (stamp_[p] == epoch_) {
-                    if (was) parts |= bit(old_[p]);
+                if (old_[p]) {
+                    if (was) parts |= bit(old_[p] - 1);
                     if (now) parts |= bit(bl_[p]);
                 } else if (was != now) {
                     parts |= bit(bl_[p]);
@@ -952,7 +946,7 @@ void Incremental::updateSurfaces(uint64_t moved, const std::vector<Relabel>& cha
     tbb::parallel_for(size_t(0), more.size(), [&](size_t t) {
         Found& f = more[t];
         for (size_t k = t * kPer; k < std::min(across.size(), (t + 1) * kPer); ++k) {
-            const int32_t q = posAt_[across[k]];
+            const int32_t q = positionAt(across[k]);
             if (q < 0) continue;
             if (__atomic_load_n(claim + q, __ATOMIC_RELAXED) == epoch ||
                 __atomic_exchange_n(claim + q, epoch, __ATOMIC_RELAXED) == epoch)

@@ -20,6 +20,8 @@
 #include "transformable/Volume.h"
 
 #include <cstdint>
+#include <cstdlib>
+#include <new>
 #include <memory>
 #include <utility>
 #include <vector>
@@ -60,6 +62,30 @@ struct UninitializedAllocator : std::allocator<T> {
 template <class T>
 using RawVector = std::vector<T, UninitializedAllocator<T>>;
 
+// An allocator of zeroed storage (calloc: fresh pages from the kernel are zero already, so
+// nothing touches them until they are used) that, like UninitializedAllocator, leaves the
+// elements as they are on resize: a ZeroVector's new elements are zero and cost nothing
+// until first written. For tables of which a run touches only a part.
+template <class T>
+struct ZeroAllocator : UninitializedAllocator<T> {
+    template <class U>
+    struct rebind {
+        using other = ZeroAllocator<U>;
+    };
+    ZeroAllocator() = default;
+    template <class U>
+    ZeroAllocator(const ZeroAllocator<U>&) noexcept {}
+    T* allocate(size_t n) {
+        void* p = std::calloc(n, sizeof(T));
+        if (!p) throw std::bad_alloc();
+        adviseHugePages(p, n * sizeof(T));
+        return static_cast<T*>(p);
+    }
+    void deallocate(T* p, size_t) noexcept { std::free(p); }
+};
+template <class T>
+using ZeroVector = std::vector<T, ZeroAllocator<T>>;
+
 // v.assign(n, value), its storage advised as adviseHugePages says before the fill touches it.
 template <class V>
 void assignHuge(V& v, size_t n, const typename V::value_type& value) {
@@ -95,6 +121,7 @@ public:
     void accept();  // keeps the last update
 
     const Labeling& labeling() const { return lab_; }
+    Labeling&& releaseLabeling() && { return std::move(lab_); }  // the state's last use
     // measureParts' figures (exact mode) for the labeling, cylinders, transforms and target;
     // `probes` counts the probes of the parts and pairs this update recomputed.
     PartFigures figures() const;
@@ -137,6 +164,7 @@ private:
     void updateDistances(uint64_t parts);
     void chooseSeeds(PartCloud& cloud);
     size_t brickOf(uint32_t p) const;
+    int32_t positionAt(size_t idx) const { return int32_t(posAt_[idx]) - 1; }  // of a lattice voxel, or -1
     uint16_t oldLabel(uint32_t p) const;  // of the voxel at brick-order position p, before the pending update
     bool fartherEverywhere(size_t brick, const FloatSites& sites, size_t moved, size_t own) const;
     void nearestOf(size_t brick, const FloatSites& sites, FloatSites& near, std::vector<uint32_t>& index) const;
@@ -150,7 +178,7 @@ private:
     RawVector<float> bx_, by_, bz_;
     RawVector<uint16_t> bw_;
     std::vector<float> blo_, bhi_;  // 3 per brick
-    RawVector<int32_t> posAt_;  // per lattice voxel: its solid voxel's brick-order position, or -1
+    ZeroVector<uint32_t> posAt_;  // per lattice voxel: its solid voxel's brick-order position + 1, or 0
     RawVector<uint32_t> bidx_;  // per position: its lattice index
     RawVector<uint16_t> bloc_;  // per position: its place in its brick, x + 8 y + 64 z
     // Where the last update's changes of each re-labelled brick with a change (the journal's
@@ -179,13 +207,11 @@ private:
     std::vector<uint32_t> cellStamp_;  // per (brick, part): marked dirty by this update
     std::vector<double> h_;
     std::vector<int64_t> witness_;  // per pair, 2 per: the positions whose distances gave h_ in each direction, or -1
-    // The pending update's undo record, and the relabelled voxels' old labels (by brick-order
-    // position, valid where stamp_ equals epoch_).
+    // The pending update's undo record, and by brick-order position the old label + 1 of a
+    // voxel the pending update relabelled, else 0 (reset from the journal's changes).
     std::unique_ptr<Journal> j_;
-    RawVector<uint32_t> stamp_;
-    RawVector<uint16_t> old_;
-    uint32_t epoch_ = 0;
-    RawVector<uint32_t> nearStamp_;  // per position: its surface flag checked by this update
+    ZeroVector<uint16_t> old_;
+    ZeroVector<uint32_t> nearStamp_;  // per position: its surface flag checked by this update
     uint32_t nearEpoch_ = 0;
     bool built_ = false;
     size_t lastBricks_ = 0, lastRelabelled_ = 0;

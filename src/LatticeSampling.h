@@ -102,16 +102,30 @@ inline int forEachFaceNeighbour(const VoxelLattice& l, size_t idx, F&& f) {
     return outside;
 }
 
+// Calls f(v, i, j, k) for the solid's voxels v in [begin, end) with their lattice
+// coordinates, in order. The voxels lie in lattice order, so a row's coordinates are found
+// once (two divisions) and each voxel in it costs a subtraction.
+template <class F>
+inline void forEachVoxelIjk(const Solid& s, size_t begin, size_t end, F&& f) {
+    const size_t nx = size_t(s.lattice.nx), ny = size_t(s.lattice.ny);
+    size_t rowStart = 0, rowEnd = 0;
+    int j = 0, k = 0;
+    for (size_t v = begin; v < end; ++v) {
+        const size_t idx = s.voxel[v];
+        if (idx >= rowEnd || idx < rowStart) {
+            const size_t row = idx / nx;
+            rowStart = row * nx;
+            rowEnd = rowStart + nx;
+            j = int(row % ny);
+            k = int(row / ny);
+        }
+        f(v, int(idx - rowStart), j, k);
+    }
+}
+
 // Whether some occupied voxel lies on the lattice's outermost layer (where a face neighbour
 // would fall off the lattice): the surface tests that read neighbours unchecked need none.
-inline bool touchesBorder(const Solid& s) {
-    const VoxelLattice& l = s.lattice;
-    for (size_t v = 0; v < s.size(); ++v) {
-        const auto c = l.ijk(s.voxel[v]);
-        if (c[0] == 0 || c[1] == 0 || c[2] == 0 || c[0] == l.nx - 1 || c[1] == l.ny - 1 || c[2] == l.nz - 1) return true;
-    }
-    return false;
-}
+bool touchesBorder(const Solid& s);  // in parallel (Volume.cpp)
 
 // A surface voxel of a solid: occupied voxel v is less than half inside, or a face neighbour
 // is (or lies off the lattice).

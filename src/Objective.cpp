@@ -435,6 +435,14 @@ Objective::~Objective() = default;
 
 const Labeling& Objective::labeling() const { return incremental_ ? incremental_->labeling() : labeling_; }
 
+Labeling Objective::takeLabeling(const Skeleton& s) {
+    Labeling out = incremental_ ? std::move(*incremental_).releaseLabeling() : std::move(labeling_);
+    incremental_.reset();
+    labeling_ = Labeling();
+    labelVoronoi(source_, sites(s), out);  // the solid's size fixes the tables: they are reused as they are
+    return out;
+}
+
 Objective::Reach Objective::lastReach() const {
     Reach r;
     if (!incremental_) return r;

@@ -258,7 +258,7 @@ SegmentResult segment(const SegmentInput& in, const SegmentOptions& o) {
         }
         // The best state's labeling, from scratch: equal to what evaluate(best) would leave
         // (the incremental state is exact), without journaling a move back across the run.
-        labelVoronoi(*in.source, objective.sites(best), r.labeling);
+        r.labeling = objective.takeLabeling(best);
     }
     r.skeleton = best;
     r.terms = bestTerms;

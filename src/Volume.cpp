@@ -44,6 +44,19 @@ size_t internal::LatticeMap::voxelsIn(const float* x, const float* y, const floa
     return size_t(hits);
 }
 
+bool internal::touchesBorder(const Solid& s) {
+    const VoxelLattice& l = s.lattice;
+    return tbb::parallel_reduce(
+        tbb::blocked_range<size_t>(0, s.size(), 1 << 16), false,
+        [&](const tbb::blocked_range<size_t>& r, bool found) {
+            if (found) return true;
+            forEachVoxelIjk(s, r.begin(), r.end(), [&](size_t, int i, int j, int k) {
+                found = found || i == 0 || j == 0 || k == 0 || i == l.nx - 1 || j == l.ny - 1 || k == l.nz - 1;
+            });
+            return found;
+        },
+        [](bool a, bool b) { return a || b; });
+}
 
 double internal::boxOverlapVolume(const Box3& a, const Box3& b) {
     if (a.empty() || b.empty()) return 0.0;

@@ -401,6 +401,17 @@ void expectSameTerms(const ObjectiveTerms& a, const ObjectiveTerms& b, const std
     EXPECT_EQ(a.q7, b.q7) << what;
 }
 
+void expectSameLabeling(const Labeling& a, const Labeling& b, const std::string& what) {
+    ASSERT_EQ(a.label, b.label) << what;
+    ASSERT_EQ(a.weight, b.weight) << what;
+    ASSERT_EQ(a.bounds.size(), b.bounds.size()) << what;
+    for (size_t i = 0; i < a.bounds.size(); ++i) {
+        EXPECT_EQ(a.bounds[i].min, b.bounds[i].min) << what;
+        EXPECT_EQ(a.bounds[i].max, b.bounds[i].max) << what;
+    }
+    ASSERT_EQ(a.dense, b.dense) << what;
+}
+
 }  // namespace
 
 // Issue 15: the incremental evaluation gives every term, bit for bit, and the labeling the
@@ -441,13 +452,7 @@ TEST(Objective, IncrementalEqualsFullOverRandomMoves) {
             const Skeleton candidate = jump ? accepted[size_t(step) % accepted.size()] : randomMove(current, ps->prepared, rng);
             const std::string what = c.scene + " step " + std::to_string(step);
             expectSameTerms(a.evaluate(candidate), b.evaluate(candidate), what);
-            ASSERT_EQ(a.labeling().label, b.labeling().label) << what;
-            ASSERT_EQ(a.labeling().weight, b.labeling().weight) << what;
-            for (size_t i = 0; i < a.labeling().bounds.size(); ++i) {
-                EXPECT_EQ(a.labeling().bounds[i].min, b.labeling().bounds[i].min) << what;
-                EXPECT_EQ(a.labeling().bounds[i].max, b.labeling().bounds[i].max) << what;
-            }
-            ASSERT_EQ(a.labeling().dense, b.labeling().dense) << what;
+            expectSameLabeling(a.labeling(), b.labeling(), what);
             if (rng() % 2 == 0) {
                 b.accept();
                 current = candidate;
@@ -456,5 +461,12 @@ TEST(Objective, IncrementalEqualsFullOverRandomMoves) {
             }
         }
         EXPECT_GT(relabelled, 10) << c.scene;
+        // The annealer's last step: an earlier state's labeling taken out of the kept state
+        // equals the full labeling, and the next evaluation builds the state afresh.
+        const Skeleton& best = accepted[accepted.size() / 2];
+        const ObjectiveTerms fullBest = a.evaluate(best);
+        expectSameLabeling(a.labeling(), b.takeLabeling(best), c.scene + " taken");
+        expectSameTerms(fullBest, b.evaluate(best), c.scene + " after taking");
+        expectSameLabeling(a.labeling(), b.labeling(), c.scene + " after taking");
     }
 }

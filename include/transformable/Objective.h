@@ -95,6 +95,9 @@ public:
 
     std::vector<Site> sites(const Skeleton& s) const;
     const Labeling& labeling() const;  // of the last evaluate(s)
+    // S's labeling, made afresh in the storage of the kept state, which it ends (the next
+    // evaluate(s) starts from scratch): an annealer's last step, with no copy of the tables.
+    Labeling takeLabeling(const Skeleton& s);
     // What the last incremental evaluate(s) recomputed: voxel bricks re-labelled, of all
     // bricks, and voxels whose label changed (zeros without the incremental evaluation).
     struct Reach {
