@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <numeric>
 #include <stdexcept>
@@ -45,6 +46,15 @@ inline float boxDistance2(const float* lo, const float* hi, float sx, float sy, 
     return dx * dx + dy * dy + dz * dz;
 }
 
+// An upper bound of the squared float distance from (sx, sy, sz) to any point of the box
+// (its farthest corner's, widened past float rounding).
+inline float farthestCorner2(const float* lo, const float* hi, float sx, float sy, float sz) {
+    const double dx = std::max(std::abs(double(lo[0]) - sx), std::abs(double(hi[0]) - sx));
+    const double dy = std::max(std::abs(double(lo[1]) - sy), std::abs(double(hi[1]) - sy));
+    const double dz = std::max(std::abs(double(lo[2]) - sz), std::abs(double(hi[2]) - sz));
+    return float((dx * dx + dy * dy + dz * dz) * (1.0 + 1e-5)) + std::numeric_limits<float>::min();
+}
+
 bool sameSite(const FloatSites& a, size_t i, const FloatSites& b) {
     return a.ax[i] == b.ax[i] && a.ay[i] == b.ay[i] && a.az[i] == b.az[i] && a.dx[i] == b.dx[i] && a.dy[i] == b.dy[i] &&
            a.dz[i] == b.dz[i] && a.inv[i] == b.inv[i];
@@ -70,6 +80,25 @@ struct Sums {
         probes += o.probes;
     }
 };
+
+// v.assign(n, value) for a large table of a standard vector: its storage advised as
+// adviseHugePages says and first touched by a parallel loop (so that both cores take the
+// page faults), then filled.
+template <class V>
+void assignHuge(V& v, size_t n, const typename V::value_type& value) {
+    if (v.capacity() < n) {
+        V fresh;
+        fresh.reserve(n);
+        const size_t bytes = n * sizeof(typename V::value_type);
+        adviseHugePages(fresh.data(), bytes);
+        unsigned char* raw = reinterpret_cast<unsigned char*>(fresh.data());
+        tbb::parallel_for(tbb::blocked_range<size_t>(0, bytes, size_t(1) << 21), [&](const tbb::blocked_range<size_t>& r) {
+            std::memset(raw + r.begin(), 0, r.size());
+        });
+        v.swap(fresh);
+    }
+    v.assign(n, value);
+}
 
 }  // namespace
 
@@ -154,7 +183,7 @@ Incremental::Incremental(const Config& config) : c_(config), n_(config.parts), j
     for (size_t bk = 0; bk < bnz; ++bk)
         slab[bk] = size_t(std::lower_bound(s.voxel.begin(), s.voxel.end(), uint32_t(bk * kBrick * size_t(l.nx) * size_t(l.ny))) -
                           s.voxel.begin());
-    for (auto* v : {&bv_, &posOf_, &bidx_}) v->resize(N);
+    for (auto* v : {&bv_, &bidx_}) v->resize(N);
     for (auto* v : {&bx_, &by_, &bz_}) v->resize(N);
     bw_.resize(N);
     bloc_.resize(N);
@@ -172,7 +201,6 @@ Incremental::Incremental(const Config& config) : c_(config), n_(config.parts), j
         forEachVoxelIjk(s, v0, v1, [&](size_t v, int i, int j, int k) {
             const uint32_t p = uint32_t(v0 + fill[brickIn(i, j)]++);
             bv_[p] = uint32_t(v);
-            posOf_[v] = p;
             bidx_[p] = s.voxel[v];
             bloc_[p] = uint16_t(unsigned(i) % kBrick + kBrick * (unsigned(j) % kBrick) + kBrick * kBrick * (unsigned(k) % kBrick));
             bx_[p] = s.x[v];
@@ -263,7 +291,7 @@ void Incremental::build(const std::vector<Site>& sites, const std::vector<Cylind
     assignHuge(lab_.dense, s.lattice.count(), uint16_t(0));
     lab_.weight.assign(n_, 0);
     lab_.bounds.assign(n_, Box3());
-    assignHuge(bl_, N, uint16_t(0));
+    bl_.resize(N);  // each written below
     mask_.assign(B, 0);
     maxd_.assign(B, 0.0f);
     pbox_.assign(B * n_ * 6, 0.0f);
@@ -293,7 +321,7 @@ void Incremental::build(const std::vector<Site>& sites, const std::vector<Cylind
         updateSums(all, {});  // every part changed: every part and every overlapping pair summed
     }
     if (c_.surfaces) {
-        assignHuge(surf_, N, uint8_t(0));
+        surf_.resize(N);  // each written below
         tbb::parallel_for(size_t(0), N, [&](size_t p) { surf_[p] = uint8_t(onPartSurface(s, lab_, bv_[p])); });
         clouds_.assign(n_, PartCloud());
         spare_.assign(n_, PartCloud());
@@ -448,7 +476,22 @@ void Incremental::relabel(const FloatSites& fs, uint64_t moved, std::vector<Rela
     std::vector<char> redo(B, 0);
     tbb::parallel_for(tbb::blocked_range<size_t>(0, B, 64), [&](const tbb::blocked_range<size_t>& r) {
         for (size_t b = r.begin(); b != r.end(); ++b) {
-            bool again = (mask_[b] & moved) != 0;
+            const uint64_t mine = mask_[b];
+            if ((mine & moved) && !(mine & (mine - 1))) {
+                // One label, whose site moved: its labels stay when every other site lies
+                // farther from each voxel than the moved one. Then only the largest owner
+                // distance changes, and a bound serves for it (the farthest corner's).
+                const size_t own = size_t(__builtin_ctzll(mine));
+                bool stays = true;
+                for (size_t m = 0; stays && m < n_; ++m)
+                    if (m != own) stays = fartherEverywhere(b, fs, m, own);
+                if (stays) {
+                    maxd_[b] = farthestCorner2(&blo_[3 * b], &bhi_[3 * b], fs.ax[own], fs.ay[own], fs.az[own]);
+                    redo[b] = 0;
+                    continue;
+                }
+            }
+            bool again = (mine & moved) != 0;
             for (size_t k = 0; !again && k < movedList.size(); ++k) {
                 const size_t m = movedList[k];
                 if (boxDistance2(&blo_[3 * b], &bhi_[3 * b], fs.ax[m], fs.ay[m], fs.az[m]) > maxd_[b]) continue;

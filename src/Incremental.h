@@ -86,18 +86,6 @@ struct ZeroAllocator : UninitializedAllocator<T> {
 template <class T>
 using ZeroVector = std::vector<T, ZeroAllocator<T>>;
 
-// v.assign(n, value), its storage advised as adviseHugePages says before the fill touches it.
-template <class V>
-void assignHuge(V& v, size_t n, const typename V::value_type& value) {
-    if (v.capacity() < n) {
-        V fresh;
-        fresh.reserve(n);
-        adviseHugePages(fresh.data(), n * sizeof(typename V::value_type));
-        v.swap(fresh);
-    }
-    v.assign(n, value);
-}
-
 class Incremental {
 public:
     struct Config {
@@ -186,12 +174,11 @@ private:
     std::vector<uint32_t> changedStart_;
     RawVector<Relabel> found_;       // scratch: each re-labelled brick's changes, at its positions
     std::vector<uint32_t> foundCount_;  // scratch: per re-labelled brick, its changes
-    // The state: labels in brick order (and each voxel's place in it), per brick the labels
+    // The state: labels in brick order, per brick the labels
     // present, the largest squared site distance and each label's box (6 floats per label,
     // n per brick).
     Labeling lab_;
-    std::vector<uint16_t> bl_;
-    RawVector<uint32_t> posOf_;
+    RawVector<uint16_t> bl_;
     std::vector<uint64_t> mask_;
     std::vector<float> maxd_, pbox_;
     FloatSites sites_;
@@ -199,7 +186,7 @@ private:
     std::vector<RigidTransform> transforms_;
     std::vector<uint64_t> inCyl_, inTarget_, pair_;  // occupancy units, pair row-major i < j
     std::vector<char> active_;                       // pair i < j: moved boxes overlap
-    std::vector<uint8_t> surf_;  // per voxel (brick order): on its part's surface
+    RawVector<uint8_t> surf_;  // per voxel (brick order): on its part's surface
     // Per part, its surface moved by its transform, one cell per brick; per (brick, part),
     // b * parts + i, the part's cell there or -1.
     std::vector<PartCloud> clouds_, spare_;
