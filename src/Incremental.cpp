@@ -503,8 +503,8 @@ void Incremental::relabel(const FloatSites& fs, uint64_t moved, std::vector<Rela
     for (size_t b = 0; b < B; ++b)
         if (redo[b]) j.bricks.push_back(uint32_t(b));
     lastBricks_ = j.bricks.size();
-    // Each brick's changed voxels (into the brick's own stretch of found_, by position, so
-    // nothing is allocated), their old labels stamped, the changed bricks' boxes kept (slot
+    // Each brick's changed voxels (into its slot's stretch of kBrickVoxels in found_, so
+    // nothing is allocated per move), their old labels marked, the changed bricks' boxes kept (slot
     // t of the journal's), and per task the weights moved between labels (integers: the
     // same sums on any thread count).
     struct Moved {
@@ -512,7 +512,10 @@ void Incremental::relabel(const FloatSites& fs, uint64_t moved, std::vector<Rela
         uint64_t touched = 0;
     };
     const size_t R = j.bricks.size();
-    found_.resize(c_.source->size());
+    if (found_.size() < R * kBrickVoxels) {  // grown, never shrunk: no copy of the scratch
+        found_ = RawVector<Relabel>();
+        found_.resize(std::max(R * kBrickVoxels, std::min(2 * R * kBrickVoxels, bricks() * kBrickVoxels)));
+    }
     foundCount_.resize(R);
     j.pbox.resize(R * n_ * 6);
     j.mask.resize(R);
@@ -528,7 +531,7 @@ void Incremental::relabel(const FloatSites& fs, uint64_t moved, std::vector<Rela
                 const uint32_t p0 = start_[b], m = start_[b + 1] - p0;
                 nearestOf(b, fs, near, index);
                 nearestSites(bx_.data() + p0, by_.data() + p0, bz_.data() + p0, m, near, best, lab);
-                Relabel* out = found_.data() + p0;
+                Relabel* out = found_.data() + t * kBrickVoxels;
                 uint32_t count = 0;
                 for (uint32_t k = 0; k < m; ++k) {
                     const uint16_t from = bl_[p0 + k], to = uint16_t(index[lab[k]]);
@@ -569,7 +572,7 @@ void Incremental::relabel(const FloatSites& fs, uint64_t moved, std::vector<Rela
         if (!foundCount_[t]) continue;
         j.changed.push_back(uint32_t(t));  // the slot of the kept boxes; the brick is j.bricks[t]
         changedStart_.push_back(uint32_t(at));
-        const Relabel* from = found_.data() + start_[j.bricks[t]];
+        const Relabel* from = found_.data() + t * kBrickVoxels;
         std::copy(from, from + foundCount_[t], changes.begin() + long(at));
         at += foundCount_[t];
     }

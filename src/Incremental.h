@@ -172,7 +172,7 @@ private:
     // Where the last update's changes of each re-labelled brick with a change (the journal's
     // `changed`, in order) start, and one more entry: the end.
     std::vector<uint32_t> changedStart_;
-    RawVector<Relabel> found_;       // scratch: each re-labelled brick's changes, at its positions
+    RawVector<Relabel> found_;       // scratch: each re-labelled brick's changes, kBrickVoxels per slot
     std::vector<uint32_t> foundCount_;  // scratch: per re-labelled brick, its changes
     // The state: labels in brick order, per brick the labels
     // present, the largest squared site distance and each label's box (6 floats per label,
