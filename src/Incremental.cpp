@@ -920,9 +920,12 @@ void Incremental::updateSurfaces(uint64_t moved, const std::vector<Relabel>& cha
     const VoxelLattice& l = s.lattice;
     const long long off[6] = {1, -1, l.nx, -(long long)l.nx, (long long)l.nx * l.ny, -(long long)l.nx * l.ny};
     if (++nearEpoch_ == 0) {
-        std::fill(nearStamp_.begin(), nearStamp_.end(), 0);
         std::fill(cellStamp_.begin(), cellStamp_.end(), 0);
         nearEpoch_ = 1;
+    }
+    if (++claimEpoch_ == 0) {  // a byte: wraps every 255 updates
+        std::fill(nearStamp_.begin(), nearStamp_.end(), 0);
+        claimEpoch_ = 1;
     }
     // Per brick with a relabelled voxel, in parallel: the flags of its relabelled voxels and
     // their neighbours inside it (a 512-bit mask of the changes, dilated by one voxel), each
@@ -937,7 +940,8 @@ void Incremental::updateSurfaces(uint64_t moved, const std::vector<Relabel>& cha
     const uint32_t epoch = nearEpoch_;
     const std::vector<uint32_t>& changed = j_->changed;  // the re-labelled bricks with a change, as slots of j_->bricks
     const size_t T = changed.size();
-    uint32_t* claim = nearStamp_.data();
+    uint8_t* claim = nearStamp_.data();
+    const uint8_t mark = claimEpoch_;
     std::vector<Found> found(T);
     const uint16_t* dense = lab_.dense.data();
     auto surfaceAt = [&](size_t idx) {  // onPartSurface, from the lattice index
@@ -969,7 +973,7 @@ void Incremental::updateSurfaces(uint64_t moved, const std::vector<Relabel>& cha
             for (uint32_t p = start_[b]; p < start_[b + 1]; ++p) {
                 const uint32_t q = bloc_[p];
                 if (!((near[q / 64] >> (q % 64)) & 1)) continue;
-                claim[p] = epoch;
+                claim[p] = mark;
                 const uint8_t was = surf_[p], now = surfaceAt(bidx_[p]);
                 if (was != now) {
                     f.undo.emplace_back(p, was);
@@ -994,8 +998,8 @@ void Incremental::updateSurfaces(uint64_t moved, const std::vector<Relabel>& cha
         for (size_t k = t * kPer; k < std::min(across.size(), (t + 1) * kPer); ++k) {
             const int32_t q = positionAt(across[k]);
             if (q < 0) continue;
-            if (__atomic_load_n(claim + q, __ATOMIC_RELAXED) == epoch ||
-                __atomic_exchange_n(claim + q, epoch, __ATOMIC_RELAXED) == epoch)
+            if (__atomic_load_n(claim + q, __ATOMIC_RELAXED) == mark ||
+                __atomic_exchange_n(claim + q, mark, __ATOMIC_RELAXED) == mark)
                 continue;
             const uint8_t w = surf_[size_t(q)], n = surfaceAt(across[k]);
             if (w == n) continue;

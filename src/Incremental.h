@@ -198,8 +198,9 @@ private:
     // voxel the pending update relabelled, else 0 (reset from the journal's changes).
     std::unique_ptr<Journal> j_;
     ZeroVector<uint16_t> old_;
-    ZeroVector<uint32_t> nearStamp_;  // per position: its surface flag checked by this update
-    uint32_t nearEpoch_ = 0;
+    ZeroVector<uint8_t> nearStamp_;  // per position: its surface flag checked by this update (claimEpoch_)
+    uint32_t nearEpoch_ = 0;         // cellStamp_'s
+    uint8_t claimEpoch_ = 0;
     bool built_ = false;
     size_t lastBricks_ = 0, lastRelabelled_ = 0;
     uint64_t probes_ = 0;
