@@ -189,17 +189,31 @@ Incremental::Incremental(const Config& config) : c_(config), n_(config.parts), j
     bloc_.resize(N);
     posAt_.resize(l.count());  // zero: no solid voxel
     std::vector<std::vector<uint32_t>> starts(bnz);  // per slab: its non-empty bricks' first positions
+    std::vector<std::vector<float>> boxes(bnz);      // and their voxel boxes, min xyz and max xyz
     tbb::parallel_for(size_t(0), bnz, [&](size_t bk) {
         const size_t v0 = slab[bk], v1 = slab[bk + 1];
         std::vector<uint32_t> fill(bnx * bny + 1, 0);
         auto brickIn = [&](int i, int j) { return size_t(unsigned(j) / kBrick) * bnx + size_t(unsigned(i) / kBrick); };
         forEachVoxelIjk(s, v0, v1, [&](size_t, int i, int j, int) { ++fill[brickIn(i, j) + 1]; });
+        std::vector<uint32_t> slot(bnx * bny, 0);  // a non-empty brick's place in the slab's list
         for (size_t c = 0; c < bnx * bny; ++c) {
-            if (fill[c + 1]) starts[bk].push_back(uint32_t(v0 + fill[c]));
+            if (fill[c + 1]) {
+                slot[c] = uint32_t(starts[bk].size());
+                starts[bk].push_back(uint32_t(v0 + fill[c]));
+            }
             fill[c + 1] += fill[c];
         }
+        std::vector<float>& box = boxes[bk];
+        for (size_t t = 0; t < starts[bk].size(); ++t) box.insert(box.end(), {kInf, kInf, kInf, -kInf, -kInf, -kInf});
         forEachVoxelIjk(s, v0, v1, [&](size_t v, int i, int j, int k) {
-            const uint32_t p = uint32_t(v0 + fill[brickIn(i, j)]++);
+            const size_t c = brickIn(i, j);
+            float* q = box.data() + 6 * slot[c];
+            for (int a = 0; a < 3; ++a) {
+                const float x = a == 0 ? s.x[v] : a == 1 ? s.y[v] : s.z[v];
+                q[a] = std::min(q[a], x);
+                q[3 + a] = std::max(q[3 + a], x);
+            }
+            const uint32_t p = uint32_t(v0 + fill[c]++);
             bv_[p] = uint32_t(v);
             bidx_[p] = s.voxel[v];
             bloc_[p] = uint16_t(unsigned(i) % kBrick + kBrick * (unsigned(j) % kBrick) + kBrick * kBrick * (unsigned(k) % kBrick));
@@ -211,20 +225,17 @@ Incremental::Incremental(const Config& config) : c_(config), n_(config.parts), j
         });
     });
     start_.clear();
-    for (const auto& st : starts) start_.insert(start_.end(), st.begin(), st.end());
+    blo_.clear();
+    bhi_.clear();
+    for (size_t bk = 0; bk < bnz; ++bk) {
+        start_.insert(start_.end(), starts[bk].begin(), starts[bk].end());
+        for (size_t t = 0; t < starts[bk].size(); ++t) {
+            blo_.insert(blo_.end(), boxes[bk].begin() + long(6 * t), boxes[bk].begin() + long(6 * t + 3));
+            bhi_.insert(bhi_.end(), boxes[bk].begin() + long(6 * t + 3), boxes[bk].begin() + long(6 * t + 6));
+        }
+    }
     start_.push_back(uint32_t(N));
     const size_t B = bricks();
-    blo_.assign(3 * B, kInf);
-    bhi_.assign(3 * B, -kInf);
-    tbb::parallel_for(size_t(0), B, [&](size_t b) {
-        for (uint32_t p = start_[b]; p < start_[b + 1]; ++p) {
-            const float q[3] = {bx_[p], by_[p], bz_[p]};
-            for (int a = 0; a < 3; ++a) {
-                blo_[3 * b + a] = std::min(blo_[3 * b + a], q[a]);
-                bhi_[3 * b + a] = std::max(bhi_[3 * b + a], q[a]);
-            }
-        }
-    });
     old_.resize(N);  // zero
     if (c_.surfaces) nearStamp_.resize(N);
     if (c_.surfaces) {
@@ -295,22 +306,36 @@ void Incremental::build(const std::vector<Site>& sites, const std::vector<Cylind
     mask_.assign(B, 0);
     maxd_.assign(B, 0.0f);
     pbox_.assign(B * n_ * 6, 0.0f);
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, B, 8), [&](const tbb::blocked_range<size_t>& r) {
-        uint32_t lab[kBrickVoxels];
-        float best[kBrickVoxels];
-        for (size_t b = r.begin(); b != r.end(); ++b) {
-            const uint32_t p0 = start_[b], m = start_[b + 1] - p0;
-            nearestSites(bx_.data() + p0, by_.data() + p0, bz_.data() + p0, m, sites_, best, lab);
-            for (uint32_t k = 0; k < m; ++k) {
-                const uint32_t v = bv_[p0 + k];
-                bl_[p0 + k] = uint16_t(lab[k]);
-                lab_.label[v] = uint16_t(lab[k]);
-                lab_.dense[bidx_[p0 + k]] = uint16_t(lab[k] + 1);
+    // Each brick against the sites that can be nearest to it (as relabel does), with the
+    // labels' weights summed per task (integers: the same on any thread count).
+    using Weights = std::array<uint64_t, 64>;
+    const Weights weight = tbb::parallel_reduce(
+        tbb::blocked_range<size_t>(0, B, 8), Weights{},
+        [&](const tbb::blocked_range<size_t>& r, Weights acc) {
+            uint32_t lab[kBrickVoxels];
+            float best[kBrickVoxels];
+            static thread_local FloatSites near;
+            static thread_local std::vector<uint32_t> index;
+            for (size_t b = r.begin(); b != r.end(); ++b) {
+                const uint32_t p0 = start_[b], m = start_[b + 1] - p0;
+                nearestOf(b, sites_, near, index);
+                nearestSites(bx_.data() + p0, by_.data() + p0, bz_.data() + p0, m, near, best, lab);
+                for (uint32_t k = 0; k < m; ++k) {
+                    const uint16_t to = uint16_t(index[lab[k]]);
+                    bl_[p0 + k] = to;
+                    lab_.label[bv_[p0 + k]] = to;
+                    lab_.dense[bidx_[p0 + k]] = uint16_t(to + 1);
+                    acc[to] += bw_[p0 + k];
+                }
+                brickSummary(b, best);
             }
-            brickSummary(b, best);
-        }
-    });
-    for (size_t v = 0; v < N; ++v) lab_.weight[lab_.label[v]] += s.weight[v];
+            return acc;
+        },
+        [&](Weights a, const Weights& b) {
+            for (size_t i = 0; i < n_; ++i) a[i] += b[i];
+            return a;
+        });
+    for (size_t i = 0; i < n_; ++i) lab_.weight[i] = weight[i];
     const uint64_t all = n_ == 64 ? ~uint64_t(0) : bit(n_) - 1;
     updateBounds(all);
     if (c_.cylinders || c_.transforms) {
@@ -322,7 +347,16 @@ void Incremental::build(const std::vector<Site>& sites, const std::vector<Cylind
     }
     if (c_.surfaces) {
         surf_.resize(N);  // each written below
-        tbb::parallel_for(size_t(0), N, [&](size_t p) { surf_[p] = uint8_t(onPartSurface(s, lab_, bv_[p])); });
+        const VoxelLattice& l = s.lattice;
+        const long long off[6] = {1, -1, l.nx, -(long long)l.nx, (long long)l.nx * l.ny, -(long long)l.nx * l.ny};
+        const uint16_t* dense = lab_.dense.data();
+        tbb::parallel_for(tbb::blocked_range<size_t>(0, N, 1 << 14), [&](const tbb::blocked_range<size_t>& r) {
+            for (size_t p = r.begin(); p != r.end(); ++p) {  // onPartSurface, from the lattice index
+                const uint16_t* d = dense + bidx_[p];
+                surf_[p] = uint8_t((d[off[0]] != d[0]) | (d[off[1]] != d[0]) | (d[off[2]] != d[0]) | (d[off[3]] != d[0]) |
+                                   (d[off[4]] != d[0]) | (d[off[5]] != d[0]));
+            }
+        });
         clouds_.assign(n_, PartCloud());
         spare_.assign(n_, PartCloud());
         h_.assign(n_ * (n_ - 1) / 2, -1.0);
@@ -392,6 +426,17 @@ void Incremental::update(const std::vector<Site>& sites, const std::vector<Cylin
     lastRelabelled_ = changes.size();
     // The sums and the surfaces read the labels and write apart: side by side.
     tbb::parallel_invoke([&] { updateSums(changed, changes); }, [&] { updateSurfaces(movedTransforms, changes); });
+}
+
+Labeling Incremental::takeLabeling(const std::vector<Site>& sites) && {
+    rollback();
+    const FloatSites fs = floatSites(sites);
+    bool same = built_ && sites.size() == n_;
+    for (size_t i = 0; same && i < n_; ++i) same = sameSite(fs, i, sites_);
+    Labeling out = std::move(lab_);
+    built_ = false;
+    if (!same) labelVoronoi(*c_.source, sites, out);
+    return out;
 }
 
 void Incremental::accept() {

@@ -109,7 +109,9 @@ public:
     void accept();  // keeps the last update
 
     const Labeling& labeling() const { return lab_; }
-    Labeling&& releaseLabeling() && { return std::move(lab_); }  // the state's last use
+    // The labeling of these sites, taken out of the state (its last use): the accepted
+    // state's when its sites are these, else made afresh (labelVoronoi) in its storage.
+    Labeling takeLabeling(const std::vector<Site>& sites) &&;
     // measureParts' figures (exact mode) for the labeling, cylinders, transforms and target;
     // `probes` counts the probes of the parts and pairs this update recomputed.
     PartFigures figures() const;

@@ -436,8 +436,12 @@ Objective::~Objective() = default;
 const Labeling& Objective::labeling() const { return incremental_ ? incremental_->labeling() : labeling_; }
 
 Labeling Objective::takeLabeling(const Skeleton& s) {
-    Labeling out = incremental_ ? std::move(*incremental_).releaseLabeling() : std::move(labeling_);
-    incremental_.reset();
+    if (incremental_) {
+        Labeling out = std::move(*incremental_).takeLabeling(sites(s));
+        incremental_.reset();
+        return out;
+    }
+    Labeling out = std::move(labeling_);
     labeling_ = Labeling();
     labelVoronoi(source_, sites(s), out);  // the solid's size fixes the tables: they are reused as they are
     return out;

@@ -468,5 +468,8 @@ TEST(Objective, IncrementalEqualsFullOverRandomMoves) {
         expectSameLabeling(a.labeling(), b.takeLabeling(best), c.scene + " taken");
         expectSameTerms(fullBest, b.evaluate(best), c.scene + " after taking");
         expectSameLabeling(a.labeling(), b.labeling(), c.scene + " after taking");
+        // Taken again at the accepted state, with a rejected candidate pending: the kept labeling.
+        b.evaluate(randomMove(best, ps->prepared, rng));
+        expectSameLabeling(a.labeling(), b.takeLabeling(best), c.scene + " taken at the accepted state");
     }
 }
