@@ -617,11 +617,15 @@ void Incremental::relabel(const FloatSites& fs, uint64_t moved, std::vector<Rela
         if (!foundCount_[t]) continue;
         j.changed.push_back(uint32_t(t));  // the slot of the kept boxes; the brick is j.bricks[t]
         changedStart_.push_back(uint32_t(at));
-        const Relabel* from = found_.data() + t * kBrickVoxels;
-        std::copy(from, from + foundCount_[t], changes.begin() + long(at));
         at += foundCount_[t];
     }
     changedStart_.push_back(uint32_t(total));
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, j.changed.size(), 64), [&](const tbb::blocked_range<size_t>& r) {
+        for (size_t c = r.begin(); c != r.end(); ++c) {
+            const Relabel* from = found_.data() + size_t(j.changed[c]) * kBrickVoxels;
+            std::copy(from, from + (changedStart_[c + 1] - changedStart_[c]), changes.begin() + long(changedStart_[c]));
+        }
+    });
     for (size_t i = 0; i < n_; ++i) lab_.weight[i] = uint64_t(int64_t(lab_.weight[i]) + moves.weight[i]);
     const uint64_t touched = moves.touched;
     updateBounds(touched);
@@ -883,21 +887,36 @@ void Incremental::deltaSums(const std::vector<char>& part, const std::vector<cha
     const Solid& s = *c_.source;
     const VoxelLattice& l = s.lattice;
     const bool target = c_.target && c_.transforms;
+    // Per label, the positions that left it and that entered it, in the changes' order: per
+    // chunk of changes counted, then scattered, in parallel.
     std::vector<std::vector<uint32_t>> left(n_), entered(n_);
     {
-        std::vector<size_t> nl(n_, 0), ne(n_, 0);
-        for (const Relabel& c : changes) {
-            ++nl[c.from];
-            ++ne[c.to];
+        constexpr size_t kChunk = size_t(1) << 14;
+        const size_t chunks = (changes.size() + kChunk - 1) / kChunk;
+        std::vector<uint32_t> nl(chunks * n_, 0), ne(chunks * n_, 0);
+        tbb::parallel_for(size_t(0), chunks, [&](size_t c) {
+            for (size_t k = c * kChunk; k < std::min(changes.size(), (c + 1) * kChunk); ++k) {
+                ++nl[c * n_ + changes[k].from];
+                ++ne[c * n_ + changes[k].to];
+            }
+        });
+        for (size_t i = 0; i < n_; ++i) {  // the counts become each chunk's offsets
+            uint32_t a = 0, e = 0;
+            for (size_t c = 0; c < chunks; ++c) {
+                std::swap(a, nl[c * n_ + i]);
+                a += nl[c * n_ + i];
+                std::swap(e, ne[c * n_ + i]);
+                e += ne[c * n_ + i];
+            }
+            left[i].resize(a);
+            entered[i].resize(e);
         }
-        for (size_t i = 0; i < n_; ++i) {
-            left[i].reserve(nl[i]);
-            entered[i].reserve(ne[i]);
-        }
-    }
-    for (const Relabel& c : changes) {
-        left[c.from].push_back(c.p);
-        entered[c.to].push_back(c.p);
+        tbb::parallel_for(size_t(0), chunks, [&](size_t c) {
+            for (size_t k = c * kChunk; k < std::min(changes.size(), (c + 1) * kChunk); ++k) {
+                left[changes[k].from][nl[c * n_ + changes[k].from]++] = changes[k].p;
+                entered[changes[k].to][ne[c * n_ + changes[k].to]++] = changes[k].p;
+            }
+        });
     }
     struct Task {
         size_t i, j;  // j == n_: part i's own sums
