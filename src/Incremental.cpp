@@ -999,7 +999,7 @@ void Incremental::updateSurfaces(uint64_t moved, const std::vector<Relabel>& cha
     // Each flag is read and written by one task, so the flags do not depend on the order.
     struct Found {
         std::vector<std::pair<uint32_t, uint8_t>> undo;
-        std::vector<uint32_t> dirty, across;
+        std::vector<uint32_t> dirty;
     };
     const uint32_t epoch = nearEpoch_;
     const std::vector<uint32_t>& changed = j_->changed;  // the re-labelled bricks with a change, as slots of j_->bricks
@@ -1007,6 +1007,11 @@ void Incremental::updateSurfaces(uint64_t moved, const std::vector<Relabel>& cha
     uint8_t* claim = nearStamp_.data();
     const uint8_t mark = claimEpoch_;
     std::vector<Found> found(T);
+    if (acrossScratch_.size() < 3 * changes.size()) {
+        acrossScratch_ = RawVector<uint32_t>();
+        acrossScratch_.resize(3 * changes.size());
+    }
+    std::vector<uint32_t> acrossCount(T);
     const uint16_t* dense = lab_.dense.data();
     auto surfaceAt = [&](size_t idx) {  // onPartSurface, from the lattice index
         const uint16_t mine = dense[idx];
@@ -1014,31 +1019,79 @@ void Incremental::updateSurfaces(uint64_t moved, const std::vector<Relabel>& cha
         for (long long o : off) surface = surface || dense[size_t((long long)idx + o)] != mine;
         return uint8_t(surface);
     };
+    constexpr int kBlock = kBrick + 2, kBlockFrom = 48;
+    const size_t nx = size_t(l.nx), nxy = size_t(l.nx) * size_t(l.ny);
+    // The labels (dense) of the 10^3 voxels around the brick of first position p0: the brick
+    // and one voxel beyond each face; 0 off the lattice.
+    auto loadBlock = [&](uint32_t p0, uint16_t (&out)[kBlock][kBlock][kBlock]) {
+        const uint32_t q0 = bloc_[p0];
+        const size_t corner = bidx_[p0] - q0 % kBrick - (q0 / kBrick) % kBrick * nx - q0 / (kBrick * kBrick) * nxy;
+        const int x0 = int(corner % nx), y0 = int((corner / nx) % size_t(l.ny)), z0 = int(corner / nxy);
+        const bool inside = x0 >= 1 && x0 + kBrick < l.nx;
+        for (int zz = 0; zz < kBlock; ++zz)
+            for (int yy = 0; yy < kBlock; ++yy) {
+                uint16_t* row = out[zz][yy];
+                const int y = y0 - 1 + yy, z = z0 - 1 + zz;
+                if (y < 0 || y >= l.ny || z < 0 || z >= l.nz) {
+                    std::fill(row, row + kBlock, uint16_t(0));
+                    continue;
+                }
+                const uint16_t* from = dense + (size_t(z) * size_t(l.ny) + size_t(y)) * nx;
+                if (inside) {
+                    std::memcpy(row, from + x0 - 1, sizeof(uint16_t) * kBlock);
+                    continue;
+                }
+                for (int xx = 0; xx < kBlock; ++xx) {
+                    const int x = x0 - 1 + xx;
+                    row[xx] = x >= 0 && x < l.nx ? from[x] : uint16_t(0);
+                }
+            }
+    };
     tbb::parallel_for(tbb::blocked_range<size_t>(0, T, 4), [&](const tbb::blocked_range<size_t>& r) {
+        uint16_t blk[kBlock][kBlock][kBlock];
         for (size_t t = r.begin(); t != r.end(); ++t) {
             Found& f = found[t];
             const uint32_t b = j_->bricks[changed[t]];
             uint64_t mask[kBrick] = {0}, near[kBrick] = {0};  // per z: bit x + 8 y
+            // A voxel lies on at most three faces of its brick: three slots per change.
+            uint32_t* out = acrossScratch_.data() + 3 * size_t(changedStart_[t]);
+            uint32_t na = 0;
             for (uint32_t k = changedStart_[t]; k < changedStart_[t + 1]; ++k) {
                 const uint32_t p = changes[k].p, q = bloc_[p];
                 const uint32_t x = q % kBrick, y = (q / kBrick) % kBrick, z = q / (kBrick * kBrick);
                 mask[z] |= uint64_t(1) << (q % 64);
                 const bool face[6] = {x == kBrick - 1, x == 0, y == kBrick - 1, y == 0, z == kBrick - 1, z == 0};
                 for (int d = 0; d < 6; ++d)
-                    if (face[d]) f.across.push_back(uint32_t((long long)bidx_[p] + off[d]));
+                    if (face[d]) out[na++] = uint32_t((long long)bidx_[p] + off[d]);
             }
+            acrossCount[t] = na;
             constexpr uint64_t notFirst = 0xFEFEFEFEFEFEFEFEull, notLast = 0x7F7F7F7F7F7F7F7Full;
             for (int z = 0; z < kBrick; ++z) {
                 const uint64_t m = mask[z];
                 near[z] = m | ((m << 1) & notFirst) | ((m >> 1) & notLast) | (m << 8) | (m >> 8) |
                           (z > 0 ? mask[z - 1] : 0) | (z + 1 < kBrick ? mask[z + 1] : 0);
             }
+            // With many voxels to check, the labels of the brick and of its face neighbours
+            // first come into a 10^3 block, row by row: the rows' reads are independent, so
+            // their cache misses overlap instead of following one another voxel by voxel.
+            int checks = 0;
+            for (int z = 0; z < kBrick; ++z) checks += __builtin_popcountll(near[z]);
+            const bool block = checks >= kBlockFrom;
+            if (block) loadBlock(start_[b], blk);
             uint64_t parts = 0;
             for (uint32_t p = start_[b]; p < start_[b + 1]; ++p) {
                 const uint32_t q = bloc_[p];
                 if (!((near[q / 64] >> (q % 64)) & 1)) continue;
                 claim[p] = mark;
-                const uint8_t was = surf_[p], now = surfaceAt(bidx_[p]);
+                uint8_t now;
+                if (block) {
+                    const uint16_t* c = &blk[q / 64 + 1][(q / kBrick) % kBrick + 1][q % kBrick + 1];
+                    now = uint8_t((c[1] != c[0]) | (c[-1] != c[0]) | (c[kBlock] != c[0]) | (c[-kBlock] != c[0]) |
+                                  (c[kBlock * kBlock] != c[0]) | (c[-kBlock * kBlock] != c[0]));
+                } else {
+                    now = surfaceAt(bidx_[p]);
+                }
+                const uint8_t was = surf_[p];
                 if (was != now) {
                     f.undo.emplace_back(p, was);
                     surf_[p] = now;
@@ -1054,7 +1107,13 @@ void Incremental::updateSurfaces(uint64_t moved, const std::vector<Relabel>& cha
         }
     });
     std::vector<uint32_t> across;
-    for (const Found& f : found) across.insert(across.end(), f.across.begin(), f.across.end());
+    {
+        size_t total = 0;
+        for (size_t t = 0; t < T; ++t) total += acrossCount[t];
+        across.resize(total);
+        for (size_t t = 0, at = 0; t < T; at += acrossCount[t], ++t)
+            std::copy_n(acrossScratch_.data() + 3 * size_t(changedStart_[t]), acrossCount[t], across.data() + at);
+    }
     constexpr size_t kPer = 1024;
     std::vector<Found> more((across.size() + kPer - 1) / kPer);
     tbb::parallel_for(size_t(0), more.size(), [&](size_t t) {

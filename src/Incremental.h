@@ -175,6 +175,7 @@ private:
     // `changed`, in order) start, and one more entry: the end.
     std::vector<uint32_t> changedStart_;
     RawVector<Relabel> found_;       // scratch: each re-labelled brick's changes, kBrickVoxels per slot
+    RawVector<uint32_t> acrossScratch_;  // scratch: the changes' neighbours across brick faces, 3 per change
     std::vector<uint32_t> foundCount_;  // scratch: per re-labelled brick, its changes
     // The state: labels in brick order, per brick the labels
     // present, the largest squared site distance and each label's box (6 floats per label,
