@@ -1,3 +1,4 @@
+#include "LatticeSampling.h"
 #include "Shapes.h"
 #include "transformable/Error.h"
 #include "transformable/Voxelize.h"
@@ -114,4 +115,37 @@ TEST(Voxelize, OverlappingShellsAreDetected) {
     TriangleMesh apart = shapes::sphere(Vec3(0.0), 1.0, 64, 32);
     apart.append(shapes::sphere(Vec3(2.5, 0, 0), 1.0, 64, 32));
     EXPECT_FALSE(voxelize(apart).overlappingShells);
+}
+
+// The row walk that the incremental objective and the border test use gives each voxel's
+// lattice coordinates, whatever voxel a walk starts from; the border test finds a solid that
+// reaches its lattice's outer layer and no other.
+TEST(Voxelize, LatticeWalkGivesEachVoxelsCoordinatesAndFindsTheBorder) {
+    const TriangleMesh m = shapes::torus(1.0, 0.35, 64, 32);
+    VoxelizeOptions o;
+    o.resolution = 40;
+    const Solid padded = voxelize(m, o).solid;
+    ASSERT_GT(padded.size(), 1000u);
+    std::mt19937 rng(3);
+    for (int trial = 0; trial < 20; ++trial) {
+        size_t a = rng() % padded.size(), b = rng() % padded.size();
+        if (a > b) std::swap(a, b);
+        size_t visited = 0;
+        internal::forEachVoxelIjk(padded, a, b + 1, [&](size_t v, int i, int j, int k) {
+            const auto c = padded.lattice.ijk(padded.voxel[v]);
+            ASSERT_EQ(c[0], i);
+            ASSERT_EQ(c[1], j);
+            ASSERT_EQ(c[2], k);
+            ASSERT_EQ(v, a + visited);
+            ++visited;
+        });
+        EXPECT_EQ(visited, b + 1 - a);
+    }
+    EXPECT_FALSE(internal::touchesBorder(padded));
+    o.padding = 0;
+    EXPECT_TRUE(internal::touchesBorder(voxelize(m, o).solid));
+    // One voxel moved onto the outer layer (the last lattice voxel) is found.
+    Solid moved = padded;
+    moved.voxel.back() = uint32_t(moved.lattice.count() - 1);
+    EXPECT_TRUE(internal::touchesBorder(moved));
 }
