@@ -314,14 +314,11 @@ void Incremental::build(const std::vector<Site>& sites, const std::vector<Cylind
         [&](const tbb::blocked_range<size_t>& r, Weights acc) {
             uint32_t lab[kBrickVoxels];
             float best[kBrickVoxels];
-            static thread_local FloatSites near;
-            static thread_local std::vector<uint32_t> index;
             for (size_t b = r.begin(); b != r.end(); ++b) {
                 const uint32_t p0 = start_[b], m = start_[b + 1] - p0;
-                nearestOf(b, sites_, near, index);
-                nearestSites(bx_.data() + p0, by_.data() + p0, bz_.data() + p0, m, near, best, lab);
+                labelBrick(b, sites_, best, lab);
                 for (uint32_t k = 0; k < m; ++k) {
-                    const uint16_t to = uint16_t(index[lab[k]]);
+                    const uint16_t to = uint16_t(lab[k]);
                     bl_[p0 + k] = to;
                     lab_.label[bv_[p0 + k]] = to;
                     lab_.dense[bidx_[p0 + k]] = uint16_t(to + 1);
@@ -569,17 +566,14 @@ void Incremental::relabel(const FloatSites& fs, uint64_t moved, std::vector<Rela
         [&](const tbb::blocked_range<size_t>& r, Moved acc) {
             uint32_t lab[kBrickVoxels];
             float best[kBrickVoxels];
-            static thread_local FloatSites near;
-            static thread_local std::vector<uint32_t> index;
             for (size_t t = r.begin(); t != r.end(); ++t) {
                 const size_t b = j.bricks[t];
                 const uint32_t p0 = start_[b], m = start_[b + 1] - p0;
-                nearestOf(b, fs, near, index);
-                nearestSites(bx_.data() + p0, by_.data() + p0, bz_.data() + p0, m, near, best, lab);
+                labelBrick(b, fs, best, lab);
                 Relabel* out = found_.data() + t * kBrickVoxels;
                 uint32_t count = 0;
                 for (uint32_t k = 0; k < m; ++k) {
-                    const uint16_t from = bl_[p0 + k], to = uint16_t(index[lab[k]]);
+                    const uint16_t from = bl_[p0 + k], to = uint16_t(lab[k]);
                     if (to == from) continue;
                     const uint32_t v = bv_[p0 + k];
                     out[count++] = Relabel{v, p0 + k, from, to};
@@ -674,6 +668,15 @@ void Incremental::nearestOf(size_t b, const FloatSites& fs, FloatSites& near, st
         near.inv.push_back(0.0f);
         index.push_back(uint32_t(i));
     }
+}
+
+void Incremental::labelBrick(size_t b, const FloatSites& fs, float* best, uint32_t* lab) const {
+    static thread_local FloatSites near;
+    static thread_local std::vector<uint32_t> index;
+    const uint32_t p0 = start_[b], m = start_[b + 1] - p0;
+    nearestOf(b, fs, near, index);
+    nearestSites(bx_.data() + p0, by_.data() + p0, bz_.data() + p0, m, near, best, lab);
+    for (uint32_t k = 0; k < m; ++k) lab[k] = index[lab[k]];
 }
 
 uint16_t Incremental::oldLabel(uint32_t p) const { return old_[p] ? uint16_t(old_[p] - 1) : bl_[p]; }

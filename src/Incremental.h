@@ -158,6 +158,8 @@ private:
     uint16_t oldLabel(uint32_t p) const;  // of the voxel at brick-order position p, before the pending update
     bool fartherEverywhere(size_t brick, const FloatSites& sites, size_t moved, size_t own) const;
     void nearestOf(size_t brick, const FloatSites& sites, FloatSites& near, std::vector<uint32_t>& index) const;
+    // Brick b's labels (each voxel's nearest site, an index into `sites`) and squared distances.
+    void labelBrick(size_t b, const FloatSites& sites, float* best, uint32_t* lab) const;
 
     Config c_;
     size_t n_ = 0;
