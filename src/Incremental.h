@@ -77,7 +77,7 @@ struct ZeroAllocator : UninitializedAllocator<T> {
     ZeroAllocator(const ZeroAllocator<U>&) noexcept {}
     T* allocate(size_t n) {
         void* p = std::calloc(n, sizeof(T));
-        if (!p) throw std::bad_alloc();
+        if (!p && n) throw std::bad_alloc();
         adviseHugePages(p, n * sizeof(T));
         return static_cast<T*>(p);
     }
