@@ -9,7 +9,8 @@
 //
 // BM_AnnealSeeds runs the real annealer at 128, 256 and 512 over seeds 1 to 5 (issue 15's
 // goals; at 512 at most 300 iterations), BM_AnnealSeeds300 the same at 256 with 512's short
-// schedule, and BM_Move one annealer move alone, incremental or from scratch, over a fixed walk.
+// schedule, BM_AnnealSeedsFull 512 with the scene's whole schedule, and BM_Move one annealer
+// move alone, incremental or from scratch, over a fixed walk.
 //
 // Run: build/benchmarks/bench_segment
 //      build/benchmarks/bench_segment --benchmark_filter='BM_AnnealSeeds|BM_Move/'   (the series)
@@ -142,15 +143,19 @@ void iteration(benchmark::State& state, VolumeMode mode, unsigned terms) {
     peakMemory(state);
 }
 
-void anneal(benchmark::State& state, VolumeMode mode, bool short300 = false) {
+enum class Schedule { AsMeasured, Short300, Full };
+
+void anneal(benchmark::State& state, VolumeMode mode, Schedule schedule = Schedule::AsMeasured) {
     const Fixture& f = fixture(int(state.range(0)));
     // As `run` anneals the scene (Pipeline.h), with the seed of Arg 2 (default 1); at 512 at
-    // most 300 iterations, as issue 15 measured it (or at any resolution with short300).
+    // most 300 iterations, as issue 15 measured it (Short300: at any resolution; Full: the
+    // scene's whole schedule at any resolution).
     const uint64_t seed = state.range(2) > 0 ? uint64_t(state.range(2)) : 1;
     SegmentOptions o = segmentOptionsFor(f.scene.scene, seed);
     o.objective.volume = mode;
     o.objective.incremental = state.range(1) != 0;
-    if (state.range(0) >= 512 || short300) o.maxIterations = std::min<long long>(o.maxIterations, 300);
+    if ((state.range(0) >= 512 && schedule == Schedule::AsMeasured) || schedule == Schedule::Short300)
+        o.maxIterations = std::min<long long>(o.maxIterations, 300);
     SegmentResult r;
     for (auto _ : state) {
         r = segment(f.scene.segmentInput(), o);
@@ -233,7 +238,9 @@ void BM_Anneal_Exact(benchmark::State& s) { anneal(s, VolumeMode::Exact); }
 // 512's schedule (at most 300 iterations, stopped after 30 without a new minimum) at a lower
 // resolution: its moves are larger on average than in a run of the scene's 4000, so the
 // cost per iteration compares with 512's at the same schedule.
-void BM_AnnealShort_Exact(benchmark::State& s) { anneal(s, VolumeMode::Exact, true); }
+void BM_AnnealShort_Exact(benchmark::State& s) { anneal(s, VolumeMode::Exact, Schedule::Short300); }
+// 512 with the scene's whole schedule, as 128 and 256 run (about a minute a seed).
+void BM_AnnealFull_Exact(benchmark::State& s) { anneal(s, VolumeMode::Exact, Schedule::Full); }
 void BM_Anneal_BBox(benchmark::State& s) { anneal(s, VolumeMode::BoundingBox); }
 
 void BM_Iteration_Exact(benchmark::State& s) { iteration(s, VolumeMode::Exact, AllTerms); }
@@ -253,6 +260,11 @@ BENCHMARK(BM_Anneal_Exact)
 BENCHMARK(BM_AnnealShort_Exact)
     ->Name("BM_AnnealSeeds300")
     ->ArgsProduct({{256}, {1}, {1, 2, 3, 4, 5}})
+    ->Iterations(1)
+    ->Unit(benchmark::kSecond);
+BENCHMARK(BM_AnnealFull_Exact)
+    ->Name("BM_AnnealSeedsFull")
+    ->ArgsProduct({{512}, {1}, {1, 2, 3, 4, 5}})
     ->Iterations(1)
     ->Unit(benchmark::kSecond);
 BENCHMARK(BM_Anneal_BBox)->Args({128, 0})->Iterations(1)->Unit(benchmark::kSecond);
