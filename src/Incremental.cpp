@@ -55,6 +55,14 @@ inline float farthestCorner2(const float* lo, const float* hi, float sx, float s
     return float((dx * dx + dy * dy + dz * dz) * (1.0 + 1e-5)) + std::numeric_limits<float>::min();
 }
 
+// onPartSurface from the labels' lattice: whether the voxel at d (dense: label + 1, 0 where no
+// solid voxel is) has a face neighbour (at the six offsets `off`) labelled otherwise. All six
+// reads at once, without a short circuit.
+inline uint8_t surfaceFlag(const uint16_t* d, const long long* off) {
+    return uint8_t((d[off[0]] != d[0]) | (d[off[1]] != d[0]) | (d[off[2]] != d[0]) | (d[off[3]] != d[0]) |
+                   (d[off[4]] != d[0]) | (d[off[5]] != d[0]));
+}
+
 bool sameSite(const FloatSites& a, size_t i, const FloatSites& b) {
     return a.ax[i] == b.ax[i] && a.ay[i] == b.ay[i] && a.az[i] == b.az[i] && a.dx[i] == b.dx[i] && a.dy[i] == b.dy[i] &&
            a.dz[i] == b.dz[i] && a.inv[i] == b.inv[i];
@@ -348,11 +356,7 @@ void Incremental::build(const std::vector<Site>& sites, const std::vector<Cylind
         const long long off[6] = {1, -1, l.nx, -(long long)l.nx, (long long)l.nx * l.ny, -(long long)l.nx * l.ny};
         const uint16_t* dense = lab_.dense.data();
         tbb::parallel_for(tbb::blocked_range<size_t>(0, N, 1 << 14), [&](const tbb::blocked_range<size_t>& r) {
-            for (size_t p = r.begin(); p != r.end(); ++p) {  // onPartSurface, from the lattice index
-                const uint16_t* d = dense + bidx_[p];
-                surf_[p] = uint8_t((d[off[0]] != d[0]) | (d[off[1]] != d[0]) | (d[off[2]] != d[0]) | (d[off[3]] != d[0]) |
-                                   (d[off[4]] != d[0]) | (d[off[5]] != d[0]));
-            }
+            for (size_t p = r.begin(); p != r.end(); ++p) surf_[p] = surfaceFlag(dense + bidx_[p], off);
         });
         clouds_.assign(n_, PartCloud());
         spare_.assign(n_, PartCloud());
@@ -546,9 +550,9 @@ void Incremental::relabel(const FloatSites& fs, uint64_t moved, std::vector<Rela
         if (redo[b]) j.bricks.push_back(uint32_t(b));
     lastBricks_ = j.bricks.size();
     // Each brick's changed voxels (into its slot's stretch of kBrickVoxels in found_, so
-    // nothing is allocated per move), their old labels marked, the changed bricks' boxes kept (slot
-    // t of the journal's), and per task the weights moved between labels (integers: the
-    // same sums on any thread count).
+    // nothing is allocated per move), their old labels marked, the changed bricks' boxes
+    // kept (slot t of the journal's), and per task the weights moved between labels
+    // (integers: the same sums on any thread count).
     struct Moved {
         std::array<int64_t, 64> weight{};
         uint64_t touched = 0;
@@ -556,7 +560,7 @@ void Incremental::relabel(const FloatSites& fs, uint64_t moved, std::vector<Rela
     const size_t R = j.bricks.size();
     if (found_.size() < R * kBrickVoxels) {  // grown, never shrunk: no copy of the scratch
         found_ = RawVector<Relabel>();
-        found_.resize(std::max(R * kBrickVoxels, std::min(2 * R * kBrickVoxels, bricks() * kBrickVoxels)));
+        found_.resize(std::min(2 * R, bricks()) * kBrickVoxels);  // R <= bricks()
     }
     foundCount_.resize(R);
     j.pbox.resize(R * n_ * 6);
@@ -1016,12 +1020,7 @@ void Incremental::updateSurfaces(uint64_t moved, const std::vector<Relabel>& cha
     }
     std::vector<uint32_t> acrossCount(T);
     const uint16_t* dense = lab_.dense.data();
-    auto surfaceAt = [&](size_t idx) {  // onPartSurface, from the lattice index
-        const uint16_t mine = dense[idx];
-        bool surface = false;
-        for (long long o : off) surface = surface || dense[size_t((long long)idx + o)] != mine;
-        return uint8_t(surface);
-    };
+    auto surfaceAt = [&](size_t idx) { return surfaceFlag(dense + idx, off); };
     constexpr int kBlock = kBrick + 2, kBlockFrom = 48;
     const size_t nx = size_t(l.nx), nxy = size_t(l.nx) * size_t(l.ny);
     // The labels (dense) of the 10^3 voxels around the brick of first position p0: the brick

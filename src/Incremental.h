@@ -12,7 +12,8 @@
 // surface clouds that changed. accept() keeps the last update; an update() that follows
 // without accept() first rolls the last one back, so the state is always one accepted
 // state plus at most one candidate. Preconditions: point sites (a == b), at most 64 parts,
-// a lattice of fewer than 2^31 voxels with a one-voxel empty border.
+// a lattice of fewer than 2^31 voxels with a one-voxel empty border, the solid's voxels in
+// lattice order (as Voxelize makes them).
 #pragma once
 
 #include "PartProbes.h"
@@ -179,9 +180,8 @@ private:
     RawVector<Relabel> found_;       // scratch: each re-labelled brick's changes, kBrickVoxels per slot
     RawVector<uint32_t> acrossScratch_;  // scratch: the changes' neighbours across brick faces, 3 per change
     std::vector<uint32_t> foundCount_;  // scratch: per re-labelled brick, its changes
-    // The state: labels in brick order, per brick the labels
-    // present, the largest squared site distance and each label's box (6 floats per label,
-    // n per brick).
+    // The state: labels in brick order, per brick the labels present, the largest squared
+    // site distance (or a bound of it) and each label's box (6 floats per label, n per brick).
     Labeling lab_;
     RawVector<uint16_t> bl_;
     std::vector<uint64_t> mask_;
